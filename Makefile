@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 SCALE  ?= full
 ARGS   ?=
 
-.PHONY: install run test test-slow reports bench lint clean
+.PHONY: install run test test-slow reports bench lint check-numbers clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -33,6 +33,10 @@ reports: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py $(ARGS)
+
+# Every preset at a reduced scale against the recorded CSV fingerprints (no number moved)
+check-numbers: $(STAMP)
+	$(BIN)/python tests/regression/preset_digests.py --check tests/regression/preset_digests.json
 
 lint: $(STAMP)
 	$(BIN)/ruff check hebbrun tests benchmarks

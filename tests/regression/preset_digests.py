@@ -1,0 +1,165 @@
+"""Fingerprints of every preset's metric CSVs, to show that a refactor moved no number.
+
+    python tests/regression/preset_digests.py --write tests/regression/preset_digests.json
+    python tests/regression/preset_digests.py --check tests/regression/preset_digests.json
+    make check-numbers        # the same --check through the project venv
+
+Every preset in ``conf/experiment`` (and a few option variants that reach code paths the
+presets do not: the eq. 2-13 wall-avoidance variant, immediate global-reward credit, the
+car structure on cart-pole with episodic modulation, N(0, 1) initial weights, ...) runs at a
+reduced but non-trivial scale (the novelty buffer fills and starts replacing, crash_count
+episodes end both ways) with root seed 0. The sha256 of each metric CSV (``episodes.csv``,
+``runs.csv``, extra tables; never ``timings.csv``) is recorded. ``--check`` re-runs
+everything and lists every CSV whose bytes changed; exit code 1 if any did.
+
+The car presets are pinned to explicit tracks (``cross`` and the original map), so a change
+of a preset's default track does not show up as a changed number. Re-record the digests
+(``--write``) only in the commit that changes numbers on purpose, and say why there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+
+ROOT = Path(__file__).resolve().parents[2]
+from hebbrun.cli import CONFIG_DIR, run_config  # noqa: E402
+
+REFERENCE_MAP = ROOT.parent / "shared" / "reference" / "raahn-xmap.xml"
+
+#: reduced scales per protocol (large enough to exercise learning, small enough for minutes)
+SCALE = {
+    "laps": ["protocol.ticks=3000", "repeats=3"],
+    "train_eval": ["protocol.train_ticks=900", "protocol.eval_ticks=600", "repeats=3"],
+    "convergence": ["protocol.episodes=3", "protocol.ticks_per_episode=500", "repeats=3"],
+    "crash_count": ["protocol.min_ticks=150", "protocol.success_ticks=600",
+                    "protocol.max_episodes=6", "repeats=4"],
+    "cartpole_solve": ["protocol.max_episodes=60", "protocol.window=10", "repeats=3"],
+    "angle_sweep": ["protocol.max_steps=2048", "protocol.checkpoints=[5,10]",
+                    "protocol.max_episodes=30", "protocol.eval_episodes=3",
+                    "protocol.accuracy_window=5", "repeats=1"],
+}
+
+CAR_PROTOCOLS = ("laps", "train_eval", "convergence", "crash_count")
+
+#: option variants beyond the presets: (label, preset or None, extra overrides)
+VARIANTS = [
+    ("laps_original+equation", "laps_original", ["modulation.variant=equation"]),
+    ("laps_original+normal_init", "laps_original", ["agent.init=normal"]),
+    ("laps+raahn_none", None, ["protocol=laps", "agent=raahn", "modulation=none"]),
+    ("convergence+immediate", "convergence", ["arms.global_reward.modulation.credit=immediate"]),
+    ("convergence+front_distance", "convergence",
+     ["arms.global_reward.modulation.reward=front_distance"]),
+    ("crash_count+no_speed_reset", "crash_count", ["env.crash_resets_speed=false"]),
+    ("laps+hebbian_controls2", None, ["protocol=laps", "agent=hebbian", "env.controls=2"]),
+    ("train_eval+global_reward", None,
+     ["protocol=train_eval", "agent=global_reward", "modulation=global_reward",
+      "env.controls=2"]),
+    ("cartpole+car_structure_episodic", None,
+     ["protocol=cartpole_solve", "env=cartpole", "agent=raahn", "modulation=episodic"]),
+    ("cartpole+hebbian_global_reward", None,
+     ["protocol=cartpole_solve", "env=cartpole", "agent=hebbian", "modulation=global_reward"]),
+    ("cartpole+sign_net_sum", "cartpole_solve",
+     ["arms.sign_net.agent.episode_update=sum", "arms.sign_net_optimum.agent.init=uniform"]),
+]
+
+
+def presets() -> list[str]:
+    return sorted(p.stem for p in (Path(CONFIG_DIR) / "experiment").glob("*.yaml"))
+
+
+def compose_cfg(preset: str | None, overrides: list[str]):
+    head = [f"experiment={preset}"] if preset else []
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return compose(config_name="config", overrides=[*head, *overrides])
+
+
+def cases() -> list[tuple[str, str, list[str]]]:
+    """(label, preset, overrides) of every run to fingerprint."""
+    out = []
+    for preset in presets():
+        out.append((preset, preset, []))
+    out.extend(VARIANTS)
+    expanded = []
+    for label, preset, extra in out:
+        protocol = str(compose_cfg(preset, extra).protocol.name)
+        if protocol not in SCALE:
+            raise SystemExit(f"no reduced scale for protocol '{protocol}' (preset {preset})")
+        base = [*extra, *SCALE[protocol]]
+        if protocol in CAR_PROTOCOLS:
+            expanded.append((f"{label}@cross", preset, [*base, "env.track=cross"]))
+            if REFERENCE_MAP.is_file() and label == preset:
+                expanded.append((f"{label}@raahn-xmap", preset,
+                                 [*base, f"env.track={REFERENCE_MAP}"]))
+        else:
+            expanded.append((label, preset, base))
+    return expanded
+
+
+def fingerprint(preset: str | None, overrides: list[str], results_dir: Path,
+                keep: Path | None = None) -> dict[str, str]:
+    cfg = compose_cfg(preset, [*overrides, f"runner.results_dir={results_dir}",
+                               "runner.progress=false", "seed=0"])
+    run_dir = run_config(cfg)
+    digests = {}
+    for path in sorted(run_dir.glob("*.csv")):
+        if path.name == "timings.csv":
+            continue
+        digests[path.name] = hashlib.sha256(path.read_bytes()).hexdigest()
+        if keep is not None:
+            keep.mkdir(parents=True, exist_ok=True)
+            shutil.copy(path, keep / path.name)
+    return digests
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    group = parser.add_mutually_exclusive_group(required=True)
+    group.add_argument("--write", type=Path, help="record the digests into this JSON file")
+    group.add_argument("--check", type=Path, help="compare against this JSON file")
+    parser.add_argument("--only", nargs="*", help="labels to run (default: all)")
+    parser.add_argument("--keep", type=Path, help="copy each run's CSVs to KEEP/<label>/")
+    args = parser.parse_args()
+    expected = json.loads(args.check.read_text()) if args.check else {}
+    found: dict[str, dict[str, str]] = {}
+    changed = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, preset, overrides in cases():
+            if args.only and label not in args.only:
+                continue
+            print(f"{label:<45}", end=" ", flush=True)
+            found[label] = fingerprint(preset, overrides, Path(tmp),
+                                       args.keep / label if args.keep else None)
+            if args.check:
+                want = expected.get(label)
+                if want is None:
+                    print("NEW (not in the recorded digests)")
+                elif want != found[label]:
+                    names = sorted(k for k in set(want) | set(found[label])
+                                   if want.get(k) != found[label].get(k))
+                    changed.append(label)
+                    print("CHANGED: " + ", ".join(names))
+                else:
+                    print("identical")
+            else:
+                print("recorded")
+    if args.write:
+        args.write.write_text(json.dumps(found, indent=1, sort_keys=True) + "\n")
+        print(f"wrote {len(found)} fingerprints to {args.write}")
+        return 0
+    missing = sorted(set(expected) - set(found)) if not args.only else []
+    for label in missing:
+        print(f"{label:<45} MISSING (recorded, not run)")
+    print(f"{len(found) - len(changed)} of {len(found)} identical")
+    return 1 if changed or missing else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
