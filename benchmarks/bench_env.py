@@ -1,9 +1,8 @@
 """Env-only throughput of the car track core (sense + move + laps), B=1 and B=200.
 
 Drives ``CarTrackSim.step`` from Python with a Braitenberg steering rule computed in numpy
-(so the cars stay on the track and the sensing load is realistic), on the RAAHN reference
-map when present (``../shared/reference/raahn-xmap.xml``) and otherwise on the built-in
-``cross`` track. Prints a table and writes ``results/bench/env.json``.
+(so the cars stay on the track and the sensing load is realistic), on the original RAAHN map
+(the built-in track ``raahn``). Prints a table and writes ``results/bench/env.json``.
 
 Usage: ``python benchmarks/bench_env.py [--quick] [--track SPEC] [--out PATH]``
 """
@@ -29,7 +28,6 @@ from hebbrun.envs import car_track  # noqa: E402
 from hebbrun.envs.car_track import CarTrackSim  # noqa: E402
 from hebbrun.envs.tracks import load_track  # noqa: E402
 
-REFERENCE_MAP = ROOT.parent / "shared" / "reference" / "raahn-xmap.xml"
 THESIS_TICKS_PER_S = 520.0  # the thesis's pure-Python implementation
 TARGETS = {1: 20_000.0, 200: 200_000.0}  # car-ticks/s on the 2-core reference machine
 
@@ -64,10 +62,10 @@ def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; returns a process exit code."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer ticks (smoke run)")
-    parser.add_argument("--track", default=None, help="track spec (default: reference map)")
+    parser.add_argument("--track", default=None, help="track (default: raahn)")
     parser.add_argument("--out", default=str(ROOT / "results" / "bench" / "env.json"))
     args = parser.parse_args(argv)
-    spec = args.track or (str(REFERENCE_MAP) if REFERENCE_MAP.is_file() else "cross")
+    spec = args.track or "raahn"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the reference map's zero-length walls
         track = load_track(spec)

@@ -4,7 +4,7 @@ For each agent (hebbian and raahn with wall_avoidance on controls=1, global_rewa
 global-reward modulation on controls=2) and B in {1, 200}: a CarLearner drives a
 CarTrackSim, learning on. The timed ticks follow a warm-up long enough to fill the novelty
 buffer (500 ticks), so the buffer runs in its steady state (offers against a full buffer,
-replacements). Runs on the RAAHN reference map when present, else the built-in ``cross``.
+replacements). Runs on the original RAAHN map (built-in ``raahn``).
 Prints a table and writes ``results/bench/learners.json`` (a list of rows).
 
 Usage: ``python benchmarks/bench_learners.py [--quick] [--track SPEC] [--out PATH]``
@@ -33,7 +33,6 @@ from hebbrun.envs.car_track import CarTrackSim  # noqa: E402
 from hebbrun.envs.tracks import load_track  # noqa: E402
 from hebbrun.rng import BatchRNG  # noqa: E402
 
-REFERENCE_MAP = ROOT.parent / "shared" / "reference" / "raahn-xmap.xml"
 AGENTS = [("hebbian", "wall_avoidance", 1), ("raahn", "wall_avoidance", 1),
           ("global_reward", "global_reward", 2)]
 #: seed-ticks/s targets at B=200 on the 2-core reference machine (issue 4)
@@ -66,10 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; returns a process exit code."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer ticks (smoke run)")
-    parser.add_argument("--track", default=None, help="track spec (default: reference map)")
+    parser.add_argument("--track", default=None, help="track (default: raahn)")
     parser.add_argument("--out", default=str(ROOT / "results" / "bench" / "learners.json"))
     args = parser.parse_args(argv)
-    spec = args.track or (str(REFERENCE_MAP) if REFERENCE_MAP.is_file() else "cross")
+    spec = args.track or "raahn"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the reference map's zero-length walls
         track = load_track(spec)

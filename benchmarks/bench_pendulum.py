@@ -53,7 +53,8 @@ def ppo_rate(preset: str, steps: int) -> float:
     from hebbrun.config import validate_node
     from hebbrun.envs.double_pendulum import DoublePendulumCartEnv
 
-    cfg = validate_node("agent", OmegaConf.load(ROOT / "conf" / "agent" / f"{preset}.yaml"))
+    preset_file = ROOT / "hebbrun" / "conf" / "agent" / f"{preset}.yaml"
+    cfg = validate_node("agent", OmegaConf.load(preset_file))
     trainer = PPOTrainer(lambda: DoublePendulumCartEnv(theta0=0.05, phi0=0.05), cfg, 0)
     start = time.perf_counter()
     trainer.learn(steps)

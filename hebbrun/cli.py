@@ -19,7 +19,9 @@ import hydra
 from hydra.utils import get_original_cwd
 from omegaconf import DictConfig
 
-CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+#: the config tree ships inside the package (``conf/`` at the top of the checkout links here),
+#: so an installed wheel finds it from any working directory
+CONFIG_DIR = str(Path(__file__).resolve().parent / "conf")
 
 
 def _original_cwd() -> Path:

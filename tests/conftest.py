@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-REFERENCE_MAP = ROOT.parent / "shared" / "reference" / "raahn-xmap.xml"
+#: the original RAAHN map, shipped as the built-in track ``raahn``
+REFERENCE_MAP = ROOT / "hebbrun" / "envs" / "tracks" / "raahn.xml"
 
 # The counting protocol used by runner tests is loaded like a user's plugin.
 sys.path.insert(0, str(ROOT / "tests"))
@@ -21,7 +22,5 @@ os.environ["PYTHONPATH"] = os.pathsep.join(
 
 @pytest.fixture
 def reference_map() -> Path:
-    """The original RAAHN map (skips the test when ../shared is absent)."""
-    if not REFERENCE_MAP.is_file():
-        pytest.skip(f"reference map not found at {REFERENCE_MAP}")
+    """The original RAAHN map file (the built-in track ``raahn``)."""
     return REFERENCE_MAP

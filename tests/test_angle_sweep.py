@@ -98,13 +98,11 @@ def test_check_arm_rejects_other_agents_and_envs():
 
 
 def test_experiment_presets_compose():
-    from pathlib import Path
-
     from hydra import compose, initialize_config_dir
 
+    from hebbrun.cli import CONFIG_DIR as conf
     from hebbrun.experiment import build_experiment
 
-    conf = str(Path(__file__).resolve().parents[1] / "conf")
     for preset, agent in (("ppo_angle_sweep", "ppo"), ("ppo_angle_sweep_thesis", "ppo"),
                           ("lqr_angle_sweep", "lqr")):
         with initialize_config_dir(config_dir=conf, version_base=None):

@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REFERENCE_MAP  # noqa: E402  (the built-in raahn map file)
 from omegaconf import OmegaConf
 
 from hebbrun.agents import check_agent_env, check_car_pairing, make_car_learner
 from hebbrun.config import ConfigError, validate_node
 from hebbrun.rng import BatchRNG
-
-REFERENCE_MAP = Path(__file__).resolve().parents[2] / "shared" / "reference" / "raahn-xmap.xml"
 
 
 def agent(name: str, **overrides):
@@ -262,7 +260,6 @@ def test_steering_only_agent_on_two_controls_keeps_speed():
     np.testing.assert_allclose(sim.speed[:, 0], 15.0)
 
 
-@pytest.mark.skipif(not REFERENCE_MAP.exists(), reason="reference map not present")
 def test_runs_on_the_reference_map():
     learner = make_car_learner(agent("hebbian"), modulation("wall_avoidance"), 2, BatchRNG(keys(2)))
     sim = _real_sim(2, track=str(REFERENCE_MAP))
@@ -290,8 +287,6 @@ def test_hebbian_and_raahn_learn_to_drive_laps(track):
     reference map both agents average well above 3 laps (thesis at 10,000 ticks: ~9.2 and
     ~8.8), and on the built-in cross track (which resembles it) as well."""
     if track == "reference":
-        if not REFERENCE_MAP.exists():
-            pytest.skip("reference map not present")
         track = str(REFERENCE_MAP)
     hebbian = _drive("hebbian", "wall_avoidance", 1, track, 6, 6000)
     raahn = _drive("raahn", "wall_avoidance", 1, track, 6, 6000)
@@ -301,7 +296,7 @@ def test_hebbian_and_raahn_learn_to_drive_laps(track):
 
 @pytest.mark.slow
 def test_global_reward_learns_steering_and_acceleration():
-    track = str(REFERENCE_MAP) if REFERENCE_MAP.exists() else "cross"
+    track = str(REFERENCE_MAP)
     sim = _drive("global_reward", "global_reward", 2, track, 6, 6000)
     assert np.median(sim.laps) > 1.5
     assert np.median(sim.speed[:, 0]) > 12.5  # it learned to speed up again after crashes

@@ -29,8 +29,7 @@ from hebbrun.envs.geometry import point_segment_distance
 from hebbrun.envs.tracks import Track, load_track
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE_MAP = ROOT.parent / "shared" / "reference" / "raahn-xmap.xml"
-needs_reference = pytest.mark.skipif(not REFERENCE_MAP.is_file(), reason="reference map absent")
+from conftest import REFERENCE_MAP  # noqa: E402  (the built-in raahn map file)
 
 
 def open_field(walls=None, start=(0.0, 0.0, 0.0), centre=(0.0, 1000.0)) -> Track:
@@ -305,7 +304,7 @@ def test_random_driving_invariants(name, pattern, seed):
 
 
 def test_config_yaml_matches_the_schema_and_builds_a_sim():
-    yaml_cfg = OmegaConf.load(ROOT / "conf" / "env" / "car_track.yaml")
+    yaml_cfg = OmegaConf.load(ROOT / "hebbrun" / "conf" / "env" / "car_track.yaml")
     fields = set(CarTrackConfig.__dataclass_fields__)
     assert set(yaml_cfg.keys()) == fields
     defaults = CarTrackConfig()
@@ -384,7 +383,6 @@ def test_vector_env_matches_single_envs_and_autoresets():
 # ---------------------------------------------------------------- acceptance on the maps
 
 
-@needs_reference
 def test_reference_map_start_activations_hand_computed():
     """Activations of the car at the RAAHN map's start pose, derived from the XML by hand.
 
@@ -438,7 +436,6 @@ def test_reference_map_start_activations_hand_computed():
     assert sim.feeler_wall[0] == -1  # nothing within 400 straight ahead
 
 
-@needs_reference
 def test_braitenberg_rule_laps_the_reference_map_without_crashing():
     # Measured: 9.6996 laps, 0 crashes in 10,000 ticks (gain 0.5); the thesis's trained
     # agents reach 9.8-9.9 laps, and "a good agent" 0.9-1.0 laps per 1,000 ticks.

@@ -151,7 +151,7 @@ def test_bsc_tables_are_consistent_with_each_other(references):
         assert averaged[(entry["theta"], entry["phi"])] == pytest.approx(entry["accuracy"],
                                                                          abs=0.006)
     # Table 6 accuracy = reward / (10 games x episodes), to the printed rounding, except
-    # the two misprints noted in experiments/bsc.yaml
+    # the two misprints noted in hebbrun/suites/bsc.yaml
     ratio = table6["reward"] / (10 * table6["episodes"]) * 100
     off = table6[(ratio - table6["accuracy"]).abs() > 0.006]
     assert [tuple(r) for r in off[["theta", "phi", "episodes"]].itertuples(index=False)] == [

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import warnings
 from pathlib import Path
@@ -9,10 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import REFERENCE_MAP  # noqa: E402  (the built-in raahn map file)
 
 from hebbrun.config import ConfigError
 from hebbrun.envs.geometry import point_segment_distance
 from hebbrun.envs.tracks import (
+    BUILTIN_PARAMS,
     BUILTIN_TRACKS,
     Track,
     cornered_ring,
@@ -20,9 +23,6 @@ from hebbrun.envs.tracks import (
     load_track,
     track_from_dict,
 )
-
-REFERENCE_MAP = Path(__file__).resolve().parents[2] / "shared" / "reference" / "raahn-xmap.xml"
-needs_reference = pytest.mark.skipif(not REFERENCE_MAP.is_file(), reason="reference map absent")
 
 SQUARE = {
     "name": "square",
@@ -59,8 +59,23 @@ def test_builtin_tracks_load_and_are_closed_rings(name):
     assert track.walls.dtype == np.float64 and track.walls.shape[1] == 4
     assert track.centre.shape == (2,) and len(track.start) == 3
     assert track.source == f"builtin:{name}"
-    # The start lies in the lane: well clear of every wall.
-    assert point_segment_distance(np.array(track.start[:2]), track.walls).min() > 100
+    # The start lies in the lane: well clear of every wall (the original map's start is
+    # 46 units from the inner wall).
+    clearance = 40 if name == "raahn" else 100
+    assert point_segment_distance(np.array(track.start[:2]), track.walls).min() > clearance
+
+
+def test_builtin_raahn_is_the_unmodified_original_map_with_its_licence():
+    folder = Path(__file__).resolve().parents[1] / "hebbrun" / "envs" / "tracks"
+    # sha256 of the RAAHN simulation's XMap (../shared/reference/raahn-xmap.xml)
+    digest = hashlib.sha256((folder / "raahn.xml").read_bytes()).hexdigest()
+    assert digest == "3b5ecb93a7e9df1e699ee2a00241c2be6c43f098d9678f015e95c35a2e2e9779"
+    assert "Apache License" in (folder / "LICENSE-raahn.txt").read_text()
+    assert "Copyright 2016 Joshua Bowren" in (folder / "NOTICE-raahn.txt").read_text()
+    with pytest.warns(UserWarning, match="3 zero-length"):
+        track = load_track("raahn")
+    assert track.walls.shape == (107, 4)
+    assert track.start[:2] == pytest.approx((1561.93, 505.79), abs=0.01)
 
 
 def wall_loops(walls: np.ndarray, tol: float = 1.0) -> list[np.ndarray]:
@@ -117,7 +132,6 @@ def test_default_cross_track_has_the_specified_size_and_lane():
         assert min(wall[0], wall[2]) < x - 300 or max(wall[0], wall[2]) > x + 300
 
 
-@needs_reference
 def test_cross_lane_width_resembles_the_reference_map():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -141,7 +155,7 @@ def test_cornered_ring_mirrors_the_quadrant_and_keeps_the_widths():
 
 def test_builtin_yaml_matches_its_generator():
     # The packaged YAML is generated from BUILTIN_PARAMS; they must not drift apart.
-    for name in BUILTIN_TRACKS:
+    for name in BUILTIN_PARAMS:
         generated = track_from_dict(generate_builtin(name), "gen", name)
         np.testing.assert_allclose(generated.walls, load_track(name).walls, atol=1e-6)
 
@@ -249,7 +263,6 @@ def test_unknown_names_and_missing_files(tmp_path):
         load_track(str(tmp_path / "missing.xml"))
 
 
-@needs_reference
 def test_reference_map_loads_with_its_three_zero_length_walls_dropped():
     message = r"dropped 3 zero-length wall\(s\) \(indices \[10, 16, 108\]"
     with pytest.warns(UserWarning, match=message):

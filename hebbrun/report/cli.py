@@ -52,7 +52,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         help="report name (default: from the experiment names)")
     parser.add_argument("--suites-dir", type=Path, default=DEFAULT_SUITES_DIR,
                         help="folder of report suites with the published values "
-                             "(default: experiments/)")
+                             "(default: the suites shipped in hebbrun/suites/)")
     parser.add_argument("--replay", type=Path, default=None, metavar="RUN_DIR",
                         help="draw trajectory plots and GIF replays of RUN_DIR/artifacts/*.npz "
                              "(default out: <results>/reports/replay/<experiment>/<run id>/)")

@@ -1,4 +1,4 @@
-"""Published reference values, read from the report suites in ``experiments/*.yaml``.
+"""Published reference values, read from the report suites in ``hebbrun/suites/*.yaml``.
 
 The numbers live once, in the suite files, each with the thesis section, table or figure it
 comes from. This module only reads them and answers "what did the thesis report for this
@@ -13,8 +13,8 @@ from typing import Any
 
 import yaml
 
-#: ``experiments/`` at the top of the checkout (the package is installed editable from it).
-DEFAULT_SUITES_DIR = Path(__file__).resolve().parents[2] / "experiments"
+#: the suites ship inside the package (``experiments/`` at the top of the checkout links here).
+DEFAULT_SUITES_DIR = Path(__file__).resolve().parents[1] / "suites"
 
 #: Scale suffixes that suites append to experiment names (``crash_count_smoke``).
 SCALE_SUFFIXES = ("_full", "_smoke")
@@ -73,7 +73,7 @@ _SPEC_KEYS = {"name", "protocol", "description", "scales", "published"}
 
 
 def load_suite(path: Path) -> Suite:
-    """Read one suite file (``experiments/msc.yaml``)."""
+    """Read one suite file (``hebbrun/suites/msc.yaml``)."""
     data = yaml.safe_load(Path(path).read_text()) or {}
     experiments = []
     for entry in data.get("experiments", []):

@@ -1,6 +1,6 @@
 """``make reports``: run the experiments a suite needs (if missing), then render its report.
 
-    python -m hebbrun.report.suites --scale smoke            # every suite in experiments/
+    python -m hebbrun.report.suites --scale smoke            # every suite in hebbrun/suites/
     python -m hebbrun.report.suites --scale full --suite msc
     python -m hebbrun.report.suites --scale smoke --no-run   # render only what exists
 

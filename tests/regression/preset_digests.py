@@ -12,7 +12,7 @@ episodes end both ways) with root seed 0. The sha256 of each metric CSV (``episo
 ``runs.csv``, extra tables; never ``timings.csv``) is recorded. ``--check`` re-runs
 everything and lists every CSV whose bytes changed; exit code 1 if any did.
 
-The car presets are pinned to explicit tracks (``cross`` and the original map), so a change
+The car presets are pinned to explicit tracks (``cross`` and ``raahn``), so a change
 of a preset's default track does not show up as a changed number. Re-record the digests
 (``--write``) only in the commit that changes numbers on purpose, and say why there.
 """
@@ -31,8 +31,6 @@ from hydra import compose, initialize_config_dir
 
 ROOT = Path(__file__).resolve().parents[2]
 from hebbrun.cli import CONFIG_DIR, run_config  # noqa: E402
-
-REFERENCE_MAP = ROOT.parent / "shared" / "reference" / "raahn-xmap.xml"
 
 #: reduced scales per protocol (large enough to exercise learning, small enough for minutes)
 SCALE = {
@@ -95,9 +93,8 @@ def cases() -> list[tuple[str, str, list[str]]]:
         base = [*extra, *SCALE[protocol]]
         if protocol in CAR_PROTOCOLS:
             expanded.append((f"{label}@cross", preset, [*base, "env.track=cross"]))
-            if REFERENCE_MAP.is_file() and label == preset:
-                expanded.append((f"{label}@raahn-xmap", preset,
-                                 [*base, f"env.track={REFERENCE_MAP}"]))
+            if label == preset:  # the original map (recorded from ../shared/reference's copy)
+                expanded.append((f"{label}@raahn-xmap", preset, [*base, "env.track=raahn"]))
         else:
             expanded.append((label, preset, base))
     return expanded

@@ -9,4 +9,7 @@ defaults:
   - override /protocol: train_eval
 
 experiment_name: train_eval
+# the original RAAHN map, where the published numbers were measured (env.track=cross: the look-alike)
+env:
+  track: raahn
 repeats: 10

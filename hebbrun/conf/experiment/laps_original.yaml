@@ -9,4 +9,7 @@ defaults:
   - override /protocol: laps
 
 experiment_name: laps_original
+# the original RAAHN map, where the published numbers were measured (env.track=cross: the look-alike)
+env:
+  track: raahn
 repeats: 200

@@ -1,7 +1,8 @@
 # The RAAHN car track (hebbrun/envs/car_track.py; DESIGN.md section 2). Defaults reproduce
 # the thesis/RAAHN simulation. Units; y grows downwards; angles in degrees.
 name: car_track
-# Built-in track (cross, oval, clover) or a path to a RAAHN .xml or plain .yaml/.json map
+# Built-in track (raahn = the original RAAHN map, cross, oval, clover) or a path to a
+# RAAHN .xml or plain .yaml/.json map
 # (relative paths resolve against the directory hebbrun was started in)
 track: cross
 # 1 = steering only (speed stays at its maximum); 2 = steering + acceleration

@@ -7,6 +7,9 @@ defaults:
   - override /protocol: convergence
 
 experiment_name: convergence
+# the original RAAHN map, where the published numbers were measured (env.track=cross: the look-alike)
+env:
+  track: raahn
 repeats: 5
 arms:
   global_reward:

@@ -11,6 +11,9 @@ defaults:
   - override /protocol: crash_count
 
 experiment_name: crash_count
+# the original RAAHN map, where the published numbers were measured (env.track=cross: the look-alike)
+env:
+  track: raahn
 repeats: 5
 arms:
   global_reward:
