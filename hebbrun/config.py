@@ -3,19 +3,30 @@
 Each config group entry (``conf/agent/raahn.yaml`` ...) carries a ``name`` that selects a
 dataclass schema registered here by the module implementing it (``hebbrun/agents/raahn.py``
 registers ``("agent", "raahn")``). :func:`validate_node` merges the composed node into its
-schema, so an unknown key or a wrong type becomes a one-line :class:`ConfigError` naming
-the key, before any simulation starts.
+schema, so an unknown key, a wrong type, a value outside its choices or below its minimum
+becomes a one-line :class:`ConfigError` naming the key, before anything is created.
+
+Schemas say more than OmegaConf can check on its own:
+
+- **choices**: a field annotated ``Literal["code", "equation"]`` (or ``Literal[...] | None``)
+  accepts only those values. OmegaConf has no Literal type, so the merge runs against a
+  shadow schema with the field as ``str`` (:func:`omegaconf_schema`) and the choice is checked
+  afterwards;
+- **bounds**: ``field(default=..., metadata=bounds(min=1))`` (or :func:`bounded`) refuses
+  smaller values (every element, for a list); ``above=0.0`` refuses values <= 0.
+- **integers**: an ``int`` field refuses 1.5, "two" and booleans (OmegaConf does this).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+import difflib
+import types
+import typing
+from typing import Any, Literal, Union, get_args, get_origin
 
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
-
-GROUPS = ("env", "agent", "modulation", "protocol")
 
 SCHEMAS: dict[tuple[str, str], type] = {}
 
@@ -36,6 +47,149 @@ def register_schema(group: str, name: str):
     return decorate
 
 
+# --------------------------------------------------------------------------- constraints
+
+
+def bounds(min: float | None = None, above: float | None = None,
+           max: float | None = None) -> dict[str, float]:
+    """Field metadata: value >= ``min``, value > ``above``, value <= ``max`` (each optional)."""
+    return {key: value for key, value in (("min", min), ("above", above), ("max", max))
+            if value is not None}
+
+
+def bounded(default: Any = dataclasses.MISSING, *, default_factory: Any = dataclasses.MISSING,
+            min: float | None = None, above: float | None = None,
+            max: float | None = None) -> Any:
+    """A dataclass field with bounds: ``ticks: int = bounded(10_000, min=1)``."""
+    return dataclasses.field(default=default, default_factory=default_factory,
+                             metadata=bounds(min, above, max))
+
+
+def literal_choices(annotation: Any) -> tuple[Any, ...] | None:
+    """The allowed values of a ``Literal[...]`` (or ``Literal[...] | None``) annotation."""
+    if get_origin(annotation) is Literal:
+        return get_args(annotation)
+    if get_origin(annotation) in (Union, types.UnionType):
+        for arg in get_args(annotation):
+            if get_origin(arg) is Literal:
+                return get_args(arg)
+    return None
+
+
+def _plain(annotation: Any) -> Any:
+    """``annotation`` with any Literal replaced by the type of its first value."""
+    choices = literal_choices(annotation)
+    if choices is None:
+        return annotation
+    base = type(choices[0])
+    return base | None if type(None) in get_args(annotation) else base
+
+
+_SHADOWS: dict[type, type] = {}
+
+
+def omegaconf_schema(schema: type) -> type:
+    """``schema`` as OmegaConf can read it: Literal fields become their base type (cached)."""
+    if schema in _SHADOWS:
+        return _SHADOWS[schema]
+    hints = typing.get_type_hints(schema)
+    if all(literal_choices(hints[f.name]) is None for f in dataclasses.fields(schema)):
+        _SHADOWS[schema] = schema
+        return schema
+    specs = []
+    for f in dataclasses.fields(schema):
+        kwargs: dict[str, Any] = {"metadata": f.metadata}
+        if f.default is not dataclasses.MISSING:
+            kwargs["default"] = f.default
+        if f.default_factory is not dataclasses.MISSING:
+            kwargs["default_factory"] = f.default_factory
+        specs.append((f.name, _plain(hints[f.name]), dataclasses.field(**kwargs)))
+    shadow = dataclasses.make_dataclass(schema.__name__, specs)
+    _SHADOWS[schema] = shadow
+    return shadow
+
+
+def _format(value: Any) -> str:
+    return f"'{value}'" if isinstance(value, str) else str(value)
+
+
+def check_constraints(schema: type, node: Any, where: str) -> None:
+    """Raise ConfigError for a value outside its Literal choices or its bounds.
+
+    Args:
+        schema: the dataclass schema (with its Literal annotations and bounds metadata).
+        node: the merged config node (or a dict) of that schema.
+        where: dotted prefix for messages (``"protocol"``, ``"arms.raahn.agent"``, ``""``).
+    """
+    prefix = f"{where}." if where else ""
+    hints = typing.get_type_hints(schema)
+    for f in dataclasses.fields(schema):
+        if f.name not in node:
+            continue
+        value = node[f.name]
+        if value is None:
+            continue
+        choices = literal_choices(hints[f.name])
+        if choices is not None and value not in choices:
+            raise ConfigError(f"{prefix}{f.name}: {_format(value)} is not one of "
+                              f"{', '.join(_format(c) for c in choices)}")
+        values = list(value) if isinstance(value, (list, tuple)) or OmegaConf.is_list(value) \
+            else [value]
+        for item in values:
+            if "min" in f.metadata and item < f.metadata["min"]:
+                raise ConfigError(f"{prefix}{f.name}: must be >= {f.metadata['min']}, "
+                                  f"got {item}")
+            if "above" in f.metadata and item <= f.metadata["above"]:
+                raise ConfigError(f"{prefix}{f.name}: must be > {f.metadata['above']}, "
+                                  f"got {item}")
+            if "max" in f.metadata and item > f.metadata["max"]:
+                raise ConfigError(f"{prefix}{f.name}: must be <= {f.metadata['max']}, "
+                                  f"got {item}")
+
+
+def did_you_mean(key: str, known: typing.Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the closest known key, or an empty string."""
+    close = difflib.get_close_matches(str(key), list(known), n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def merge_into_schema(schema: type, node: Any, where: str, what: str = "") -> DictConfig:
+    """``node`` merged into ``schema`` (typed, defaults filled), constraints checked.
+
+    Args:
+        schema: a dataclass schema.
+        node: a DictConfig or dict.
+        where: dotted location for messages ("" for the top level).
+        what: how to name the schema in an unknown-key message (``"agent 'raahn'"``).
+
+    Raises:
+        ConfigError: unknown key (with a did-you-mean), wrong type, choice or bound.
+    """
+    prefix = f"{where}." if where else ""
+    base = OmegaConf.structured(omegaconf_schema(schema))
+    try:
+        merged = OmegaConf.merge(base, node)
+    except OmegaConfBaseException as err:
+        key = getattr(err, "full_key", None) or getattr(err, "key", None) or "?"
+        reason = str(err).splitlines()[0]
+        if "not in" in reason or "Key '" in reason and "not" in reason:
+            fields = [f.name for f in dataclasses.fields(schema)]
+            leaf = str(key).split(".")[-1]
+            owner = f" for {what}" if what else ""
+            raise ConfigError(f"{prefix}{key}: unknown key{owner}{did_you_mean(leaf, fields)} "
+                              f"(accepts: {', '.join(fields)})") from None
+        raise ConfigError(f"{prefix}{key}: {reason}") from None
+    check_constraints(schema, merged, where)
+    if omegaconf_schema(schema) is not schema:
+        # the shadow class cannot be pickled (worker processes): keep the values, not the type
+        merged = OmegaConf.create(OmegaConf.to_container(merged))
+    OmegaConf.set_struct(merged, True)
+    return merged
+
+
 def validate_node(group: str, node: DictConfig, where: str | None = None) -> DictConfig:
     """Return ``node`` merged into its registered schema (typed, defaults filled).
 
@@ -45,7 +199,8 @@ def validate_node(group: str, node: DictConfig, where: str | None = None) -> Dic
         where: dotted location for messages (defaults to ``group``).
 
     Raises:
-        ConfigError: unknown name, unknown key or wrong type, naming the key.
+        ConfigError: unknown name, unknown key, wrong type, a value outside its choices or
+            bounds, naming the key.
     """
     where = where or group
     if node is None or "name" not in node:
@@ -54,21 +209,9 @@ def validate_node(group: str, node: DictConfig, where: str | None = None) -> Dic
     schema = SCHEMAS.get((group, name))
     if schema is None:
         known = sorted(n for g, n in SCHEMAS if g == group)
-        raise ConfigError(f"{where}.name: unknown {group} '{name}' (known: {', '.join(known)})")
-    base = OmegaConf.structured(schema)
-    try:
-        merged = OmegaConf.merge(base, node)
-    except OmegaConfBaseException as err:
-        key = getattr(err, "full_key", None) or getattr(err, "key", None) or "?"
-        reason = str(err).splitlines()[0]
-        if "not in" in reason or "Key '" in reason and "not" in reason:
-            fields = ", ".join(f.name for f in dataclasses.fields(schema))
-            raise ConfigError(
-                f"{where}.{key}: unknown key for {group} '{name}' (accepts: {fields})"
-            ) from None
-        raise ConfigError(f"{where}.{key}: {reason}") from None
-    OmegaConf.set_struct(merged, True)
-    return merged
+        raise ConfigError(f"{where}.name: unknown {group} '{name}'{did_you_mean(name, known)} "
+                          f"(known: {', '.join(known)})")
+    return merge_into_schema(schema, node, where, what=f"{group} '{name}'")
 
 
 def to_container(node: DictConfig) -> dict[str, Any]:

@@ -9,8 +9,9 @@ config schema shared by all car agents.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
-from hebbrun.config import register_schema
+from hebbrun.config import bounded, register_schema
 
 
 @register_schema("agent", "hebbian")
@@ -20,14 +21,14 @@ class HebbianConfig:
 
     name: str = "hebbian"
     #: eta of eq. 2-12
-    learning_rate: float = 1.0
+    learning_rate: float = bounded(1.0, min=0.0)
     #: output noise U(-a, a) added to every output (after the logistic)
-    output_noise: float = 0.1
+    output_noise: float = bounded(0.1, min=0.0)
     #: keep the output noise when learning is off (evaluation)
     eval_output_noise: bool = True
     #: weight noise xi ~ U(-a, a) per weight of each Hebbian step (eq. 2-12)
-    weight_noise: float = 0.1
+    weight_noise: float = bounded(0.1, min=0.0)
     #: weights are capped at +-weight_cap
-    weight_cap: float = 10.0
+    weight_cap: float = bounded(10.0, above=0.0)
     #: initial weights: uniform = U(+-sqrt(6/(n_in+n_out))) (net3.py), normal = N(0,1) (Alg. 1)
-    init: str = "uniform"
+    init: Literal["uniform", "normal"] = "uniform"

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hebbrun.config import register_schema
+from hebbrun.config import bounded, register_schema
 
 
 @register_schema("agent", "lqr")
@@ -31,9 +31,9 @@ class LQRConfig:
 
     name: str = "lqr"
     q: list[float] = field(default_factory=lambda: [1.0, 1.0, 100.0, 1.0, 100.0, 1.0])
-    r: float = 1.0
-    max_iterations: int = 100_000
-    tolerance: float = 1e-10
+    r: float = bounded(1.0, above=0.0)
+    max_iterations: int = bounded(100_000, min=1)
+    tolerance: float = bounded(1e-10, above=0.0)
 
 
 def expm(matrix: np.ndarray, terms: int = 24) -> np.ndarray:

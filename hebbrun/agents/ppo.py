@@ -33,13 +33,13 @@ stays cheap.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
 
 import gymnasium as gym
 import numpy as np
 
-from hebbrun.config import ConfigError, register_schema
+from hebbrun.config import ConfigError, bounded, register_schema
 
 if TYPE_CHECKING:  # pragma: no cover
     from stable_baselines3 import PPO
@@ -74,27 +74,27 @@ class PPOConfig:
     """
 
     name: str = "ppo"
-    learning_rate: float = 3e-4
-    n_envs: int = 8
-    n_steps: int = 256
-    batch_size: int = 256
-    n_epochs: int = 10
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip_range: float = 0.2
+    learning_rate: float = bounded(3e-4, above=0.0)
+    n_envs: int = bounded(8, min=1)
+    n_steps: int = bounded(256, min=1)
+    batch_size: int = bounded(256, min=1)
+    n_epochs: int = bounded(10, min=1)
+    gamma: float = bounded(0.99, min=0.0, max=1.0)
+    gae_lambda: float = bounded(0.95, min=0.0, max=1.0)
+    clip_range: float = bounded(0.2, above=0.0)
     ent_coef: float = 0.0
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
     normalize_advantage: bool = True
-    net_arch_pi: list[int] = field(default_factory=lambda: [64, 64])
-    net_arch_vf: list[int] = field(default_factory=lambda: [64, 64])
-    activation: str = "tanh"
+    net_arch_pi: list[int] = bounded(default_factory=lambda: [64, 64], min=1)
+    net_arch_vf: list[int] = bounded(default_factory=lambda: [64, 64], min=1)
+    activation: Literal["relu", "tanh"] = "tanh"
     ortho_init: bool = True
     adam_eps: float = 1e-5
     batched_env: bool = True
-    threads: int = 1
-    lr_schedule: str = "constant"
-    lr_final_fraction: float = 0.0
+    threads: int = bounded(1, min=1)
+    lr_schedule: Literal["constant", "linear"] = "constant"
+    lr_final_fraction: float = bounded(0.0, min=0.0)
 
 
 LR_SCHEDULES = ("constant", "linear")

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from hebbrun.agents.hebbian import HebbianConfig
-from hebbrun.config import register_schema
+from hebbrun.config import bounded, register_schema
 
 
 @register_schema("agent", "raahn")
@@ -22,12 +22,12 @@ class RaahnConfig(HebbianConfig):
 
     name: str = "raahn"
     #: autoencoder features (hidden neurons)
-    features: int = 5
+    features: int = bounded(5, min=1)
     #: alpha of eq. 2-11
-    autoencoder_rate: float = 0.1
+    autoencoder_rate: float = bounded(0.1, min=0.0)
     #: novelty buffer capacity
-    buffer_capacity: int = 500
+    buffer_capacity: int = bounded(500, min=1)
     #: k of the novelty score (sum of distances to the k nearest other experiences)
-    novelty_neighbours: int = 20
+    novelty_neighbours: int = bounded(20, min=1)
     #: distinct buffer samples the autoencoder trains on per tick
-    samples_per_tick: int = 20
+    samples_per_tick: int = bounded(20, min=1)

@@ -32,7 +32,7 @@ episodic modulation. The thesis reports this structure fails on cart-pole.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numba
 import numpy as np
@@ -53,7 +53,7 @@ from hebbrun.agents.networks import (
     modulated_hebbian_update,
     propagate_layer,
 )
-from hebbrun.config import register_schema
+from hebbrun.config import bounded, register_schema
 from hebbrun.modulation.episodic import EpisodicModulation
 from hebbrun.modulation.global_reward import DelayedCredit, resolve_reward
 from hebbrun.modulation.rewards import state_norm_reward
@@ -71,26 +71,26 @@ class SignNetConfig:
 
     name: str = "sign_net"
     #: hidden layer sizes (sign activations)
-    hidden: list[int] = field(default_factory=lambda: [12, 24])
+    hidden: list[int] = bounded(default_factory=lambda: [12, 24], min=1)
     #: eta: each sample changes a weight by +-eta*m
-    learning_rate: float = 1.0
+    learning_rate: float = bounded(1.0, min=0.0)
     #: output noise U(-a, a) on the logistic output before rounding
-    output_noise: float = 0.1
+    output_noise: float = bounded(0.1, min=0.0)
     #: keep the output noise when learning is off (evaluation)
     eval_output_noise: bool = True
     #: weight noise U(-a, a) per weight and episode, one value per layer (net3.py: 0, 0, 0.1)
-    weight_noise: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.1])
+    weight_noise: list[float] = bounded(default_factory=lambda: [0.0, 0.0, 0.1], min=0.0)
     #: weights are capped at +-weight_cap
-    weight_cap: float = 10.0
+    weight_cap: float = bounded(10.0, above=0.0)
     #: initial weights: normal = N(0, 1) (net3.py ``Agent``, the 4-12-24-1 network),
     #: uniform = U(+-sqrt(6/(n_in+n_out))) (net3.py ``NetworkLayer``, the car network)
-    init: str = "normal"
+    init: Literal["normal", "uniform"] = "normal"
     #: feed the eq. 5-3 preprocessed state instead of the raw state
     preprocess: bool = False
     #: how an episode's samples are learned: sequential = one sample after the other, the
     #: cap and the weight noise after each (net3.py ``Agent.train`` per sample); sum = the
     #: summed episode update, then one noise draw and the cap
-    episode_update: str = "sequential"
+    episode_update: Literal["sequential", "sum"] = "sequential"
     #: which layers learn (input->h1, h1->h2, h2->output); the others keep their init
     learn_layers: list[bool] = field(default_factory=lambda: [True, True, True])
 

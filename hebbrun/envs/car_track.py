@@ -86,7 +86,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from hebbrun.config import ConfigError, register_schema
+from hebbrun.config import ConfigError, bounded, register_schema
 from hebbrun.envs.geometry import angle_between_deg, segment_hit_t
 from hebbrun.envs.tracks import Track, check_pose_clear, load_track
 
@@ -113,18 +113,18 @@ class CarTrackConfig:
 
     name: str = "car_track"
     track: str = "cross"
-    controls: int = 1
-    max_ticks: int = 10000
+    controls: int = bounded(1, min=1, max=2)
+    max_ticks: int = bounded(10000, min=0)
     terminate_on_crash: bool = False
-    n_sensors: int = 11
-    sensor_length: float = 350.0
+    n_sensors: int = bounded(11, min=1)
+    sensor_length: float = bounded(350.0, above=0.0)
     sensor_offset: float = -90.0
     sensor_spacing: float = 18.0
-    feeler_length: float = 400.0
+    feeler_length: float = bounded(400.0, above=0.0)
     max_turn: float = 2.0
     acceleration: float = 0.08
-    min_speed: float = 10.0
-    max_speed: float = 15.0
+    min_speed: float = bounded(10.0, min=0.0)
+    max_speed: float = bounded(15.0, above=0.0)
     speed_y_ratio: float = 0.8
     crash_resets_speed: bool = True
     parallel: str = "auto"

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hebbrun.config import register_schema
+from hebbrun.config import bounded, register_schema
 
 ENV_ID = "hebbrun/DoublePendulumCart-v0"
 
@@ -37,13 +37,13 @@ class DoublePendulumConfig:
     rod_inertia: float | None = None
     gravity: float = 9.81
     force: float = 10.0
-    tau: float = 0.02
-    integrator: str = "rk4"  # rk4 | semi_implicit_euler
-    substeps: int = 4
-    dynamics: str = "nonlinear"  # nonlinear | linear
+    tau: float = bounded(0.02, above=0.0)
+    integrator: Literal["rk4", "semi_implicit_euler"] = "rk4"
+    substeps: int = bounded(4, min=1)
+    dynamics: Literal["nonlinear", "linear"] = "nonlinear"
     x_threshold: float = 2.4
     angle_threshold_deg: float = 12.0
-    horizon: int = 500
+    horizon: int = bounded(500, min=1)
     theta0: float = 0.0
     phi0: float = 0.0
     start_noise: float = 0.01

@@ -18,11 +18,11 @@ every sample of it is learned with one modulation m (docs/cartpole.md):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
-from hebbrun.config import register_schema
+from hebbrun.config import bounded, register_schema
 
 BASELINES = ("none", "optimum", "running_mean")
 
@@ -34,11 +34,11 @@ class EpisodicConfig:
 
     name: str = "episodic"
     #: steps of a perfect episode, the 200 of eq. 5-7 (R = steps_alive / perfect_steps)
-    perfect_steps: int = 200
+    perfect_steps: int = bounded(200, min=1)
     #: none: m = 1 - R (eq. 5-9, the thesis); optimum: m = R - 1; running_mean: m = R - Rbar
-    baseline: str = "none"
+    baseline: Literal["none", "optimum", "running_mean"] = "none"
     #: running_mean: Rbar <- Rbar + rate * (R - Rbar) after each episode (1.0: previous R)
-    baseline_rate: float = 0.1
+    baseline_rate: float = bounded(0.1, above=0.0, max=1.0)
 
 
 def episode_global_reward(steps_alive: np.ndarray, perfect_steps: int = 200) -> np.ndarray:

@@ -34,10 +34,11 @@ Choices (documented, tested):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
-from hebbrun.config import register_schema
+from hebbrun.config import bounded, register_schema
 from hebbrun.modulation.rewards import (  # noqa: F401  (re-exported)
     car_particular_reward,
     distance_speed_reward,
@@ -57,15 +58,15 @@ class GlobalRewardConfig:
     name: str = "global_reward"
     #: particular reward: auto | distance_speed (eq. 5-1) | front_distance (eq. 3-5) |
     #: state_norm (eq. 5-5)
-    reward: str = "auto"
+    reward: Literal["auto", "distance_speed", "front_distance", "state_norm"] = "auto"
     #: N, the horizon of the global reward (eq. 3-1); sample k is updated at tick k+N
-    horizon: int = 5
+    horizon: int = bounded(5, min=1)
     #: gamma, gain of the tanh regularisation (eq. 3-6)
     gain: float = 2.0
     #: delayed (eqs. 3-1..3-4: sample k learned at k+N with r_{k+N} - r_k) | immediate
     #: (appendix wall_avoidance2 / Algorithm 2: sample k learned at once with the change of
     #: the trailing mean, r_{k+1} - r_{k+1-N}, r measured after the move)
-    credit: str = "delayed"
+    credit: Literal["delayed", "immediate"] = "delayed"
     #: eq. 5-1 weight of the front distance d_k = 1 - y_k[5]
     distance_weight: float = 1.3
     #: eq. 5-1 weight of the speed s_k = |(speed_x, speed_y)|

@@ -34,11 +34,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numba
 import numpy as np
 
-from hebbrun.config import register_schema
+from hebbrun.config import bounded, register_schema
 
 
 @register_schema("modulation", "wall_avoidance")
@@ -48,9 +49,9 @@ class WallAvoidanceConfig:
 
     name: str = "wall_avoidance"
     #: "code" (thesis appendix / RAAHN, default) or "equation" (eqs. 2-13, 2-14 as printed)
-    variant: str = "code"
+    variant: Literal["code", "equation"] = "code"
     #: Theta_max of eq. 2-14: the largest heading change per tick, degrees
-    max_turn: float = 2.0
+    max_turn: float = bounded(2.0, above=0.0)
 
 
 def wall_turn_delta(beta_k: np.ndarray, beta_next: np.ndarray) -> np.ndarray:

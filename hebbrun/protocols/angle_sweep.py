@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from hebbrun.config import ConfigError
+from hebbrun.config import ConfigError, bounded
 from hebbrun.protocols.base import (
     Arm,
     Job,
@@ -45,12 +45,13 @@ class AngleSweepConfig:
     """Schema of ``conf/protocol/angle_sweep.yaml``."""
 
     name: str = "angle_sweep"
-    checkpoints: list[int] = field(default_factory=lambda: [100, 500, 1000, 5000, 10000])
-    max_episodes: int = 10000
-    max_steps: int = 600_000
+    checkpoints: list[int] = bounded(default_factory=lambda: [100, 500, 1000, 5000, 10000],
+                                     min=1)
+    max_episodes: int = bounded(10000, min=1)
+    max_steps: int = bounded(600_000, min=1)
     arm_max_steps: dict[str, int] = field(default_factory=dict)
-    eval_episodes: int = 100
-    accuracy_window: int = 100
+    eval_episodes: int = bounded(100, min=1)
+    accuracy_window: int = bounded(100, min=1)
     stop_at_train_accuracy: float | None = None
 
 

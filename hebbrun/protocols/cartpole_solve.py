@@ -17,11 +17,12 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Literal
 
 import gymnasium as gym
 import numpy as np
 
-from hebbrun.config import ConfigError
+from hebbrun.config import ConfigError, bounded
 from hebbrun.protocols.base import Arm, Job, Protocol, RepeatResult, register_protocol
 
 
@@ -30,10 +31,11 @@ class CartPoleSolveConfig:
     """Schema of ``conf/protocol/cartpole_solve.yaml``."""
 
     name: str = "cartpole_solve"
-    max_episodes: int = 1000  # budget per run
-    window: int = 100         # consecutive episodes the criterion looks at
+    max_episodes: int = bounded(1000, min=1)  # budget per run
+    window: int = bounded(100, min=1)  # consecutive episodes the criterion looks at
     threshold: float = 195.0  # return (= steps alive) to reach
-    criterion: str = "mean"   # mean: mean of the window >= threshold; all: every episode
+    #: mean: mean of the window >= threshold (gym); all: every episode (thesis wording)
+    criterion: Literal["mean", "all"] = "mean"
 
 
 def solved_after(returns: list[float], window: int, threshold: float, criterion: str) -> bool:

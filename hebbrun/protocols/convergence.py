@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hebbrun.config import bounded
 from hebbrun.protocols.base import Arm, Job, Protocol, RepeatResult, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
@@ -31,8 +32,8 @@ class ConvergenceConfig:
     """Schema of ``conf/protocol/convergence.yaml``."""
 
     name: str = "convergence"
-    episodes: int = 15
-    ticks_per_episode: int = 1_200
+    episodes: int = bounded(15, min=1)
+    ticks_per_episode: int = bounded(1_200, min=1)
 
 
 def optimum_car_reward(env) -> float:

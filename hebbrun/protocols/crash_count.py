@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hebbrun.config import bounded
 from hebbrun.protocols.base import Arm, Job, Protocol, RepeatResult, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
@@ -37,10 +38,11 @@ class CrashCountConfig:
     """Schema of ``conf/protocol/crash_count.yaml``."""
 
     name: str = "crash_count"
-    min_ticks: int = 2_500
-    success_ticks: int = 10_000
-    max_episodes: int = 50
-    record_repeats: int = 1  # trajectories of the first repeats' episodes go to artifacts/
+    min_ticks: int = bounded(2_500, min=1)
+    success_ticks: int = bounded(10_000, min=1)
+    max_episodes: int = bounded(50, min=1)
+    #: trajectories of the first repeats' episodes go to artifacts/
+    record_repeats: int = bounded(1, min=0)
 
 
 def episode_ends(ticks: np.ndarray, crashes: np.ndarray, min_ticks: int,

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hebbrun.config import bounded
 from hebbrun.protocols.base import Arm, Job, Protocol, RepeatResult, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
@@ -27,9 +28,10 @@ class LapsConfig:
     """Schema of ``conf/protocol/laps.yaml``."""
 
     name: str = "laps"
-    ticks: int = 10_000
+    ticks: int = bounded(10_000, min=1)
     learning: bool = True
-    record_repeats: int = 1  # trajectories of the first repeats go to artifacts/ (replays)
+    #: trajectories of the first repeats go to artifacts/ (replays)
+    record_repeats: int = bounded(1, min=0)
 
 
 def recorded_cars(jobs: list[Job], record_repeats: int) -> np.ndarray:

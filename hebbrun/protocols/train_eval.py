@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hebbrun.config import bounded
 from hebbrun.protocols.base import Arm, Job, Protocol, RepeatResult, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
@@ -28,9 +29,10 @@ class TrainEvalConfig:
     """Schema of ``conf/protocol/train_eval.yaml``."""
 
     name: str = "train_eval"
-    train_ticks: int = 12_000
-    eval_ticks: int = 10_000
-    record_repeats: int = 1  # evaluation trajectories of the first repeats go to artifacts/
+    train_ticks: int = bounded(12_000, min=1)
+    eval_ticks: int = bounded(10_000, min=1)
+    #: evaluation trajectories of the first repeats go to artifacts/
+    record_repeats: int = bounded(1, min=0)
 
 
 @register_protocol

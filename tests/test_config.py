@@ -1,0 +1,77 @@
+"""Schema validation: Literal choices, bounds, integers, did-you-mean, pickling."""
+
+from __future__ import annotations
+
+import pickle
+from dataclasses import dataclass, field
+from typing import Literal
+
+import pytest
+from omegaconf import OmegaConf
+
+from hebbrun import registry
+from hebbrun.config import ConfigError, bounded, merge_into_schema, validate_node
+
+
+@dataclass
+class Example:
+    name: str = "example"
+    variant: Literal["code", "equation"] = "code"
+    optional_choice: Literal["a", "b"] | None = None
+    ticks: int = bounded(10, min=1)
+    rate: float = bounded(0.5, above=0.0, max=1.0)
+    sizes: list[int] = bounded(default_factory=lambda: [3, 4], min=1)
+    plain: list[int] = field(default_factory=list)
+
+
+def merge(**values):
+    return merge_into_schema(Example, OmegaConf.create(values), "thing", what="thing 'example'")
+
+
+def test_defaults_and_valid_values_pass():
+    node = merge(variant="equation", optional_choice="b", ticks=3, rate=1.0, sizes=[1])
+    assert (node.variant, node.optional_choice, node.ticks, node.rate) == ("equation", "b", 3, 1.0)
+    assert merge().optional_choice is None
+
+
+@pytest.mark.parametrize(("values", "message"), [
+    ({"variant": "eq"}, "thing.variant: 'eq' is not one of 'code', 'equation'"),
+    ({"optional_choice": "c"}, "thing.optional_choice: 'c' is not one of 'a', 'b'"),
+    ({"ticks": 0}, "thing.ticks: must be >= 1, got 0"),
+    ({"rate": 0.0}, "thing.rate: must be > 0.0, got 0.0"),
+    ({"rate": 1.5}, "thing.rate: must be <= 1.0, got 1.5"),
+    ({"sizes": [2, 0]}, "thing.sizes: must be >= 1, got 0"),
+])
+def test_choices_and_bounds_are_one_line_errors_naming_the_key(values, message):
+    with pytest.raises(ConfigError) as caught:
+        merge(**values)
+    assert str(caught.value) == message
+
+
+@pytest.mark.parametrize("value", [1.5, "two", True])
+def test_integer_fields_take_integers_only(value):
+    with pytest.raises(ConfigError, match=r"^thing\.ticks: "):
+        merge(ticks=value)
+
+
+def test_unknown_key_suggests_the_closest_one():
+    with pytest.raises(ConfigError) as caught:
+        merge(tiks=3)
+    assert str(caught.value).startswith(
+        "thing.tiks: unknown key for thing 'example' (did you mean 'ticks'?) (accepts: name,")
+
+
+def test_unknown_component_name_suggests_the_closest_one():
+    registry.load_all()
+    with pytest.raises(ConfigError, match=r"agent.name: unknown agent 'rahn' \(did you mean "
+                                          r"'raahn'\?\)"):
+        validate_node("agent", OmegaConf.create({"name": "rahn"}))
+
+
+def test_registered_choice_fields_are_checked_and_nodes_pickle():
+    registry.load_all()
+    with pytest.raises(ConfigError, match=r"^modulation.variant: 'eqn' is not one of"):
+        validate_node("modulation", OmegaConf.create({"name": "wall_avoidance",
+                                                      "variant": "eqn"}))
+    node = validate_node("modulation", OmegaConf.create({"name": "wall_avoidance"}))
+    assert pickle.loads(pickle.dumps(node)) == node  # worker processes receive arms
