@@ -47,14 +47,12 @@ def batch_rate(batch_size: int, substeps: int, steps: int) -> float:
 
 
 def ppo_rate(preset: str, steps: int) -> float:
-    from omegaconf import OmegaConf
-
     from hebbrun.agents.ppo import PPOTrainer
+    from hebbrun.cli import compose_group
     from hebbrun.config import validate_node
     from hebbrun.envs.double_pendulum import DoublePendulumCartEnv
 
-    preset_file = ROOT / "hebbrun" / "conf" / "agent" / f"{preset}.yaml"
-    cfg = validate_node("agent", OmegaConf.load(preset_file))
+    cfg = validate_node("agent", compose_group("agent", preset))
     trainer = PPOTrainer(lambda: DoublePendulumCartEnv(theta0=0.05, phi0=0.05), cfg, 0)
     start = time.perf_counter()
     trainer.learn(steps)

@@ -19,9 +19,25 @@ import hydra
 from hydra.utils import get_original_cwd
 from omegaconf import DictConfig
 
+from hebbrun import registry
+
 #: the config tree ships inside the package (``conf/`` at the top of the checkout links here),
 #: so an installed wheel finds it from any working directory
 CONFIG_DIR = str(Path(__file__).resolve().parent / "conf")
+
+# Every component registers its schema (and its Hydra defaults, <group>/<name>_schema) on
+# import; the group YAML files build on those defaults, so they must exist before Hydra
+# composes anything.
+registry.load_all()
+
+
+def compose_group(group: str, option: str) -> DictConfig:
+    """The composed config of one group option (``compose_group("agent", "ppo_seed")``): its
+    YAML over its schema's defaults, as the ``hebbrun`` command would compose it."""
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return compose("config", overrides=[f"{group}={option}"])[group]
 
 
 def _original_cwd() -> Path:

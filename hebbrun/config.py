@@ -36,15 +36,31 @@ class ConfigError(ValueError):
 
 
 def register_schema(group: str, name: str):
-    """Class decorator: ``cls`` is the schema of ``group`` entries whose ``name`` is ``name``."""
+    """Class decorator: ``cls`` is the schema of ``group`` entries whose ``name`` is ``name``.
+
+    The schema is also stored in Hydra's ConfigStore as ``<group>/<name>_schema`` (every key
+    with its default), so a group's YAML file starts from it (``defaults: [<name>_schema,
+    _self_]``) and only overrides: the schema is the one source of every default, and any
+    key can be overridden from the command line (``agent.learning_rate=0.5``).
+    """
 
     def decorate(cls: type) -> type:
         if not dataclasses.is_dataclass(cls):
             raise TypeError(f"schema {cls.__name__} must be a dataclass")
         SCHEMAS[(group, name)] = cls
+        _store_defaults(group, name, cls)
         return cls
 
     return decorate
+
+
+def _store_defaults(group: str, name: str, schema: type) -> None:
+    from hydra.core.config_store import ConfigStore
+
+    # plain values, not the structured node: composed configs stay picklable (launchers), and
+    # types, choices and bounds are checked by validate_node with one-line messages
+    defaults = OmegaConf.to_container(OmegaConf.structured(omegaconf_schema(schema)))
+    ConfigStore.instance().store(group=group, name=f"{name}_schema", node=defaults)
 
 
 # --------------------------------------------------------------------------- constraints

@@ -12,6 +12,7 @@ import hebbrun.agents.lqr  # noqa: F401  (registers the schemas used below)
 import hebbrun.agents.ppo  # noqa: F401
 import hebbrun.envs.double_pendulum  # noqa: F401
 import hebbrun.modulation.none  # noqa: F401
+from hebbrun.cli import compose_group
 from hebbrun.config import ConfigError, validate_node
 from hebbrun.protocols.angle_sweep import AngleSweepProtocol
 from hebbrun.protocols.base import Arm, Job
@@ -116,7 +117,7 @@ def test_experiment_presets_compose():
 
 @pytest.mark.slow
 def test_ppo_reaches_high_accuracy_on_one_pair():
-    agent = OmegaConf.to_container(OmegaConf.load("conf/agent/ppo.yaml"))
+    agent = OmegaConf.to_container(compose_group("agent", "ppo"))
     protocol = make_protocol(max_steps=500_000, stop_at_train_accuracy=100)
     arm = make_arm(agent, 0.10, 0.10, "theta0.10_phi0.10")
     (result,) = protocol.run(arm, [Job(arm, 0, np.random.SeedSequence(0, spawn_key=(1, 0)))],

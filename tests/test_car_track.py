@@ -303,14 +303,19 @@ def test_random_driving_invariants(name, pattern, seed):
 # ---------------------------------------------------------------- config
 
 
-def test_config_yaml_matches_the_schema_and_builds_a_sim():
-    yaml_cfg = OmegaConf.load(ROOT / "hebbrun" / "conf" / "env" / "car_track.yaml")
+def test_composed_env_config_is_the_schema_defaults_and_builds_a_sim():
+    from hydra import compose, initialize_config_dir
+
+    from hebbrun.cli import CONFIG_DIR
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        composed = compose("config", overrides=["env=car_track"]).env
     fields = set(CarTrackConfig.__dataclass_fields__)
-    assert set(yaml_cfg.keys()) == fields
+    assert set(composed.keys()) == fields
     defaults = CarTrackConfig()
     for key in fields:
-        assert yaml_cfg[key] == getattr(defaults, key), key
-    node = validate_node("env", yaml_cfg)
+        assert composed[key] == getattr(defaults, key), key
+    node = validate_node("env", composed)
     sim = make_car_sim(node, 4)
     assert sim.batch_size == 4 and sim.controls == 1 and sim.track.name == "cross"
     with pytest.raises(ConfigError, match="unknown key"):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pickle
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Literal
 
 import pytest
@@ -75,3 +76,31 @@ def test_registered_choice_fields_are_checked_and_nodes_pickle():
                                                       "variant": "eqn"}))
     node = validate_node("modulation", OmegaConf.create({"name": "wall_avoidance"}))
     assert pickle.loads(pickle.dumps(node)) == node  # worker processes receive arms
+
+
+def test_group_yaml_files_only_select_their_schema_and_override():
+    """One source per default: a group file named after its schema restates no default,
+    and composing any group file gives every key of its schema."""
+    import yaml
+    from hydra import compose, initialize_config_dir
+
+    from hebbrun.cli import CONFIG_DIR
+    from hebbrun.config import SCHEMAS, omegaconf_schema
+
+    root = Path(CONFIG_DIR)
+    checked = 0
+    for group in ("agent", "modulation", "protocol", "env"):
+        for path in sorted((root / group).glob("*.yaml")):
+            data = yaml.safe_load(path.read_text())
+            name = data["name"]
+            assert data["defaults"] == [f"{name}_schema", "_self_"], path
+            schema_defaults = OmegaConf.to_container(
+                OmegaConf.structured(omegaconf_schema(SCHEMAS[(group, name)])))
+            restated = {k for k, v in data.items()
+                        if k not in ("defaults", "name") and schema_defaults.get(k) == v}
+            assert not restated, f"{path} restates schema defaults {sorted(restated)}"
+            with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+                composed = compose("config", overrides=[f"{group}={path.stem}"])[group]
+            assert set(composed) == set(schema_defaults), path
+            checked += 1
+    assert checked >= 20

@@ -5,7 +5,6 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-from omegaconf import OmegaConf
 
 import hebbrun  # noqa: F401
 from hebbrun.agents.ppo import (
@@ -16,6 +15,7 @@ from hebbrun.agents.ppo import (
     policy_actor,
     train_ppo,
 )
+from hebbrun.cli import compose_group
 from hebbrun.config import ConfigError, validate_node
 from hebbrun.envs.double_pendulum import DoublePendulumBatch, DoublePendulumCartEnv
 
@@ -86,7 +86,7 @@ def test_car_track_continuous_steering_runs():
 
 def test_presets_validate():
     for preset in ("ppo", "ppo_seed"):
-        node = validate_node("agent", OmegaConf.load(f"conf/agent/{preset}.yaml"))
+        node = validate_node("agent", compose_group("agent", preset))
         assert node.name == "ppo"
     with pytest.raises(ConfigError, match="activation"):
         PPOTrainer(lambda: DoublePendulumCartEnv(), {**TINY.__dict__, "activation": "gelu"}, 0)
@@ -100,7 +100,7 @@ def test_cartpole_v0_solved_with_on_episode():
         returns.append(ret)
         return len(returns) >= 100 and np.mean(returns[-100:]) >= 195.0
 
-    cfg = validate_node("agent", OmegaConf.load("conf/agent/ppo.yaml"))
+    cfg = validate_node("agent", compose_group("agent", "ppo"))
     train_ppo(lambda: gym.make("CartPole-v0"), cfg, 0, 300_000, solved)
     assert np.mean(returns[-100:]) >= 195.0
 

@@ -30,7 +30,9 @@ class LQRConfig:
     """
 
     name: str = "lqr"
+    #: state cost diagonal (x, x', theta, theta', phi, phi')
     q: list[float] = field(default_factory=lambda: [1.0, 1.0, 100.0, 1.0, 100.0, 1.0])
+    #: force cost (1.0 balanced best of 0.01..100 with bang-bang)
     r: float = bounded(1.0, above=0.0)
     max_iterations: int = bounded(100_000, min=1)
     tolerance: float = bounded(1e-10, above=0.0)

@@ -74,8 +74,9 @@ class PPOConfig:
     """
 
     name: str = "ppo"
-    learning_rate: float = bounded(3e-4, above=0.0)
+    learning_rate: float = bounded(1e-3, above=0.0)
     n_envs: int = bounded(8, min=1)
+    #: per env
     n_steps: int = bounded(256, min=1)
     batch_size: int = bounded(256, min=1)
     n_epochs: int = bounded(10, min=1)
@@ -91,8 +92,10 @@ class PPOConfig:
     activation: Literal["relu", "tanh"] = "tanh"
     ortho_init: bool = True
     adam_eps: float = 1e-5
+    #: batched numpy double pendulum (else DummyVecEnv of gymnasium envs)
     batched_env: bool = True
     threads: int = bounded(1, min=1)
+    #: constant | linear (to learning_rate * lr_final_fraction over the step budget)
     lr_schedule: Literal["constant", "linear"] = "constant"
     lr_final_fraction: float = bounded(0.0, min=0.0)
 

@@ -112,21 +112,38 @@ class CarTrackConfig:
     """Config schema of ``conf/env/car_track.yaml`` (defaults = thesis/RAAHN simulation)."""
 
     name: str = "car_track"
+    #: Built-in track (raahn = the original RAAHN map, cross, oval, clover) or a path to a
+    #: RAAHN .xml or plain .yaml/.json map
+    #: (relative paths resolve against the directory hebbrun was started in)
     track: str = "cross"
+    #: 1 = steering only (speed stays at its maximum); 2 = steering + acceleration
     controls: int = bounded(1, min=1, max=2)
+    #: Gymnasium views only: truncate an episode after this many ticks (0 = never)
     max_ticks: int = bounded(10000, min=0)
+    #: Gymnasium views only: end the episode at the first crash
     terminate_on_crash: bool = False
+    #: Number of rangefinders
     n_sensors: int = bounded(11, min=1)
+    #: Rangefinder length (activation = (length - distance) / length)
     sensor_length: float = bounded(350.0, above=0.0)
+    #: Direction of rangefinder 0 relative to the heading (-90 = left)
     sensor_offset: float = -90.0
+    #: Angle between neighbouring rangefinders
     sensor_spacing: float = 18.0
+    #: Length of the modulation feeler (ray along the heading)
     feeler_length: float = bounded(400.0, above=0.0)
+    #: Largest heading change per tick: heading += 2*max_turn*u - max_turn
     max_turn: float = 2.0
+    #: Largest speed_x change per tick: speed_x += 2*acceleration*u - acceleration
     acceleration: float = 0.08
+    #: Bounds of speed_x (speed_y = speed_y_ratio * speed_x)
     min_speed: float = bounded(10.0, min=0.0)
     max_speed: float = bounded(15.0, above=0.0)
     speed_y_ratio: float = 0.8
+    #: controls=2: a crash sets speed_x to min_speed
     crash_resets_speed: bool = True
+    #: Batched simulation on both cores: auto (from 16 cars on), true, or false (one core; use
+    #: it when worker processes already occupy the cores)
     parallel: str = "auto"
 
 

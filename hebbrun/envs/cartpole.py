@@ -18,4 +18,5 @@ class CartPoleConfig:
     """Schema of ``conf/env/cartpole.yaml``."""
 
     name: str = "cartpole"
+    #: gymnasium id (CartPole-v1: 500 steps)
     gym_id: str = "CartPole-v0"

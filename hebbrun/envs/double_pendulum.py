@@ -32,21 +32,36 @@ class DoublePendulumConfig:
     name: str = "double_pendulum"
     id: str = ENV_ID
     cart_mass: float = 1.0
+    #: each rod
     rod_mass: float = 0.2
+    #: each rod
     rod_length: float = 0.5
+    #: about the rod's centre of mass; null = m * l^2 / 12
     rod_inertia: float | None = None
     gravity: float = 9.81
+    #: actions {0: -force, 1: +force}
     force: float = 10.0
+    #: control interval (s)
     tau: float = bounded(0.02, above=0.0)
+    #: rk4 | semi_implicit_euler
     integrator: Literal["rk4", "semi_implicit_euler"] = "rk4"
+    #: integration steps per control interval (4 x RK4: energy error 2.5e-5 over 1 s)
     substeps: int = bounded(4, min=1)
+    #: nonlinear | linear (small-angle model)
     dynamics: Literal["nonlinear", "linear"] = "nonlinear"
+    #: terminate when |x| > 2.4 m
     x_threshold: float = 2.4
+    #: terminate when |theta| or |phi| > 12 degrees
     angle_threshold_deg: float = 12.0
+    #: truncate after 500 steps
     horizon: int = bounded(500, min=1)
+    #: start angle of the lower rod (rad, from upright, + towards +x)
     theta0: float = 0.0
+    #: start angle of the upper rod (absolute)
     phi0: float = 0.0
+    #: U(-noise, noise) added to every state component at reset
     start_noise: float = 0.01
+    #: true: accelerations at the constant start angles, as the BSc code does
     thesis_bug: bool = False
 
 

@@ -45,13 +45,20 @@ class AngleSweepConfig:
     """Schema of ``conf/protocol/angle_sweep.yaml``."""
 
     name: str = "angle_sweep"
+    #: training episodes (thesis Table 6)
     checkpoints: list[int] = bounded(default_factory=lambda: [100, 500, 1000, 5000, 10000],
                                      min=1)
+    #: thesis: 10^4 episodes per start pair
     max_episodes: int = bounded(10000, min=1)
+    #: training env-step budget per repeat (ends training first)
     max_steps: int = bounded(600_000, min=1)
+    #: arm name -> its own training step budget (else max_steps)
     arm_max_steps: dict[str, int] = field(default_factory=dict)
+    #: deterministic evaluation episodes per checkpoint
     eval_episodes: int = bounded(100, min=1)
+    #: train accuracy over the last N training episodes
     accuracy_window: int = bounded(100, min=1)
+    #: e.g. 100: stop once the whole window balanced (saves time)
     stop_at_train_accuracy: float | None = None
 
 

@@ -32,7 +32,9 @@ class ConvergenceConfig:
     """Schema of ``conf/protocol/convergence.yaml``."""
 
     name: str = "convergence"
+    #: thesis: 15
     episodes: int = bounded(15, min=1)
+    #: thesis: 1,200
     ticks_per_episode: int = bounded(1_200, min=1)
 
 

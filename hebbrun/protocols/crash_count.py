@@ -38,8 +38,11 @@ class CrashCountConfig:
     """Schema of ``conf/protocol/crash_count.yaml``."""
 
     name: str = "crash_count"
+    #: an episode lasts at least this long; a later crash ends it at once
     min_ticks: int = bounded(2_500, min=1)
+    #: this many crash-free ticks = success; learning stops, laps recorded
     success_ticks: int = bounded(10_000, min=1)
+    #: cap on episodes per run
     max_episodes: int = bounded(50, min=1)
     #: trajectories of the first repeats' episodes go to artifacts/
     record_repeats: int = bounded(1, min=0)

@@ -28,7 +28,9 @@ class LapsConfig:
     """Schema of ``conf/protocol/laps.yaml``."""
 
     name: str = "laps"
+    #: ticks per run (thesis: 10,000)
     ticks: int = bounded(10_000, min=1)
+    #: learning on during the run
     learning: bool = True
     #: trajectories of the first repeats go to artifacts/ (replays)
     record_repeats: int = bounded(1, min=0)

@@ -29,7 +29,9 @@ class TrainEvalConfig:
     """Schema of ``conf/protocol/train_eval.yaml``."""
 
     name: str = "train_eval"
+    #: training phase (thesis: 12,000)
     train_ticks: int = bounded(12_000, min=1)
+    #: evaluation phase, learning off (thesis: 10,000)
     eval_ticks: int = bounded(10_000, min=1)
     #: evaluation trajectories of the first repeats go to artifacts/
     record_repeats: int = bounded(1, min=0)

@@ -5,17 +5,17 @@
 # `num_steps % num_steps == 0` step (always: on a one-sample memory, whose advantage is
 # zero); its text says batch size = samples before an update, and its code follows the
 # common tutorial that learns every 20 steps: n_steps 20 here. Adam eps 1e-8 (PyTorch).
+# Every key, its meaning and its default: the schema in the module above (PPOConfig);
+# this file only selects it and overrides what differs.
+defaults:
+  - ppo_schema
+  - _self_
 name: ppo
 learning_rate: 3.0e-4
 n_envs: 1
 n_steps: 20
 batch_size: 5
 n_epochs: 4
-gamma: 0.99
-gae_lambda: 0.95
-clip_range: 0.2
-ent_coef: 0.0
-vf_coef: 0.5
 max_grad_norm: 1.0e+9   # no clipping in the thesis code
 normalize_advantage: false
 net_arch_pi: [256, 256]
@@ -23,7 +23,3 @@ net_arch_vf: [256, 256]
 activation: relu
 ortho_init: false
 adam_eps: 1.0e-8
-batched_env: true
-threads: 1
-lr_schedule: constant  # the thesis's lr is constant
-lr_final_fraction: 0.0

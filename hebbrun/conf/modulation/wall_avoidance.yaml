@@ -1,6 +1,7 @@
 # Wall-avoidance modulation of novelty-RAAHN (eqs. 2-13, 2-14; hebbrun/modulation/wall_avoidance.py)
+# Every key, its meaning and its default: the schema in the module above (WallAvoidanceConfig);
+# this file only selects it.
+defaults:
+  - wall_avoidance_schema
+  - _self_
 name: wall_avoidance
-# code = the thesis appendix / RAAHN logic (published laps); equation = eqs. 2-13, 2-14 as printed
-variant: code
-# Theta_max of eq. 2-14: the largest heading change per tick, degrees
-max_turn: 2.0

@@ -1,6 +1,7 @@
 # Episodes until CartPole is solved (MSc 5-2; hebbrun/protocols/cartpole_solve.py)
+# Every key, its meaning and its default: the schema in the module above (CartPoleSolveConfig);
+# this file only selects it.
+defaults:
+  - cartpole_solve_schema
+  - _self_
 name: cartpole_solve
-max_episodes: 1000  # budget per run
-window: 100         # consecutive episodes the criterion looks at
-threshold: 195.0    # return (steps alive) to reach
-criterion: mean     # mean: window mean >= threshold (gym); all: every episode (thesis wording)
