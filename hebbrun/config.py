@@ -25,7 +25,7 @@ import types
 import typing
 from typing import Any, Literal, Union, get_args, get_origin
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 from omegaconf.errors import OmegaConfBaseException
 
 SCHEMAS: dict[tuple[str, str], type] = {}
@@ -228,6 +228,24 @@ def validate_node(group: str, node: DictConfig, where: str | None = None) -> Dic
         raise ConfigError(f"{where}.name: unknown {group} '{name}'{did_you_mean(name, known)} "
                           f"(known: {', '.join(known)})")
     return merge_into_schema(schema, node, where, what=f"{group} '{name}'")
+
+
+def prepare_inputs(group: str, node: DictConfig, cwd: Any, where: str) -> dict[str, dict]:
+    """Run the schema's optional ``prepare`` hook on a validated node; returns its inputs.
+
+    A schema class may define ``prepare(node, cwd, where) -> {name: record}`` (a staticmethod):
+    it loads and checks the files the node names (tracks, saved agents), rewrites relative
+    paths in ``node`` to absolute ones (resolved against ``cwd``, the directory hebbrun was
+    started in) and returns one record per file (``{"path": ..., "sha256": ...}``), keyed by
+    the dotted config key. It raises :class:`ConfigError` for bad input, so every input is
+    checked before a run folder exists.
+    """
+    schema = SCHEMAS.get((group, str(node.name)))
+    hook = getattr(schema, "prepare", None)
+    if hook is None:
+        return {}
+    with open_dict(node):
+        return dict(hook(node, cwd, where) or {})
 
 
 def to_container(node: DictConfig) -> dict[str, Any]:

@@ -15,12 +15,13 @@ from __future__ import annotations
 import dataclasses
 import zlib
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from hebbrun import registry
-from hebbrun.config import ConfigError, validate_node
+from hebbrun.config import ConfigError, prepare_inputs, validate_node
 from hebbrun.protocols.base import PROTOCOLS, Arm, Job, Protocol
 
 ARM_KEYS = ("agent", "modulation", "env")
@@ -94,8 +95,10 @@ def _check_keys(node: DictConfig, schema: type, where: str) -> None:
             raise ConfigError(f"{where}{key}: unknown key (accepts: {accepted})")
 
 
-def build_arms(cfg: DictConfig) -> list[Arm]:
-    """Validated arms of a composed config (see the module docstring)."""
+def build_arms(cfg: DictConfig, cwd: Path | None = None) -> list[Arm]:
+    """Validated arms of a composed config (see the module docstring); each group node's
+    ``prepare`` hook loads and checks the files it names (paths resolved against ``cwd``)."""
+    cwd = Path.cwd() if cwd is None else Path(cwd)
     specs = cfg.get("arms") or {}
     if not specs:
         specs = {str(cfg.agent.name): {}}
@@ -106,18 +109,21 @@ def build_arms(cfg: DictConfig) -> list[Arm]:
             if key not in ARM_KEYS:
                 raise ConfigError(f"arms.{name}.{key}: unknown key "
                                   f"(an arm may set {', '.join(ARM_KEYS)})")
-        nodes = {}
+        nodes, inputs = {}, {}
         for group in ARM_KEYS:
             node = _merge_component(group, cfg[group], spec.get(group))
             where = f"arms.{name}.{group}" if group in spec else group
             nodes[group] = validate_node(group, node, where=where)
+            inputs.update(prepare_inputs(group, nodes[group], cwd, where))
         arms.append(Arm(name=str(name), index=index, env=nodes["env"], agent=nodes["agent"],
-                        modulation=nodes["modulation"]))
+                        modulation=nodes["modulation"], inputs=inputs))
     return arms
 
 
-def build_experiment(cfg: DictConfig) -> Experiment:
-    """Validate a composed config and build the experiment; raises ConfigError on bad input."""
+def build_experiment(cfg: DictConfig, cwd: Path | None = None) -> Experiment:
+    """Validate a composed config and build the experiment; raises ConfigError on bad input.
+
+    ``cwd`` is the directory hebbrun was started in (relative input paths resolve there)."""
     registry.load_all()
     _check_keys(cfg, TopLevelConfig, "")
     runner_node = OmegaConf.merge(OmegaConf.structured(RunnerConfig), cfg.get("runner") or {})
@@ -129,7 +135,7 @@ def build_experiment(cfg: DictConfig) -> Experiment:
         raise ConfigError(f"repeats: must be >= 1, got {cfg.repeats}")
     protocol_cfg = validate_node("protocol", cfg.protocol)
     protocol = PROTOCOLS[protocol_cfg.name](protocol_cfg)
-    arms = build_arms(cfg)
+    arms = build_arms(cfg, cwd)
     for arm in arms:
         protocol.check_arm(arm)
     protocol.check_arms(arms)

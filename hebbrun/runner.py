@@ -221,7 +221,7 @@ def start_or_resume(cfg: DictConfig, cwd: Path) -> Path | None:
                                                       if k in ("workers", "progress", "threads")})
         saved.runner.resume = None
         cfg = saved
-    experiment = build_experiment(cfg)
+    experiment = build_experiment(cfg, cwd)
     if experiment.runner.dry_run:
         print(dry_run_text(experiment))
         return None

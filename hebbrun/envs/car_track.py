@@ -74,9 +74,11 @@ counted, not fatal) unless ``terminate_on_crash``; they are truncated after ``ma
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -88,7 +90,7 @@ from gymnasium.vector.utils import batch_space
 
 from hebbrun.config import ConfigError, bounded, register_schema
 from hebbrun.envs.geometry import angle_between_deg, segment_hit_t
-from hebbrun.envs.tracks import Track, check_pose_clear, load_track
+from hebbrun.envs.tracks import BUILTIN_TRACKS, Track, check_pose_clear, load_track, track_file
 
 ACTION_LOW = -0.1
 ACTION_HIGH = 1.1
@@ -145,6 +147,20 @@ class CarTrackConfig:
     #: Batched simulation on both cores: auto (from 16 cars on), true, or false (one core; use
     #: it when worker processes already occupy the cores)
     parallel: str = "auto"
+
+    @staticmethod
+    def prepare(node: Any, cwd: Any, where: str) -> dict[str, dict[str, str]]:
+        """Load and check the track before anything runs (hebbrun.config.prepare_inputs):
+        a relative path becomes absolute (against ``cwd``); returns the track file's record
+        (resolved path and sha256 of its content) under ``<where>.track``."""
+        spec = str(node.track)
+        path = track_file(spec, Path(cwd))
+        if path is not None and spec not in BUILTIN_TRACKS:
+            node.track = str(path)
+        load_track(str(node.track))  # ConfigError (one line, naming the file) when broken
+        record = {"spec": spec, "path": str(path),
+                  "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+        return {f"{where}.track": record}
 
 
 PHYSICS_KEYS = (

@@ -273,6 +273,20 @@ def load_builtin(name: str) -> Track:
     return track_from_dict(yaml.safe_load(text), f"builtin:{name}", name)
 
 
+def track_file(spec: str, cwd: Path | None = None) -> Path | None:
+    """The file a track spec names: the packaged file of a built-in (``raahn.xml``,
+    ``cross.yaml``), or a map path made absolute against ``cwd`` (default: the current
+    directory); None for anything else (load_track then says what is wrong)."""
+    spec = str(spec)
+    if spec in BUILTIN_TRACKS:
+        suffix = ".xml" if spec in XML_BUILTINS else ".yaml"
+        return Path(str(resources.files("hebbrun.envs").joinpath("tracks", spec + suffix)))
+    path = Path(spec).expanduser()
+    if path.suffix.lower() not in (".xml", ".yaml", ".yml", ".json"):
+        return None
+    return path if path.is_absolute() else (Path.cwd() if cwd is None else Path(cwd)) / path
+
+
 def load_track(spec: str) -> Track:
     """A track from a built-in name or a path to a .xml, .yaml/.yml or .json file.
 

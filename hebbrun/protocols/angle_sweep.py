@@ -82,6 +82,8 @@ class AngleSweepProtocol(Protocol):
     config_class = AngleSweepConfig
     episode_columns = ("start_theta", "start_phi", "return", "length", "balanced")
     run_columns = ("start_theta", "start_phi", "episodes", "steps", "final_eval_accuracy")
+    headline = ("final_eval_accuracy", "steps")
+    objective = "final_eval_accuracy:mean"
     extra_tables = {"checkpoints": ("start_theta", "start_phi", "episodes", "steps",
                                     "cumulative_reward", "mean_episode_length",
                                     "train_accuracy", "eval_accuracy")}

@@ -26,13 +26,19 @@ from hebbrun.rng import BatchRNG, keys_from_seeds
 
 @dataclass
 class Arm:
-    """One compared variant: an agent with its modulation on an env (all resolved configs)."""
+    """One compared variant: an agent with its modulation on an env (all resolved configs).
+
+    ``inputs`` records every file the arm reads, by content (``{"env.track": {"path": ...,
+    "sha256": ...}}``), as returned by the schemas' ``prepare`` hooks when the arm was built;
+    the manifest stores it and a resume compares it.
+    """
 
     name: str
     index: int
     env: DictConfig
     agent: DictConfig
     modulation: DictConfig
+    inputs: dict[str, dict[str, str]] = field(default_factory=dict)
 
 
 @dataclass
@@ -95,6 +101,10 @@ class Protocol(ABC):
     run_columns: tuple[str, ...] = ()
     #: extra per-repeat tables: file stem -> metric columns after (arm, repeat)
     extra_tables: dict[str, tuple[str, ...]] = {}
+    #: runs.csv columns that summarise a run (the end-of-run table: mean, 95 % CI, n)
+    headline: tuple[str, ...] = ()
+    #: default objective returned to sweepers (Optuna): ``<runs.csv column>:<aggregate>``
+    objective: str = ""
 
     def __init__(self, cfg: DictConfig) -> None:
         self.cfg = cfg

@@ -63,6 +63,8 @@ class CartPoleSolveProtocol(Protocol):
     config_class = CartPoleSolveConfig
     episode_columns = ("return", "steps", "mean_modulation", "weight_norm_output")
     run_columns = ("solved", "episodes_to_solve", "best_mean_return_100", "episodes")
+    headline = ("solved", "episodes_to_solve")
+    objective = "best_mean_return_100:mean"
 
     def check_arm(self, arm: Arm) -> None:
         if arm.env.name != "cartpole":

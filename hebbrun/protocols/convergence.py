@@ -50,6 +50,8 @@ class ConvergenceProtocol(Protocol):
     config_class = ConvergenceConfig
     episode_columns = (*CAR_EPISODE_COLUMNS, *DIAGNOSTIC_COLUMNS)
     run_columns = ("episodes", "final_mean_reward", "optimum_reward")
+    headline = ("final_mean_reward",)
+    objective = "final_mean_reward:mean"
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm)

@@ -70,6 +70,8 @@ class CrashCountProtocol(Protocol):
     config_class = CrashCountConfig
     episode_columns = (*CAR_EPISODE_COLUMNS, "success", *DIAGNOSTIC_COLUMNS)
     run_columns = ("episodes_to_success", "success", "final_laps", "total_crashes")
+    headline = ("success", "episodes_to_success", "final_laps")
+    objective = "final_laps:mean"
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm)

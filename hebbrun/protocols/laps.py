@@ -58,6 +58,8 @@ class LapsProtocol(Protocol):
     config_class = LapsConfig
     episode_columns = (*CAR_EPISODE_COLUMNS, *DIAGNOSTIC_COLUMNS)
     run_columns = ("ticks", "laps", "crashes", "blocked_ticks")
+    headline = ("laps", "crashes")
+    objective = "laps:mean"
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm)

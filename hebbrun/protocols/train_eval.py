@@ -43,6 +43,8 @@ class TrainEvalProtocol(Protocol):
     config_class = TrainEvalConfig
     episode_columns = ("phase", *CAR_EPISODE_COLUMNS, *DIAGNOSTIC_COLUMNS)
     run_columns = ("train_laps", "train_crashes", "eval_laps", "eval_crashes")
+    headline = ("train_laps", "eval_laps", "eval_crashes")
+    objective = "eval_laps:mean"
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm)
