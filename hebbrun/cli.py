@@ -5,21 +5,35 @@
     hebbrun -m agent=hebbian,raahn protocol=laps repeats=5 hydra/launcher=joblib
     hebbrun runner.resume=results/crash_count/<run id>
 
-Bad input (unknown keys, wrong types, impossible pairings, broken maps) is reported as one
-line ``hebbrun: error: <field or file>: <problem>`` with exit code 2, before anything runs.
+Bad input (unknown keys, wrong types, impossible pairings, broken maps, a results folder
+that cannot be written, a resume that would mix inputs) is reported as one line
+``hebbrun: error: <field or file>: <problem>`` with exit code 2, before anything is
+created; that includes Hydra's own composition errors (an unknown key or option on the
+command line, an unparsable override), translated with a did-you-mean. A failed job or a
+disk error exits with 1, Ctrl-C with 130, SIGTERM with 143 (the run is then resumable). A
+multirun goes on past failing points and exits non-zero at the end (hebbrun.sweep).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
+import re
 import sys
+import traceback
 from pathlib import Path
 
 import hydra
+from hydra.core.config_store import ConfigStore
+from hydra.core.hydra_config import HydraConfig
+from hydra.errors import HydraException, MissingConfigException, OverrideParseException
+from hydra.types import RunMode
 from hydra.utils import get_original_cwd
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import ConfigAttributeError, ConfigKeyError, OmegaConfBaseException
 
-from hebbrun import registry
+from hebbrun import experiment, registry, sweep
+from hebbrun.config import SCHEMAS, ConfigError, did_you_mean, unknown_key
 
 #: the config tree ships inside the package (``conf/`` at the top of the checkout links here),
 #: so an installed wheel finds it from any working directory
@@ -27,8 +41,25 @@ CONFIG_DIR = str(Path(__file__).resolve().parent / "conf")
 
 # Every component registers its schema (and its Hydra defaults, <group>/<name>_schema) on
 # import; the group YAML files build on those defaults, so they must exist before Hydra
-# composes anything.
+# composes anything. (hebbrun.experiment stores the top-level and runner schemas.)
 registry.load_all()
+
+#: Hydra's job logging for hebbrun (``hydra/job_logging: hebbrun`` in conf/config.yaml): log
+#: lines go to stderr (and to the run folder's run.log, added by the runner); Hydra writes
+#: no log file of its own, so a run creates nothing outside its run folder
+JOB_LOGGING = {
+    "version": 1,
+    "formatters": {"simple": {"format": "[%(asctime)s][%(levelname)s] %(message)s"}},
+    "handlers": {"console": {"class": "logging.StreamHandler", "formatter": "simple",
+                             "stream": "ext://sys.stderr"}},
+    "root": {"level": "INFO", "handlers": ["console"]},
+    "disable_existing_loggers": False,
+}
+ConfigStore.instance().store(group="hydra/job_logging", name="hebbrun", node=JOB_LOGGING)
+
+#: the exception the task function raised last (anything else Hydra raises is its own:
+#: a composition error, reported as one line)
+_task_error: BaseException | None = None
 
 
 def compose_group(group: str, option: str) -> DictConfig:
@@ -47,26 +78,121 @@ def _original_cwd() -> Path:
         return Path.cwd()
 
 
-def run_config(cfg: DictConfig) -> Path | None:
+def run_config(cfg: DictConfig, overrides: list[str] | None = None) -> Path | None:
     """Run a composed config; returns the run folder (None for a dry run)."""
     from hebbrun.runner import start_or_resume
 
-    return start_or_resume(cfg, _original_cwd())
+    return start_or_resume(cfg, _original_cwd(), overrides)
+
+
+# --------------------------------------------------------------------------- Hydra errors
+
+
+def _fields_at(key: str, parent) -> tuple[list[str], str]:
+    """The keys accepted where ``key`` (dotted) was not found, and how to name the owner."""
+    path = key.split(".")
+    if len(path) == 1:
+        return list(experiment.TOP_LEVEL_FIELDS), ""
+    if path[0] == "runner" and len(path) == 2:
+        return list(experiment.RUNNER_FIELDS), ""
+    name = parent.get("name") if hasattr(parent, "get") else None
+    if path[0] in experiment.GROUPS and len(path) == 2 and (path[0], name) in SCHEMAS:
+        schema = SCHEMAS[(path[0], name)]
+        return [f.name for f in dataclasses.fields(schema)], f"{path[0]} '{name}'"
+    keys = [str(k) for k in parent.keys()] if hasattr(parent, "keys") else []
+    return [k for k in keys if k != "hydra"], ""
+
+
+def composition_error(err: Exception) -> str:
+    """One line (``<field>: <problem>``) for an error Hydra raised while composing."""
+    text = str(err)
+    cause = err.__cause__
+    if isinstance(err, MissingConfigException) and err.missing_cfg_file:
+        group, _, option = str(err.missing_cfg_file).rpartition("/")
+        options = [o for o in (err.options or []) if not o.endswith("_schema")]
+        if group and options:
+            return (f"{group}: no option '{option}'{did_you_mean(option, options)} "
+                    f"(options: {', '.join(options)})")
+        return f"{err.missing_cfg_file}: config not found"
+    if isinstance(err, OverrideParseException):
+        override = getattr(err, "override", "") or ""
+        reason = str(getattr(err, "message", "") or text).splitlines()[0]
+        return f"{override}: not an override of the form key=value ({reason})"
+    if isinstance(cause, (ConfigAttributeError, ConfigKeyError)) and text.startswith(
+            "Could not override"):
+        key = str(getattr(cause, "full_key", "") or re.findall(r"'([^']*)'", text)[0])
+        fields, what = _fields_at(key, getattr(cause, "parent_node", None))
+        if not fields:
+            wanted = re.findall(r"'([^']*)'", text)[0]
+            return f"{key}: no such key (to add one: +{wanted}=...)"
+        return str(unknown_key(key.replace("/", "."), fields, what))
+    quoted = re.findall(r"'([^']*)'", text)
+    if text.startswith("Could not append to config") and quoted:
+        return f"{quoted[0]}: already set (override it without the '+')"
+    if text.startswith("Could not delete from config") and quoted:
+        return f"{quoted[0]}: nothing to delete (no such key)"
+    if text.startswith("Could not override") and quoted:
+        return str(unknown_key(quoted[0].replace("/", "."), list(experiment.TOP_LEVEL_FIELDS)))
+    return " ".join(text.split())
+
+
+# --------------------------------------------------------------------------- the app
+
+
+def _task_overrides(hydra_cfg) -> list[str]:
+    """The command-line overrides of this job, as typed (``${...}`` not resolved)."""
+    return [str(item) for item in OmegaConf.to_container(hydra_cfg.overrides.task,
+                                                          resolve=False)]
+
+
+def _fail_point(message: str, bad_input: bool) -> None:
+    """In a multirun: report and record a failed point, and let the sweep go on."""
+    hydra_cfg = HydraConfig.get()
+    overrides = _task_overrides(hydra_cfg)
+    print(f"hebbrun: error: {message}", file=sys.stderr)
+    sweep.record_failure(Path(hydra_cfg.runtime.output_dir), int(hydra_cfg.job.num),
+                         overrides, message, bad_input)
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
 def _app(cfg: DictConfig) -> None:
-    from hebbrun.config import ConfigError
-    from hebbrun.runner import RunError
-
+    global _task_error
     try:
-        run_dir = run_config(cfg)
+        return _task(cfg)
+    except BaseException as err:
+        _task_error = err
+        raise
+
+
+def _task(cfg: DictConfig) -> None:
+    from hebbrun.results import StorageError
+    from hebbrun.runner import RunError, RunInterrupted
+
+    hydra_cfg = HydraConfig.get()
+    multirun = hydra_cfg.mode == RunMode.MULTIRUN
+    overrides = _task_overrides(hydra_cfg)
+    try:
+        run_dir = run_config(cfg, overrides)
+    except RunInterrupted as err:
+        where = f"; finished repeats are kept: hebbrun runner.resume={err.run_dir}" \
+            if err.run_dir else ""
+        print(f"hebbrun: interrupted by {err.signal_name}{where}", file=sys.stderr)
+        sys.exit(143 if err.signal_name == "SIGTERM" else 130)
     except ConfigError as err:
+        if multirun:
+            return _fail_point(str(err), bad_input=True)
         print(f"hebbrun: error: {err}", file=sys.stderr)
         sys.exit(2)
-    except RunError as err:
+    except (RunError, StorageError) as err:
+        if multirun:
+            return _fail_point(str(err), bad_input=False)
         print(f"hebbrun: error: {err}", file=sys.stderr)
         sys.exit(1)
+    except Exception as err:  # a bug: show where, and in a sweep go on with the others
+        if not multirun:
+            raise
+        traceback.print_exc()
+        return _fail_point(f"{type(err).__name__}: {err}".splitlines()[0], bad_input=False)
     if run_dir is not None:
         print(f"hebbrun: results in {run_dir} (episodes.csv, runs.csv, timings.csv)")
 
@@ -76,7 +202,31 @@ def main() -> None:
     # One BLAS thread per process: batching and worker processes provide the parallelism.
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
-    _app()
+    # Hydra re-raises its errors (instead of printing several lines and exiting with 1), so
+    # that composition errors become the promised one line; a user's own setting wins.
+    user_full_error = os.environ.get("HYDRA_FULL_ERROR")
+    os.environ["HYDRA_FULL_ERROR"] = "1"
+    try:
+        _app()
+    except (HydraException, OmegaConfBaseException) as err:
+        if err is _task_error or user_full_error:
+            raise
+        print(f"hebbrun: error: {composition_error(err)}", file=sys.stderr)
+        sys.exit(2)
+    except OSError as err:
+        if err is _task_error or user_full_error:
+            raise
+        # e.g. the multirun sweep folder cannot be created under runner.results_dir
+        print(f"hebbrun: error: {err.filename or 'hydra'}: cannot create "
+              f"({err.strerror or err})", file=sys.stderr)
+        sys.exit(2)
+    finally:
+        if user_full_error is None:
+            os.environ.pop("HYDRA_FULL_ERROR", None)
+        else:
+            os.environ["HYDRA_FULL_ERROR"] = user_full_error
+    if sweep.FAILED:
+        sys.exit(sweep.exit_code(sweep.FAILED))
 
 
 if __name__ == "__main__":

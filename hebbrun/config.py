@@ -14,13 +14,15 @@ Schemas say more than OmegaConf can check on its own:
   afterwards;
 - **bounds**: ``field(default=..., metadata=bounds(min=1))`` (or :func:`bounded`) refuses
   smaller values (every element, for a list); ``above=0.0`` refuses values <= 0.
-- **integers**: an ``int`` field refuses 1.5, "two" and booleans (OmegaConf does this).
+- **integers**: an ``int`` field refuses 1.5, "two" and booleans (OmegaConf does this; the
+  message says ``must be an integer, got 1.5``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
+import re
 import types
 import typing
 from typing import Any, Literal, Union, get_args, get_origin
@@ -169,6 +171,38 @@ def did_you_mean(key: str, known: typing.Iterable[str]) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
+def unknown_key(key: str, fields: typing.Sequence[str], what: str = "") -> ConfigError:
+    """The one-line error for an unknown ``key`` (dotted) where ``fields`` are accepted.
+
+    ``what`` names the owner (``"agent 'raahn'"``). Used for schema merges and for Hydra's
+    composition errors (``agent.etaa=0.1`` on the command line), so both read the same.
+    """
+    leaf = str(key).split(".")[-1]
+    owner = f" for {what}" if what else ""
+    accepts = f" (accepts: {', '.join(fields)})" if fields else ""
+    return ConfigError(f"{key}: unknown key{owner}{did_you_mean(leaf, fields)}{accepts}")
+
+
+_TYPE_NAMES = {"Integer": "an integer", "Float": "a number", "Boolean": "true or false",
+               "String": "a string"}
+
+
+def _type_problem(reason: str) -> str:
+    """OmegaConf's type error as ``must be an integer, got 1.5`` (else its first line)."""
+    converted = re.match(r"Value '(.*)' of type '(\w+)' could not be converted to (\w+)", reason)
+    if converted and converted.group(3) in _TYPE_NAMES:
+        value, kind = converted.group(1), converted.group(2)
+        shown = f"'{value}'" if kind == "str" else value
+        return f"must be {_TYPE_NAMES[converted.group(3)]}, got {shown}"
+    incompatible = re.match(r"Incompatible value '(.*)' for field of type '(\w+)'", reason)
+    if incompatible:
+        names = {"int": "Integer", "float": "Float", "bool": "Boolean", "str": "String"}
+        kind = _TYPE_NAMES.get(names.get(incompatible.group(2), ""), incompatible.group(2))
+        value = "null" if incompatible.group(1) == "None" else incompatible.group(1)
+        return f"must be {kind}, got {value}"
+    return reason
+
+
 # --------------------------------------------------------------------------- validation
 
 
@@ -193,11 +227,8 @@ def merge_into_schema(schema: type, node: Any, where: str, what: str = "") -> Di
         reason = str(err).splitlines()[0]
         if "not in" in reason or "Key '" in reason and "not" in reason:
             fields = [f.name for f in dataclasses.fields(schema)]
-            leaf = str(key).split(".")[-1]
-            owner = f" for {what}" if what else ""
-            raise ConfigError(f"{prefix}{key}: unknown key{owner}{did_you_mean(leaf, fields)} "
-                              f"(accepts: {', '.join(fields)})") from None
-        raise ConfigError(f"{prefix}{key}: {reason}") from None
+            raise unknown_key(f"{prefix}{key}", fields, what) from None
+        raise ConfigError(f"{prefix}{key}: {_type_problem(reason)}") from None
     check_constraints(schema, merged, where)
     if omegaconf_schema(schema) is not schema:
         # the shadow class cannot be pickled (worker processes): keep the values, not the type

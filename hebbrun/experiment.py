@@ -18,41 +18,112 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
+from omegaconf.errors import OmegaConfBaseException
 
 from hebbrun import registry
-from hebbrun.config import ConfigError, prepare_inputs, validate_node
+from hebbrun.config import (
+    ConfigError,
+    bounded,
+    merge_into_schema,
+    prepare_inputs,
+    register_schema,
+    validate_node,
+)
 from hebbrun.protocols.base import PROTOCOLS, Arm, Job, Protocol
 
 ARM_KEYS = ("agent", "modulation", "env")
 
 
+@register_schema("runner", "default")
 @dataclass
 class RunnerConfig:
-    """Schema of ``conf/runner/default.yaml`` (see the comments there)."""
+    """How to run an experiment (``runner.*``); none of these keys changes a number.
+
+    Attributes:
+        results_dir: where run folders go (``<results_dir>/<experiment_name>/<run id>``);
+            a relative path resolves against the directory hebbrun was started in. It must
+            be a writable folder (created when missing).
+        workers: worker processes; the repeats of an arm are split into contiguous batches
+            over them.
+        batch_size: largest batch of repeats simulated together in one process (0: all
+            pending repeats of an arm).
+        resume: path of an unfinished run folder to complete: re-runs only the missing
+            (arm, repeat) pairs, refusing if any input or the code differs from the run's.
+        dry_run: print the jobs and the ticks they would simulate (for a resume: the missing
+            jobs), run every check, create nothing.
+        progress: tqdm progress bars, drawn only when stderr is a terminal (never into a log
+            file).
+        threads: BLAS/numba threads per worker process (0: the cores divided by workers).
+        allow_changed_code: resume even when the code (source or package versions) differs
+            from the run's; each resume is listed in the manifest with its own code state.
+    """
 
     results_dir: str = "results"
-    workers: int = 1
-    batch_size: int = 0
+    workers: int = bounded(1, min=1)
+    batch_size: int = bounded(0, min=0)
     resume: str | None = None
     dry_run: bool = False
     progress: bool = True
-    threads: int = 0
+    threads: int = bounded(0, min=0)
+    allow_changed_code: bool = False
 
 
 @dataclass
 class TopLevelConfig:
-    """Schema of the top level of ``conf/config.yaml``."""
+    """Schema of the top level of ``conf/config.yaml`` (stored as the primary config
+    ``hebbrun_schema``; ``config.yaml`` builds on it).
 
-    experiment_name: str = "run"
-    seed: int = 0
-    repeats: int = 1
+    Attributes:
+        experiment_name: the results folder ``<results_dir>/<experiment_name>``: one plain
+            folder name (no ``/``, not ``.`` or ``..``, not hidden, not empty).
+        seed: root seed (an integer >= 0); spawns one independent stream per (arm, repeat).
+        repeats: repeats (independent seeds) per arm, an integer >= 1.
+        arms: arms compared by the experiment: name -> {agent, modulation, env overrides}.
+            Empty: one arm from the top-level agent/modulation/env, named after the agent.
+    """
+
+    experiment_name: str = "${protocol.name}"
+    seed: int = bounded(0, min=0)
+    repeats: int = bounded(10, min=1)
     arms: dict = field(default_factory=dict)
     env: dict = field(default_factory=dict)
     agent: dict = field(default_factory=dict)
     modulation: dict = field(default_factory=dict)
     protocol: dict = field(default_factory=dict)
     runner: dict = field(default_factory=dict)
+
+
+#: groups of the top level that are component nodes (not plain values)
+GROUPS = ("env", "agent", "modulation", "protocol", "runner")
+TOP_LEVEL_FIELDS = tuple(f.name for f in dataclasses.fields(TopLevelConfig))
+RUNNER_FIELDS = tuple(f.name for f in dataclasses.fields(RunnerConfig))
+
+
+def _store_primary_schema() -> None:
+    from hydra.core.config_store import ConfigStore
+
+    defaults = {f.name: f.default for f in dataclasses.fields(TopLevelConfig)
+                if f.name not in GROUPS and f.default is not dataclasses.MISSING}
+    defaults["arms"] = {}
+    ConfigStore.instance().store(name="hebbrun_schema", node=defaults)
+
+
+_store_primary_schema()
+
+
+def check_folder_name(name: str, where: str = "experiment_name") -> None:
+    """Raise ConfigError unless ``name`` is one plain, visible folder name."""
+    if not name:
+        raise ConfigError(f"{where}: empty (it names the folder results/<{where}>)")
+    if "/" in name or "\\" in name or "\0" in name:
+        raise ConfigError(f"{where}: '{name}' is not one plain folder name (no '/')")
+    if name in (".", ".."):
+        raise ConfigError(f"{where}: '{name}' is not one plain folder name")
+    if name.startswith("."):
+        raise ConfigError(f"{where}: '{name}' starts with '.' (a hidden folder)")
+    if len(name.encode()) > 255:
+        raise ConfigError(f"{where}: longer than 255 bytes")
 
 
 @dataclass
@@ -87,14 +158,6 @@ def _merge_component(group: str, top: DictConfig, override: DictConfig | None) -
     return merged
 
 
-def _check_keys(node: DictConfig, schema: type, where: str) -> None:
-    allowed = {f.name for f in dataclasses.fields(schema)} | {"hydra"}
-    for key in node:
-        if key not in allowed:
-            accepted = ", ".join(sorted(allowed - {"hydra"}))
-            raise ConfigError(f"{where}{key}: unknown key (accepts: {accepted})")
-
-
 def build_arms(cfg: DictConfig, cwd: Path | None = None) -> list[Arm]:
     """Validated arms of a composed config (see the module docstring); each group node's
     ``prepare`` hook loads and checks the files it names (paths resolved against ``cwd``)."""
@@ -120,26 +183,37 @@ def build_arms(cfg: DictConfig, cwd: Path | None = None) -> list[Arm]:
     return arms
 
 
+def resolved(cfg: DictConfig) -> DictConfig:
+    """``cfg`` with every interpolation resolved (ConfigError naming a key that fails)."""
+    try:
+        container = OmegaConf.to_container(cfg, resolve=True)
+    except OmegaConfBaseException as err:
+        key = getattr(err, "full_key", None) or "?"
+        raise ConfigError(f"{key}: {str(err).splitlines()[0]}") from None
+    container.pop("hydra", None)
+    return OmegaConf.create(container)
+
+
 def build_experiment(cfg: DictConfig, cwd: Path | None = None) -> Experiment:
     """Validate a composed config and build the experiment; raises ConfigError on bad input.
 
-    ``cwd`` is the directory hebbrun was started in (relative input paths resolve there)."""
+    ``cwd`` is the directory hebbrun was started in (relative input paths resolve there).
+    The experiment's ``config`` is the validated top level (defaults filled, resolved).
+    """
     registry.load_all()
-    _check_keys(cfg, TopLevelConfig, "")
-    runner_node = OmegaConf.merge(OmegaConf.structured(RunnerConfig), cfg.get("runner") or {})
-    if runner_node.workers < 1:
-        raise ConfigError(f"runner.workers: must be >= 1, got {runner_node.workers}")
-    if runner_node.batch_size < 0:
-        raise ConfigError(f"runner.batch_size: must be >= 0, got {runner_node.batch_size}")
-    if int(cfg.repeats) < 1:
-        raise ConfigError(f"repeats: must be >= 1, got {cfg.repeats}")
-    protocol_cfg = validate_node("protocol", cfg.protocol)
+    top = merge_into_schema(TopLevelConfig, resolved(cfg), "")
+    top = resolved(top)  # the schema's default experiment_name is an interpolation
+    check_folder_name(str(top.experiment_name))
+    runner_node = merge_into_schema(RunnerConfig, top.runner, "runner")
+    protocol_cfg = validate_node("protocol", top.protocol)
     protocol = PROTOCOLS[protocol_cfg.name](protocol_cfg)
-    arms = build_arms(cfg, cwd)
+    arms = build_arms(top, cwd)
     for arm in arms:
         protocol.check_arm(arm)
     protocol.check_arms(arms)
     runner = RunnerConfig(**OmegaConf.to_container(runner_node))
-    return Experiment(name=str(cfg.experiment_name), root_seed=int(cfg.seed),
-                      repeats=int(cfg.repeats), protocol=protocol, arms=arms, runner=runner,
-                      config=cfg)
+    with open_dict(top):
+        top.runner = OmegaConf.to_container(runner_node)
+    return Experiment(name=str(top.experiment_name), root_seed=int(top.seed),
+                      repeats=int(top.repeats), protocol=protocol, arms=arms, runner=runner,
+                      config=top)

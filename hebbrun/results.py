@@ -4,8 +4,15 @@ Layout and CSV schemas: results/README.md. Safety rules:
 
 - run ids are ``<UTC time>-<8 random hex>`` and the folder is created exclusively, so two
   runs started in the same second never share a folder and nothing is ever overwritten;
-- each finished (arm, repeat) is written as one part file by an atomic rename, so a killed
-  run loses at most the repeats in progress, and resuming skips the ones that have a part;
+- each finished (arm, repeat) is written as one part file by an atomic rename, with a
+  checksum of its content, so a killed run loses at most the repeats in progress, and a
+  resume skips exactly the repeats with an intact part (a truncated, empty or altered part
+  is reported by path and its repeat re-run);
+- every write goes through a temporary file that is removed again if the write fails (disk
+  full, I/O error): such a failure is a :class:`StorageError` naming the file;
+- the manifest records every input by content (track files: resolved path and sha256; the
+  code: git commit, dirty flag and a sha256 of the package source; package versions), so
+  a resume can refuse to mix inputs;
 - the CSVs are rebuilt from the parts, sorted by (arm order, repeat, episode), with a fixed
   float format, so the same config and seed give byte-identical metric CSVs whatever the
   order in which repeats finished.
@@ -15,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import datetime as dt
+import hashlib
 import io
 import json
 import math
@@ -23,14 +31,14 @@ import platform
 import secrets
 import socket
 import subprocess
-from collections.abc import Iterable, Sequence
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
-
-from hebbrun.protocols.base import RepeatResult
 
 EPISODE_KEYS = ("arm", "repeat", "episode")
 RUN_KEYS = ("arm", "repeat", "seed", "status")
@@ -38,6 +46,37 @@ TIMING_COLUMNS = ("arm", "repeat", "stage", "wall_time_s", "steps")
 TABLE_KEYS = ("arm", "repeat")
 PACKAGES = ("hebbrun", "numpy", "numba", "gymnasium", "hydra-core", "omegaconf", "pandas",
             "matplotlib", "stable-baselines3", "torch")
+
+
+@dataclass
+class RepeatResult:
+    """What one finished repeat contributes to the CSVs (a protocol yields one per repeat).
+
+    Attributes:
+        repeat: the repeat index (as in the job).
+        episodes: ordered per-episode metric rows (the runner prepends arm/repeat).
+        run: the per-run metric row; must contain ``status`` ("complete", "diverged", ...).
+        timing: wall-clock rows for ``timings.csv``, each with ``stage`` ("total" for the
+            whole repeat, or a checkpoint name), ``wall_time_s`` and ``steps``; kept out of
+            the metric CSVs so those stay byte-identical across runs.
+        tables: rows of the protocol's extra tables (``extra_tables``), e.g. checkpoints.
+        message: optional human-readable note for the log (e.g. why a seed diverged).
+        artifacts: optional named numpy arrays saved to ``artifacts/<arm>_r<repeat>.npz``
+            (trajectories for replays, weight traces).
+    """
+
+    repeat: int
+    episodes: list[dict[str, Any]]
+    run: dict[str, Any]
+    timing: list[dict[str, Any]]
+    tables: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    message: str = ""
+    artifacts: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+class StorageError(RuntimeError):
+    """A file of a run could not be written or read back (disk full, I/O error, a corrupt
+    part at merge time); the message names the file. The run ends as ``failed``."""
 
 
 def utc_now() -> str:
@@ -87,14 +126,75 @@ def package_versions() -> dict[str, str | None]:
     return versions
 
 
-def write_json_atomic(path: Path, payload: Any) -> None:
-    """Write JSON through a temporary file and an atomic rename (never a torn file)."""
+def source_files() -> list[Path]:
+    """The code a run executes: hebbrun's modules (without the report package, which never
+    runs inside a run) and the modules named in ``HEBBRUN_PLUGINS``."""
+    package_dir = Path(__file__).resolve().parent
+    files = [path for path in package_dir.rglob("*.py")
+             if "report" not in path.relative_to(package_dir).parts[:1]]
+    for plugin in filter(None, os.environ.get("HEBBRUN_PLUGINS", "").split(",")):
+        module = sys.modules.get(plugin.strip())
+        origin = getattr(module, "__file__", None)
+        if origin is None:
+            continue
+        origin = Path(origin).resolve()
+        if origin.name == "__init__.py":
+            files.extend(origin.parent.rglob("*.py"))
+        else:
+            files.append(origin)
+    return sorted(set(files))
+
+
+def code_sha256() -> str:
+    """sha256 over the source files (:func:`source_files`): changes whenever code that runs
+    changes, committed or not, installed from git or not."""
+    package_dir = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in source_files():
+        name = path.relative_to(package_dir) if path.is_relative_to(package_dir) else path.name
+        digest.update(str(name).encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def code_state(cwd: Path) -> dict[str, Any]:
+    """The code a run uses: git commit and dirty flag, source sha256, package versions."""
+    return {"git": git_state(cwd), "code_sha256": code_sha256(), "packages": package_versions()}
+
+
+def _sync(handle: IO) -> None:
+    """Flush a file to the disk before it is renamed into place."""
+    handle.flush()
+    os.fsync(handle.fileno())
+
+
+def write_atomic(path: Path, write: Callable[[IO], None], binary: bool = False) -> None:
+    """Write ``path`` through a temporary file and an atomic rename: never a torn file, and
+    no temporary file left behind when the write fails.
+
+    Raises:
+        StorageError: the write failed (disk full, I/O error), naming ``path``.
+    """
     tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-    with open(tmp, "w") as handle:
-        json.dump(payload, handle, indent=2, default=_json_default)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb" if binary else "w") as handle:
+            write(handle)
+            _sync(handle)
+        os.replace(tmp, path)
+    except BaseException as err:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        if isinstance(err, OSError):
+            reason = err.strerror or str(err) or type(err).__name__
+            raise StorageError(f"{path}: cannot write ({reason})") from err
+        raise
+
+
+def write_json_atomic(path: Path, payload: Any) -> None:
+    """Write JSON atomically (:func:`write_atomic`)."""
+    text = json.dumps(payload, indent=2, default=_json_default)
+    write_atomic(path, lambda handle: handle.write(text))
 
 
 def _json_default(value: Any) -> Any:
@@ -111,17 +211,30 @@ def read_manifest(run_dir: Path) -> dict[str, Any]:
         return json.load(handle)
 
 
-def new_manifest(experiment: str, root_seed: int, seeds: dict[str, str], cwd: Path) -> dict:
-    """Initial manifest of a run (status ``running``)."""
+def new_manifest(experiment: str, root_seed: int, seeds: dict[str, str], cwd: Path,
+                 inputs: dict[str, dict[str, dict[str, str]]], code: dict[str, Any]) -> dict:
+    """Initial manifest of a run (status ``running``).
+
+    Args:
+        experiment: the experiment name.
+        root_seed: the root seed.
+        seeds: per-job seed identities (``"<arm>/<repeat>"`` -> entropy).
+        cwd: the directory hebbrun was started in (relative inputs resolve there).
+        inputs: per arm, the input files by content (``Arm.inputs``).
+        code: :func:`code_state`.
+    """
     return {
         "experiment": experiment,
         "status": "running",
         "started": utc_now(),
         "finished": None,
-        "git": git_state(cwd),
-        "packages": package_versions(),
+        "cwd": str(cwd),
+        "git": code["git"],
+        "code_sha256": code["code_sha256"],
+        "packages": code["packages"],
         "host": {"hostname": socket.gethostname(), "platform": platform.platform(),
                  "cpus": os.cpu_count()},
+        "inputs": inputs,
         "root_seed": root_seed,
         "seeds": seeds,
         "jobs_total": len(seeds),
@@ -138,39 +251,132 @@ def part_path(run_dir: Path, arm: str, repeat: int) -> Path:
     return run_dir / ".parts" / arm / f"r{repeat:05d}.json"
 
 
+def _canonical(payload: Any) -> str:
+    """The text a part's checksum is computed over (sorted keys, no spaces)."""
+    return json.dumps(payload, sort_keys=True, separators=(",", ":"), default=_json_default)
+
+
 def write_part(run_dir: Path, arm: str, seed: str, result: RepeatResult) -> None:
-    """Store one finished repeat atomically (artifacts first, then the part file)."""
+    """Store one finished repeat atomically (artifacts first, then the part file).
+
+    The part is ``{"sha256": <hex>, "part": {...}}``; the sha256 is over the canonical JSON
+    text of ``part`` (:func:`_canonical`), so a truncated or altered file is detected.
+    """
     if result.artifacts:
         art_dir = run_dir / "artifacts"
         art_dir.mkdir(exist_ok=True)
-        tmp = art_dir / f".{arm}_r{result.repeat}.{secrets.token_hex(4)}.npz"
-        with open(tmp, "wb") as handle:
-            np.savez_compressed(handle, **result.artifacts)
-        os.replace(tmp, art_dir / f"{arm}_r{result.repeat}.npz")
+        write_atomic(art_dir / f"{arm}_r{result.repeat}.npz",
+                     lambda handle: np.savez_compressed(handle, **result.artifacts), binary=True)
     path = part_path(run_dir, arm, result.repeat)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(path, {
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise StorageError(f"{path.parent}: cannot create ({err.strerror or err})") from err
+    payload = {
         "arm": arm, "repeat": result.repeat, "seed": seed, "episodes": result.episodes,
         "run": result.run, "timing": result.timing, "tables": result.tables,
         "message": result.message,
-    })
+    }
+    # through JSON once, so that the text is exactly what reading the file gives back (numpy
+    # scalars, integer keys)
+    text = _canonical(json.loads(_canonical(payload)))
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    write_atomic(path, lambda handle: handle.write(f'{{"sha256":"{digest}","part":{text}}}\n'))
 
 
-def completed_repeats(run_dir: Path, arm: str) -> set[int]:
-    """Repeats of ``arm`` that already have a part (what resume skips)."""
+def read_part(path: Path, arm: str, repeat: int, seed: str | None) -> tuple[dict | None, str]:
+    """The part stored at ``path`` and ``""``, or ``None`` and what is wrong with it.
+
+    A part is intact when it parses, its checksum matches, and it belongs to (``arm``,
+    ``repeat``) with the run's ``seed`` for that job (``None``: not checked).
+    """
+    try:
+        raw = path.read_bytes()
+    except OSError as err:
+        return None, f"unreadable ({err.strerror or err})"
+    if not raw.strip():
+        return None, "empty"
+    try:
+        data = json.loads(raw)
+    except (ValueError, UnicodeDecodeError) as err:
+        return None, f"truncated or unparsable ({str(err).splitlines()[0]})"
+    if not isinstance(data, dict) or "sha256" not in data or not isinstance(data.get("part"),
+                                                                            dict):
+        return None, "no checksum (not written by this hebbrun version)"
+    part = data["part"]
+    if hashlib.sha256(_canonical(part).encode()).hexdigest() != data["sha256"]:
+        return None, "checksum mismatch (the file was altered or damaged)"
+    if part.get("arm") != arm or part.get("repeat") != repeat:
+        return None, f"holds arm '{part.get('arm')}' repeat {part.get('repeat')}"
+    if seed is not None and part.get("seed") != seed:
+        return None, f"seed {part.get('seed')} is not the run's seed {seed} for this job"
+    return part, ""
+
+
+def scan_parts(run_dir: Path, arm: str,
+               seeds: dict[int, str]) -> tuple[set[int], list[tuple[Path, str]]]:
+    """Repeats of ``arm`` with an intact part (what a resume skips), and the damaged parts
+    as (path, problem). ``seeds`` maps each repeat of the run to its seed identity; parts of
+    other repeats are ignored."""
     folder = run_dir / ".parts" / arm
+    done: set[int] = set()
+    bad: list[tuple[Path, str]] = []
     if not folder.is_dir():
-        return set()
-    return {int(p.stem[1:]) for p in folder.glob("r*.json")}
+        return done, bad
+    for path in sorted(folder.glob("r*.json")):
+        try:
+            repeat = int(path.stem[1:])
+        except ValueError:
+            continue
+        if repeat not in seeds:
+            continue
+        part, problem = read_part(path, arm, repeat, seeds[repeat])
+        if part is None:
+            bad.append((path, problem))
+        else:
+            done.add(repeat)
+    return done, bad
 
 
-def read_parts(run_dir: Path, arm_names: Sequence[str]) -> list[dict[str, Any]]:
-    """All parts, ordered by arm (in experiment order) then repeat."""
+def set_aside(path: Path) -> Path:
+    """Rename a damaged part to ``<name>.corrupt`` (kept for inspection, no longer counted)."""
+    target = path.with_name(f"{path.name}.corrupt")
+    os.replace(path, target)
+    return target
+
+
+def remove_temporary_files(run_dir: Path) -> list[Path]:
+    """Delete leftovers of writes interrupted by a kill (``.<name>.<hex>.tmp``); only call
+    while holding the run's lock."""
+    removed = []
+    for tmp in run_dir.rglob(".*.tmp"):
+        try:
+            tmp.unlink()
+            removed.append(tmp)
+        except OSError:
+            pass
+    return removed
+
+
+def read_parts(run_dir: Path, arm_seeds: dict[str, dict[int, str]]) -> list[dict[str, Any]]:
+    """All parts of the run, ordered by arm (in experiment order) then repeat.
+
+    Args:
+        run_dir: the run folder.
+        arm_seeds: per arm (in experiment order), each repeat's seed identity.
+
+    Raises:
+        StorageError: a part is missing or damaged (named by path).
+    """
     parts = []
-    for arm in arm_names:
-        for repeat in sorted(completed_repeats(run_dir, arm)):
-            with open(part_path(run_dir, arm, repeat)) as handle:
-                parts.append(json.load(handle))
+    for arm, seeds in arm_seeds.items():
+        for repeat in sorted(seeds):
+            path = part_path(run_dir, arm, repeat)
+            part, problem = read_part(path, arm, repeat, seeds[repeat]) if path.exists() \
+                else (None, "missing")
+            if part is None:
+                raise StorageError(f"{path}: {problem}")
+            parts.append(part)
     return parts
 
 
@@ -207,13 +413,8 @@ def csv_text(columns: Sequence[str], rows: Iterable[dict[str, Any]]) -> str:
 
 
 def write_text_atomic(path: Path, text: str) -> None:
-    """Write text through a temporary file and an atomic rename."""
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-    with open(tmp, "w") as handle:
-        handle.write(text)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
+    """Write text atomically (:func:`write_atomic`)."""
+    write_atomic(path, lambda handle: handle.write(text))
 
 
 def write_csvs(run_dir: Path, parts: list[dict[str, Any]], episode_columns: Sequence[str],

@@ -2,24 +2,33 @@
 
 Work unit: a *batch* = contiguous pending repeats of one arm (``runner.batch_size``, 0 = all
 pending repeats of the arm). Batches run in this process (``runner.workers=1``) or in a pool
-of worker processes, each pinned to its share of the cores. A protocol yields each repeat
+of worker processes that die with this one (hebbrun.workers). A protocol yields each repeat
 as it finishes and the process that ran it stores the part at once (results.write_part),
 so ``kill -9`` loses only repeats in progress. Because every repeat draws from its own
 counter-based stream (hebbrun.rng), how repeats are batched or distributed over workers
 does not change any number.
+
+Order of a run (:func:`start_or_resume`): every check first (config, input files, results
+folder; for a resume also the recorded inputs, the code and whether another process runs
+it), then the run folder, the lock (hebbrun.lock), the jobs, the CSVs. Bad input is a
+:class:`~hebbrun.config.ConfigError` raised before anything is created.
 """
 
 from __future__ import annotations
 
 import logging
-import multiprocessing
 import os
+import shutil
+import signal
 import sys
+import tempfile
+import threading
 import time
-from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numba
 from omegaconf import DictConfig, OmegaConf
@@ -28,16 +37,35 @@ from tqdm.auto import tqdm
 from hebbrun import results
 from hebbrun.config import ConfigError
 from hebbrun.experiment import Experiment, build_experiment
+from hebbrun.lock import RunLock, check_not_live
 from hebbrun.protocols.base import Arm, Job
+from hebbrun.workers import WorkerDied, WorkerPool
 
 log = logging.getLogger("hebbrun")
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                     "NUMBA_NUM_THREADS")
+#: runner keys a resume takes from its own command line (the rest is the run's)
+RESUME_RUNNER_KEYS = ("workers", "batch_size", "progress", "threads", "dry_run",
+                      "allow_changed_code")
 
 
 class RunError(RuntimeError):
     """A failure inside a job, naming the arm and the seeds it ran."""
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """The run was stopped by Ctrl-C or SIGTERM; its manifest says ``interrupted``.
+
+    Attributes:
+        run_dir: the run folder (resume it with ``runner.resume=<run_dir>``).
+        signal_name: ``SIGINT`` or ``SIGTERM``.
+    """
+
+    def __init__(self, signal_name: str, run_dir: Path | None = None) -> None:
+        super().__init__(signal_name)
+        self.signal_name = signal_name
+        self.run_dir = run_dir
 
 
 @dataclass
@@ -72,8 +100,12 @@ def make_batches(experiment: Experiment, done: dict[str, set[int]]) -> list[Batc
 
 
 def run_batch(run_dir: str, protocol_cfg: dict, batch: Batch, show_progress: bool,
-              position: int = 0) -> int:
-    """Run one batch and store each finished repeat; returns the number stored."""
+              position: int = 0, notify: Callable[[int], None] | None = None) -> int:
+    """Run one batch and store each finished repeat; returns the number stored.
+
+    ``notify(1)`` is called after each stored repeat. Raises RunError naming the arm and
+    seeds when the protocol fails, StorageError (unwrapped) when a part cannot be written.
+    """
     from hebbrun import registry
     from hebbrun.protocols.base import PROTOCOLS
 
@@ -98,6 +130,10 @@ def run_batch(run_dir: str, protocol_cfg: dict, batch: Batch, show_progress: boo
                     level, "arm '%s' repeat %d (seed %s): %s", batch.arm.name, result.repeat,
                     seeds[result.repeat], result.message)
             stored += 1
+            if notify is not None:
+                notify(1)
+    except results.StorageError:
+        raise
     except Exception as err:  # report which arm/seeds failed, then let the caller stop
         seed_list = ", ".join(seeds.values())
         raise RunError(f"{batch.label} (seeds {seed_list}) failed: "
@@ -124,6 +160,27 @@ def _worker_environment(threads: int):
                 os.environ[name] = value
 
 
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises RunInterrupted (so the manifest records ``interrupted`` and workers
+    stop), unless someone else handles SIGTERM already (submitit does) or this is not the
+    main thread. A second SIGTERM kills at once."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL):
+        yield
+        return
+
+    def handler(signum, frame):
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        raise RunInterrupted("SIGTERM")
+
+    signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _configure_log(run_dir: Path) -> logging.Handler:
     handler = logging.FileHandler(run_dir / "run.log")
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
@@ -132,9 +189,23 @@ def _configure_log(run_dir: Path) -> logging.Handler:
     return handler
 
 
-def dry_run_text(experiment: Experiment) -> str:
-    """The jobs of an experiment and the ticks/steps they will simulate, as a table."""
-    lines = [f"experiment {experiment.name}: protocol {experiment.protocol.name}, "
+def show_progress(experiment: Experiment) -> bool:
+    """Progress bars only when asked for and stderr is a terminal (no escape codes in logs)."""
+    return bool(experiment.runner.progress) and sys.stderr.isatty()
+
+
+def dry_run_text(experiment: Experiment, done: dict[str, set[int]] | None = None,
+                 run_dir: Path | None = None) -> str:
+    """The jobs of an experiment and the ticks/steps they will simulate, as a table; for a
+    resume (``done``: the repeats with an intact part) only the missing jobs."""
+    done = done or {arm.name: set() for arm in experiment.arms}
+    missing = {arm.name: [r for r in range(experiment.repeats) if r not in done[arm.name]]
+               for arm in experiment.arms}
+    n_missing = sum(len(v) for v in missing.values())
+    total_jobs = len(experiment.arms) * experiment.repeats
+    head = (f"resume {run_dir}: {n_missing} of {total_jobs} jobs missing; "
+            if run_dir is not None else "")
+    lines = [f"{head}experiment {experiment.name}: protocol {experiment.protocol.name}, "
              f"{len(experiment.arms)} arm(s) x {experiment.repeats} repeat(s), "
              f"root seed {experiment.root_seed}",
              f"{'arm':<24} {'agent':<14} {'modulation':<16} {'env':<28} {'repeats':>7} "
@@ -142,120 +213,326 @@ def dry_run_text(experiment: Experiment) -> str:
     total = 0
     for arm in experiment.arms:
         budget = experiment.protocol.budget(arm)
-        ticks = budget * experiment.repeats
+        ticks = budget * len(missing[arm.name])
         total += ticks
         env = str(arm.env.name) + (f"({arm.env.track})" if "track" in arm.env else "")
         lines.append(f"{arm.name:<24} {arm.agent.name:<14} {arm.modulation.name:<16} {env:<28} "
-                     f"{experiment.repeats:>7} {budget:>13,} {ticks:>14,}")
-    lines.append(f"total: {len(experiment.arms) * experiment.repeats} jobs, at most "
-                 f"{total:,} ticks")
+                     f"{len(missing[arm.name]):>7} {budget:>13,} {ticks:>14,}")
+    if run_dir is not None:
+        for arm_name, repeats in missing.items():
+            if repeats:
+                lines.append(f"missing: arm '{arm_name}' repeats {_spans(repeats)}")
+    lines.append(f"total: {n_missing} jobs, at most {total:,} ticks")
     return "\n".join(lines)
 
 
-def execute(experiment: Experiment, run_dir: Path) -> None:
-    """Run every pending (arm, repeat) of ``experiment`` into ``run_dir`` and write the CSVs."""
+def _spans(values: Sequence[int]) -> str:
+    """``0-2, 5, 7-8`` for [0, 1, 2, 5, 7, 8]."""
+    spans, start = [], None
+    for i, value in enumerate(values):
+        if start is None:
+            start = value
+        if i + 1 == len(values) or values[i + 1] != value + 1:
+            spans.append(f"{start}" if start == value else f"{start}-{value}")
+            start = None
+    return ", ".join(spans)
+
+
+def arm_seeds(experiment: Experiment) -> dict[str, dict[int, str]]:
+    """Per arm (experiment order), each repeat's seed identity."""
+    return {arm.name: {job.repeat: job.seed_entropy for job in experiment.jobs(arm)}
+            for arm in experiment.arms}
+
+
+def execute(experiment: Experiment, run_dir: Path, done: dict[str, set[int]],
+            on_stored: Callable[[int], None] = lambda n: None) -> None:
+    """Run every (arm, repeat) of ``experiment`` not in ``done`` into ``run_dir``, then
+    write the CSVs from all parts."""
     runner = experiment.runner
-    done = {arm.name: results.completed_repeats(run_dir, arm.name) for arm in experiment.arms}
     batches = make_batches(experiment, done)
     total_jobs = len(experiment.arms) * experiment.repeats
     already = sum(len(v) for v in done.values())
     protocol_cfg = OmegaConf.to_container(experiment.protocol.cfg, resolve=True)
+    show = show_progress(experiment)
     log.info("run %s: %d of %d jobs pending in %d batch(es), %d worker(s)", run_dir,
              total_jobs - already, total_jobs, len(batches), runner.workers)
     overall = tqdm(total=total_jobs, initial=already, desc=f"{experiment.name} jobs",
-                   unit="job", disable=not runner.progress, dynamic_ncols=True)
+                   unit="job", disable=not show, dynamic_ncols=True)
+
+    def stored(n: int) -> None:
+        overall.update(n)
+        on_stored(n)
+
     try:
         if runner.workers == 1:
             if runner.threads:
                 numba.set_num_threads(min(runner.threads, numba.config.NUMBA_NUM_THREADS))
             for batch in batches:
                 overall.set_postfix_str(batch.label)
-                overall.update(run_batch(str(run_dir), protocol_cfg, batch, runner.progress, 1))
-        else:
+                run_batch(str(run_dir), protocol_cfg, batch, show, 1, notify=stored)
+        elif batches:
             threads = runner.threads or max(1, (os.cpu_count() or 1) // runner.workers)
-            context = multiprocessing.get_context("spawn")
-            with _worker_environment(threads), ProcessPoolExecutor(
-                    max_workers=runner.workers, mp_context=context) as pool:
-                futures = {pool.submit(run_batch, str(run_dir), protocol_cfg, batch,
-                                       runner.progress, 1 + i % runner.workers): batch
-                           for i, batch in enumerate(batches)}
-                pending = set(futures)
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_EXCEPTION)
-                    for future in finished:
-                        error = future.exception()
-                        if error is not None:
-                            for other in pending:
-                                other.cancel()
-                            raise error
-                        overall.update(future.result())
+            tasks = [(run_batch, (str(run_dir), protocol_cfg, batch, show,
+                                  1 + i % runner.workers)) for i, batch in enumerate(batches)]
+            with _worker_environment(threads), WorkerPool(runner.workers) as pool:
+                try:
+                    pool.run(tasks, [batch.label for batch in batches], on_progress=stored)
+                except WorkerDied as err:
+                    raise RunError(str(err)) from err
     finally:
         overall.close()
-    parts = results.read_parts(run_dir, [arm.name for arm in experiment.arms])
+    parts = results.read_parts(run_dir, arm_seeds(experiment))
     protocol = experiment.protocol
     results.write_csvs(run_dir, parts, protocol.episode_columns, protocol.run_columns,
                        protocol.extra_tables)
 
 
-def start_or_resume(cfg: DictConfig, cwd: Path) -> Path | None:
-    """Validate ``cfg``, then run it (fresh folder, or the resumed one). Returns the run dir.
+# --------------------------------------------------------------------------- checks
+
+
+def results_root(experiment: Experiment, cwd: Path) -> Path:
+    """The results folder of an experiment (``runner.results_dir`` resolved against cwd)."""
+    root = Path(experiment.runner.results_dir).expanduser()
+    return root if root.is_absolute() else cwd / root
+
+
+def check_results_dir(root: Path, experiment_name: str) -> None:
+    """Raise ConfigError unless a run folder can be created in ``root/experiment_name``.
+
+    Probes by creating and removing a hidden folder in the deepest existing ancestor, so
+    the check sees exactly what creating the run folder will meet (a file in the way, a
+    read-only folder, ``/proc``); nothing is left behind.
+    """
+    target = root / experiment_name
+    existing = target
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    where = "experiment_name" if existing == target else "runner.results_dir"
+    if not existing.is_dir():
+        raise ConfigError(f"{where}: {existing} is not a folder")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".hebbrun-probe-", dir=existing))
+    except OSError as err:
+        raise ConfigError(f"runner.results_dir: {root} is not writable (cannot create a "
+                          f"folder in {existing}: {err.strerror or err})") from None
+
+
+def resume_override_problem(overrides: Sequence[str]) -> str | None:
+    """The refusal for command-line overrides a resume cannot honour, or None.
+
+    Applies only when the resume itself was asked for on the command line
+    (``runner.resume=...``): the run's saved config.yaml is what resumes, so any other
+    override than ``runner.*`` would be silently dropped. (A requeued cluster job that sets
+    ``runner.resume`` itself repeats its own overrides, which are the run's.)
+    """
+    keys = [_override_key(item) for item in overrides]
+    if "runner.resume" not in keys:
+        return None
+    refused = [key for key in keys if not key.startswith("runner.")]
+    if not refused:
+        return None
+    return (f"{', '.join(refused)}: a resume takes only runner.* overrides (the run's "
+            "config.yaml is what resumes; start a new run to change "
+            f"{'it' if len(refused) == 1 else 'them'})")
+
+
+def _override_key(override: str) -> str:
+    key = override.split("=", 1)[0].lstrip("+~")
+    return key.replace("/", ".")
+
+
+def check_inputs(manifest: dict[str, Any], experiment: Experiment, cwd: Path) -> None:
+    """Raise ConfigError when an input file of the rebuilt experiment differs from the run's
+    (another resolved path, other content, an input more or fewer)."""
+    recorded = manifest.get("inputs")
+    if recorded is None:
+        raise ConfigError("runner.resume: the run's manifest records no inputs (made by an "
+                          "older hebbrun), so a resume cannot check them; start a new run")
+    started_in = manifest.get("cwd", "?")
+    for arm in experiment.arms:
+        before = recorded.get(arm.name, {})
+        for key in sorted(set(before) | set(arm.inputs)):
+            old, new = before.get(key), arm.inputs.get(key)
+            if old is None or new is None:
+                raise ConfigError(f"{key}: {'not an' if old is None else 'no longer an'} "
+                                  "input of the run")
+            if old["path"] != new["path"]:
+                raise ConfigError(f"{key}: '{new.get('spec', new['path'])}' resolves to "
+                                  f"{new['path']} from {cwd}, the run used {old['path']} "
+                                  f"(resume from {started_in})")
+            if old["sha256"] != new["sha256"]:
+                raise ConfigError(f"{key}: {new['path']} changed since the run started "
+                                  f"(sha256 {old['sha256'][:12]} -> {new['sha256'][:12]})")
+
+
+def code_changes(manifest: dict[str, Any], code: dict[str, Any]) -> list[str]:
+    """What differs between the code a run recorded and ``code`` (results.code_state):
+    the source sha256 (with the commits), package versions."""
+    changes = []
+    if manifest.get("code_sha256") != code["code_sha256"]:
+        before = (manifest.get("git") or {}).get("commit") or "?"
+        after = code["git"].get("commit") or "?"
+        dirty = " (uncommitted edits)" if code["git"].get("dirty") else ""
+        changes.append(f"hebbrun source {str(manifest.get('code_sha256'))[:12]} -> "
+                       f"{code['code_sha256'][:12]}, commit {before[:10]} -> "
+                       f"{after[:10]}{dirty}")
+    old_packages = manifest.get("packages") or {}
+    for name, version in code["packages"].items():
+        if old_packages.get(name) != version:
+            changes.append(f"{name} {old_packages.get(name)} -> {version}")
+    return changes
+
+
+# --------------------------------------------------------------------------- run
+
+
+def start_or_resume(cfg: DictConfig, cwd: Path,
+                    overrides: Sequence[str] | None = None) -> Path | None:
+    """Validate ``cfg``, then run it (fresh folder, or the resumed one). Returns the run dir
+    (None for a dry run).
+
+    Args:
+        cfg: a composed config (for a resume only ``runner`` matters).
+        cwd: the directory hebbrun was started in (relative paths resolve there).
+        overrides: the command-line overrides (checked for a resume).
 
     Raises:
         ConfigError: bad input (nothing is created).
         RunError: a job failed (the manifest says ``failed``; finished repeats are kept).
+        results.StorageError: a file could not be written (``failed``, no temporary files).
+        RunInterrupted: Ctrl-C or SIGTERM (``interrupted``; resumable).
     """
-    resume = cfg.get("runner", {}).get("resume")
-    if resume:
-        run_dir = Path(resume)
-        run_dir = run_dir if run_dir.is_absolute() else cwd / run_dir
-        if not (run_dir / "manifest.json").is_file():
-            raise ConfigError(f"runner.resume: {run_dir} is not a hebbrun run folder "
-                              "(no manifest.json)")
-        manifest = results.read_manifest(run_dir)
-        if manifest["status"] == "complete":
-            raise ConfigError(f"runner.resume: {run_dir} is complete; a finished run is never "
-                              "re-run (start a new run instead)")
-        saved = OmegaConf.load(run_dir / "config.yaml")
-        # the saved experiment is what resumes; only how to run it may change
-        saved.runner = OmegaConf.merge(saved.runner, {k: v for k, v in cfg.runner.items()
-                                                      if k in ("workers", "progress", "threads")})
-        saved.runner.resume = None
-        cfg = saved
+    cwd = Path(cwd)
+    runner_cfg = cfg.get("runner") or {}
+    if runner_cfg.get("resume"):
+        return _resume(cfg, cwd, overrides or [])
     experiment = build_experiment(cfg, cwd)
+    root = results_root(experiment, cwd)
+    check_results_dir(root, experiment.name)
     if experiment.runner.dry_run:
         print(dry_run_text(experiment))
         return None
-    results_root = Path(experiment.runner.results_dir)
-    results_root = results_root if results_root.is_absolute() else cwd / results_root
-    if resume:
-        manifest["resumed"].append(results.utc_now())
-        manifest["status"] = "running"
-    else:
-        run_dir = results.create_run_dir(results_root, experiment.name)
-        OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
-        seeds = {f"{arm.name}/{job.repeat}": job.seed_entropy
-                 for arm in experiment.arms for job in experiment.jobs(arm)}
-        manifest = results.new_manifest(experiment.name, experiment.root_seed, seeds, cwd)
-    results.write_json_atomic(run_dir / "manifest.json", manifest)
+    code = results.code_state(cwd)
+    seeds = {f"{arm}/{repeat}": seed for arm, by_repeat in arm_seeds(experiment).items()
+             for repeat, seed in by_repeat.items()}
+    inputs = {arm.name: arm.inputs for arm in experiment.arms}
+    manifest = results.new_manifest(experiment.name, experiment.root_seed, seeds, cwd, inputs,
+                                    code)
+    try:
+        run_dir = results.create_run_dir(root, experiment.name)
+    except OSError as err:
+        raise results.StorageError(f"{root / experiment.name}: cannot create a run folder "
+                                   f"({err.strerror or err})") from err
+    try:
+        results.write_text_atomic(run_dir / "config.yaml",
+                                  OmegaConf.to_yaml(experiment.config, resolve=True))
+        lock = RunLock.acquire(run_dir, manifest)
+    except BaseException:  # nothing of the run exists yet: leave no half-made folder
+        shutil.rmtree(run_dir, ignore_errors=True)
+        raise
+    done = {arm.name: set() for arm in experiment.arms}
+    return _run_holding(experiment, run_dir, lock, done)
+
+
+def _resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str]) -> Path | None:
+    run_dir = Path(str(cfg.runner.resume)).expanduser()
+    run_dir = run_dir if run_dir.is_absolute() else cwd / run_dir
+    if not (run_dir / "manifest.json").is_file() or not (run_dir / "config.yaml").is_file():
+        raise ConfigError(f"runner.resume: {run_dir} is not a hebbrun run folder "
+                          "(no manifest.json and config.yaml)")
+    try:
+        manifest = results.read_manifest(run_dir)
+        saved = OmegaConf.load(run_dir / "config.yaml")
+    except (OSError, ValueError) as err:
+        raise ConfigError(f"runner.resume: {run_dir}: unreadable manifest.json or "
+                          f"config.yaml ({str(err).splitlines()[0]})") from None
+    if manifest.get("status") == "complete":
+        raise ConfigError(f"runner.resume: {run_dir} is complete; a finished run is never "
+                          "re-run (start a new run instead)")
+    problem = resume_override_problem(overrides)
+    if problem:
+        raise ConfigError(problem)
+    # the saved experiment is what resumes; only how to run it may change
+    how = {key: cfg.runner[key] for key in RESUME_RUNNER_KEYS if key in cfg.runner}
+    saved.runner = OmegaConf.merge(saved.get("runner") or {}, how)
+    saved.runner.resume = None
+    experiment = build_experiment(saved, cwd)
+    check_inputs(manifest, experiment, cwd)
+    code = results.code_state(cwd)
+    changes = code_changes(manifest, code)
+    if changes and not experiment.runner.allow_changed_code:
+        raise ConfigError(f"runner.resume: the code differs from the run's ({'; '.join(changes)});"
+                          " runner.allow_changed_code=true resumes anyway")
+    check_not_live(run_dir, manifest)
+    seeds = arm_seeds(experiment)
+    done, bad = {}, []
+    for arm in experiment.arms:
+        done[arm.name], damaged = results.scan_parts(run_dir, arm.name, seeds[arm.name])
+        bad.extend(damaged)
+    if experiment.runner.dry_run:
+        for path, problem in bad:
+            print(f"hebbrun: {path}: {problem}; its repeat would be re-run", file=sys.stderr)
+        print(dry_run_text(experiment, done, run_dir))
+        return None
+    lock = RunLock.acquire(run_dir, manifest)
+    entry = {"at": results.utc_now(), "host": lock.manifest["lock"]["host"],
+             "pid": os.getpid(), "cwd": str(cwd), "git": code["git"],
+             "code_sha256": code["code_sha256"], "code_changes": changes}
+    try:
+        lock.update(status="running", error=None, finished=None,
+                    resumed=[*manifest.get("resumed", []), entry])
+    except BaseException:
+        lock.release()
+        raise
+    return _run_holding(experiment, run_dir, lock, done, bad, changes)
+
+
+def _run_holding(experiment: Experiment, run_dir: Path, lock: RunLock,
+                 done: dict[str, set[int]], bad: Sequence[tuple[Path, str]] = (),
+                 changes: Sequence[str] = ()) -> Path:
+    """Run the pending jobs of a held run folder and record how it ended."""
     handler = _configure_log(run_dir)
     print(f"hebbrun: run folder {run_dir}", file=sys.stderr)
     started = time.perf_counter()
+    jobs_done = sum(len(v) for v in done.values())
+
+    def stored(n: int) -> None:
+        nonlocal jobs_done
+        jobs_done += n
+        lock.set(jobs_done=jobs_done)
+
     try:
-        execute(experiment, run_dir)
+        with _sigterm_as_interrupt():
+            if changes:
+                log.warning("resuming with changed code (runner.allow_changed_code=true): %s",
+                            "; ".join(changes))
+            for path, problem in bad:
+                log.warning("%s: %s; its repeat is re-run (the file is kept as %s)", path,
+                            problem, results.set_aside(path).name)
+            for tmp in results.remove_temporary_files(run_dir):
+                log.info("removed %s (left by an interrupted write)", tmp)
+            execute(experiment, run_dir, done, stored)
     except BaseException as err:
-        manifest["status"] = "failed" if not isinstance(err, KeyboardInterrupt) else "interrupted"
-        manifest["error"] = str(err).splitlines()[0] if str(err) else type(err).__name__
-        manifest["jobs_done"] = sum(len(results.completed_repeats(run_dir, a.name))
-                                    for a in experiment.arms)
-        results.write_json_atomic(run_dir / "manifest.json", manifest)
-        log.error("run failed: %s", manifest["error"])
+        status = "interrupted" if isinstance(err, KeyboardInterrupt) else "failed"
+        message = str(err).splitlines()[0] if str(err) else type(err).__name__
+        if status == "interrupted":
+            err = RunInterrupted(getattr(err, "signal_name", "SIGINT"), run_dir)
+            message = f"interrupted by {err.signal_name}"
+        try:
+            lock.release(status=status, error=message, jobs_done=jobs_done)
+        except results.StorageError as write_error:  # e.g. the disk is still full
+            log.error("manifest not updated: %s", write_error)
+        log.error("run %s: %s", status, message)
+        logging.getLogger("hebbrun").removeHandler(handler)
+        handler.close()
+        if isinstance(err, RunInterrupted):
+            raise err from None
         raise
+    try:
+        lock.release(status="complete", finished=results.utc_now(),
+                     jobs_done=lock.manifest["jobs_total"],
+                     wall_time_s=round(time.perf_counter() - started, 3))
     finally:
         logging.getLogger("hebbrun").removeHandler(handler)
         handler.close()
-    manifest["status"] = "complete"
-    manifest["finished"] = results.utc_now()
-    manifest["jobs_done"] = manifest["jobs_total"]
-    manifest["wall_time_s"] = round(time.perf_counter() - started, 3)
-    results.write_json_atomic(run_dir / "manifest.json", manifest)
     return run_dir

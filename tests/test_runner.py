@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pandas as pd
@@ -155,3 +156,358 @@ def test_a_protocol_can_check_the_whole_list_of_arms(tmp_path):
             f"runner.results_dir={tmp_path}"])
     with pytest.raises(ConfigError, match="protocol.arm_max_steps: no arm named theta9_phi9"):
         run_config(cfg)
+
+
+# --------------------------------------------------------------------------- resumes
+
+
+def make_resumable(run_dir: Path, drop: tuple[str, ...] = ("second/r00003.json",)) -> None:
+    """Turn a finished run into one killed midway: drop parts and CSVs, status failed."""
+    for part in drop:
+        (run_dir / ".parts" / part).unlink()
+    for name in ("episodes.csv", "runs.csv", "timings.csv"):
+        (run_dir / name).unlink()
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    manifest["status"] = "failed"
+    (run_dir / "manifest.json").write_text(json.dumps(manifest))
+
+
+def resume_cfg(run_dir: Path, **runner) -> OmegaConf:
+    return OmegaConf.create({"runner": {"resume": str(run_dir), "progress": False, **runner}})
+
+
+def snapshot(run_dir: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(run_dir)): p.read_bytes() for p in sorted(run_dir.rglob("*"))
+            if p.is_file()}
+
+
+def test_manifest_records_inputs_code_and_lock(tmp_path):
+    run_dir = run_config(counting_cfg(tmp_path))
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    assert manifest["inputs"] == {"first": {}, "second": {}}
+    assert len(manifest["code_sha256"]) == 64 and manifest["cwd"]
+    lock = manifest["lock"]
+    assert lock["pid"] == os.getpid() and lock["released"] and lock["heartbeat"]
+
+
+def test_part_files_carry_a_checksum_of_their_content(tmp_path):
+    from hebbrun.results import read_part
+
+    run_dir = run_config(counting_cfg(tmp_path))
+    path = run_dir / ".parts" / "first" / "r00000.json"
+    data = json.loads(path.read_text())
+    assert set(data) == {"sha256", "part"} and data["part"]["repeat"] == 0
+    seed = json.loads((run_dir / "manifest.json").read_text())["seeds"]["first/0"]
+    assert read_part(path, "first", 0, seed)[1] == ""
+    data["part"]["run"]["total"] += 1e-9  # a value changed: the checksum no longer matches
+    path.write_text(json.dumps(data))
+    assert read_part(path, "first", 0, seed) == (
+        None, "checksum mismatch (the file was altered or damaged)")
+    assert read_part(path, "first", 0, "7:1-2")[0] is None
+
+
+def test_damaged_parts_are_reported_by_path_and_their_repeats_re_run(tmp_path, caplog):
+    reference = read_bytes(run_config(counting_cfg(tmp_path)))
+    run_dir = run_config(counting_cfg(tmp_path))
+    make_resumable(run_dir, drop=())
+    parts = run_dir / ".parts"
+    text = (parts / "first" / "r00001.json").read_text()
+    (parts / "first" / "r00001.json").write_text(text[: len(text) // 2])  # truncated
+    (parts / "second" / "r00000.json").write_text("")  # empty
+    (parts / "second" / "r00002.json").write_text("{not json")  # unparsable
+    caplog.set_level("WARNING", logger="hebbrun")
+    assert run_config(resume_cfg(run_dir)) == run_dir
+    assert read_bytes(run_dir) == reference
+    for name, problem in (("first/r00001.json", "truncated or unparsable"),
+                          ("second/r00000.json", "empty"),
+                          ("second/r00002.json", "truncated or unparsable")):
+        assert f"{parts / name}: {problem}" in caplog.text
+        assert (parts / f"{name}.corrupt").is_file()
+    assert "its repeat is re-run" in (run_dir / "run.log").read_text()
+    assert json.loads((run_dir / "manifest.json").read_text())["status"] == "complete"
+
+
+def test_dry_run_resume_lists_missing_jobs_and_changes_nothing(tmp_path, capsys):
+    run_dir = run_config(counting_cfg(tmp_path))
+    make_resumable(run_dir, drop=("second/r00002.json", "second/r00003.json",
+                                  "first/r00001.json"))
+    (run_dir / ".parts" / "first" / "r00000.json").write_text("")
+    before = snapshot(run_dir)
+    capsys.readouterr()
+    assert run_config(resume_cfg(run_dir, dry_run=True)) is None
+    captured = capsys.readouterr()
+    assert f"resume {run_dir}: 4 of 8 jobs missing" in captured.out
+    assert "missing: arm 'first' repeats 0-1" in captured.out
+    assert "missing: arm 'second' repeats 2-3" in captured.out
+    assert "total: 4 jobs, at most 12 ticks" in captured.out
+    assert "r00000.json: empty; its repeat would be re-run" in captured.err
+    assert snapshot(run_dir) == before
+
+
+def test_resume_refuses_changed_code_unless_allowed(tmp_path, monkeypatch):
+    from hebbrun import results
+
+    reference = read_bytes(run_config(counting_cfg(tmp_path)))
+    run_dir = run_config(counting_cfg(tmp_path))
+    make_resumable(run_dir)
+    monkeypatch.setattr(results, "code_sha256", lambda: "f" * 64)
+    before = snapshot(run_dir)
+    with pytest.raises(ConfigError) as refused:
+        run_config(resume_cfg(run_dir))
+    assert str(refused.value).startswith(
+        "runner.resume: the code differs from the run's (hebbrun source ")
+    assert " -> ffffffffffff, commit " in str(refused.value)
+    assert str(refused.value).endswith("runner.allow_changed_code=true resumes anyway")
+    assert snapshot(run_dir) == before
+    assert run_config(resume_cfg(run_dir, allow_changed_code=True)) == run_dir
+    assert read_bytes(run_dir) == reference
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    [entry] = manifest["resumed"]
+    assert entry["code_sha256"] == "f" * 64 and {"commit", "dirty"} <= set(entry["git"])
+    assert entry["code_changes"] and manifest["code_sha256"] != "f" * 64
+
+
+def test_resume_refuses_changed_package_versions(tmp_path):
+    run_dir = run_config(counting_cfg(tmp_path))
+    make_resumable(run_dir)
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    manifest["packages"]["numpy"] = "0.0.1"
+    (run_dir / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ConfigError, match=r"\(numpy 0\.0\.1 -> \d"):
+        run_config(resume_cfg(run_dir))
+
+
+def test_editing_a_plugin_changes_the_code_fingerprint(tmp_path, monkeypatch):
+    import importlib
+
+    from hebbrun import results
+
+    (tmp_path / "edited_plugin.py").write_text("VALUE = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("HEBBRUN_PLUGINS", os.environ["HEBBRUN_PLUGINS"] + ",edited_plugin")
+    importlib.import_module("edited_plugin")
+    before = results.code_sha256()
+    assert tmp_path / "edited_plugin.py" in results.source_files()
+    (tmp_path / "edited_plugin.py").write_text("VALUE = 2\n")
+    assert results.code_sha256() != before
+
+
+def test_resume_refuses_other_command_line_overrides_by_name():
+    from hebbrun.runner import resume_override_problem
+
+    assert resume_override_problem(["runner.resume=x", "runner.workers=2"]) is None
+    assert resume_override_problem(["experiment=laps", "seed=3"]) is None  # no resume asked
+    assert resume_override_problem(["runner.resume=x", "experiment=crash_count",
+                                    "+repeats=3"]) == (
+        "experiment, repeats: a resume takes only runner.* overrides (the run's config.yaml "
+        "is what resumes; start a new run to change them)")
+
+
+def test_resume_refuses_a_run_held_by_a_live_process(tmp_path):
+    from hebbrun.lock import RunLock, run_status
+
+    run_dir = run_config(counting_cfg(tmp_path))
+    make_resumable(run_dir)
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    held = RunLock.acquire(run_dir, manifest)  # another "process" runs it
+    held.update(status="running")
+    try:
+        assert run_status(run_dir) == "running"
+        with pytest.raises(ConfigError, match=rf"runner.resume: {run_dir} is being run by pid "
+                                              rf"{os.getpid()} on .* \(heartbeat \d+ s ago\)"):
+            run_config(resume_cfg(run_dir))
+    finally:
+        held.release(status="failed")
+    assert run_status(run_dir) == "failed"
+    assert run_config(resume_cfg(run_dir)) == run_dir
+
+
+def test_status_of_a_run_whose_process_died(tmp_path, monkeypatch):
+    import socket
+
+    from hebbrun import lock
+
+    run_dir = run_config(counting_cfg(tmp_path))
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    manifest["status"] = "running"
+    fresh = lock.holder_record()
+    dead = subprocess_pid_that_exited()
+    # same host, no flock held, pid gone
+    manifest["lock"] = {**fresh, "pid": dead}
+    assert lock.run_status(run_dir, manifest) == "interrupted"
+    # another host: the heartbeat decides
+    manifest["lock"] = {**fresh, "host": "elsewhere"}
+    assert lock.run_status(run_dir, manifest) == "running"
+    manifest["lock"]["heartbeat"] = "2020-01-01T00:00:00+00:00"
+    assert lock.run_status(run_dir, manifest) == "interrupted"
+    # a requeued Slurm job takes over its own run at once (fresh heartbeat, other host)
+    manifest["lock"] = {**fresh, "host": "elsewhere", "slurm_job": "42", "slurm_restart": "0"}
+    with pytest.raises(ConfigError, match="is being run by pid"):
+        lock.check_not_live(run_dir, manifest)
+    monkeypatch.setenv("SLURM_JOB_ID", "42")
+    monkeypatch.setenv("SLURM_RESTART_COUNT", "1")
+    monkeypatch.delenv("SLURM_ARRAY_JOB_ID", raising=False)
+    lock.check_not_live(run_dir, manifest)
+    assert socket.gethostname() != "elsewhere"
+
+
+def subprocess_pid_that_exited() -> int:
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def test_disk_full_ends_the_run_as_failed_and_leaves_no_temporary_files(tmp_path, monkeypatch):
+    import errno
+
+    from hebbrun import results
+
+    real_sync = results._sync
+    writes = []
+
+    def full_disk(handle):
+        if ".parts" in handle.name:
+            writes.append(handle.name)
+            if len(writes) == 3:
+                raise OSError(errno.ENOSPC, "No space left on device")
+        real_sync(handle)
+
+    monkeypatch.setattr(results, "_sync", full_disk)
+    with pytest.raises(results.StorageError) as failed:
+        run_config(counting_cfg(tmp_path))
+    run_dir = next((tmp_path / "results" / "counting").iterdir())
+    part = run_dir / ".parts" / "first" / "r00002.json"
+    assert str(failed.value) == f"{part}: cannot write (No space left on device)"
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and manifest["error"] == str(failed.value)
+    assert manifest["jobs_done"] == 2
+    assert not list(run_dir.rglob("*.tmp")) and not part.exists()
+    monkeypatch.setattr(results, "_sync", real_sync)
+    assert run_config(resume_cfg(run_dir)) == run_dir  # resumable once there is space
+
+
+def test_disk_full_through_the_command_is_one_line_exit_1(tmp_path, monkeypatch, capsys):
+    import errno
+    import sys
+
+    from hydra.core.global_hydra import GlobalHydra
+
+    from hebbrun import cli, results
+
+    real_sync = results._sync
+
+    def full_disk(handle):
+        if ".parts" in handle.name:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_sync(handle)
+
+    monkeypatch.setattr(results, "_sync", full_disk)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "argv", ["hebbrun", "-cd", str(PLUGIN_CONF), *COUNTING_GROUPS,
+                                      "runner.progress=false", "repeats=2"])
+    GlobalHydra.instance().clear()
+    with pytest.raises(SystemExit) as done:
+        cli.main()
+    assert done.value.code == 1
+    run_dir = next((tmp_path / "results" / "counting").iterdir())
+    part = run_dir / ".parts" / "counting_agent" / "r00000.json"
+    message = f"{part}: cannot write (No space left on device)"
+    errors = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
+    assert errors == [f"hebbrun: error: {message}"]
+    assert json.loads((run_dir / "manifest.json").read_text())["error"] == message
+    assert f"run failed: {message}" in (run_dir / "run.log").read_text()
+    assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_disk_full_when_the_run_starts_leaves_no_run_folder(tmp_path, monkeypatch):
+    import errno
+
+    from hebbrun import results
+
+    def full_disk(handle):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(results, "_sync", full_disk)
+    with pytest.raises(results.StorageError, match=r"config.yaml: cannot write \(No space"):
+        run_config(counting_cfg(tmp_path))
+    assert list((tmp_path / "results" / "counting").iterdir()) == []
+
+
+PLUGIN_CONF = Path(__file__).resolve().parent / "plugins" / "conf"
+COUNTING_GROUPS = ["protocol=counting", "env=counting_env", "agent=counting_agent",
+                   "modulation=counting_modulation"]
+
+
+def test_repeat_result_lives_in_results():
+    from hebbrun import results
+    from hebbrun.protocols import base
+
+    assert base.RepeatResult is results.RepeatResult
+
+
+def car_cfg(tmp_path: Path, track: str):
+    from hydra import compose, initialize_config_dir
+
+    from hebbrun.cli import CONFIG_DIR
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return compose(config_name="config", overrides=[
+            "protocol=laps", "protocol.ticks=20", "agent=hebbian", "repeats=2",
+            f"env.track={track}", f"runner.results_dir={tmp_path / 'results'}",
+            "runner.progress=false"])
+
+
+def test_resume_refuses_a_changed_map_or_a_relative_map_resolved_elsewhere(
+        tmp_path, monkeypatch, reference_map):
+    started_in, elsewhere = tmp_path / "a", tmp_path / "b"
+    for folder in (started_in, elsewhere):
+        (folder / "maps").mkdir(parents=True)
+        (folder / "maps" / "m.xml").write_bytes(reference_map.read_bytes())
+    monkeypatch.chdir(started_in)
+    run_dir = run_config(car_cfg(tmp_path, "maps/m.xml"))
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    record = manifest["inputs"]["hebbian"]["env.track"]
+    assert record["path"] == str(started_in / "maps" / "m.xml")
+    assert record["spec"] == "maps/m.xml"
+    make_resumable(run_dir, drop=("hebbian/r00001.json",))
+    before = snapshot(run_dir)
+
+    monkeypatch.chdir(elsewhere)  # the same relative path names another file
+    with pytest.raises(ConfigError) as refused:
+        run_config(resume_cfg(run_dir))
+    assert str(refused.value) == (
+        f"env.track: 'maps/m.xml' resolves to {elsewhere}/maps/m.xml from {elsewhere}, the "
+        f"run used {started_in}/maps/m.xml (resume from {started_in})")
+
+    monkeypatch.chdir(started_in)
+    with open(started_in / "maps" / "m.xml", "a") as handle:
+        handle.write("<!-- edited -->\n")
+    with pytest.raises(ConfigError, match=rf"^env.track: {started_in}/maps/m.xml changed since "
+                                          r"the run started \(sha256 [0-9a-f]{12} -> "):
+        run_config(resume_cfg(run_dir))
+    assert snapshot(run_dir) == before
+
+    (started_in / "maps" / "m.xml").write_bytes(reference_map.read_bytes())
+    assert run_config(resume_cfg(run_dir)) == run_dir
+
+
+def test_a_held_run_keeps_its_heartbeat_fresh(tmp_path, monkeypatch):
+    import time
+
+    from hebbrun import lock
+
+    monkeypatch.setattr(lock, "HEARTBEAT_S", 0.05)
+    run_dir = run_config(counting_cfg(tmp_path))
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    held = lock.RunLock.acquire(run_dir, manifest)
+    first = manifest["lock"]["heartbeat"]
+    time.sleep(0.3)
+    held.set(jobs_done=5)
+    time.sleep(0.2)
+    on_disk = json.loads((run_dir / "manifest.json").read_text())
+    held.release()
+    assert on_disk["lock"]["heartbeat"] > first and on_disk["jobs_done"] == 5
+    assert lock.heartbeat_age(on_disk["lock"]) < 5

@@ -1,6 +1,9 @@
 # hebbrun: compose env x agent x modulation x protocol; an experiment preset overrides them
-# and may declare several arms. See README.md and ../shared/DESIGN.md.
+# and may declare several arms. The top-level keys (experiment_name, seed, repeats, arms)
+# and their defaults are the schema hebbrun.experiment.TopLevelConfig (hebbrun_schema).
+# See README.md and ../shared/DESIGN.md.
 defaults:
+  - hebbrun_schema
   - _self_
   - env: car_track
   - agent: raahn
@@ -8,22 +11,19 @@ defaults:
   - protocol: laps
   - runner: default
   - experiment: null
-
-# Name of the results folder: results/<experiment_name>/<run id>/
-experiment_name: ${protocol.name}
-# Root seed: spawns one independent stream per (arm, repeat) (numpy SeedSequence)
-seed: 0
-# Repeats (independent seeds) per arm
-repeats: 10
-# Arms compared by the experiment: name -> {agent, modulation, env overrides}. Empty: one arm
-# from the top-level agent/modulation/env, named after the agent.
-arms: {}
+  - override hydra/job_logging: hebbrun
 
 hydra:
   job:
     chdir: false
+  # A single run writes nothing outside its run folder: no Hydra output folder, no Hydra
+  # log file (the run folder has config.yaml and run.log), so bad input creates nothing.
+  output_subdir: null
   run:
-    dir: ${runner.results_dir}/.hydra/${now:%Y-%m-%d_%H-%M-%S-%f}
+    dir: .
   sweep:
     dir: ${runner.results_dir}/.hydra/multirun_${now:%Y-%m-%d_%H-%M-%S-%f}
     subdir: ${hydra.job.num}
+  callbacks:
+    sweep_summary:
+      _target_: hebbrun.sweep.SweepSummary

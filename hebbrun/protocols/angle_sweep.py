@@ -27,14 +27,8 @@ from typing import Any
 import numpy as np
 
 from hebbrun.config import ConfigError, bounded
-from hebbrun.protocols.base import (
-    Arm,
-    Job,
-    ProgressFactory,
-    Protocol,
-    RepeatResult,
-    register_protocol,
-)
+from hebbrun.protocols.base import Arm, Job, ProgressFactory, Protocol, register_protocol
+from hebbrun.results import RepeatResult
 
 LEARNING_AGENTS = ("ppo",)
 FIXED_AGENTS = ("lqr",)

@@ -21,6 +21,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from hebbrun.config import register_schema
+from hebbrun.results import RepeatResult  # noqa: F401  (re-exported for plugins)
 from hebbrun.rng import BatchRNG, keys_from_seeds
 
 
@@ -53,32 +54,6 @@ class Job:
     def seed_entropy(self) -> str:
         """Printable identity of the seed stream (root entropy and spawn key)."""
         return f"{self.seed.entropy}:{'-'.join(map(str, self.seed.spawn_key))}"
-
-
-@dataclass
-class RepeatResult:
-    """What one finished repeat contributes to the CSVs.
-
-    Attributes:
-        repeat: the repeat index (as in the job).
-        episodes: ordered per-episode metric rows (the runner prepends arm/repeat).
-        run: the per-run metric row; must contain ``status`` ("complete", "diverged", ...).
-        timing: wall-clock rows for ``timings.csv``, each with ``stage`` ("total" for the
-            whole repeat, or a checkpoint name), ``wall_time_s`` and ``steps``; kept out of
-            the metric CSVs so those stay byte-identical across runs.
-        tables: rows of the protocol's extra tables (``extra_tables``), e.g. checkpoints.
-        message: optional human-readable note for the log (e.g. why a seed diverged).
-        artifacts: optional named numpy arrays saved to ``artifacts/<arm>_r<repeat>.npz``
-            (trajectories for replays, weight traces).
-    """
-
-    repeat: int
-    episodes: list[dict[str, Any]]
-    run: dict[str, Any]
-    timing: list[dict[str, Any]]
-    tables: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
-    message: str = ""
-    artifacts: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 ProgressFactory = Callable[..., Any]  # tqdm-like: progress(iterable=None, total=, desc=, unit=)

@@ -23,7 +23,8 @@ import gymnasium as gym
 import numpy as np
 
 from hebbrun.config import ConfigError, bounded
-from hebbrun.protocols.base import Arm, Job, Protocol, RepeatResult, register_protocol
+from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
+from hebbrun.results import RepeatResult
 
 
 @dataclass

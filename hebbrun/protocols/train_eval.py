@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hebbrun.config import bounded
-from hebbrun.protocols.base import Arm, Job, Protocol, RepeatResult, register_protocol
+from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
     DIAGNOSTIC_COLUMNS,
@@ -22,6 +22,7 @@ from hebbrun.protocols.car_session import (
     check_car_arm,
 )
 from hebbrun.protocols.laps import finish_car_run, recorded_cars
+from hebbrun.results import RepeatResult
 
 
 @dataclass

@@ -9,7 +9,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from hebbrun.protocols.base import Protocol, RepeatResult, register_protocol
+from hebbrun.protocols.base import Protocol, register_protocol
+from hebbrun.results import RepeatResult
 
 
 @dataclass
