@@ -3,3 +3,4 @@
 from hebbrun import envs as _envs  # noqa: F401  (registers the gymnasium environments)
 
 __version__ = "0.1.0"
+from hebbrun.report.frames import load  # noqa: E402,F401  (every run as one DataFrame)

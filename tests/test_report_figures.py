@@ -7,23 +7,53 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hebbrun.report.build import FIGURE_BUILDERS
-from hebbrun.report.load import choose_run
+from hebbrun.report.build import (
+    FIGURE_BUILDERS,
+    context_for,
+    degradation_section,
+    tune_section,
+)
+from hebbrun.report.load import collect
+from hebbrun.report.pool import group_runs
 from hebbrun.report.published import DEFAULT_SUITES_DIR, References, load_suites
 
-RESULTS = Path(__file__).parent / "fixtures" / "report" / "results"
+FIXTURES = Path(__file__).parent / "fixtures" / "report"
+RESULTS = FIXTURES / "results"
 
 
 @pytest.fixture(scope="module")
-def figures_by_experiment() -> dict[str, dict]:
-    references = References(load_suites(DEFAULT_SUITES_DIR))
+def references() -> References:
+    return References(load_suites(DEFAULT_SUITES_DIR))
+
+
+@pytest.fixture(scope="module")
+def figures_by_experiment(references) -> dict[str, dict]:
     out = {}
     for experiment in ("laps_original", "convergence", "crash_count", "cartpole_solve",
                        "ppo_angle_sweep"):
-        run = choose_run(RESULTS / experiment, [])
-        spec = references.spec_for(run.experiment, run.protocol)
-        out[experiment] = {e.name: e.figure for e in FIGURE_BUILDERS[run.protocol](run, spec)}
+        (sample,) = group_runs(collect([RESULTS / experiment]).runs)
+        ctx = context_for(sample, references)
+        out[experiment] = {e.name: e.figure
+                           for e in FIGURE_BUILDERS[sample.protocol](sample, ctx)}
     return out
+
+
+@pytest.fixture(scope="module")
+def sweep_sections(references) -> dict[str, object]:
+    degradation = degradation_section(
+        group_runs(collect([FIXTURES / "sweeps" / "sensor_degradation"]).runs), references)
+    tune = tune_section(
+        group_runs(collect([FIXTURES / "sweeps" / "tune_global_reward"]).runs), references)
+    return {"degradation": degradation, "tune": tune}
+
+
+def offsets(collection) -> np.ndarray:
+    return np.asarray(collection.get_offsets(), dtype=float)
+
+
+def errorbar_lines(ax) -> dict:
+    """label -> the data line of each errorbar series"""
+    return {c.get_label(): c.lines[0] for c in ax.containers if hasattr(c, "has_yerr")}
 
 
 def line_labels(ax) -> list[str]:
@@ -49,30 +79,42 @@ def test_every_figure_is_labelled(figures_by_experiment):
 
 def test_fig_5_1_convergence(figures_by_experiment):
     figure = figures_by_experiment["convergence"]["fig5-1_convergence"]
-    (ax,) = figure.axes
-    assert "Fig. 5-1" in ax.get_title()
+    ax, strip = figure.axes
+    assert "Fig. 5-1" in ax.get_title() and "4 episodes x 1,200 ticks" in ax.get_title()
     assert "episode" in ax.get_xlabel() and "eq. 5-1" in ax.get_ylabel()
     labels = line_labels(ax)
-    assert labels[0] == "global reward (mean of runs)"
+    assert labels[:2] == ["global reward: median of 5 runs", "global reward: mean"]
     optimum = next(line for line in ax.get_lines() if line.get_label().startswith("optimum"))
     assert optimum.get_ydata()[0] == pytest.approx(7.062)
-    mean = ax.get_lines()[0]
-    assert list(mean.get_xdata()) == [1, 2, 3, 4]
-    assert mean.get_ydata() == pytest.approx([5.1, 6.1, 6.7, 6.9])
+    # reduced scale (4 episodes, not 15): no published 6.9 line
+    assert not any("MSc Fig. 5-1: converges" in label for label in labels)
+    median, mean = ax.get_lines()[0], ax.get_lines()[1]
+    assert list(median.get_xdata()) == [1, 2, 3, 4]
+    assert median.get_ydata() == pytest.approx([5.0, 6.0, 6.7, 6.9])
+    assert mean.get_ydata()[-1] == pytest.approx(6.58)
+    band = ax.collections[0]  # interquartile band
+    assert band.get_label() == "interquartile range"
+    # strip plot: one dot per run's last episode, the stuck run (25 % blocked) as a cross
+    stuck = next(c for c in strip.collections if c.get_label() == "stuck run")
+    assert offsets(stuck)[:, 1].tolist() == pytest.approx([5.2])
+    runs = next(c for c in strip.collections if c.get_label() == "run")
+    assert sorted(offsets(runs)[:, 1]) == pytest.approx([6.8, 6.9, 7.0, 7.0])
 
 
 def test_fig_5_2_crashes(figures_by_experiment):
     figure = figures_by_experiment["crash_count"]["fig5-2_crashes"]
     top, bottom = figure.axes
     assert "Fig. 5-2" in top.get_title() and "crashes" in top.get_ylabel()
-    assert line_labels(top) == ["Hebbian (mean of 3 runs)", "novelty-RAAHN (mean of 3 runs)",
-                                "global reward (mean of 3 runs)"]  # diverged raahn run left out
+    # two root seeds pooled; the diverged raahn run left out
+    assert line_labels(top) == ["Hebbian (mean of 5 runs)", "novelty-RAAHN (mean of 5 runs)",
+                                "global reward (mean of 5 runs)"]
     hebbian = top.get_lines()[0]
-    # crashes [4,1,0], [3,0], [5,2,1,0]; finished runs count 0: (4+3+5)/3, (1+0+2)/3, 1/3, 0, 0
-    assert hebbian.get_ydata() == pytest.approx([4, 1, 1 / 3, 0, 0])
+    # crashes [4,1,0], [3,0], [5,2,1,0] (seed 0) and [2,0], [3,1,0] (seed 1); finished
+    # runs count 0: 17/5, 4/5, 1/5, 0, 0
+    assert hebbian.get_ydata() == pytest.approx([3.4, 0.8, 0.2, 0, 0])
     still = bottom.get_lines()[0]
-    assert still.get_ydata() == pytest.approx([100, 100, 200 / 3, 100 / 3, 0])
-    assert "%" in bottom.get_ylabel()
+    assert still.get_ydata() == pytest.approx([100, 100, 60, 20, 0])
+    assert "%" in bottom.get_ylabel() and ">= 2,500 ticks" in bottom.get_xlabel()
 
 
 def test_fig_5_3_final_laps(figures_by_experiment):
@@ -84,14 +126,22 @@ def test_fig_5_3_final_laps(figures_by_experiment):
     assert [t.get_text().split("\n")[0] for t in ax.get_xticklabels()] == [
         "Hebbian", "novelty-RAAHN", "global reward"]
     assert len(ax.patches) == 3  # one box per arm
+    # at the published scale the published mean is marked
     marker = next(c for c in ax.collections if c.get_label() == "published mean")
     assert marker.get_offsets()[0][1] == pytest.approx(9.73)
+
+
+def test_no_published_markers_at_reduced_scale(figures_by_experiment):
+    (ax,) = figures_by_experiment["laps_original"]["laps_box"].axes
+    assert not any(c.get_label() == "published mean" for c in ax.collections)
+    assert "10,000 ticks" in ax.get_title()
 
 
 def test_cartpole_and_diagnostics(figures_by_experiment):
     ax, share_ax = figures_by_experiment["cartpole_solve"]["cartpole_learning"].axes
     labels = line_labels(ax)
-    assert len(labels) == 3 and "median over runs still training" in labels[0]
+    assert len(labels) == 2 and "median over runs still training" in labels[0]
+    assert not any("MSc sec. 5-2" in label for label in labels)  # 3 runs: reduced scale
     assert "return" in ax.get_ylabel() and "solved" in share_ax.get_ylabel()
     # the share of runs solved never decreases and ends in [0, 100]
     for line in share_ax.get_lines():
@@ -128,3 +178,70 @@ def test_bsc_figures(figures_by_experiment):
     total = figures["fig13_total_time"].axes
     assert "Fig. 13" in total[0].get_title() and len(total) == 1
     assert len(total[0].patches) == 14  # 7 pairs x (ours, thesis)
+
+
+def test_degradation_figures(sweep_sections):
+    section = sweep_sections["degradation"]
+    names = [entry.name for entry in section.figures]
+    assert names == ["sensor_degradation_degradation_sensor_length",
+                     "sensor_degradation_degradation_sensor_noise",
+                     "sensor_degradation_degradation_dead_sensors"]
+    length = section.figures[0].figure
+    top, bottom = length.axes
+    assert_readable(length)
+    assert bottom.get_xlabel() == "rangefinder length (units)"
+    assert "Clopper-Pearson" in top.get_ylabel() and "t CI" in bottom.get_ylabel()
+    lines = {**errorbar_lines(top), **{line.get_label(): line for line in top.get_lines()}}
+    # Hebbian at 350: 8.8 < 9 (1 of 5 failed); at 450: 7.5, 8.1, 0.5, 6.0 (4 of 5)
+    assert lines["Hebbian: failed (< 9 laps)"].get_ydata() == pytest.approx([20, 80])
+    assert lines["novelty-RAAHN: failed (< 9 laps)"].get_ydata() == pytest.approx([20, 20])
+    assert lines["Hebbian: stuck (< 1 lap)"].get_ydata() == pytest.approx([0, 20])
+    thesis = lines["thesis protocol: 350"]
+    assert thesis.get_xdata()[0] == pytest.approx(350)
+    means = errorbar_lines(bottom)
+    assert means["Hebbian: mean laps"].get_ydata() == pytest.approx([9.32, 6.24])
+    dead = section.figures[2].figure.axes[1]
+    assert [t.get_text() for t in dead.get_xticklabels()] == ["none", "5"]
+    assert not any(line.get_label().startswith("thesis") for line in dead.get_lines())
+    claim, source = section.claims[0]
+    assert claim.startswith("novelty-Raahn performs better when degrading the quality")
+    assert "sec. 2-2-4" in source
+
+
+def test_degradation_tables(sweep_sections):
+    length, noise, dead = sweep_sections["degradation"].tables
+    assert [(r["series"], r["value"]) for r in length.rows] == [
+        ("Hebbian", "350"), ("Hebbian", "450"), ("novelty-RAAHN", "350"),
+        ("novelty-RAAHN", "450")]
+    hebbian = length.rows[1]
+    assert hebbian["n"] == 5 and hebbian["mean"] == pytest.approx(6.24)
+    assert hebbian["median"] == pytest.approx(7.5)
+    assert hebbian["failed"] == "4 of 5 (80 %; 28-99 %)"
+    assert hebbian["stuck"] == "1 of 5 (20 %; 1-72 %)"
+    # the arm degrading length and noise at once is in neither sweep, and says so
+    assert any("raahn_len450_noise0.1" in n for n in length.notes)
+    assert [r["value"] for r in noise.rows] == ["0", "0.1", "0", "0.1"]
+    assert dead.rows[1]["value"] == "5" and dead.rows[1]["failed"].startswith("4 of 5")
+    assert any("93 %" in n for n in length.notes)
+    assert any("Clopper-Pearson" in n for n in length.notes)
+
+
+def test_tune_figure(sweep_sections):
+    section = sweep_sections["tune"]
+    (table,) = section.tables
+    assert [c.header for c in table.columns][:3] == [
+        "sample", "arms.global_reward.agent.learning_rate",
+        "arms.global_reward.modulation.horizon"]
+    # best first; trial 1 pools its two root seeds (4 runs: 6.0, 6.2, 6.4, 6.6)
+    assert [(r["trial"], r["n"]) for r in table.rows] == [(2, 2), (1, 4), (3, 2)]
+    assert [r["objective"] for r in table.rows] == pytest.approx([6.85, 6.3, 5.25])
+    figure = section.figures[0].figure
+    rate, horizon = figure.axes
+    assert rate.get_xlabel() == "arms.global_reward.agent.learning_rate"
+    assert "final_mean_reward:mean" in rate.get_ylabel()
+    trials = next(c for c in horizon.collections if c.get_label() == "trial")
+    points = sorted(map(tuple, offsets(trials).tolist()))
+    assert [x for x, _ in points] == [5, 10, 20]
+    assert [y for _, y in points] == pytest.approx([6.3, 6.85, 5.25])
+    best = next(c for c in rate.collections if c.get_label() == "highest objective")
+    assert offsets(best)[0].tolist() == pytest.approx([0.5, 6.85])

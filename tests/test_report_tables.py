@@ -1,25 +1,30 @@
 """Golden numbers of the report tables on the fixture CSVs (tests/fixtures/report/results).
 
 The expected values are worked out by hand from the fixture values written in
-tests/fixtures/report/make_fixtures.py; the CI bounds are checked against an independent
-plain-Python bootstrap with the same generator.
+tests/fixtures/report/make_fixtures.py; the t intervals are the scipy values stored in
+tests/test_report_stats.py.
 """
 
 from __future__ import annotations
 
 import math
+import shutil
 from pathlib import Path
 
 import pandas as pd
 import pytest
-from test_report_stats import loop_bootstrap
+import yaml
+from test_report_stats import T_INTERVALS
 
-from hebbrun.report.load import choose_run
+from hebbrun.report.build import context_for
+from hebbrun.report.load import collect
 from hebbrun.report.metrics import TABLE_BUILDERS
+from hebbrun.report.pool import group_runs
 from hebbrun.report.published import DEFAULT_SUITES_DIR, References, load_suites, thesis_minutes
 from hebbrun.report.tables import Column, Table, to_latex, to_markdown, write_table
 
 RESULTS = Path(__file__).parent / "fixtures" / "report" / "results"
+CI = dict((tuple(values), interval) for values, interval in T_INTERVALS)
 
 
 @pytest.fixture(scope="module")
@@ -27,9 +32,9 @@ def references() -> References:
     return References(load_suites(DEFAULT_SUITES_DIR))
 
 
-def tables_of(experiment: str, references: References) -> list[Table]:
-    run = choose_run(RESULTS / experiment, [])
-    return TABLE_BUILDERS[run.protocol](run, references.spec_for(run.experiment, run.protocol))
+def tables_of(folder: Path, references: References) -> list[Table]:
+    (sample,) = group_runs(collect([folder]).runs)
+    return TABLE_BUILDERS[sample.protocol](sample, context_for(sample, references))
 
 
 def row(table: Table, **keys) -> dict:
@@ -38,65 +43,120 @@ def row(table: Table, **keys) -> dict:
     return matches[0]
 
 
-def test_laps_original_against_hand_computation(references):
-    (table,) = tables_of("laps_original", references)
+def headers(table: Table) -> list[str]:
+    return [c.header for c in table.columns]
+
+
+def test_laps_original_at_reduced_scale(references):
+    (table,) = tables_of(RESULTS / "laps_original", references)
+    assert table.title == ("laps_original: laps and crashes per run in 10,000 ticks with "
+                           "learning on")
     hebbian = row(table, metric="laps", arm="hebbian")
-    assert hebbian["n"] == 4
+    assert hebbian["n"] == 4 and hebbian["root_seed"] == "0"
     assert hebbian["value"] == pytest.approx(9.25)
     assert hebbian["sd"] == pytest.approx(math.sqrt(1.25 / 3))
-    low, high = loop_bootstrap([9.0, 9.5, 8.5, 10.0])
-    assert (hebbian["ci_low"], hebbian["ci_high"]) == pytest.approx((low, high))
-    assert hebbian["published"] == 9.2
-    assert hebbian["difference"] == pytest.approx(0.05)
-    assert "2-2-4" in hebbian["source"]
+    assert (hebbian["ci_low"], hebbian["ci_high"]) == pytest.approx(CI[(9.0, 9.5, 8.5, 10.0)])
+    assert hebbian["median"] == pytest.approx(9.25)
+    assert hebbian["stuck"] == "0 of 4 (0 %; 0-60 %)"
     raahn = row(table, metric="laps", arm="raahn")
-    # 8.0 9.0 8.8 9.2: mean 8.75, squared deviations sum 0.83
-    assert raahn["value"] == pytest.approx(8.75)
-    assert raahn["sd"] == pytest.approx(math.sqrt(0.83 / 3))
-    assert raahn["published"] == 8.8 and raahn["difference"] == pytest.approx(-0.05)
-    crashes = row(table, metric="crashes", arm="raahn")
-    assert crashes["value"] == pytest.approx(3.0) and pd.isna(crashes.get("published"))
+    # 8.0 9.0 8.8 0.4: one run below 1 lap is stuck; the median 8.4 is not pulled down
+    assert raahn["value"] == pytest.approx(6.55) and raahn["median"] == pytest.approx(8.4)
+    assert (raahn["ci_low"], raahn["ci_high"]) == pytest.approx(CI[(8.0, 9.0, 8.8, 0.4)])
+    assert raahn["stuck"].startswith("1 of 4 (25 %;")
+    # 4 runs per arm against the published 200: no published values, no difference column
+    assert "published" not in headers(table) and "ours - published" not in headers(table)
+    assert all("published" not in r for r in table.rows)
+    assert any(n.startswith("Reduced scale, not comparable: 4 runs per arm") for n in table.notes)
+    assert any("Student t interval" in n for n in table.notes)
+    assert any("Clopper-Pearson" in n for n in table.notes)
+    assert "Pooled 1 complete run (root seed 0): 4 runs per arm (2 arms)." in table.notes
 
 
-def test_crash_count_final_laps(references):
-    (table,) = tables_of("crash_count", references)
-    # The newer run of crash_count is still running: the complete one must be used.
-    raahn = row(table, metric="final_laps", arm="raahn", statistic="mean")
-    # raahn repeat 3 diverged: excluded, so n = 3 (9.9, 9.66, 9.75)
-    assert raahn["n"] == 3 and raahn["value"] == pytest.approx((9.9 + 9.66 + 9.75) / 3)
-    reward = row(table, metric="final_laps", arm="global_reward", statistic="mean")
-    # the capped run has an empty final_laps: mean of 9.72 and 9.80
-    assert reward["n"] == 2 and reward["value"] == pytest.approx(9.76)
-    assert reward["published"] == 9.73 and reward["difference"] == pytest.approx(0.03)
-    assert (reward["ci_low"], reward["ci_high"]) == pytest.approx(loop_bootstrap([9.72, 9.80]))
+def test_title_says_what_ran_not_what_the_preset_says(tmp_path, references):
+    """A 200-tick run of 2 repeats is not "10,000 ticks (200 runs)"."""
+    run = tmp_path / "laps_original" / "20250101-000000-0000000a"
+    shutil.copytree(RESULTS / "laps_original" / "20250101-000000-0000000a", run)
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    config["protocol"]["ticks"] = 200
+    (run / "config.yaml").write_text(yaml.safe_dump(config))
+    runs = pd.read_csv(run / "runs.csv")
+    runs = runs[runs["repeat"] < 2].assign(ticks=200)
+    runs.to_csv(run / "runs.csv", index=False)
+    (table,) = tables_of(tmp_path / "laps_original", references)
+    assert "in 200 ticks" in table.title and "10,000" not in table.title
+    reduced = next(n for n in table.notes if n.startswith("Reduced scale"))
+    assert "protocol.ticks = 200" in reduced and "2 runs per arm" in reduced
+    assert row(table, metric="laps", arm="hebbian")["n"] == 2
+
+
+def test_crash_count_pools_two_root_seeds_at_the_published_scale(references):
+    (table,) = tables_of(RESULTS / "crash_count", references)
+    assert table.title == ("crash_count: laps of the first 10,000-tick crash-free episode (at "
+                           "most 50 episodes)")
+    assert "Pooled 2 complete runs (root seeds 0, 1): runs per arm: hebbian 5, raahn 6, " \
+           "global_reward 5." in table.notes
+    assert any(n.startswith("At the published scale") for n in table.notes)
+    hebbian = row(table, metric="final_laps", arm="hebbian", root_seed="all")
+    assert hebbian["n"] == 5 and hebbian["value"] == pytest.approx(48.54 / 5)
+    assert hebbian["median"] == pytest.approx(9.7)
+    # raahn: repeat 3 of seed 0 diverged (excluded); seed 1 repeat 0 ended with 0.5 laps
+    raahn = row(table, metric="final_laps", arm="raahn", root_seed="all")
+    assert raahn["n"] == 5 and raahn["value"] == pytest.approx(39.61 / 5)
+    assert raahn["median"] == pytest.approx(9.75) and raahn["stuck"].startswith("1 of 5")
+    assert row(table, metric="final_laps", arm="raahn", root_seed="1")["stuck"].startswith(
+        "1 of 2")
+    reward = row(table, metric="final_laps", arm="global_reward", root_seed="all")
+    # the capped runs have empty final_laps: mean of 9.72, 9.80 and 9.7; 2 of 5 failed
+    assert reward["n"] == 3 and reward["value"] == pytest.approx(9.74)
+    assert reward["failed"] == "2 of 5 (40 %; 5-85 %)"
+    assert reward["published"] == 9.73 and reward["difference"] == pytest.approx(0.01)
+    per_seed = row(table, metric="final_laps", arm="global_reward", root_seed="0")
+    assert per_seed["n"] == 2 and per_seed["value"] == pytest.approx(9.76)
+    assert (per_seed["ci_low"], per_seed["ci_high"]) == pytest.approx(CI[(9.72, 9.80)])
+    assert per_seed["failed"].startswith("1 of 3") and "published" not in per_seed
     pooled = row(table, metric="final_laps", arm="hebbian + raahn", statistic="min")
-    assert pooled["n"] == 6 and pooled["value"] == pytest.approx(9.64)
-    assert pooled["published"] == 9.64 and pooled["difference"] == pytest.approx(0.0)
-    steps = row(table, metric="episodes_to_success", arm="hebbian")
+    assert pooled["n"] == 10 and pooled["value"] == pytest.approx(0.5)
+    assert pooled["published"] == 9.64 and pooled["difference"] == pytest.approx(0.5 - 9.64)
+    steps = row(table, metric="episodes_to_success", arm="hebbian", root_seed="0")
     assert steps["value"] == pytest.approx(3.0) and steps["sd"] == pytest.approx(1.0)
     assert any("raahn: 1 diverged" in note for note in table.notes)
-    assert any("global_reward 2 of 3" in note for note in table.notes)
+    assert any("global_reward 3 of 5" in note for note in table.notes)
+    assert "ours - published" in headers(table)
 
 
-def test_convergence_and_cartpole(references):
-    (table,) = tables_of("convergence", references)
+def test_convergence_median_and_stuck_runs(references):
+    (table,) = tables_of(RESULTS / "convergence", references)
+    assert "(4 episodes of 1,200 ticks, agent kept)" in table.title
     final = row(table, metric="final_mean_reward", arm="global_reward")
-    assert final["value"] == pytest.approx((6.9 + 7.0 + 6.8) / 3)
-    assert final["sd"] == pytest.approx(0.1) and final["published"] == 6.9
+    assert final["value"] == pytest.approx(6.58) and final["median"] == pytest.approx(6.9)
+    assert (final["ci_low"], final["ci_high"]) == pytest.approx(CI[(6.9, 7.0, 6.8, 7.0, 5.2)])
+    # repeat 4 has 300 of 1,200 ticks blocked in its last episode (25 %), repeat 1 60 (5 %):
+    # stuck at >= 10 % (definitions.stuck_blocked_share)
+    assert final["stuck"] == "1 of 5 (20 %; 1-72 %)"
+    assert any("at least 10% of its ticks blocked" in n for n in table.notes)
+    # protocol.episodes = 4 is not the published 15
+    assert "published" not in final
+    assert any("protocol.episodes = 4" in n for n in table.notes)
     assert any("7.062" in note for note in table.notes)
-    (cartpole,) = tables_of("cartpole_solve", references)
-    solve = row(cartpole, metric="episodes_to_solve", arm="sign_net")
+
+
+def test_cartpole_failures(references):
+    (table,) = tables_of(RESULTS / "cartpole_solve", references)
+    assert table.title.endswith("mean return of 100 episodes reached 195 (budget 150 episodes)")
+    solve = row(table, metric="episodes_to_solve", arm="sign_net")
     runs = pd.read_csv(next((RESULTS / "cartpole_solve").glob("*/runs.csv")))
     solved = runs["episodes_to_solve"].dropna()
     assert solve["n"] == len(solved) == 2
     assert solve["value"] == pytest.approx(solved.mean())
-    assert solve["difference"] == pytest.approx(solved.mean() - 343.3)
+    assert solve["failed"].startswith("1 of 3")
+    assert "published" not in solve  # 3 runs and a 150-episode budget: reduced scale
 
 
 def test_angle_sweep_in_bsc_layouts(references):
-    overall, checkpoints = tables_of("ppo_angle_sweep", references)
+    overall, checkpoints = tables_of(RESULTS / "ppo_angle_sweep", references)
     # Table 6 layout: every published checkpoint appears (7 pairs x 5), ours beside it
     assert len(checkpoints.rows) == 35
+    assert "checkpoints 100, 500" in checkpoints.title
     first = row(checkpoints, theta=0.05, phi=0.05, episodes=100)
     assert first["n"] == 2
     assert first["cumulative_reward"] == pytest.approx(21000)
@@ -121,6 +181,19 @@ def test_angle_sweep_in_bsc_layouts(references):
     assert pair["accuracy_diff"] == pytest.approx(66.0 - 70.12)
 
 
+def test_angle_sweep_at_reduced_scale_shows_ours_only(tmp_path, references):
+    run = tmp_path / "ppo_angle_sweep" / "20250101-000000-0000000f"
+    shutil.copytree(RESULTS / "ppo_angle_sweep" / "20250101-000000-0000000f", run)
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    config["protocol"]["checkpoints"] = [100, 500]
+    (run / "config.yaml").write_text(yaml.safe_dump(config))
+    overall, checkpoints = tables_of(tmp_path / "ppo_angle_sweep", references)
+    assert len(checkpoints.rows) == 4 and len(overall.rows) == 2  # our 2 pairs x 2 checkpoints
+    for table in (overall, checkpoints):
+        assert not any(h.startswith("BSc") or "- BSc" in h for h in headers(table))
+        assert any("protocol.checkpoints = [100, 500]" in n for n in table.notes)
+
+
 def test_published_values_as_printed(references):
     def value(experiment, metric, arms, statistic="mean"):
         spec = references.spec_for(experiment, None)
@@ -138,6 +211,18 @@ def test_published_values_as_printed(references):
     assert value("cartpole_solve_smoke", "episodes_to_solve", ("sign_net",)) == 343.3
     # a freely named run falls back to its protocol's entry
     assert references.spec_for("my_sweep", "angle_sweep").name == "ppo_angle_sweep"
+
+
+def test_suite_definitions_and_published_scales(references):
+    assert references.definitions["stuck_laps"] == 1
+    assert references.definitions["failure_laps"] == 9
+    assert "93 %" in references.definitions["failure_justification"]
+    assert references.spec_for("laps_original", None).published_scale == {
+        "runs": 200, "config": {"protocol.ticks": 10000, "protocol.learning": True,
+                                "env.track": "raahn"}}
+    assert references.spec_for("crash_count", None).published_scale["runs"] == 5
+    # shared with published_from
+    assert references.spec_for("lqr_angle_sweep", None).published_scale["runs"] == 1
 
 
 def test_bsc_tables_are_consistent_with_each_other(references):

@@ -3,9 +3,14 @@
 Examples::
 
     hebbrun-report                                  # every experiment in results/
-    hebbrun-report results/crash_count              # its newest complete run
+    hebbrun-report results/crash_count              # all its complete runs, pooled per config
     hebbrun-report results/crash_count/20250101-120000-1a2b3c4d --out /tmp/report
+    hebbrun-report --list results/                  # an index of the runs found
     hebbrun-report --replay results/crash_count/<run id>
+
+A path that does not exist, a file, a folder without runs, or a complete run whose files are
+unreadable ends with one line ``hebbrun-report: error: <path>: <problem>`` and exit code 2,
+before anything is written.
 """
 
 from __future__ import annotations
@@ -15,17 +20,22 @@ import sys
 from pathlib import Path
 
 from hebbrun.report.build import build_report
-from hebbrun.report.load import classify, collect
+from hebbrun.report.listing import format_listing
+from hebbrun.report.load import ReportInputError, collect, is_run_dir
 from hebbrun.report.published import DEFAULT_SUITES_DIR, References, load_suites
 from hebbrun.report.replay import replay
+
+EXIT_INPUT = 2
 
 
 def results_root(path: Path) -> Path:
     """The ``results/`` folder a run, experiment or results path belongs to."""
-    if not path.exists():
-        return path
-    kind = classify(path)
-    return {"run": path.parent.parent, "experiment": path.parent}.get(kind, path)
+    path = Path(path)
+    if is_run_dir(path):
+        return path.parent.parent
+    if path.is_dir() and any(is_run_dir(child) for child in path.iterdir() if child.is_dir()):
+        return path.parent
+    return path
 
 
 def default_name(experiments: list[str]) -> str:
@@ -42,7 +52,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Command-line options of ``hebbrun-report``."""
     parser = argparse.ArgumentParser(
         prog="hebbrun-report",
-        description="Build Markdown/CSV/LaTeX tables and PNG/SVG figures from hebbrun results.",
+        description="Build Markdown/HTML/CSV/LaTeX tables and PNG/SVG figures from hebbrun "
+                    "results. Complete runs with the same config except the seed are pooled.",
     )
     parser.add_argument("results", nargs="*", type=Path,
                         help="run folders, experiment folders or results/ (default: results)")
@@ -53,36 +64,73 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--suites-dir", type=Path, default=DEFAULT_SUITES_DIR,
                         help="folder of report suites with the published values "
                              "(default: the suites shipped in hebbrun/suites/)")
+    parser.add_argument("--list", action="store_true",
+                        help="print an index of the runs found (experiment, run id, status, "
+                             "root seed, jobs, config keys that differ) and write nothing")
     parser.add_argument("--replay", type=Path, default=None, metavar="RUN_DIR",
                         help="draw trajectory plots and GIF replays of RUN_DIR/artifacts/*.npz "
                              "(default out: <results>/reports/replay/<experiment>/<run id>/)")
     return parser.parse_args(argv)
 
 
+def error(message: str) -> int:
+    """Print the one-line error and return the exit code."""
+    print(f"hebbrun-report: error: {message}", file=sys.stderr)
+    return EXIT_INPUT
+
+
+def _replay(args: argparse.Namespace) -> int:
+    run_dir = args.replay
+    if not run_dir.exists():
+        return error(f"{run_dir}: does not exist")
+    if not is_run_dir(run_dir):
+        return error(f"{run_dir}: not a run folder (no manifest.json, config.yaml or runs.csv)")
+    # Not inside the run folder: a finished run is never written to.
+    resolved = run_dir.resolve()
+    out = args.out or results_root(resolved) / "reports" / "replay" / resolved.parent.name \
+        / resolved.name
+    result = replay(run_dir, out)
+    for message in result.messages:
+        print(f"hebbrun-report: {message}")
+    for path in result.written:
+        print(path)
+    return 0
+
+
+def _no_complete_run(paths: list[Path], found: int, statuses: list[str]) -> str:
+    counts: dict[str, int] = {}
+    for status in statuses:
+        counts[status] = counts.get(status, 0) + 1
+    detail = ", ".join(f"{n} {status}" for status, n in counts.items())
+    return (f"{', '.join(map(str, paths))}: no complete run to report (found {found} run "
+            f"folder(s): {detail})")
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; prints what is missing and returns 0 unless the arguments are unusable."""
+    """Entry point; 0 on success, 2 when the input is unusable (one line on stderr)."""
     args = parse_args(argv)
     if args.replay is not None:
-        # Not inside the run folder: a finished run is never written to.
-        run_dir = args.replay.resolve()
-        replays = results_root(run_dir) / "reports" / "replay"
-        out = args.out or replays / run_dir.parent.name / run_dir.name
-        result = replay(args.replay, out)
-        for message in result.messages:
-            print(f"hebbrun-report: {message}")
-        for path in result.written:
-            print(path)
-        return 0
+        try:
+            return _replay(args)
+        except ReportInputError as problem:
+            return error(str(problem))
     paths = args.results or [Path("results")]
-    inventory = collect(paths)
+    try:
+        inventory = collect(paths, tables=not args.list)
+        references = References(load_suites(args.suites_dir))
+    except ReportInputError as problem:
+        return error(str(problem))
+    if args.list:
+        sys.stdout.write(format_listing(inventory))
+        return 0
+    if not inventory.runs:
+        return error(_no_complete_run(paths, len(inventory.not_used),
+                                      [r.status for r in inventory.not_used]))
     name = args.name or default_name([run.experiment for run in inventory.runs])
     out = args.out or results_root(paths[0]) / "reports" / name
-    references = References(load_suites(args.suites_dir))
     index = build_report(inventory, out, references, title=f"hebbrun report: {name}")
-    for problem in inventory.problems:
-        print(f"hebbrun-report: missing: {problem}", file=sys.stderr)
-    if not inventory.runs:
-        print(f"hebbrun-report: no runs found in {', '.join(map(str, paths))}", file=sys.stderr)
+    for line in inventory.not_used_lines():
+        print(f"hebbrun-report: {line}", file=sys.stderr)
     print(index)
     return 0
 

@@ -19,7 +19,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import MaxNLocator, StrMethodFormatter  # noqa: E402
 
-from hebbrun.report.stats import mean_and_ci_per_group  # noqa: E402
+from hebbrun.report.stats import per_group  # noqa: E402
 
 #: Fixed colours so an arm looks the same in every figure of a report.
 ARM_COLOURS = {"hebbian": "tab:blue", "raahn": "tab:orange", "global_reward": "tab:green",
@@ -42,7 +42,7 @@ def arm_label(arm: str) -> str:
     return ARM_LABELS.get(arm, arm)
 
 
-def _figure(rows: int = 1, cols: int = 1, size: tuple[float, float] = (8.0, 4.8), **kw):
+def new_figure(rows: int = 1, cols: int = 1, size: tuple[float, float] = (8.0, 4.8), **kw):
     figure = Figure(figsize=size, dpi=110, layout="constrained")
     axes = figure.subplots(rows, cols, squeeze=False, **kw)
     return figure, axes
@@ -71,45 +71,99 @@ def _no_data(axes, message: str) -> None:
 
 
 def global_reward_convergence(
-    episodes: pd.DataFrame, optimum: float = 7.0628, published: float | None = 6.9
+    episodes: pd.DataFrame, optimum: float = 7.0628, published: float | None = None,
+    stuck: pd.DataFrame | None = None, title: str = "",
 ) -> Figure:
-    """MSc Fig. 5-1: mean particular reward r_k per episode, mean over runs with 95 % CI.
+    """MSc Fig. 5-1: mean particular reward r_k per episode, and the last episode per run.
+
+    Left: per arm the median over runs with the interquartile band, and the mean with its
+    95 % t interval. Right: every run's last-episode value (a strip plot), stuck runs as
+    crosses. The outcome per run is bimodal (a run either converges or ends pinned against a
+    wall), so the mean alone says little.
 
     Args:
-        episodes: episodes.csv of a convergence run (``arm, repeat, episode, mean_reward``).
+        episodes: episodes.csv of a convergence sample (``arm, repeat, episode, mean_reward``).
         optimum: the attainable maximum of eq. 5-1, drawn as a line.
         published: the value Fig. 5-1 converges to (drawn dashed), None to omit.
+        stuck: ``arm, repeat, stuck`` (bool) per run, for the strip plot's markers.
+        title: figure title (made from the data by the caller).
     """
-    figure, axes = _figure()
-    ax = axes[0, 0]
-    for index, arm in enumerate(_arms(episodes)):
-        keys, mean, low, high = mean_and_ci_per_group(_per_episode(episodes, arm, "mean_reward"))
+    figure, axes = new_figure(1, 2, size=(11.5, 4.8), sharey=True,
+                           gridspec_kw={"width_ratios": [3, 1.2]})
+    ax, strip = axes[0, 0], axes[0, 1]
+    arms = _arms(episodes)
+    for index, arm in enumerate(arms):
+        curve = per_group(_per_episode(episodes, arm, "mean_reward"))
         colour = arm_colour(arm, index)
-        ax.plot(keys + 1, mean, marker="o", color=colour, label=f"{arm_label(arm)} (mean of runs)")
-        ax.fill_between(keys + 1, low, high, color=colour, alpha=0.2, label="95% bootstrap CI")
-    ax.axhline(optimum, color="black", linewidth=1.2, label=f"optimum of eq. 5-1 ({optimum:.3f})")
-    if published is not None:
-        ax.axhline(published, color="0.4", linestyle="--",
-                   label=f"MSc Fig. 5-1: converges to about {published:g}")
+        x = curve["keys"] + 1
+        ax.plot(x, curve["median"], marker="o", color=colour,
+                label=f"{arm_label(arm)}: median of {int(curve['n'].max())} runs")
+        ax.fill_between(x, curve["q25"], curve["q75"], color=colour, alpha=0.18,
+                        label="interquartile range" if index == 0 else None)
+        ax.plot(x, curve["mean"], linestyle="--", color=colour, linewidth=1.2,
+                label=f"{arm_label(arm)}: mean")
+        ax.errorbar(x, curve["mean"], yerr=[curve["mean"] - curve["ci_low"],
+                                            curve["ci_high"] - curve["mean"]],
+                    fmt="none", ecolor=colour, elinewidth=0.9, capsize=2,
+                    label="mean: 95% t interval" if index == 0 else None)
+    for target in (ax, strip):
+        target.axhline(optimum, color="black", linewidth=1.2,
+                       label=f"optimum of eq. 5-1 ({optimum:.3f})" if target is ax else None)
+        if published is not None:
+            target.axhline(published, color="0.4", linestyle=":",
+                           label=(f"MSc Fig. 5-1: converges to about {published:g}"
+                                  if target is ax else None))
     ax.set_xlabel("episode (car reset each episode, agent kept)")
     _integer_episodes(ax)
     ax.set_ylabel("mean particular reward $r_k$ per episode (eq. 5-1, reward units)")
-    ax.set_title("Global-reward convergence per episode (mirrors MSc Fig. 5-1)")
+    ax.set_title(title or "Global-reward convergence per episode (mirrors MSc Fig. 5-1)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    rng = np.random.default_rng(0)  # jitter only; fixed so the figure is reproducible
+    labelled = set()
+    for index, arm in enumerate(arms):
+        sub = episodes[episodes["arm"].astype(str) == arm]
+        if sub.empty:
+            continue
+        last = sub.loc[sub.groupby("repeat")["episode"].idxmax()]
+        values = pd.to_numeric(last["mean_reward"], errors="coerce").to_numpy(float)
+        flags = np.zeros(values.size, dtype=bool)
+        if stuck is not None and not stuck.empty:
+            mine = stuck[stuck["arm"].astype(str) == arm].set_index("repeat")["stuck"]
+            flags = np.array([bool(mine.get(r, False)) for r in last["repeat"]], dtype=bool)
+        x = index + rng.uniform(-0.15, 0.15, values.size)
+        colour = arm_colour(arm, index)
+        strip.scatter(x[~flags], values[~flags], s=16, color=colour, alpha=0.8,
+                      label="run" if "run" not in labelled else None)
+        labelled.add("run")
+        if flags.any():
+            strip.scatter(x[flags], values[flags], s=28, marker="x", color="crimson",
+                          label="stuck run" if "stuck" not in labelled else None)
+            labelled.add("stuck")
+        strip.hlines(np.nanmedian(values), index - 0.3, index + 0.3, color="black",
+                     label="median" if "median" not in labelled else None)
+        labelled.add("median")
+    strip.set_xticks(range(len(arms)), [arm_label(a) for a in arms], rotation=20, fontsize=8)
+    strip.set_xlim(-0.6, max(len(arms), 1) - 0.4)
+    strip.set_xlabel("arm")
+    strip.set_ylabel("last episode's $r_k$ (reward units)")
+    strip.set_title("last episode, per run", fontsize=10)
+    strip.grid(alpha=0.3, axis="y")
+    strip.legend(loc="lower right", fontsize=7)
     if episodes.empty:
         _no_data(ax, "no episodes in episodes.csv")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize=9)
     return figure
 
 
-def crashes_per_episode(episodes: pd.DataFrame) -> Figure:
+def crashes_per_episode(episodes: pd.DataFrame, title: str = "",
+                        episode_label: str = "episode") -> Figure:
     """MSc Fig. 5-2: mean crashes per episode with 95 % CI bands, and runs still training.
 
     A run that reached success has stopped learning: it counts 0 crashes in the later
     episodes (as the thesis averages "along the 5 runs"), and the lower panel shows the share
     of runs still training at each episode.
     """
-    figure, axes = _figure(2, 1, size=(8.0, 6.4), sharex=True,
+    figure, axes = new_figure(2, 1, size=(8.0, 6.4), sharex=True,
                            gridspec_kw={"height_ratios": [2.2, 1]})
     top, bottom = axes[0, 0], axes[1, 0]
     last_episode = int(episodes["episode"].max()) if not episodes.empty else 0
@@ -121,19 +175,20 @@ def crashes_per_episode(episodes: pd.DataFrame) -> Figure:
         still_training = table.notna().mean(axis=0).to_numpy() * 100.0
         filled = table.fillna(0.0)
         groups = {e: filled[e].to_numpy(float) for e in filled.columns}
-        keys, mean, low, high = mean_and_ci_per_group(groups)
+        curve = per_group(groups)
+        keys, mean, low, high = curve["keys"], curve["mean"], curve["ci_low"], curve["ci_high"]
         colour = arm_colour(arm, index)
         top.plot(keys + 1, mean, marker="o", markersize=3, color=colour,
                  label=f"{arm_label(arm)} (mean of {len(repeats)} runs)")
         top.fill_between(keys + 1, low, high, color=colour, alpha=0.2)
         bottom.plot(keys + 1, still_training, marker="o", markersize=3, color=colour,
                     label=arm_label(arm))
-    top.fill_between([], [], [], color="0.5", alpha=0.2, label="95% bootstrap CI")
+    top.fill_between([], [], [], color="0.5", alpha=0.2, label="95% t interval of the mean")
     top.set_ylabel("crashes per episode (count)")
-    top.set_title("Mean crashes per episode during training (mirrors MSc Fig. 5-2)")
+    top.set_title(title or "Mean crashes per episode during training (mirrors MSc Fig. 5-2)")
     top.grid(alpha=0.3)
     top.legend(loc="upper right", fontsize=9)
-    bottom.set_xlabel("episode (>= 2,500 ticks; ends at the first later crash)")
+    bottom.set_xlabel(episode_label)
     bottom.set_ylabel("runs still\ntraining (%)")
     bottom.set_ylim(-5, 105)
     _integer_episodes(bottom)
@@ -158,7 +213,7 @@ def laps_box_plot(
     Used for MSc Fig. 5-3 (``final_laps`` with the 9.64 threshold) and for the laps of the
     sec. 2-2-4 experiments.
     """
-    figure, axes = _figure(size=(7.0, 4.8))
+    figure, axes = new_figure(size=(7.0, 4.8))
     ax = axes[0, 0]
     arms = _arms(runs)
     data = [pd.to_numeric(runs.loc[runs["arm"].astype(str) == a, metric],
@@ -204,7 +259,7 @@ def laps_box_plot(
 
 def cartpole_learning_curves(
     episodes: pd.DataFrame, window: int = 100, solve_return: float = 195.0,
-    published_episodes: float | None = 343.3,
+    published_episodes: float | None = None,
 ) -> Figure:
     """Cart-pole learning curves: each run's running mean of ``window`` returns, the median
     over the runs still training, and the share of runs solved by episode.
@@ -213,7 +268,7 @@ def cartpole_learning_curves(
     unsolved ones; the per-run curves and the solved share show the whole picture. No thesis
     figure; MSc sec. 5-2 reports only the episodes to solve, marked here.
     """
-    figure, axes = _figure(2, 1, size=(8.0, 6.4), sharex=True,
+    figure, axes = new_figure(2, 1, size=(8.0, 6.4), sharex=True,
                            gridspec_kw={"height_ratios": [3, 1.3]})
     ax, share_ax = axes[0, 0], axes[1, 0]
     arms = _arms(episodes)
@@ -286,7 +341,7 @@ def diagnostics_traces(episodes: pd.DataFrame, experiment: str = "") -> Figure:
               if c in episodes and pd.to_numeric(episodes[c], errors="coerce").notna().any()]
     if not episodes.empty and episodes["episode"].nunique() <= 2:
         return _diagnostics_per_run(episodes, panels, experiment)
-    figure, axes = _figure(max(len(panels), 1), 1, size=(8.0, 1.9 * max(len(panels), 1) + 1.0),
+    figure, axes = new_figure(max(len(panels), 1), 1, size=(8.0, 1.9 * max(len(panels), 1) + 1.0),
                            sharex=True)
     for row, (column, label) in enumerate(panels):
         ax = axes[row, 0]
@@ -318,7 +373,7 @@ def _diagnostics_per_run(episodes: pd.DataFrame, panels: list[tuple[str, str]],
                          experiment: str) -> Figure:
     """Diagnostics of protocols with one or two episodes per run (laps, train_eval): the
     distribution over runs of each episode's value, per arm (a trace would be one point)."""
-    figure, axes = _figure(1, max(len(panels), 1), size=(3.2 * max(len(panels), 1), 4.2))
+    figure, axes = new_figure(1, max(len(panels), 1), size=(3.2 * max(len(panels), 1), 4.2))
     episode_names = {0: "", 1: " (eval)"} if episodes["episode"].nunique() == 2 else {0: ""}
     if "phase" in episodes:
         episode_names = {int(e): f" ({p})" for e, p in
@@ -388,7 +443,7 @@ def ppo_reward_aggregation(ours: pd.DataFrame, thesis: pd.DataFrame) -> Figure:
     Two panels because the units differ: our return counts balanced steps, the thesis's
     reward balanced games (10 per episode).
     """
-    figure, axes = _figure(1, 2, size=(11.0, 4.8))
+    figure, axes = new_figure(1, 2, size=(11.0, 4.8))
     pairs = _pairs(thesis, ours)
     for panel, frame, column, ylabel, who in (
         (axes[0, 0], ours, "cumulative_reward", "cumulative return (balanced steps)", "ours"),
@@ -421,7 +476,7 @@ def ppo_checkpoint_comparison(
 
     Used for the time aggregation (BSc Fig. 11) and the accuracy (BSc Table 6 columns).
     """
-    figure, axes = _figure(size=(10.5, 5.2))
+    figure, axes = new_figure(size=(10.5, 5.2))
     ax = axes[0, 0]
     for index, pair in enumerate(_pairs(thesis, ours)):
         colour = _CYCLE[index % 10]
@@ -458,7 +513,7 @@ def ppo_per_pair_bars(
     With ``ylabel_thesis`` None both share one axis (same unit, e.g. minutes); otherwise the
     thesis's bars use a second y axis with its own unit.
     """
-    figure, axes = _figure(size=(9.0, 4.8))
+    figure, axes = new_figure(size=(9.0, 4.8))
     ax = axes[0, 0]
     pairs = list(dict.fromkeys([*thesis, *ours]))
     x = np.arange(len(pairs))

@@ -1,8 +1,8 @@
-"""``index.md``: the report's front page, embedding its tables and figures.
+"""``index.md`` and ``index.html``: the report's front page, embedding its tables and figures.
 
-It lists what the report is built from (run folders, their status and git commit) and,
-first, what is missing, so a report of an empty or partial results folder explains itself.
-No timestamps: the same CSVs give the same index.
+It lists what the report is built from (every pooled run folder with its root seed, status
+and git commit), what was found but not used, and per section what was pooled and at which
+scale. No timestamps: the same CSVs give the same pages.
 """
 
 from __future__ import annotations
@@ -11,14 +11,24 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from hebbrun.report.tables import to_markdown
+from hebbrun.report.document import (
+    Block,
+    Bullets,
+    Grid,
+    Heading,
+    Image,
+    Paragraph,
+    TableBlock,
+    to_html,
+    to_markdown,
+)
 
 if TYPE_CHECKING:  # build imports this module; the types are only for annotations
     from hebbrun.report.build import Section
 
 
 def missing_lines(problems: list[str], expected_missing: list[str]) -> list[str]:
-    """The "what is missing" list: suite experiments without results, then file problems."""
+    """The "not used or missing" list: suite experiments without results, then the rest."""
     lines = [f"experiment `{name}`: no results" for name in expected_missing]
     lines.extend(problems)
     return lines
@@ -40,6 +50,44 @@ def _relative(path: Path, start: Path) -> str:
     return path.as_posix()
 
 
+def index_blocks(out_dir: Path, title: str, sections: list[Section], problems: list[str],
+                 expected_missing: list[str]) -> list[Block]:
+    """The content of the front page."""
+    blocks: list[Block] = [Heading(1, title)]
+    missing = missing_lines(problems, expected_missing)
+    if not sections:
+        blocks.append(Paragraph("No results to report."))
+    if missing:
+        blocks += [Heading(2, "Not used or missing"), Bullets(missing)]
+    rows, seen = [], set()
+    for section in sections:
+        for run in section.members:
+            if run.path in seen:
+                continue
+            seen.add(run.path)
+            commit, dirty = manifest_commit(run.manifest)
+            rows.append([section.heading, run.run_id, str(run.root_seed), str(run.protocol),
+                         run.status, commit[:10] + (" (dirty)" if dirty else ""),
+                         f"`{_relative(run.path, out_dir)}`"])
+    if rows:
+        blocks += [Heading(2, "Runs pooled"),
+                   Grid(["section", "run id", "root seed", "protocol", "status", "git commit",
+                         "path"], rows)]
+    for section in sections:
+        blocks.append(Heading(2, section.heading))
+        blocks += [Paragraph(line, "italic") for line in section.about]
+        blocks += [Paragraph(note, "quote") for note in section.notes]
+        for claim, source in section.claims:
+            blocks.append(Paragraph(f"Claim tested: \"{claim}\" ({source})", "quote"))
+        for table in section.tables:
+            blocks.append(TableBlock(table, [("CSV", f"tables/{table.name}.csv"),
+                                             ("LaTeX", f"tables/{table.name}.tex")]))
+        for entry in section.figures:
+            blocks.append(Image(f"figures/{entry.name}.png", entry.caption,
+                                [("SVG", f"figures/{entry.name}.svg")]))
+    return blocks
+
+
 def write_index(
     out_dir: Path,
     title: str,
@@ -47,41 +95,9 @@ def write_index(
     problems: list[str],
     expected_missing: list[str],
 ) -> Path:
-    """Write ``out_dir/index.md`` for the rendered sections and return its path."""
-    lines = [f"# {title}", ""]
-    missing = missing_lines(problems, expected_missing)
-    if not sections:
-        lines += ["**No results to report.**", ""]
-    if missing:
-        lines += ["## Missing or incomplete", ""]
-        lines += [f"- {line}" for line in missing]
-        lines.append("")
-    if sections:
-        lines += ["## Runs used", "",
-                  "| experiment | run id | protocol | status | git commit | path |",
-                  "|---|---|---|---|---|---|"]
-        for section in sections:
-            run = section.run
-            commit, dirty = manifest_commit(run.manifest)
-            commit = commit[:10] + (" (dirty)" if dirty else "")
-            lines.append(f"| {run.experiment} | {run.run_id} | {run.protocol} | {run.status} | "
-                         f"{commit} | {_relative(run.path, out_dir)} |")
-        lines.append("")
-    for section in sections:
-        run = section.run
-        lines += [f"## {run.experiment}", ""]
-        if section.spec is not None and section.spec.description:
-            lines += [f"*{section.spec.description}* (protocol `{run.protocol}`)", ""]
-        for note in section.notes:
-            lines.append(f"> {note}")
-        if section.notes:
-            lines.append("")
-        for table in section.tables:
-            lines.append(to_markdown(table))
-            lines += [f"[CSV](tables/{table.name}.csv) · [LaTeX](tables/{table.name}.tex)", ""]
-        for entry in section.figures:
-            lines += [f"![{entry.caption}](figures/{entry.name}.png)", "",
-                      f"*{entry.caption}* [SVG](figures/{entry.name}.svg)", ""]
+    """Write ``out_dir/index.md`` and ``out_dir/index.html``; returns the Markdown path."""
+    blocks = index_blocks(out_dir, title, sections, problems, expected_missing)
     path = Path(out_dir) / "index.md"
-    path.write_text("\n".join(lines).rstrip() + "\n")
+    path.write_text(to_markdown(blocks))
+    (Path(out_dir) / "index.html").write_text(to_html(blocks, title))
     return path

@@ -1,14 +1,16 @@
 """Find run folders, read their CSVs, check the columns against results/README.md.
 
 A report reads nothing but the files a run wrote: ``config.yaml``, ``manifest.json`` and the
-CSVs. Everything that is absent or malformed becomes a line in :attr:`Inventory.problems`
-(shown by the CLI and in ``index.md``) instead of an exception, so a report of an empty or
-partial results folder still says what it found and what is missing.
+CSVs. A run is used only when its manifest says ``complete``; other runs (running, failed,
+interrupted, no manifest) are listed as not used. A complete run whose files cannot be read
+(binary or truncated CSVs, missing columns, unreadable YAML/JSON) is an error naming the file:
+:class:`ReportInputError`, printed by the CLI as one line.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,8 +18,10 @@ from typing import Any
 import pandas as pd
 import yaml
 
-#: Folders under ``results/`` that are not experiments.
+#: Folders under ``results/`` that hold no runs (reports, Hydra's own output).
 NON_EXPERIMENT_DIRS = {"reports", ".hydra", "multirun", "outputs"}
+#: How deep below a given folder run folders are looked for (results/<experiment>/<run>).
+SEARCH_DEPTH = 3
 
 DIAGNOSTICS = [
     "mean_modulation",
@@ -70,9 +74,21 @@ SCHEMA: dict[str, dict[str, list[str]]] = {
 TIMINGS_COLUMNS = ["arm", "repeat", "stage", "wall_time_s", "steps"]
 
 
+class ReportInputError(ValueError):
+    """A results path or file the report cannot use; ``str()`` is ``<path>: <problem>``."""
+
+    def __init__(self, path: Path | str, problem: str):
+        super().__init__(f"{path}: {problem}")
+        self.path = Path(path)
+        self.problem = problem
+
+
 @dataclass
 class RunData:
-    """One run folder ``results/<experiment>/<run id>/`` as read from disk."""
+    """One run folder ``results/<experiment>/<run id>/`` as read from disk.
+
+    ``tables`` is filled for complete runs only (the others have no CSVs yet).
+    """
 
     path: Path
     experiment: str
@@ -82,63 +98,147 @@ class RunData:
     config: dict[str, Any]
     manifest: dict[str, Any]
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
-    problems: list[str] = field(default_factory=list)
 
     def table(self, name: str) -> pd.DataFrame | None:
         """A CSV of the run (``episodes``, ``runs``, ``timings``, ``checkpoints``) or None."""
         return self.tables.get(name)
 
     @property
+    def complete(self) -> bool:
+        """The manifest says the run finished (only these are reported)."""
+        return self.status == "complete"
+
+    @property
+    def root_seed(self) -> int | None:
+        """The root seed of the run (manifest, else config.yaml)."""
+        seed = self.manifest.get("root_seed", self.config.get("seed"))
+        try:
+            return int(seed)
+        except (TypeError, ValueError):
+            return None
+
+    @property
     def arms(self) -> list[str]:
         """Arm names in the order of runs.csv (else episodes.csv), as the runner wrote them."""
-        for name in ("runs", "episodes"):
+        for name in ("runs", "episodes", "checkpoints"):
             frame = self.tables.get(name)
             if frame is not None and "arm" in frame:
                 return list(dict.fromkeys(frame["arm"].astype(str)))
         return []
 
+    @property
+    def jobs(self) -> str:
+        """``done/total`` jobs from the manifest (``?`` when it does not say)."""
+        done, total = self.manifest.get("jobs_done"), self.manifest.get("jobs_total")
+        return f"{done}/{total}" if total is not None else "?"
+
 
 @dataclass
 class Inventory:
-    """Runs chosen for a report and everything that was missing on the way."""
+    """Every run folder found: the complete runs to report and the others (listed)."""
 
     runs: list[RunData] = field(default_factory=list)
-    problems: list[str] = field(default_factory=list)
+    not_used: list[RunData] = field(default_factory=list)
 
-    def by_protocol(self, protocol: str) -> list[RunData]:
-        """Chosen runs of one protocol."""
-        return [run for run in self.runs if run.protocol == protocol]
+    @property
+    def every_run(self) -> list[RunData]:
+        """Complete and other runs, by experiment and run id (the order they were started)."""
+        return sorted([*self.runs, *self.not_used], key=lambda r: (r.experiment, r.run_id))
+
+    def not_used_lines(self) -> list[str]:
+        """One line per run that is not reported, saying why."""
+        return [f"{run.path}: status '{run.status}', not used" for run in self.not_used]
 
 
 def is_run_dir(path: Path) -> bool:
     """A run folder holds a manifest, a config or a runs.csv."""
     return path.is_dir() and any(
-        (path / name).exists() for name in ("manifest.json", "config.yaml", "runs.csv")
+        (path / name).is_file() for name in ("manifest.json", "config.yaml", "runs.csv")
     )
 
 
-def _read_manifest(path: Path, problems: list[str]) -> dict[str, Any]:
+def find_run_dirs(path: Path) -> list[Path]:
+    """Run folders at or below ``path`` (a run, an experiment or a results folder).
+
+    Every folder down to :data:`SEARCH_DEPTH` levels is searched, so run folders written
+    straight into ``results/`` (an empty ``experiment_name``) do not hide the experiment
+    folders beside them. Raises :class:`ReportInputError` for a missing path, a file, or a
+    folder without runs.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise ReportInputError(path, "does not exist")
+    if not path.is_dir():
+        raise ReportInputError(path, "is a file, not a run, experiment or results folder")
+    if is_run_dir(path):
+        return [path]
+    found: list[Path] = []
+
+    def walk(folder: Path, depth: int) -> None:
+        try:
+            children = sorted(p for p in folder.iterdir() if p.is_dir())
+        except OSError as error:
+            raise ReportInputError(folder, f"cannot be listed ({error.strerror})") from None
+        for child in children:
+            if child.name in NON_EXPERIMENT_DIRS or child.name.startswith("."):
+                continue
+            if is_run_dir(child):
+                found.append(child)
+            elif depth > 1:
+                walk(child, depth - 1)
+
+    walk(path, SEARCH_DEPTH)
+    if not found:
+        raise ReportInputError(path, "no run folders in it (a run folder holds manifest.json, "
+                                     "config.yaml and the CSVs)")
+    return found
+
+
+def _read_manifest(path: Path) -> dict[str, Any]:
     file = path / "manifest.json"
-    if not file.exists():
-        problems.append(f"{file}: missing (run status unknown)")
+    if not file.is_file():
         return {}
     try:
-        return json.loads(file.read_text())
-    except (OSError, json.JSONDecodeError) as error:
-        problems.append(f"{file}: unreadable ({error})")
-        return {}
+        data = json.loads(file.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ReportInputError(file, f"unreadable ({_reason(error)})") from None
+    if not isinstance(data, dict):
+        raise ReportInputError(file, "not a JSON object")
+    return data
 
 
-def _read_config(path: Path, problems: list[str]) -> dict[str, Any]:
+def _read_config(path: Path) -> dict[str, Any]:
     file = path / "config.yaml"
-    if not file.exists():
-        problems.append(f"{file}: missing (protocol guessed from the CSV columns)")
+    if not file.is_file():
         return {}
     try:
-        return yaml.safe_load(file.read_text()) or {}
-    except (OSError, yaml.YAMLError) as error:
-        problems.append(f"{file}: unreadable ({error})")
-        return {}
+        data = yaml.safe_load(file.read_text()) or {}
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as error:
+        raise ReportInputError(file, f"unreadable ({_reason(error)})") from None
+    if not isinstance(data, dict):
+        raise ReportInputError(file, "not a YAML mapping")
+    return data
+
+
+def _reason(error: BaseException) -> str:
+    text = str(error).strip().splitlines()
+    return text[0] if text else type(error).__name__
+
+
+def read_csv(file: Path) -> pd.DataFrame:
+    """One CSV; :class:`ReportInputError` naming it when it is binary, empty or malformed."""
+    try:
+        with open(file, "rb") as handle:
+            head = handle.read(4096)
+        if b"\x00" in head:
+            raise ReportInputError(file, "unreadable (binary data, not a CSV)")
+        return pd.read_csv(file)
+    except ReportInputError:
+        raise
+    except pd.errors.EmptyDataError:
+        raise ReportInputError(file, "unreadable (empty file, no header row)") from None
+    except (pd.errors.ParserError, UnicodeDecodeError, OSError, ValueError) as error:
+        raise ReportInputError(file, f"unreadable ({_reason(error)})") from None
 
 
 def _guess_protocol(columns: dict[str, set[str]]) -> str | None:
@@ -152,136 +252,76 @@ def _guess_protocol(columns: dict[str, set[str]]) -> str | None:
     return best
 
 
-def read_run(path: Path) -> RunData:
-    """Read one run folder; missing files and columns are recorded in ``problems``."""
+def experiment_name(path: Path, manifest: dict[str, Any], config: dict[str, Any]) -> str:
+    """The experiment a run belongs to: the manifest's name, else config.yaml's, else the
+    folder's parent (``unnamed`` when all are empty)."""
+    for name in (manifest.get("experiment"), config.get("experiment_name"), path.parent.name):
+        if isinstance(name, str) and name.strip():
+            return name
+    return "unnamed"
+
+
+def read_run(path: Path, tables: bool = True) -> RunData:
+    """Read one run folder; the CSVs only when the run is complete (then checked) and
+    ``tables`` is true (``--list`` reads only the manifest and the config)."""
     path = Path(path)
-    problems: list[str] = []
-    manifest = _read_manifest(path, problems)
-    config = _read_config(path, problems)
-    tables: dict[str, pd.DataFrame] = {}
-    for csv in sorted(path.glob("*.csv")):
-        try:
-            tables[csv.stem] = pd.read_csv(csv)
-        except (pd.errors.EmptyDataError, pd.errors.ParserError, OSError) as error:
-            problems.append(f"{csv}: unreadable ({error})")
-    protocol = (config.get("protocol") or {}).get("name") if isinstance(config, dict) else None
-    if protocol is None:
-        protocol = _guess_protocol({k: set(v.columns) for k, v in tables.items()})
-    status = str(manifest.get("status", "unknown"))
-    run = RunData(
-        path=path,
-        experiment=path.parent.name,
-        run_id=path.name,
-        protocol=protocol,
-        status=status,
-        config=config if isinstance(config, dict) else {},
-        manifest=manifest,
-        tables=tables,
-        problems=problems,
-    )
-    _validate(run)
+    manifest = _read_manifest(path)
+    config = _read_config(path)
+    status = str(manifest.get("status", "unknown (no manifest.json)")) if manifest else \
+        "unknown (no manifest.json)"
+    run = RunData(path=path, experiment=experiment_name(path, manifest, config),
+                  run_id=path.name, protocol=(config.get("protocol") or {}).get("name"),
+                  status=status, config=config, manifest=manifest)
+    if run.complete and tables:
+        for csv in sorted(path.glob("*.csv")):
+            run.tables[csv.stem] = read_csv(csv)
+        if run.protocol is None:
+            run.protocol = _guess_protocol({k: set(v.columns) for k, v in run.tables.items()})
+        validate(run)
     return run
 
 
-def _validate(run: RunData) -> None:
-    """Check the CSVs of ``run`` against the schema of its protocol."""
+def validate(run: RunData) -> None:
+    """Check the CSVs of a complete run against the schema of its protocol."""
     if run.protocol not in SCHEMA:
-        run.problems.append(f"{run.path}: unknown protocol {run.protocol!r}; nothing to report")
-        return
-    required = dict(SCHEMA[run.protocol])
-    required.setdefault("timings", TIMINGS_COLUMNS)
-    for name, columns in required.items():
+        where = run.path / "config.yaml"
+        raise ReportInputError(where, f"protocol {run.protocol!r} has no report (known: "
+                                      f"{', '.join(SCHEMA)})")
+    for name, columns in SCHEMA[run.protocol].items():
         frame = run.tables.get(name)
+        file = run.path / f"{name}.csv"
         if frame is None:
-            run.problems.append(f"{run.path / (name + '.csv')}: missing")
-            continue
+            raise ReportInputError(file, "missing (the run says it is complete)")
         absent = [c for c in columns if c not in frame.columns]
         if absent:
-            where = run.path / f"{name}.csv"
-            run.problems.append(f"{where}: missing columns {', '.join(absent)}")
-            if name != "timings":
-                # A table without its key columns cannot be summarised; drop it so the
-                # figures and tables report it as missing rather than fail on it.
-                key = [c for c in ("arm", "repeat") if c not in frame.columns]
-                if key:
-                    del run.tables[name]
-        elif frame.empty:
-            run.problems.append(f"{run.path / (name + '.csv')}: no rows")
-    if run.status not in ("complete", "unknown"):
-        run.problems.append(f"{run.path}: run status is '{run.status}', results are partial")
+            raise ReportInputError(file, f"missing columns {', '.join(absent)}")
+    timings = run.tables.get("timings")
+    if timings is not None:
+        absent = [c for c in TIMINGS_COLUMNS if c not in timings.columns]
+        if absent:
+            raise ReportInputError(run.path / "timings.csv", f"missing columns {', '.join(absent)}")
 
 
-def _run_dirs(experiment_dir: Path) -> list[Path]:
-    return sorted(p for p in experiment_dir.iterdir() if is_run_dir(p))
-
-
-def choose_run(experiment_dir: Path, problems: list[str]) -> RunData | None:
-    """The newest complete run of an experiment folder (run ids sort by their UTC time).
-
-    Without a complete run, the newest run of any status is used and flagged as partial.
-    """
-    candidates = _run_dirs(experiment_dir)
-    if not candidates:
-        problems.append(f"{experiment_dir}: no run folders")
-        return None
-    runs = [read_run(p) for p in reversed(candidates)]
-    complete = [r for r in runs if r.status == "complete"]
-    if complete:
-        return complete[0]
-    problems.append(
-        f"{experiment_dir}: no complete run; using the newest ({runs[0].run_id}, "
-        f"status {runs[0].status})"
-    )
-    return runs[0]
-
-
-def classify(path: Path) -> str:
-    """``run``, ``experiment`` (holds run folders) or ``results`` (holds experiment folders)."""
-    if is_run_dir(path):
-        return "run"
-    children = [p for p in path.iterdir() if p.is_dir()] if path.is_dir() else []
-    if any(is_run_dir(child) for child in children):
-        return "experiment"
-    return "results"
-
-
-def collect(paths: list[Path]) -> Inventory:
-    """Choose the runs to report from run, experiment or results folders.
+def collect(paths: Iterable[Path], tables: bool = True) -> Inventory:
+    """Every run folder at or below ``paths``, read (complete runs with their CSVs).
 
     Args:
-        paths: any mix of ``results/<experiment>/<run id>/`` (that run exactly),
-            ``results/<experiment>/`` (its newest complete run) and ``results/`` (the
-            newest complete run of every experiment in it).
+        paths: any mix of run folders (that run), experiment folders (all its runs) and
+            results folders (every run below).
+        tables: read (and check) the CSVs of the complete runs.
+
+    Raises:
+        ReportInputError: a path is missing or a file, holds no runs, or a complete run's
+            files are unreadable. Nothing is written before this check.
     """
     inventory = Inventory()
     seen: set[Path] = set()
-
-    def add(run: RunData | None) -> None:
-        if run is not None and run.path.resolve() not in seen:
-            seen.add(run.path.resolve())
-            inventory.runs.append(run)
-            inventory.problems.extend(run.problems)
-
     for raw in paths:
-        path = Path(raw)
-        if not path.exists():
-            inventory.problems.append(f"{path}: does not exist")
-            continue
-        kind = classify(path)
-        if kind == "run":
-            add(read_run(path))
-        elif kind == "experiment":
-            add(choose_run(path, inventory.problems))
-        else:
-            experiments = sorted(
-                p for p in path.iterdir()
-                if p.is_dir() and p.name not in NON_EXPERIMENT_DIRS and not p.name.startswith(".")
-            )
-            found = False
-            for experiment in experiments:
-                if any(is_run_dir(c) for c in experiment.iterdir() if c.is_dir()):
-                    found = True
-                    add(choose_run(experiment, inventory.problems))
-            if not found:
-                inventory.problems.append(f"{path}: no experiment folders with runs")
+        for folder in find_run_dirs(Path(raw)):
+            key = folder.resolve()
+            if key in seen:
+                continue
+            seen.add(key)
+            run = read_run(folder, tables=tables)
+            (inventory.runs if run.complete else inventory.not_used).append(run)
     return inventory

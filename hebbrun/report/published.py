@@ -13,6 +13,8 @@ from typing import Any
 
 import yaml
 
+from hebbrun.report.load import ReportInputError
+
 #: the suites ship inside the package (``experiments/`` at the top of the checkout links here).
 DEFAULT_SUITES_DIR = Path(__file__).resolve().parents[1] / "suites"
 
@@ -48,7 +50,12 @@ class ExperimentSpec:
     description: str = ""
     scales: dict[str, list[str]] = field(default_factory=dict)
     published: list[PublishedValue] = field(default_factory=list)
+    #: the protocol the published numbers were measured with: ``runs`` per arm and the
+    #: ``config`` keys (flattened) a run must match to be compared with them
+    published_scale: dict[str, Any] | None = None
     extras: dict[str, Any] = field(default_factory=dict)
+    #: the suite's ``definitions`` (thresholds written down once for all its experiments)
+    definitions: dict[str, Any] = field(default_factory=dict)
 
     def overrides(self, scale: str) -> list[str]:
         """Hydra overrides of ``scale`` (``KeyError`` naming the scale if undefined)."""
@@ -67,14 +74,26 @@ class Suite:
     source: str
     experiments: list[ExperimentSpec]
     path: Path | None = None
+    definitions: dict[str, Any] = field(default_factory=dict)
 
 
-_SPEC_KEYS = {"name", "protocol", "description", "scales", "published"}
+_SPEC_KEYS = {"name", "protocol", "description", "scales", "published", "published_scale"}
 
 
 def load_suite(path: Path) -> Suite:
-    """Read one suite file (``hebbrun/suites/msc.yaml``)."""
+    """Read one suite file (``hebbrun/suites/msc.yaml``); ReportInputError naming it when it
+    is not a suite."""
+    try:
+        return _load_suite(path)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, ValueError,
+            AttributeError) as error:
+        reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise ReportInputError(path, f"not a report suite ({reason})") from None
+
+
+def _load_suite(path: Path) -> Suite:
     data = yaml.safe_load(Path(path).read_text()) or {}
+    definitions = dict(data.get("definitions") or {})
     experiments = []
     for entry in data.get("experiments", []):
         published = [
@@ -94,7 +113,9 @@ def load_suite(path: Path) -> Suite:
                 description=str(entry.get("description", "")),
                 scales={k: list(v or []) for k, v in (entry.get("scales") or {}).items()},
                 published=published,
+                published_scale=entry.get("published_scale"),
                 extras={k: v for k, v in entry.items() if k not in _SPEC_KEYS},
+                definitions=definitions,
             )
         )
     _share_published(experiments, path)
@@ -104,6 +125,7 @@ def load_suite(path: Path) -> Suite:
         source=str(data.get("source", "")),
         experiments=experiments,
         path=Path(path),
+        definitions=definitions,
     )
 
 
@@ -118,6 +140,8 @@ def _share_published(experiments: list[ExperimentSpec], path: Path) -> None:
         if source is None:
             raise ValueError(f"{path}: {spec.name}.published_from: no experiment {source_name!r}")
         spec.published = list(source.published)
+        if spec.published_scale is None:
+            spec.published_scale = source.published_scale
         for key, value in source.extras.items():
             spec.extras.setdefault(key, value)
 
@@ -144,7 +168,11 @@ class References:
         self.suites = suites
         self._by_name: dict[str, ExperimentSpec] = {}
         self._by_protocol: dict[str, ExperimentSpec] = {}
+        #: every suite's ``definitions``, the first suite's value winning
+        self.definitions: dict[str, Any] = {}
         for suite in suites:
+            for key, value in suite.definitions.items():
+                self.definitions.setdefault(key, value)
             for spec in suite.experiments:
                 self._by_name.setdefault(spec.name, spec)
                 self._by_protocol.setdefault(spec.protocol, spec)

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from hebbrun.report import configs
 from hebbrun.report.load import read_run
 
 RENDER_UNAVAILABLE = "render functions not available"
@@ -47,9 +48,9 @@ def render_functions() -> tuple[Any, Any, Any] | None:
 
 
 def track_name(config: dict[str, Any], arm: str) -> str | None:
-    """The track of an arm: the arm's env override, else the top-level ``env.track``."""
-    arm_env = ((config.get("arms") or {}).get(arm) or {}).get("env") or {}
-    return arm_env.get("track") or (config.get("env") or {}).get("track")
+    """The track of an arm, from its resolved env config (:func:`configs.arm_configs`)."""
+    env = configs.arm_configs(config).get(arm, {}).get("env") or {}
+    return env.get("track") or (config.get("env") or {}).get("track")
 
 
 def trajectory_files(run_dir: Path) -> list[Path]:

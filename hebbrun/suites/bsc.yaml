@@ -29,6 +29,10 @@ experiments:
     scales:
       full: []
       smoke: ["repeats=1", "protocol.checkpoints=[2,4]", "protocol.max_episodes=4", "protocol.max_steps=2000", "protocol.eval_episodes=2", "protocol.accuracy_window=2"]
+    # One training run per start pair, evaluated at the five checkpoints of Table 6.
+    published_scale:
+      runs: 1
+      config: {protocol.checkpoints: [100, 500, 1000, 5000, 10000], protocol.eval_episodes: 100, protocol.accuracy_window: 100}
     published_checkpoints:
       source: "BSc thesis sec. 7.1, Table 6 'Experimental results over various iterations' (time printed as min.sec)"
       rows:

@@ -9,9 +9,42 @@
 #
 # Published values: `arms` are the arms whose pooled values the `statistic` (mean | min |
 # max) is taken over; `value` is the number printed in the thesis; `source` says where.
+# `published_scale`: how the thesis measured them (`runs` per arm, at least, and the config
+# keys a run must match, flattened as in config.yaml; agent./modulation./env. keys are checked
+# in every arm's resolved config). A run at another scale is reported as "reduced scale, not
+# comparable", without the published values.
 suite: msc
 title: "MSc thesis: reward-modulated Hebbian learning with global rewards"
 source: "MSc thesis (msc-thesis-hebbian-global-rewards.txt)"
+
+# Thresholds the report applies, written down once (hebbrun/report reads them from here).
+definitions:
+  # A car run is stuck when it completes fewer than this many laps in the measured phase
+  # (laps: the 10,000-tick run; train_eval: the evaluation phase; crash_count: the final
+  # crash-free episode): it stopped moving forward around the track (pinned against a wall or
+  # oscillating), as the 4 of 10 stuck runs of the thesis's own code (issue 13).
+  stuck_laps: 1
+  # "Failure in completing laps" (MSc sec. 2-2-4 about [1]): fewer than 9 laps in the
+  # 10,000-tick laps run.
+  failure_laps: 9
+  failure_justification: "9 laps are about 93 % of the 9.7 laps a hand-written steering rule drives in 10,000 ticks on the original map (issue 14); below it a run lost time against walls or stalled"
+  # Convergence (MSc Fig. 5-1): a run is stuck in an episode when at least this share of the
+  # episode's ticks are blocked (blocked_ticks / ticks in episodes.csv: the car touches a wall
+  # and does not move). Measured (30 runs, original map, commit 15fcc0e): the last episodes
+  # are either 0-3.7 % blocked (mean reward 6.83-7.03) or 17-99 % blocked (3.9-6.2).
+  stuck_blocked_share: 0.10
+  # Sensor degradation (issue 14): the env parameters whose arms form a sweep, the value of
+  # the thesis protocol (`baseline`, where the other sweeps sit), and the claim the figure
+  # tests. An arm belongs to the sweep of a parameter when every other parameter is at its
+  # baseline.
+  degradation:
+    metric: laps
+    parameters:
+      env.sensor_length: {baseline: 350, label: "rangefinder length (units)", thesis: 350}
+      env.sensor_noise: {baseline: 0.0, label: "sensor noise SD (activation units)"}
+      env.dead_sensors: {baseline: [], label: "dead rangefinders (indices)"}
+    claim: "novelty-Raahn performs better when degrading the quality of the sensors to a certain extent ... if the length of the rangefinders increases, which makes distinguishing different situations more difficult, novelty-Raahn experiences fewer failures in completing laps than Hebbian, because the Hebbian agent is forced to learn from these degraded inputs, whereas novelty-Raahn learns a new representation."
+    claim_source: "MSc thesis sec. 2-2-4, about [1] (Bowren et al., RAAHN); lengths measured in the 10,000-tick laps run with learning on"
 experiments:
   - name: laps_original
     protocol: laps
@@ -19,6 +52,9 @@ experiments:
     scales:
       full: []
       smoke: ["repeats=20"]
+    published_scale:
+      runs: 200
+      config: {protocol.ticks: 10000, protocol.learning: true, env.track: raahn}
     published:
       - metric: laps
         arms: [hebbian]
@@ -37,6 +73,9 @@ experiments:
     scales:
       full: []
       smoke: ["repeats=4"]
+    published_scale:
+      runs: 10
+      config: {protocol.train_ticks: 12000, protocol.eval_ticks: 10000, env.track: raahn}
     published:
       - metric: eval_laps
         arms: [hebbian]
@@ -65,6 +104,10 @@ experiments:
     scales:
       full: []
       smoke: ["repeats=2"]
+    # The thesis does not say over how many runs Fig. 5-1 averages; 5 as in sec. 5-1-2.
+    published_scale:
+      runs: 5
+      config: {protocol.episodes: 15, protocol.ticks_per_episode: 1200, env.track: raahn}
     # The optimum of eq. 5-1 with d = 1 and s = |(15, 12)| = 19.21: 1.3 + 0.3 * 19.209 = 7.063.
     # The thesis prints "max r_k ~ 6.96" (sec. 5-1-1), an arithmetic slip; Fig. 5-1's line
     # is drawn at the computed 7.063 (results/README.md).
@@ -82,6 +125,9 @@ experiments:
     scales:
       full: []
       smoke: ["repeats=2", "protocol.max_episodes=10"]
+    published_scale:
+      runs: 5
+      config: {protocol.min_ticks: 2500, protocol.success_ticks: 10000, protocol.max_episodes: 50, env.track: raahn}
     published:
       - metric: final_laps
         arms: [hebbian, raahn]
@@ -102,9 +148,27 @@ experiments:
     scales:
       full: []
       smoke: ["repeats=2", "protocol.max_episodes=400"]
+    # The thesis states no episode budget; 1,000 is the preset's (a smaller one censors the
+    # slow runs and biases the mean of episodes_to_solve down).
+    published_scale:
+      runs: 10
+      config: {protocol.window: 100, protocol.threshold: 195.0, protocol.max_episodes: 1000}
     published:
       - metric: episodes_to_solve
         arms: [sign_net]
         statistic: mean
         value: 343.3
         source: "MSc thesis sec. 5-2: 'solved in an average of 343.3 episodes' (10 runs, global reward / episodic modulation)"
+
+  # Issue 14: the claim of sec. 2-2-4 about [1] as an experiment (preset by the env work:
+  # conf/experiment/sensor_degradation.yaml). The report draws the degradation figure from
+  # the arms' resolved env configs (definitions.degradation above).
+  - name: sensor_degradation
+    protocol: laps
+    description: "laps protocol (10,000 ticks, learning on) per agent over sensor lengths, sensor noise and dead rangefinders; at least 100 runs per cell"
+    scales:
+      full: []
+      smoke: ["repeats=2", "protocol.ticks=1000"]
+    published_scale:
+      runs: 100
+      config: {protocol.ticks: 10000, protocol.learning: true, env.track: raahn}

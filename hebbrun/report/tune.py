@@ -1,0 +1,141 @@
+"""A hyperparameter sweep (Optuna or any multirun): the objective against each parameter.
+
+Each trial is a run folder; trials with the same config (up to the seed) pool into one
+sample, so every point is one configuration. The searched parameters are the config keys
+that differ between the samples; the objective is ``<runs.csv column>:<aggregate>`` (the
+run's ``objective`` key in config.yaml, else the protocol's default, e.g.
+``ConvergenceProtocol.objective == "final_mean_reward:mean"``) over the complete runs of all
+arms of the trial.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from hebbrun.report import configs
+from hebbrun.report.figures import new_figure
+from hebbrun.report.metrics import completed_runs
+from hebbrun.report.pool import Sample
+from hebbrun.report.stats import STATISTICS, statistic
+from hebbrun.report.tables import Column, Table
+
+
+@dataclass(frozen=True)
+class Objective:
+    """``final_mean_reward:mean``: a runs.csv column and an aggregate over runs."""
+
+    column: str
+    aggregate: str
+
+    @classmethod
+    def parse(cls, text: str) -> Objective:
+        """Read ``<column>:<aggregate>`` (the aggregate one of mean, median, min, max)."""
+        column, _, aggregate = str(text).partition(":")
+        aggregate = aggregate or "mean"
+        if not column or aggregate not in STATISTICS:
+            raise ValueError(f"objective {text!r}: expected <runs.csv column>:<aggregate>, "
+                             f"aggregate one of {', '.join(STATISTICS)}")
+        return cls(column, aggregate)
+
+    def __str__(self) -> str:
+        return f"{self.column}:{self.aggregate}"
+
+
+def objective_of(sample: Sample) -> Objective | None:
+    """The sample's objective: config.yaml ``objective``, else its protocol's default."""
+    text = sample.config.get("objective")
+    if not text and sample.protocol:
+        from hebbrun.protocols.base import PROTOCOLS
+        from hebbrun.registry import load_all
+
+        load_all()
+        protocol = PROTOCOLS.get(sample.protocol)
+        text = getattr(protocol, "objective", "") if protocol else ""
+    if not text:
+        return None
+    try:
+        return Objective.parse(text)
+    except ValueError:
+        return None
+
+
+def trials(samples: list[Sample], objective: Objective) -> pd.DataFrame:
+    """One row per sample: its searched parameter values, n runs and the objective value."""
+    keys = samples[0].label_keys if samples else []
+    rows = []
+    for sample in samples:
+        runs = completed_runs(sample)
+        values = pd.to_numeric(runs[objective.column], errors="coerce") \
+            if objective.column in runs else pd.Series(dtype=float)
+        flat = sample.flat_config
+        rows.append({"trial": sample.index, "runs": ", ".join(r.run_id for r in sample.members),
+                     **{k: flat.get(k) for k in keys},
+                     "n": int(values.notna().sum()),
+                     "objective": statistic(values, objective.aggregate)})
+    return pd.DataFrame(rows)
+
+
+def searched_parameters(samples: list[Sample]) -> list[str]:
+    """Config keys that differ between the samples (the parameters the sweep searched)."""
+    return [k for k in (samples[0].label_keys if samples else []) if k != "protocol.name"]
+
+
+def _numeric(values: pd.Series) -> bool:
+    return all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+               for v in values.dropna())
+
+
+def tune_figure(frame: pd.DataFrame, parameters: list[str], objective: Objective,
+                title: str) -> Figure:
+    """One panel per parameter: the objective of every trial against its value."""
+    count = max(len(parameters), 1)
+    cols = min(count, 3)
+    rows = math.ceil(count / cols)
+    figure, axes = new_figure(rows, cols, size=(4.0 * cols, 3.4 * rows + 0.6), sharey=True)
+    values = frame["objective"].to_numpy(float) if not frame.empty else np.array([])
+    best = int(np.nanargmax(values)) if np.isfinite(values).any() else None
+    for index, parameter in enumerate(parameters):
+        ax = axes[index // cols, index % cols]
+        column = frame[parameter]
+        if _numeric(column):
+            x = column.to_numpy(float)
+            if (x > 0).all() and x.max() / x.min() >= 20:
+                ax.set_xscale("log")
+        else:
+            labels = list(dict.fromkeys(configs.format_value(v) for v in column))
+            x = np.array([labels.index(configs.format_value(v)) for v in column], dtype=float)
+            ax.set_xticks(range(len(labels)), labels, rotation=20, fontsize=8)
+        ax.scatter(x, values, s=28, color="tab:blue", label="trial")
+        if best is not None:
+            ax.scatter([x[best]], [values[best]], s=90, facecolor="none", edgecolor="crimson",
+                       linewidth=1.5, label="highest objective")
+        ax.set_xlabel(parameter)
+        if index % cols == 0:
+            ax.set_ylabel(f"objective {objective}")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    for index in range(len(parameters), rows * cols):
+        axes[index // cols, index % cols].set_visible(False)
+    figure.suptitle(title, fontsize=11)
+    return figure
+
+
+def tune_table(frame: pd.DataFrame, parameters: list[str], objective: Objective, name: str,
+               title: str, notes: list[str]) -> Table:
+    """The trials, best first."""
+    ordered = frame.sort_values("objective", ascending=False, na_position="last")
+    rows: list[dict[str, Any]] = []
+    for record in ordered.to_dict("records"):
+        for parameter in parameters:
+            record[parameter] = configs.format_value(record[parameter])
+        rows.append(record)
+    columns = [Column("trial", "sample", 0), *[Column(p, p) for p in parameters],
+               Column("n", "n", 0), Column("objective", str(objective), 4),
+               Column("runs", "run ids")]
+    return Table(name=name, title=title, columns=columns, rows=rows, notes=notes)
