@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
-import warnings
 from pathlib import Path
 
 import gymnasium
@@ -329,15 +327,15 @@ def test_composed_env_config_is_the_schema_defaults_and_builds_a_sim():
 # checker's advice about normalised Box spaces does not apply.
 @pytest.mark.filterwarnings("ignore:.*symmetric and normalized space")
 @pytest.mark.parametrize("controls", [1, 2])
-def test_gymnasium_make_passes_check_env(controls):
-    # The checker compares step infos with ==; feeler_angle is NaN while no wall is within
-    # the feeler's 400 units (as at cross's start, and the reference map's), and NaN != NaN.
-    # So start 200 units further along the waist, where the feeler sees the next corner.
-    cross = load_track("cross")
-    track = dataclasses.replace(cross, start=(cross.start[0] + 200, *cross.start[1:]))
-    env = gymnasium.make("hebbrun/CarTrack-v0", track=track, controls=controls)
-    check_env(env.unwrapped, skip_render_check=True)
+def test_gymnasium_make_passes_check_env_on_the_original_map(controls):
+    # At the original map's start no wall is within the feeler's 400 units: info reports
+    # feeler_angle -1 there (the sim's array keeps NaN), so infos compare equal.
+    env = gymnasium.make("hebbrun/CarTrack-v0", track="raahn", controls=controls,
+                         render_mode="rgb_array")
+    check_env(env.unwrapped)
     obs, info = env.reset(seed=1)
+    assert info["feeler_wall"] == -1 and info["feeler_angle"] == car_track.NO_WALL_ANGLE
+    assert np.isnan(env.unwrapped.sim.feeler_angle[0])
     assert obs.shape == (11,) and env.action_space.shape == (controls,)
     for key in ("position", "heading", "speed", "laps", "crashes", "blocked", "tick"):
         assert key in info
@@ -412,9 +410,7 @@ def test_reference_map_start_activations_hand_computed():
     (entity 58, from (1933.10, 454.56)) starts at x = 1933.1 -> nothing, activation 0.
     Activation = (350 - d) / 350.
     """
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        track = load_track(str(REFERENCE_MAP))
+    track = load_track(str(REFERENCE_MAP))
     sx, sy = 1561.9331742243444, 505.79080279525812
     ax, ay = 1397.8854415274473, 462.13495863941552
     m = -7.5740259740153988 / 535.21718377084085
@@ -444,9 +440,7 @@ def test_reference_map_start_activations_hand_computed():
 def test_braitenberg_rule_laps_the_reference_map_without_crashing():
     # Measured: 9.6996 laps, 0 crashes in 10,000 ticks (gain 0.5); the thesis's trained
     # agents reach 9.8-9.9 laps, and "a good agent" 0.9-1.0 laps per 1,000 ticks.
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        track = load_track(str(REFERENCE_MAP))
+    track = load_track(str(REFERENCE_MAP))
     sim = drive_braitenberg(track)
     assert sim.crashes[0] == 0
     assert sim.laps[0] == pytest.approx(9.6996, abs=2e-3)

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import hashlib
 import json
-import warnings
+import logging
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -18,21 +20,24 @@ from hebbrun.envs.tracks import (
     BUILTIN_PARAMS,
     BUILTIN_TRACKS,
     Track,
+    clear_track_cache,
     cornered_ring,
     generate_builtin,
     load_track,
     track_from_dict,
 )
 
+# A square ring: outer loop 0..300, inner loop (the island, with the lap centre) 100..200.
 SQUARE = {
     "name": "square",
     "start": {"x": 50, "y": 50, "heading": 0},
-    "centre": [100, 100],
-    "loops": [[[0, 0], [200, 0], [200, 200], [0, 200]]],
+    "centre": [150, 150],
+    "loops": [[[0, 0], [300, 0], [300, 300], [0, 300]],
+              [[100, 100], [200, 100], [200, 200], [100, 200]]],
 }
 
 
-def xml_map(walls, start=(50.0, 50.0, 0.0), centre=(100.0, 100.0)) -> str:
+def xml_map(walls, start=(50.0, 50.0, 0.0), centre=(150.0, 150.0)) -> str:
     parts = ['<?xml version="1.0" encoding="utf-8"?>\n<Map>']
     if start is not None:
         parts.append(f"<Robot><X>{start[0]}</X><Y>{start[1]}</Y><Angle>{start[2]}</Angle></Robot>")
@@ -49,7 +54,9 @@ def xml_map(walls, start=(50.0, 50.0, 0.0), centre=(100.0, 100.0)) -> str:
     return "\n".join(parts + ["</Map>"])
 
 
-BOX_WALLS = [(0, 0, 200, 0), (200, 0, 0, 200), (200, 200, -200, 0), (0, 200, 0, -200)]
+# The same ring as RAAHN XML walls (X, Y, RelX, RelY): outer walls 0-3, inner walls 4-7.
+BOX_WALLS = [(0, 0, 300, 0), (300, 0, 0, 300), (300, 300, -300, 0), (0, 300, 0, -300),
+             (100, 100, 100, 0), (200, 100, 0, 100), (200, 200, -100, 0), (100, 200, 0, -100)]
 
 
 @pytest.mark.parametrize("name", BUILTIN_TRACKS)
@@ -72,8 +79,7 @@ def test_builtin_raahn_is_the_unmodified_original_map_with_its_licence():
     assert digest == "3b5ecb93a7e9df1e699ee2a00241c2be6c43f098d9678f015e95c35a2e2e9779"
     assert "Apache License" in (folder / "LICENSE-raahn.txt").read_text()
     assert "Copyright 2016 Joshua Bowren" in (folder / "NOTICE-raahn.txt").read_text()
-    with pytest.warns(UserWarning, match="3 zero-length"):
-        track = load_track("raahn")
+    track = load_track("raahn")
     assert track.walls.shape == (107, 4)
     assert track.start[:2] == pytest.approx((1561.93, 505.79), abs=0.01)
 
@@ -133,9 +139,7 @@ def test_default_cross_track_has_the_specified_size_and_lane():
 
 
 def test_cross_lane_width_resembles_the_reference_map():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        reference = lane_widths(load_track(str(REFERENCE_MAP)))
+    reference = lane_widths(load_track(str(REFERENCE_MAP)))
     ours = lane_widths(load_track("cross"))
     assert np.median(ours) == pytest.approx(np.median(reference), rel=0.1)
     assert ours.mean() == pytest.approx(reference.mean(), rel=0.1)
@@ -165,24 +169,39 @@ def test_xml_loader_reads_walls_start_and_centre(tmp_path):
     path.write_text(xml_map(BOX_WALLS))
     track = load_track(str(path))
     assert track.name == "box" and track.start == (50.0, 50.0, 0.0)
-    np.testing.assert_allclose(track.centre, [100, 100])
+    np.testing.assert_allclose(track.centre, [150, 150])
     # Wall = (X, Y) -> (X + RelX, Y + RelY), direction kept.
-    np.testing.assert_allclose(track.walls[1], [200, 0, 200, 200])
+    np.testing.assert_allclose(track.walls[1], [300, 0, 300, 300])
 
 
 def test_relative_paths_resolve_against_the_working_directory(tmp_path, monkeypatch):
     (tmp_path / "maps").mkdir()
     (tmp_path / "maps" / "box.xml").write_text(xml_map(BOX_WALLS))
     monkeypatch.chdir(tmp_path)
-    assert load_track("maps/box.xml").walls.shape == (4, 4)
+    assert load_track("maps/box.xml").walls.shape == (8, 4)
 
 
-def test_zero_length_walls_are_dropped_with_a_warning(tmp_path):
+def test_zero_length_walls_are_dropped_with_one_plain_warning_per_track(tmp_path, caplog):
     path = tmp_path / "z.xml"
     path.write_text(xml_map(BOX_WALLS + [(10, 10, 0, 0)]))
-    with pytest.warns(UserWarning, match="zero-length"):
+    with caplog.at_level(logging.WARNING, logger="hebbrun"):
         track = load_track(str(path))
-    assert track.walls.shape == (4, 4)
+        again = load_track(str(path))
+    assert track.walls.shape == (8, 4) and again is track
+    assert [(r.name, r.levelno, r.getMessage()) for r in caplog.records] == [
+        ("hebbrun", logging.WARNING, f"{path}: dropped 1 zero-length wall(s) (indices [8])")]
+
+
+def test_the_zero_length_warning_is_one_plain_stderr_line_per_track():
+    # Printed once however often the map is loaded, and without a source line (file:line),
+    # as warnings.warn would print it.
+    code = ("from hebbrun.envs.tracks import load_track, load_track_file\n"
+            "for _ in range(3): load_track('raahn')\n"
+            "load_track_file('raahn')\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert done.stderr == ("builtin:raahn: dropped 3 zero-length wall(s) "
+                           "(indices [10, 16, 108])\n")
 
 
 @pytest.mark.parametrize(
@@ -209,10 +228,8 @@ def test_bad_xml_maps_give_one_line_errors_naming_the_file(tmp_path, text, messa
 def test_a_map_of_only_zero_length_walls_is_empty(tmp_path):
     path = tmp_path / "zeros.xml"
     path.write_text(xml_map([(5, 5, 0, 0)]))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        with pytest.raises(ConfigError, match="no walls"):
-            load_track(str(path))
+    with pytest.raises(ConfigError, match="no walls"):
+        load_track(str(path))
 
 
 @pytest.mark.parametrize("suffix", [".yaml", ".json"])
@@ -222,8 +239,8 @@ def test_plain_format_loops_walls_and_polylines(tmp_path, suffix):
     path.write_text(json.dumps(data) if suffix == ".json" else yaml.safe_dump(data))
     track = load_track(str(path))
     assert track.name == "square"
-    assert track.walls.shape == (1 + 4 + 2, 4)
-    np.testing.assert_allclose(track.walls[4], [0, 200, 0, 0])  # the loop closes
+    assert track.walls.shape == (1 + 4 + 4 + 2, 4)
+    np.testing.assert_allclose(track.walls[4], [0, 300, 0, 0])  # the loop closes
     assert track.start == (50.0, 50.0, 0.0)
 
 
@@ -263,10 +280,12 @@ def test_unknown_names_and_missing_files(tmp_path):
         load_track(str(tmp_path / "missing.xml"))
 
 
-def test_reference_map_loads_with_its_three_zero_length_walls_dropped():
-    message = r"dropped 3 zero-length wall\(s\) \(indices \[10, 16, 108\]"
-    with pytest.warns(UserWarning, match=message):
+def test_reference_map_loads_with_its_three_zero_length_walls_dropped(caplog):
+    clear_track_cache()
+    with caplog.at_level(logging.WARNING, logger="hebbrun"):
         track = load_track(str(REFERENCE_MAP))
+    assert caplog.messages == [
+        f"{REFERENCE_MAP}: dropped 3 zero-length wall(s) (indices [10, 16, 108])"]
     assert track.walls.shape == (107, 4)
     assert track.start == (1561.9331742243444, 505.79080279525812, 0.0)
     np.testing.assert_allclose(track.centre, [1619.212410501194, 1275.6414521459071])

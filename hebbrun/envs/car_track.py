@@ -31,6 +31,25 @@ the speed stays at its maximum (15, 12).
 Activation of a sensor = (350 - d) / 350 for the nearest wall hit at distance d along its
 ray of length 350, 0 when none is hit.
 
+Sensor degradation (issue 14; off by default, usable with every protocol):
+``sensor_noise`` adds Gaussian noise of that SD to every activation, drawn from the car's
+seed stream, and clips the result to [0, 1] (the observation space, and an activation is a
+distance fraction; near 0 the clipping biases the mean upwards, by 0.4 SD with no wall in
+range); ``dead_sensors`` lists rangefinders that always read 0. The observation (what the
+agents learn from, and what the particular reward eq. 5-1 reads at index 5) is the degraded
+one. The modulation feeler is not a rangefinder: it is never degraded.
+
+## Info
+
+| key | meaning |
+|-----|---------|
+| position, heading, speed | pose (x, y), degrees, (speed_x, speed_y) after this tick |
+| laps, crashes, tick | progress of the episode |
+| crashed, blocked | a crash happened this tick / the car did not move |
+| feeler_wall | index of the wall the feeler sees, -1 when none within 400 |
+| feeler_angle | beta in [0, 180] of that wall; -1 when none (``NO_WALL_ANGLE``) |
+| feeler_distance | distance to that wall; 400 (the feeler length) when none |
+
 ## Physics of one tick (order as in ``CarEnv.step`` + ``Car.update``)
 
 1. heading += 4*u_theta - 2; speed_x += 0.16*u_speed - 0.08, clipped to [10, 15];
@@ -74,7 +93,6 @@ counted, not fatal) unless ``terminate_on_crash``; they are truncated after ``ma
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 from dataclasses import dataclass
@@ -85,15 +103,25 @@ import gymnasium as gym
 import numba
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from hebbrun.config import ConfigError, bounded, register_schema
 from hebbrun.envs.geometry import angle_between_deg, segment_hit_t
-from hebbrun.envs.tracks import BUILTIN_TRACKS, Track, check_pose_clear, load_track, track_file
+from hebbrun.envs.tracks import (
+    BUILTIN_TRACKS,
+    Track,
+    check_pose_clear,
+    load_track,
+    load_track_file,
+)
+from hebbrun.rng import uniform01_scalar
 
 ACTION_LOW = -0.1
 ACTION_HIGH = 1.1
+#: ``info["feeler_angle"]`` while no wall is within the feeler's length
+NO_WALL_ANGLE = -1.0
 
 # From this batch size on the prange kernel (both cores) beats the serial one (a parallel
 # launch costs a few microseconds); measured with benchmarks/bench_env.py.
@@ -132,6 +160,13 @@ class CarTrackConfig:
     sensor_offset: float = -90.0
     #: Angle between neighbouring rangefinders
     sensor_spacing: float = 18.0
+    #: Additive Gaussian noise on every rangefinder activation: SD in activation units (0 =
+    #: off). Drawn per car and observation from the seed's own stream; the noisy activation
+    #: is clipped to [0, 1]. The agent observes (and the particular reward eq. 5-1 uses) the
+    #: degraded activations; the modulation feeler is not a rangefinder and stays exact.
+    sensor_noise: float = bounded(0.0, min=0.0)
+    #: Dead rangefinders: indices (0 .. n_sensors-1) that always read 0, noise or not
+    dead_sensors: list[int] = bounded(default_factory=list, min=0)
     #: Length of the modulation feeler (ray along the heading)
     feeler_length: float = bounded(400.0, above=0.0)
     #: Largest heading change per tick: heading += 2*max_turn*u - max_turn
@@ -151,22 +186,46 @@ class CarTrackConfig:
     @staticmethod
     def prepare(node: Any, cwd: Any, where: str) -> dict[str, dict[str, str]]:
         """Load and check the track before anything runs (hebbrun.config.prepare_inputs):
-        a relative path becomes absolute (against ``cwd``); returns the track file's record
-        (resolved path and sha256 of its content) under ``<where>.track``."""
+        a relative path becomes absolute (against ``cwd``); the loaded track is cached by
+        content, so the run uses this very object. Also checks ``dead_sensors`` against
+        ``n_sensors``. Returns the track file's record (resolved path and sha256 of its
+        content) under ``<where>.track``."""
         spec = str(node.track)
-        path = track_file(spec, Path(cwd))
-        if path is not None and spec not in BUILTIN_TRACKS:
+        _track, path, digest = load_track_file(spec, Path(cwd))  # ConfigError when broken
+        if spec not in BUILTIN_TRACKS:
             node.track = str(path)
-        load_track(str(node.track))  # ConfigError (one line, naming the file) when broken
-        record = {"spec": spec, "path": str(path),
-                  "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
-        return {f"{where}.track": record}
+        check_dead_sensors(node.dead_sensors, int(node.n_sensors), f"{where}.dead_sensors")
+        return {f"{where}.track": {"spec": spec, "path": str(path), "sha256": digest}}
 
 
 PHYSICS_KEYS = (
     "n_sensors", "sensor_length", "sensor_offset", "sensor_spacing", "feeler_length",
     "max_turn", "acceleration", "min_speed", "max_speed", "speed_y_ratio", "crash_resets_speed",
 )
+#: Sensor degradation options (off by default), passed to the sim like the physics keys.
+DEGRADATION_KEYS = ("sensor_noise", "dead_sensors")
+SIM_KEYS = PHYSICS_KEYS + DEGRADATION_KEYS
+
+#: Counter region of the sensor noise draws: counter 2**62 + 2k (and + 1) for a car's k-th
+#: observation, with the car's seed key. The learners' lockstep counters start at 0 and
+#: their per-episode draws live at 2**63 + ... (hebbrun.agents.networks.event_counter), so
+#: the noise never reuses a number the learners draw, and depends only on the car's own
+#: history (seed key, how many observations it has made).
+SENSOR_NOISE_STREAM = np.uint64(1 << 62)
+
+
+def check_dead_sensors(dead: Any, n_sensors: int, where: str = "env.dead_sensors") -> list[int]:
+    """The dead rangefinder indices as a list; ConfigError for an index outside
+    0 .. n_sensors-1 or one listed twice."""
+    indices = [int(i) for i in (dead or [])]
+    for i in indices:
+        if not 0 <= i < n_sensors:
+            raise ConfigError(f"{where}: index {i} is not a rangefinder "
+                              f"(n_sensors={n_sensors}: indices 0 .. {n_sensors - 1})")
+    if len(set(indices)) != len(indices):
+        twice = sorted({i for i in indices if indices.count(i) > 1})
+        raise ConfigError(f"{where}: index {twice[0]} is listed twice")
+    return indices
 _DEFAULTS = CarTrackConfig()
 
 # Layout of the float64 parameter vector handed to the kernels.
@@ -328,6 +387,31 @@ def _sense_masked(mask, walls, p, position, heading, activations, feeler_wall, f
                        feeler_angle, feeler_distance)
 
 
+@numba.njit(cache=True)
+def _degrade_sensors(mask, activations, keys, observations, noise_sd, dead):
+    """Noise and dead rangefinders on the fresh activations of the masked cars (in place).
+
+    Noise: a_i + noise_sd * z, z = sqrt(-2 ln(1 - u1)) cos(2 pi u2) (Box-Muller, as
+    BatchRNG.normal) with u1, u2 element i of counters 2**62 + 2k and 2**62 + 2k + 1 of the
+    car's key (k = its observation count), clipped to [0, 1]; then dead sensors read 0.
+    """
+    n_sensors = activations.shape[1]
+    for b in range(activations.shape[0]):
+        if not mask[b]:
+            continue
+        if noise_sd > 0.0:
+            c1 = SENSOR_NOISE_STREAM + np.uint64(2) * observations[b]
+            c2 = c1 + np.uint64(1)
+            for i in range(n_sensors):
+                u1 = uniform01_scalar(keys[b], c1, np.uint64(i))
+                u2 = uniform01_scalar(keys[b], c2, np.uint64(i))
+                z = math.sqrt(-2.0 * math.log1p(-u1)) * math.cos(2.0 * math.pi * u2)
+                activations[b, i] = min(max(activations[b, i] + noise_sd * z, 0.0), 1.0)
+        for i in dead:
+            activations[b, i] = 0.0
+        observations[b] += np.uint64(1)
+
+
 # --------------------------------------------------------------------------- batched core
 
 
@@ -341,29 +425,40 @@ class CarTrackSim:
         parallel: "auto" (both cores from ``PARALLEL_MIN_BATCH`` cars on), True/"true"
             (prange kernel), False/"false" (one core; use it when worker processes already
             occupy the cores).
+        keys: (B,) uint64 per-car seed keys (``BatchRNG.keys``) for the sensor noise;
+            needed only when ``sensor_noise > 0`` (see :meth:`seed_sensors`).
         **physics: overrides of :class:`CarTrackConfig` physics fields (``n_sensors``,
             ``sensor_length``, ``sensor_offset``, ``sensor_spacing``, ``feeler_length``,
             ``max_turn``, ``acceleration``, ``min_speed``, ``max_speed``, ``speed_y_ratio``,
-            ``crash_resets_speed``).
+            ``crash_resets_speed``) and the degradation options ``sensor_noise`` and
+            ``dead_sensors``.
+
+    Sensor degradation (off by default; then nothing below runs): after the rangefinders
+    are cast, each car's activations get Gaussian noise (``sensor_noise``, clipped to
+    [0, 1]) and the ``dead_sensors`` read 0. ``activations`` holds the degraded values,
+    which is what agents observe. Noise numbers depend only on the car's key and its
+    observation count (``observations``), not on its batch-mates.
 
     State attributes (leading batch axis B, updated in place): ``position`` (B,2),
     ``heading`` (B,) degrees, ``speed`` (B,2) (speed_x, speed_y), ``laps`` (B,),
     ``crashes`` (B,) int, ``crashed`` (B,) bool (a crash happened this tick), ``blocked``
     (B,) bool, ``tick`` (B,) int, ``activations`` (B, n_sensors), ``feeler_wall`` (B,)
     int (-1 = none), ``feeler_angle`` (B,) degrees (NaN when none), ``feeler_distance``
-    (B,) (= feeler_length when none), ``lap_angle`` (B,) signed accumulated degrees.
+    (B,) (= feeler_length when none), ``lap_angle`` (B,) signed accumulated degrees,
+    ``observations`` (B,) uint64 (sensor readings made, for the noise stream).
     """
 
     def __init__(self, track: Track, batch_size: int, controls: int = 1,
-                 parallel: bool | str = "auto", **physics: Any):
-        unknown = sorted(set(physics) - set(PHYSICS_KEYS))
+                 parallel: bool | str = "auto", keys: np.ndarray | None = None,
+                 **physics: Any):
+        unknown = sorted(set(physics) - set(SIM_KEYS))
         if unknown:
-            raise ConfigError(f"env: unknown physics key(s) {unknown} (accepts: {PHYSICS_KEYS})")
+            raise ConfigError(f"env: unknown physics key(s) {unknown} (accepts: {SIM_KEYS})")
         if controls not in (1, 2):
             raise ConfigError(f"env.controls: must be 1 or 2, got {controls}")
         if int(batch_size) < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
-        cfg = {k: getattr(_DEFAULTS, k) for k in PHYSICS_KEYS}
+        cfg = {k: getattr(_DEFAULTS, k) for k in SIM_KEYS}
         cfg.update(physics)
         for key in ("sensor_length", "feeler_length", "min_speed", "speed_y_ratio"):
             if not float(cfg[key]) > 0:
@@ -372,6 +467,11 @@ class CarTrackSim:
             raise ConfigError("env.min_speed: must be <= env.max_speed")
         if int(cfg["n_sensors"]) < 1:
             raise ConfigError(f"env.n_sensors: must be >= 1, got {cfg['n_sensors']}")
+        noise = float(cfg["sensor_noise"])
+        if not (math.isfinite(noise) and noise >= 0.0):
+            raise ConfigError(f"env.sensor_noise: must be >= 0, got {cfg['sensor_noise']}")
+        dead = check_dead_sensors(cfg["dead_sensors"], int(cfg["n_sensors"]))
+        cfg["dead_sensors"] = dead
         self.track = track
         self.batch_size = int(batch_size)
         self.controls = int(controls)
@@ -385,8 +485,9 @@ class CarTrackSim:
              cfg["sensor_spacing"], cfg["feeler_length"], 1.0 if reset_speed else 0.0],
             dtype=np.float64,
         )
-        self._walls = np.ascontiguousarray(track.walls, dtype=np.float64)
-        self._centre = np.ascontiguousarray(track.centre, dtype=np.float64)
+        # Own (writable) copies: the track's arrays are read-only and shared via the cache.
+        self._walls = np.array(track.walls, dtype=np.float64, order="C")
+        self._centre = np.array(track.centre, dtype=np.float64, order="C")
         mode = str(parallel).lower()
         if mode not in ("auto", "true", "false"):
             raise ConfigError(f"env.parallel: must be auto, true or false, got {parallel!r}")
@@ -409,7 +510,30 @@ class CarTrackSim:
         self.feeler_wall = np.full(B, -1, dtype=np.int64)
         self.feeler_angle = np.full(B, np.nan)
         self.feeler_distance = np.zeros(B)
+        self.sensor_noise = noise
+        self.dead_sensors = np.array(dead, dtype=np.int64)
+        self.degraded = noise > 0.0 or len(dead) > 0
+        self.observations = np.zeros(B, dtype=np.uint64)
+        self._all = np.ones(B, dtype=np.bool_)
+        self.keys = np.zeros(B, dtype=np.uint64)
+        if keys is not None:
+            self.seed_sensors(keys)
+        elif noise > 0.0:
+            raise ValueError("sensor_noise > 0 needs per-car seed keys (keys=BatchRNG.keys)")
         self.reset()
+
+    def seed_sensors(self, keys: np.ndarray) -> None:
+        """Set the per-car seed keys of the sensor noise and restart its streams."""
+        k = np.asarray(keys, dtype=np.uint64)
+        if k.shape != (self.batch_size,):
+            raise ValueError(f"keys must have shape ({self.batch_size},), got {k.shape}")
+        self.keys = k.copy()
+        self.observations[:] = 0
+
+    def _degrade(self, mask: np.ndarray) -> None:
+        if self.degraded:
+            _degrade_sensors(mask, self.activations, self.keys, self.observations,
+                             self.sensor_noise, self.dead_sensors)
 
     @property
     def sensor_angles(self) -> np.ndarray:
@@ -456,6 +580,7 @@ class CarTrackSim:
         _sense_masked(m, self._walls, self._params, self.position, self.heading,
                       self.activations, self.feeler_wall, self.feeler_angle,
                       self.feeler_distance)
+        self._degrade(m)
 
     def step(self, actions: np.ndarray) -> None:
         """Advance every car by one tick.
@@ -477,6 +602,7 @@ class CarTrackSim:
                      self.position, self.heading, self.speed, self.lap_angle, self.laps,
                      self.crashes, self.crashed, self.blocked, self.tick, self.activations,
                      self.feeler_wall, self.feeler_angle, self.feeler_distance)
+        self._degrade(self._all)
 
     def wall_angle(self, wall_index: np.ndarray) -> np.ndarray:
         """Angle beta (degrees, [0, 180]) between each car's feeler and a given wall.
@@ -497,7 +623,12 @@ class CarTrackSim:
         return np.where(idx >= 0, beta, np.nan)
 
     def info(self, b: int | None = None) -> dict[str, Any]:
-        """The state as a dict (copies): of car b, or batched arrays when b is None."""
+        """The state as a dict (copies): of car b, or batched arrays when b is None.
+
+        Unlike the ``feeler_angle`` array (NaN while no wall is within the feeler's
+        length), ``info["feeler_angle"]`` is :data:`NO_WALL_ANGLE` (-1) then: infos are
+        compared with ``==`` (gymnasium's determinism check) and NaN != NaN.
+        """
         sel: Any = slice(None) if b is None else b
         out = {
             "position": self.position[sel].copy(),
@@ -509,7 +640,8 @@ class CarTrackSim:
             "blocked": self.blocked[sel].copy(),
             "tick": self.tick[sel].copy(),
             "feeler_wall": self.feeler_wall[sel].copy(),
-            "feeler_angle": self.feeler_angle[sel].copy(),
+            "feeler_angle": np.where(self.feeler_wall[sel] >= 0, self.feeler_angle[sel],
+                                     NO_WALL_ANGLE),
             "feeler_distance": self.feeler_distance[sel].copy(),
         }
         if b is not None:  # plain Python scalars for the single-car view
@@ -518,15 +650,28 @@ class CarTrackSim:
 
 
 def _physics_from_cfg(env_cfg: Any) -> dict[str, Any]:
-    return {k: env_cfg[k] for k in PHYSICS_KEYS if k in env_cfg}
+    out = {k: env_cfg[k] for k in SIM_KEYS if k in env_cfg}
+    if "dead_sensors" in out:
+        out["dead_sensors"] = list(out["dead_sensors"])
+    return out
 
 
-def make_car_sim(env_cfg: Any, batch_size: int) -> CarTrackSim:
-    """Build a :class:`CarTrackSim` from a (validated) ``env`` config node or mapping."""
+def make_car_sim(env_cfg: Any, batch_size: int, keys: np.ndarray | None = None) -> CarTrackSim:
+    """Build a :class:`CarTrackSim` from a (validated) ``env`` config node or mapping.
+
+    ``keys``: the (B,) per-car seed keys (``BatchRNG.keys``) for ``sensor_noise``.
+    """
     track = load_track(str(env_cfg["track"]))
     controls = int(env_cfg["controls"]) if "controls" in env_cfg else 1
     parallel = env_cfg["parallel"] if "parallel" in env_cfg else "auto"
-    return CarTrackSim(track, batch_size, controls, parallel, **_physics_from_cfg(env_cfg))
+    return CarTrackSim(track, batch_size, controls, parallel, keys=keys,
+                       **_physics_from_cfg(env_cfg))
+
+
+def _random_keys(generator: np.random.Generator, n: int) -> np.ndarray:
+    """n uint64 sensor-noise keys from a gymnasium env's generator."""
+    return generator.integers(0, np.iinfo(np.uint64).max, size=n, dtype=np.uint64,
+                              endpoint=True)
 
 
 def _resolve_track(track: str | Track) -> Track:
@@ -550,6 +695,8 @@ class CarTrackEnv(gym.Env):
     ``reset(options={"pose": (x, y, heading_deg)})`` starts from a given pose. The
     observation, action and info are described in the module docstring; info holds
     position, heading, speed, laps, crashes, crashed, blocked, tick and the feeler.
+    With ``sensor_noise`` the noise stream is keyed by ``reset(seed=...)`` (a fresh
+    random key when the env was never seeded).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -559,7 +706,9 @@ class CarTrackEnv(gym.Env):
                  terminate_on_crash: bool = False, **physics: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
-        self.sim = CarTrackSim(_resolve_track(track), 1, controls, **physics)
+        self.sim = CarTrackSim(_resolve_track(track), 1, controls,
+                               keys=np.zeros(1, dtype=np.uint64), **physics)
+        self._sensors_seeded = False
         self.track = self.sim.track
         self.render_mode = render_mode
         self.max_ticks = int(max_ticks)
@@ -572,6 +721,9 @@ class CarTrackEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset to the track's start pose, or to ``options["pose"]`` (x, y, heading)."""
         super().reset(seed=seed)
+        if seed is not None or not self._sensors_seeded:
+            self.sim.seed_sensors(_random_keys(self.np_random, 1))
+            self._sensors_seeded = True
         pose = None if not options or options.get("pose") is None else options["pose"]
         self.sim.reset(pose=None if pose is None else np.asarray(pose, dtype=np.float64))
         return self.sim.activations[0].copy(), self.sim.info(0)
@@ -616,7 +768,9 @@ class CarTrackVectorEnv(VectorEnv):
     def __init__(self, num_envs: int, track: str | Track = "cross", controls: int = 1,
                  max_ticks: int = _DEFAULTS.max_ticks, terminate_on_crash: bool = False,
                  **physics: Any):
-        self.sim = CarTrackSim(_resolve_track(track), num_envs, controls, **physics)
+        self.sim = CarTrackSim(_resolve_track(track), num_envs, controls,
+                               keys=np.zeros(num_envs, dtype=np.uint64), **physics)
+        self._sensors_seeded = False
         self.track = self.sim.track
         self.num_envs = int(num_envs)
         self.max_ticks = int(max_ticks)
@@ -634,7 +788,11 @@ class CarTrackVectorEnv(VectorEnv):
               options: dict[str, Any] | None = None):
         """Reset all cars (``options["pose"]``: (3,) or (B, 3) poses; ``options["mask"]``)."""
         if seed is not None:
-            self._np_random_seed = seed if isinstance(seed, int) else seed[0]
+            self._np_random, self._np_random_seed = seeding.np_random(
+                seed if isinstance(seed, int) else seed[0])
+        if seed is not None or not self._sensors_seeded:
+            self.sim.seed_sensors(_random_keys(self.np_random, self.num_envs))
+            self._sensors_seeded = True
         options = options or {}
         mask = options.get("mask")
         self.sim.reset(mask=mask, pose=options.get("pose"))

@@ -14,7 +14,8 @@ Semantics follow the RAAHN/thesis ``LineSegment`` (``lines.py`` in the MSc appen
 The original tests intersections with slopes and y-intercepts and a 1e-5 "vertical"
 threshold; we use the parametric (cross-product) form instead, which gives the same answers
 away from degenerate cases and is well-conditioned for near-vertical walls. The AABB
-pre-test of the original is kept as a cheap cull (it never changes a result).
+pre-test of the original survives as a cheap cull inside the simulation kernels (it never
+changes a result).
 
 All kernels are numba ``njit(cache=True)`` scalar functions so the batched simulation core
 (:mod:`hebbrun.envs.car_track`) can inline them; the ``*_np`` wrappers are for tests and
@@ -72,16 +73,6 @@ def segment_hit_t(px, py, rx, ry, ax, ay, bx, by) -> float:
     if t_num < 0.0 or t_num > denom or u_num < 0.0 or u_num > denom:
         return NO_HIT
     return t_num / denom
-
-
-@numba.njit(cache=True, inline="always")
-def aabb_overlap(x1, y1, x2, y2, wx1, wy1, wx2, wy2) -> bool:
-    """True when the axis-aligned boxes of two segments overlap (touching counts)."""
-    if min(x1, x2) > max(wx1, wx2) or max(x1, x2) < min(wx1, wx2):
-        return False
-    if min(y1, y2) > max(wy1, wy2) or max(y1, y2) < min(wy1, wy2):
-        return False
-    return True
 
 
 @numba.njit(cache=True, inline="always")

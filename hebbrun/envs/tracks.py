@@ -32,16 +32,25 @@ Three sources, one :class:`Track` model:
       polylines: [[[x, y], ...], ...]          # open polylines
 
 Coordinates are "units" with y growing downwards, as in the RAAHN simulation. Zero-length
-walls (the original map has three) are dropped with a warning; any other defect (no walls,
-no centre, unreadable file, non-finite numbers, start pose on or within ``START_CLEARANCE``
-of a wall) raises :class:`hebbrun.config.ConfigError` with one line naming the file.
+walls (the original map has three) are dropped with a warning (logged once per track on the
+``hebbrun`` logger, a plain line on stderr); any other defect raises
+:class:`hebbrun.config.ConfigError` with one line naming the file: no walls, no centre, an
+unreadable file, non-finite numbers, a start pose on or within ``START_CLEARANCE`` of a
+wall, or a map that does not make sense as a track (:mod:`hebbrun.envs.track_shape`: the
+start must lie in a closed lane, inside the outer wall loop and outside every inner one,
+and the lap centre off that lane).
+
+Loaded tracks are cached by the sha256 of the file's content (:func:`load_track_file`): the
+config check at build time and the run share one (read-only) :class:`Track` object, and a
+changed file is loaded and checked afresh.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import logging
 import math
-import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from importlib import resources
@@ -53,6 +62,7 @@ import yaml
 
 from hebbrun.config import ConfigError
 from hebbrun.envs.geometry import point_segment_distance
+from hebbrun.envs.track_shape import check_track_shape
 
 BUILTIN_TRACKS: tuple[str, ...] = ("raahn", "cross", "oval", "clover")
 #: built-in tracks kept in the RAAHN XML format (the others are plain YAML)
@@ -61,10 +71,16 @@ XML_BUILTINS = ("raahn",)
 # The RAAHN car is drawn with radius 3; a start closer than this to a wall is "inside" it.
 START_CLEARANCE = 3.0
 
+log = logging.getLogger("hebbrun")
+#: (sha256 of the file's content, source) -> the loaded track
+_CACHE: dict[tuple[str, str], "Track"] = {}
+#: warnings already printed (once per track, not once per load)
+_WARNED: set[str] = set()
 
-@dataclass
+
+@dataclass(frozen=True)
 class Track:
-    """A track map.
+    """A track map (immutable: loaded tracks are shared through the cache).
 
     Attributes:
         name: short name (built-in name or file stem).
@@ -108,12 +124,11 @@ def _finalise(
     lengths = np.hypot(walls_arr[:, 2] - walls_arr[:, 0], walls_arr[:, 3] - walls_arr[:, 1])
     zero = lengths == 0.0
     if zero.any():
-        warnings.warn(
-            f"{source}: dropped {int(zero.sum())} zero-length wall(s) "
-            f"(indices {np.flatnonzero(zero).tolist()})",
-            UserWarning,
-            stacklevel=3,
-        )
+        message = (f"{source}: dropped {int(zero.sum())} zero-length wall(s) "
+                   f"(indices {np.flatnonzero(zero).tolist()})")
+        if message not in _WARNED:
+            _WARNED.add(message)
+            log.warning(message)
         walls_arr = walls_arr[~zero]
         if walls_arr.shape[0] == 0:
             raise ConfigError(f"{source}: the map has no walls of non-zero length")
@@ -134,9 +149,13 @@ def _finalise(
     if len(start_t) != 3 or not all(math.isfinite(v) for v in start_t):
         raise ConfigError(f"{source}: start pose must be three finite numbers (x, y, heading)")
     check_pose_clear(walls_arr, start_t, source)
+    check_track_shape(walls_arr, start_t, centre_arr, source)
+    walls_arr = np.ascontiguousarray(walls_arr)
+    walls_arr.setflags(write=False)
+    centre_arr.setflags(write=False)
     return Track(
         name=name,
-        walls=np.ascontiguousarray(walls_arr),
+        walls=walls_arr,
         centre=centre_arr,
         start=start_t,  # type: ignore[arg-type]
         source=source,
@@ -169,17 +188,19 @@ def _xml_float(elem: ET.Element, tag: str, source: str, what: str) -> float:
         raise ConfigError(f"{source}: {what} <{tag}> is not a number: {child.text!r}") from None
 
 
-def load_raahn_xml(path: str | Path, source: str | None = None) -> Track:
-    """Load a RAAHN-format XML map (see the module docstring); ``source`` names it in
-    messages (default: the path)."""
-    path = Path(path)
-    source = source or str(path)
+def _read(path: Path, source: str) -> bytes:
     try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as err:
-        raise ConfigError(f"{source}: malformed XML ({err})") from None
+        return path.read_bytes()
     except OSError as err:
         raise ConfigError(f"{source}: cannot read ({err.strerror})") from None
+
+
+def parse_raahn_xml(data: bytes, name: str, source: str) -> Track:
+    """A track from the bytes of a RAAHN-format XML map (see the module docstring)."""
+    try:
+        root = ET.fromstring(data)
+    except ET.ParseError as err:
+        raise ConfigError(f"{source}: malformed XML ({err})") from None
     robot = root.find("Robot")
     start = None
     if robot is not None:
@@ -202,7 +223,15 @@ def load_raahn_xml(path: str | Path, source: str | None = None) -> Track:
             walls.append((x, y, x + rx, y + ry))
         elif kind == "Point":
             centre = (_xml_float(ent, "X", source, what), _xml_float(ent, "Y", source, what))
-    return _finalise(path.stem, walls, centre, start, source)
+    return _finalise(name, walls, centre, start, source)
+
+
+def load_raahn_xml(path: str | Path, source: str | None = None) -> Track:
+    """Load a RAAHN-format XML map (not cached; see :func:`load_track`); ``source`` names it
+    in messages (default: the path)."""
+    path = Path(path)
+    source = source or str(path)
+    return parse_raahn_xml(_read(path, source), path.stem, source)
 
 
 def _segments_from_polyline(points: Any, closed: bool, source: str) -> list[list[float]]:
@@ -242,35 +271,29 @@ def track_from_dict(data: Any, source: str, default_name: str) -> Track:
     return _finalise(str(data.get("name") or default_name), walls, centre, start, source)
 
 
-def load_plain(path: str | Path) -> Track:
-    """Load a track in the project's plain YAML or JSON format."""
-    path = Path(path)
-    source = str(path)
+def parse_plain(data: bytes, suffix: str, name: str, source: str) -> Track:
+    """A track from the bytes of a plain-format map (``suffix`` .json or .yaml/.yml)."""
     try:
-        text = path.read_text()
-    except OSError as err:
-        raise ConfigError(f"{source}: cannot read ({err.strerror})") from None
-    try:
-        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except (json.JSONDecodeError, yaml.YAMLError) as err:
+        text = data.decode()
+        parsed = json.loads(text) if suffix.lower() == ".json" else yaml.safe_load(text)
+    except (UnicodeDecodeError, json.JSONDecodeError, yaml.YAMLError) as err:
         first = str(err).splitlines()[0] if str(err) else type(err).__name__
-        kind = path.suffix.lstrip(".").upper()
+        kind = suffix.lstrip(".").upper()
         raise ConfigError(f"{source}: malformed {kind} ({first})") from None
-    return track_from_dict(data, source, path.stem)
+    return track_from_dict(parsed, source, name)
+
+
+def load_plain(path: str | Path) -> Track:
+    """Load a track in the project's plain YAML or JSON format (not cached)."""
+    path = Path(path)
+    return parse_plain(_read(path, str(path)), path.suffix, path.stem, str(path))
 
 
 def load_builtin(name: str) -> Track:
-    """Load one of :data:`BUILTIN_TRACKS` from the package data."""
+    """Load one of :data:`BUILTIN_TRACKS` from the package data (cached)."""
     if name not in BUILTIN_TRACKS:
         raise ConfigError(f"track '{name}': unknown built-in (known: {', '.join(BUILTIN_TRACKS)})")
-    folder = resources.files("hebbrun.envs").joinpath("tracks")
-    if name in XML_BUILTINS:
-        with resources.as_file(folder.joinpath(f"{name}.xml")) as path:
-            track = load_raahn_xml(path, source=f"builtin:{name}")
-        track.name = name
-        return track
-    text = folder.joinpath(f"{name}.yaml").read_text()
-    return track_from_dict(yaml.safe_load(text), f"builtin:{name}", name)
+    return load_track_file(name)[0]
 
 
 def track_file(spec: str, cwd: Path | None = None) -> Path | None:
@@ -287,28 +310,56 @@ def track_file(spec: str, cwd: Path | None = None) -> Path | None:
     return path if path.is_absolute() else (Path.cwd() if cwd is None else Path(cwd)) / path
 
 
-def load_track(spec: str) -> Track:
-    """A track from a built-in name or a path to a .xml, .yaml/.yml or .json file.
+def load_track_file(spec: str, cwd: Path | None = None) -> tuple[Track, Path, str]:
+    """The track a spec names, its file and the sha256 of the content it was built from.
 
-    Relative paths are resolved against the current working directory.
+    Built-in names and paths to .xml, .yaml/.yml or .json files; relative paths resolve
+    against ``cwd`` (default: the current directory). The file is read once per call and
+    the track is cached by (sha256 of that content, source): repeated loads of an unchanged
+    file return the same object, already checked.
 
     Raises:
         ConfigError: unknown name, missing file, or a defective map (one line, names the file).
     """
     spec = str(spec)
-    if spec in BUILTIN_TRACKS:
-        return load_builtin(spec)
-    path = Path(spec).expanduser()
-    suffix = path.suffix.lower()
-    if suffix not in (".xml", ".yaml", ".yml", ".json"):
+    path = track_file(spec, cwd)
+    if path is None:
         raise ConfigError(
             f"track '{spec}': not a built-in track ({', '.join(BUILTIN_TRACKS)}) "
             "nor a .xml/.yaml/.json file"
         )
-    path = path if path.is_absolute() else Path.cwd() / path
-    if not path.is_file():
+    builtin = spec in BUILTIN_TRACKS
+    source = f"builtin:{spec}" if builtin else str(path)
+    if not builtin and not path.is_file():
         raise ConfigError(f"{path}: track file not found")
-    return load_raahn_xml(path) if suffix == ".xml" else load_plain(path)
+    data = _read(path, source)
+    digest = hashlib.sha256(data).hexdigest()
+    track = _CACHE.get((digest, source))
+    if track is None:
+        name = spec if builtin else path.stem
+        if path.suffix.lower() == ".xml":
+            track = parse_raahn_xml(data, name, source)
+        else:
+            track = parse_plain(data, path.suffix, name, source)
+        _CACHE[(digest, source)] = track
+    return track, path, digest
+
+
+def clear_track_cache() -> None:
+    """Forget the loaded tracks and the warnings printed (the next load reads and checks
+    the file afresh, and warns again)."""
+    _CACHE.clear()
+    _WARNED.clear()
+
+
+def load_track(spec: str) -> Track:
+    """A track from a built-in name or a path to a .xml, .yaml/.yml or .json file (cached;
+    relative paths resolve against the current directory; see :func:`load_track_file`).
+
+    Raises:
+        ConfigError: unknown name, missing file, or a defective map (one line, names the file).
+    """
+    return load_track_file(spec)[0]
 
 
 # --------------------------------------------------------------------------- generators

@@ -47,7 +47,7 @@ class CarSession:
     def __init__(self, arm: Arm, jobs: list[Job], rng) -> None:
         self.arm = arm
         self.batch_size = len(jobs)
-        self.sim = make_car_sim(arm.env, self.batch_size)
+        self.sim = make_car_sim(arm.env, self.batch_size, keys=rng.keys)
         self.learner = make_car_learner(arm.agent, arm.modulation, self.batch_size, rng,
                                         controls=int(arm.env.controls))
         self.finished = np.zeros(self.batch_size, dtype=bool)  # runs that are over
