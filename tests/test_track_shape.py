@@ -169,3 +169,20 @@ def test_the_run_uses_the_track_object_the_config_check_built(tmp_path):
     assert sim.track is load_track_file("track.yaml", tmp_path)[0]
     # The sim drives on its own copy of the walls (the shared track stays read-only).
     assert sim._walls.flags.writeable and np.array_equal(sim._walls, sim.track.walls)
+
+
+def test_the_cli_refuses_a_bad_track_before_creating_anything(tmp_path):
+    import subprocess
+    import sys
+
+    (tmp_path / "open.yaml").write_text(yaml.safe_dump(ring(loops=[INNER], polylines=[OUTER])))
+    done = subprocess.run(
+        [sys.executable, "-m", "hebbrun.cli", "env.track=open.yaml", "repeats=1",
+         "protocol.ticks=10", f"runner.results_dir={tmp_path / 'results'}"],
+        cwd=tmp_path, capture_output=True, text=True)
+    assert done.returncode == 2
+    assert done.stderr.splitlines()[-1] == (
+        f"hebbrun: error: {tmp_path / 'open.yaml'}: start pose (50, 50) is not enclosed by "
+        "the walls: the ray at 112.5 degrees from it hits no wall (a start outside every "
+        "wall, or an open ring)")
+    assert not (tmp_path / "results" / "laps").exists()  # no run folder
