@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 SCALE  ?= full
 ARGS   ?=
 
-.PHONY: install run test test-slow reports bench lint check-numbers clean
+.PHONY: install run test test-slow test-wheel reports bench lint check-numbers clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,6 +24,10 @@ run: $(STAMP)
 
 test: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q $(ARGS)
+
+# A regular (non-editable) install outside the checkout runs an experiment and a report
+test-wheel:
+	bash tests/wheel/check_wheel.sh
 
 test-slow: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -m slow $(ARGS)
