@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from functools import cache
 
 import pytest
 from hydra import compose, initialize_config_dir
@@ -27,6 +28,12 @@ def label(pattern: str, value) -> str:
     return pattern.format(value)
 
 
+@cache
+def group_file(group: str, option: str) -> dict:
+    """The validated config of ``group=option``, as the command line would compose it."""
+    return to_container(validate_node(group, compose_group(group, option)))
+
+
 def build(preset: str):
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         cfg = compose(config_name="config", overrides=[f"experiment={preset}"])
@@ -42,15 +49,13 @@ def test_each_arm_is_one_agent_at_one_value_of_one_env_key(preset):
     assert experiment.protocol.cfg.learning
     names = [arm.name for arm in experiment.arms]
     assert names == [f"{agent}_{label(pattern, v)}" for agent in AGENTS for v in values]
-    defaults = to_container(validate_node("env", compose_group("env", "car_track")))
+    defaults = group_file("env", "car_track")
     for arm in experiment.arms:
         agent, tail = re.fullmatch(r"(hebbian|raahn|global_reward)_(.+)", arm.name).groups()
         value = values[[label(pattern, v) for v in values].index(tail)]
         # the agent and modulation are exactly the group files' (agent=..., modulation=...)
-        assert to_container(arm.agent) == to_container(
-            validate_node("agent", compose_group("agent", agent)))
-        assert to_container(arm.modulation) == to_container(
-            validate_node("modulation", compose_group("modulation", AGENTS[agent])))
+        assert to_container(arm.agent) == group_file("agent", agent)
+        assert to_container(arm.modulation) == group_file("modulation", AGENTS[agent])
         # the env differs from the defaults in the track, the swept key and (global_reward)
         # the acceleration control only
         env = to_container(arm.env)
