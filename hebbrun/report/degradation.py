@@ -151,20 +151,21 @@ def _cells(rows: list[dict[str, Any]], failure: float, stuck: float | None) -> p
 
 
 def _order(cells: pd.DataFrame, baseline: Any, categorical: bool) -> pd.DataFrame:
+    """Series in the order the arms list them; values ascending, or for categories (dead
+    sensor sets) the baseline first and then the order of the arms."""
     if cells.empty:
         return cells
+    values = list(dict.fromkeys(configs.freeze(v) for v in cells["value"]))
     if categorical:
-        def key(value):
-            frozen = configs.freeze(value)
-            size = len(frozen) if isinstance(frozen, tuple) else 1
-            return (not _same(frozen, baseline), size, str(frozen))
+        order = sorted(values, key=lambda v: (not _same(v, baseline), values.index(v)))
     else:
-        def key(value):
-            return float(value)
-    order = sorted({configs.freeze(v) for v in cells["value"]}, key=key)
+        order = sorted(values, key=float)
     position = {v: i for i, v in enumerate(order)}
-    cells = cells.assign(position=[position[configs.freeze(v)] for v in cells["value"]])
-    return cells.sort_values(["series", "position"], kind="stable").reset_index(drop=True)
+    series = {name: i for i, name in enumerate(dict.fromkeys(cells["series"]))}
+    cells = cells.assign(position=[position[configs.freeze(v)] for v in cells["value"]],
+                         series_order=[series[name] for name in cells["series"]])
+    return (cells.sort_values(["series_order", "position"], kind="stable")
+            .drop(columns="series_order").reset_index(drop=True))
 
 
 def value_text(value: Any) -> str:
@@ -278,6 +279,9 @@ def definition_notes(ctx: Context) -> list[str]:
     if stuck is not None:
         notes.append(f"Stuck: fewer than {float(stuck):g} lap in the run "
                      "(definitions.stuck_laps).")
+    block = settings(ctx) or {}
+    if block.get("note"):
+        notes.append(str(block["note"]))
     return notes
 
 

@@ -27,7 +27,7 @@ definitions:
   # "Failure in completing laps" (MSc sec. 2-2-4 about [1]): fewer than 9 laps in the
   # 10,000-tick laps run.
   failure_laps: 9
-  failure_justification: "9 laps are about 93 % of the 9.7 laps a hand-written steering rule drives in 10,000 ticks on the original map (issue 14); below it a run lost time against walls or stalled"
+  failure_justification: "9 laps are about 93 % of the 9.70 laps a hand-written steering rule (the Braitenberg rule of tests/test_car_track.py) drives in 10,000 ticks on the original map without a crash (docs/sensor-degradation.md); below it a run lost time to crashes, blocked ticks or wandering"
   # Convergence (MSc Fig. 5-1): a run is stuck in an episode when at least this share of the
   # episode's ticks are blocked (blocked_ticks / ticks in episodes.csv: the car touches a wall
   # and does not move). Measured (30 runs, original map, commit 15fcc0e): the last episodes
@@ -45,6 +45,7 @@ definitions:
       env.dead_sensors: {baseline: [], label: "dead rangefinders (indices)"}
     claim: "novelty-Raahn performs better when degrading the quality of the sensors to a certain extent ... if the length of the rangefinders increases, which makes distinguishing different situations more difficult, novelty-Raahn experiences fewer failures in completing laps than Hebbian, because the Hebbian agent is forced to learn from these degraded inputs, whereas novelty-Raahn learns a new representation."
     claim_source: "MSc thesis sec. 2-2-4, about [1] (Bowren et al., RAAHN); lengths measured in the 10,000-tick laps run with learning on"
+    note: "global_reward also controls its speed (10-15 units per tick), so it laps more slowly than the full-speed rule even when it drives cleanly: compare its failure share across its own cells, not with the other agents'."
 experiments:
   - name: laps_original
     protocol: laps
@@ -160,9 +161,9 @@ experiments:
         value: 343.3
         source: "MSc thesis sec. 5-2: 'solved in an average of 343.3 episodes' (10 runs, global reward / episodic modulation)"
 
-  # Issue 14: the claim of sec. 2-2-4 about [1] as an experiment (preset by the env work:
-  # conf/experiment/sensor_degradation.yaml). The report draws the degradation figure from
-  # the arms' resolved env configs (definitions.degradation above).
+  # Issue 14: the claim of sec. 2-2-4 about [1] as three experiments (presets
+  # sensor_degradation, sensor_noise, sensor_dead; docs/sensor-degradation.md). The report
+  # draws the degradation figure from the arms' resolved env configs (definitions.degradation).
   - name: sensor_degradation
     protocol: laps
     description: "laps protocol (10,000 ticks, learning on) per agent over sensor lengths, sensor noise and dead rangefinders; at least 100 runs per cell"
@@ -172,3 +173,19 @@ experiments:
     published_scale:
       runs: 100
       config: {protocol.ticks: 10000, protocol.learning: true, env.track: raahn}
+
+  - name: sensor_noise
+    protocol: laps
+    description: "laps protocol (10,000 ticks, learning on) per agent over sensor noise SD 0-0.3; at least 100 runs per cell"
+    published_from: sensor_degradation
+    scales:
+      full: []
+      smoke: ["repeats=2", "protocol.ticks=1000"]
+
+  - name: sensor_dead
+    protocol: laps
+    description: "laps protocol (10,000 ticks, learning on) per agent with no, one or two dead rangefinders; at least 100 runs per cell"
+    published_from: sensor_degradation
+    scales:
+      full: []
+      smoke: ["repeats=2", "protocol.ticks=1000"]
