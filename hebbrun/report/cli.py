@@ -84,7 +84,7 @@ def _replay(args: argparse.Namespace) -> int:
     if not run_dir.exists():
         return error(f"{run_dir}: does not exist")
     if not is_run_dir(run_dir):
-        return error(f"{run_dir}: not a run folder (no manifest.json, config.yaml or runs.csv)")
+        return error(f"{run_dir}: not a run folder (no manifest.json or runs.csv)")
     # Not inside the run folder: a finished run is never written to.
     resolved = run_dir.resolve()
     out = args.out or results_root(resolved) / "reports" / "replay" / resolved.parent.name \

@@ -151,9 +151,10 @@ class Inventory:
 
 
 def is_run_dir(path: Path) -> bool:
-    """A run folder holds a manifest, a config or a runs.csv."""
+    """A run folder holds a manifest.json (written first by the runner) or a runs.csv; a
+    config.yaml alone does not make one (``hebbrun/conf/`` has one)."""
     return path.is_dir() and any(
-        (path / name).is_file() for name in ("manifest.json", "config.yaml", "runs.csv")
+        (path / name).is_file() for name in ("manifest.json", "runs.csv")
     )
 
 

@@ -217,7 +217,6 @@ def _stat_row(frame: pd.DataFrame, metric: str, arm: str, seed: str,
         share = _share(frame, getattr(rule, kind) if rule else None)
         if share is not None:
             row[kind] = share_text(share)
-            row[f"{kind}_share"] = share
     return row
 
 
