@@ -24,6 +24,7 @@ import sys
 import tempfile
 import threading
 import time
+import traceback
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -51,7 +52,16 @@ RESUME_RUNNER_KEYS = ("workers", "batch_size", "progress", "threads", "dry_run",
 
 
 class RunError(RuntimeError):
-    """A failure inside a job, naming the arm and the seeds it ran."""
+    """A failure inside a job, naming the arm and the seeds it ran (one line); ``details``
+    holds the traceback, written to run.log."""
+
+    def __init__(self, message: str, details: str = "") -> None:
+        super().__init__(message, details)  # both survive pickling (worker processes)
+        self.message = message
+        self.details = details
+
+    def __str__(self) -> str:
+        return self.message
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -136,8 +146,9 @@ def run_batch(run_dir: str, protocol_cfg: dict, batch: Batch, show_progress: boo
         raise
     except Exception as err:  # report which arm/seeds failed, then let the caller stop
         seed_list = ", ".join(seeds.values())
-        raise RunError(f"{batch.label} (seeds {seed_list}) failed: "
-                       f"{type(err).__name__}: {err}") from err
+        reason = (str(err).strip().splitlines() or [""])[0]
+        raise RunError(f"{batch.label} (seeds {seed_list}) failed: {type(err).__name__}: "
+                       f"{reason}", traceback.format_exc()) from err
     return stored
 
 
@@ -523,6 +534,9 @@ def _run_holding(experiment: Experiment, run_dir: Path, lock: RunLock,
         except results.StorageError as write_error:  # e.g. the disk is still full
             log.error("manifest not updated: %s", write_error)
         log.error("run %s: %s", status, message)
+        if getattr(err, "details", ""):  # the traceback into run.log only
+            handler.handle(log.makeRecord(log.name, logging.ERROR, __file__, 0, "%s",
+                                          (err.details.rstrip(),), None))
         logging.getLogger("hebbrun").removeHandler(handler)
         handler.close()
         if isinstance(err, RunInterrupted):

@@ -103,11 +103,14 @@ def test_resume_refuses_a_complete_run(tmp_path):
 def test_worker_error_names_arm_and_seed_and_keeps_finished_repeats(tmp_path, workers):
     cfg = counting_cfg(tmp_path, batch_size=1, workers=workers)
     cfg.protocol.fail_repeat = 2
-    with pytest.raises(RunError, match=r"arm 'first' repeats 2 \(seeds 7:"):
+    with pytest.raises(RunError, match=r"arm 'first' repeats 2 \(seeds 7:") as failed:
         run_config(cfg)
+    assert "\n" not in str(failed.value)
     run_dir = next((tmp_path / "results" / "counting").iterdir())
     manifest = json.loads((run_dir / "manifest.json").read_text())
     assert manifest["status"] == "failed" and "scripted failure" in manifest["error"]
+    log_text = (run_dir / "run.log").read_text()
+    assert "Traceback" in log_text and 'raise ValueError("scripted failure")' in log_text
     assert (run_dir / ".parts" / "first" / "r00001.json").is_file()
     assert not (run_dir / "runs.csv").exists()
 
