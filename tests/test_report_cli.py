@@ -42,9 +42,10 @@ def test_report_writes_tables_figures_and_index(report):
         for suffix in (".md", ".csv", ".tex"):
             assert (report / "tables" / f"{name}{suffix}").exists()
         assert f"tables/{name}.csv" in index
-    # both complete crash_count runs (root seeds 0 and 1) are pooled; the running one is not
+    # both complete crash_count runs (root seeds 0 and 1) are pooled; the one whose manifest
+    # still says running (no process holds it: interrupted, hebbrun.lock.run_status) is not
     assert "20250101-000000-0000000b" in index and "20250101-100000-0000001b" in index
-    assert "20250102-000000-0000000c: status 'running', not used" in index
+    assert "20250102-000000-0000000c: status 'interrupted', not used" in index
     assert "| final_laps | global_reward | all | mean | 3 | 9.740 |" in index
     assert "Pooled 2 complete runs (root seeds 0, 1)" in index
     assert "Reduced scale, not comparable: 4 runs per arm" in index  # laps_original
@@ -167,7 +168,7 @@ def test_unreadable_files_are_one_line(tmp_path, capsys, damage, problem):
 
 def test_folder_without_complete_runs(capsys, tmp_path):
     message = bad_input([str(FIXTURES / "partial")], capsys, tmp_path)
-    assert message.endswith("no complete run to report (found 2 run folder(s): 1 running, "
+    assert message.endswith("no complete run to report (found 2 run folder(s): 1 interrupted, "
                             "1 failed)")
 
 
@@ -192,7 +193,7 @@ def test_list_prints_an_index_of_the_runs(capsys, tmp_path):
     rows = {line.split()[1]: line.split() for line in out[1:]}
     assert rows["20250101-100000-0000001b"][:5] == ["crash_count", "20250101-100000-0000001b",
                                                     "complete", "1", "6/6"]
-    assert rows["20250102-000000-0000000c"][2:5] == ["running", "2", "0/6"]
+    assert rows["20250102-000000-0000000c"][2:5] == ["interrupted", "2", "0/6"]
     # the sweep's trials differ in two keys; the seed alone does not count
     tune = [line for line in out if line.startswith("tune_global_reward")]
     assert len(tune) == 4

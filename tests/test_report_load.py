@@ -23,7 +23,7 @@ SWEEPS = FIXTURES / "sweeps"
 
 def test_a_seed_sweep_is_one_sample():
     inventory = collect([RESULTS / "crash_count"])
-    assert [r.run_id for r in inventory.not_used] == ["20250102-000000-0000000c"]  # running
+    assert [r.run_id for r in inventory.not_used] == ["20250102-000000-0000000c"]  # interrupted
     (sample,) = group_runs(inventory.runs)
     assert [r.run_id for r in sample.members] == ["20250101-000000-0000000b",
                                                   "20250101-100000-0000001b"]
@@ -148,3 +148,24 @@ def test_load_checkpoints_and_bad_arguments(tmp_path):
     assert isinstance(empty, pd.DataFrame) and empty.empty
     assert list(empty.columns) == ["run_id", "experiment", "arm", "repeat", "seed", "status",
                                    "root_seed", "run_status"]
+
+
+def test_the_report_shows_the_status_hebbrun_lock_decides(tmp_path):
+    """A manifest that says running is shown running only while a process holds the run;
+    once that process is gone (killed) the report says interrupted (hebbrun.lock.run_status)."""
+    import fcntl
+    import os
+
+    from hebbrun.report.load import read_run
+
+    run = tmp_path / "crash_count" / "20250102-000000-0000000c"
+    shutil.copytree(RESULTS / "crash_count" / "20250102-000000-0000000c", run)
+    assert read_run(run).status == "interrupted"  # no process holds it
+    fd = os.open(run / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as the running process does
+        assert read_run(run).status == "running"
+        assert [r.status for r in collect([tmp_path]).not_used] == ["running"]
+    finally:
+        os.close(fd)
+    assert read_run(run).status == "interrupted"

@@ -18,6 +18,8 @@ from typing import Any
 import pandas as pd
 import yaml
 
+from hebbrun.lock import run_status
+
 #: Folders under ``results/`` that hold no runs (reports, Hydra's own output).
 NON_EXPERIMENT_DIRS = {"reports", ".hydra", "multirun", "outputs"}
 #: How deep below a given folder run folders are looked for (results/<experiment>/<run>).
@@ -268,8 +270,8 @@ def read_run(path: Path, tables: bool = True) -> RunData:
     path = Path(path)
     manifest = _read_manifest(path)
     config = _read_config(path)
-    status = str(manifest.get("status", "unknown (no manifest.json)")) if manifest else \
-        "unknown (no manifest.json)"
+    # one place decides the status: a "running" manifest whose process died is "interrupted"
+    status = run_status(path, manifest) if manifest else "unknown (no manifest.json)"
     run = RunData(path=path, experiment=experiment_name(path, manifest, config),
                   run_id=path.name, protocol=(config.get("protocol") or {}).get("name"),
                   status=status, config=config, manifest=manifest)
