@@ -12,11 +12,18 @@ created; that includes Hydra's own composition errors (an unknown key or option 
 command line, an unparsable override), translated with a did-you-mean. A failed job or a
 disk error exits with 1, Ctrl-C with 130, SIGTERM with 143 (the run is then resumable). A
 multirun goes on past failing points and exits non-zero at the end (hebbrun.sweep).
+
+A run ends with its summary table on stdout (hebbrun.summary). Each point returns its
+objective (hebbrun.objective) to the sweeper, so ``hydra/sweeper=optuna`` works::
+
+    hebbrun -m experiment=tune_global_reward
 """
 
 from __future__ import annotations
 
 import dataclasses
+import logging
+import math
 import os
 import re
 import sys
@@ -56,6 +63,9 @@ JOB_LOGGING = {
     "disable_existing_loggers": False,
 }
 ConfigStore.instance().store(group="hydra/job_logging", name="hebbrun", node=JOB_LOGGING)
+# Optuna's storage layer (alembic) logs one INFO line per plugin it sets up when the Optuna
+# sweeper starts; they say nothing about the sweep
+logging.getLogger("alembic").setLevel(logging.WARNING)
 
 #: the exception the task function raised last (anything else Hydra raises is its own:
 #: a composition error, reported as one line)
@@ -78,11 +88,13 @@ def _original_cwd() -> Path:
         return Path.cwd()
 
 
-def run_config(cfg: DictConfig, overrides: list[str] | None = None) -> Path | None:
-    """Run a composed config; returns the run folder (None for a dry run)."""
+def run_config(cfg: DictConfig, overrides: list[str] | None = None,
+               sweep: dict | None = None, echo: bool = False) -> Path | None:
+    """Run a composed config; returns the run folder (None for a dry run). ``echo`` prints
+    the end-of-run summary (the command does; scripts calling this need not)."""
     from hebbrun.runner import start_or_resume
 
-    return start_or_resume(cfg, _original_cwd(), overrides)
+    return start_or_resume(cfg, _original_cwd(), overrides, sweep, echo)
 
 
 # --------------------------------------------------------------------------- Hydra errors
@@ -111,8 +123,10 @@ def composition_error(err: Exception) -> str:
         group, _, option = str(err.missing_cfg_file).rpartition("/")
         options = [o for o in (err.options or []) if not o.endswith("_schema")]
         if group and options:
+            hint = (" (the Optuna sweeper is the optional extra: pip install 'hebbrun[tune]')"
+                    if (group, option) == ("hydra/sweeper", "optuna") else "")
             return (f"{group}: no option '{option}'{did_you_mean(option, options)} "
-                    f"(options: {', '.join(options)})")
+                    f"(options: {', '.join(options)}){hint}")
         return f"{err.missing_cfg_file}: config not found"
     if isinstance(err, OverrideParseException):
         override = getattr(err, "override", "") or ""
@@ -145,17 +159,36 @@ def _task_overrides(hydra_cfg) -> list[str]:
                                                           resolve=False)]
 
 
-def _fail_point(message: str, bad_input: bool) -> None:
-    """In a multirun: report and record a failed point, and let the sweep go on."""
+def _fail_point(message: str, bad_input: bool) -> float:
+    """In a multirun: report and record a failed point, and let the sweep go on.
+
+    Returns NaN (a sweeper without a direction, as the basic one, ignores return values);
+    to a sweeper that optimises them (Optuna) it raises :class:`hebbrun.sweep.PointFailed`
+    instead, so that the trial is marked failed (see hebbrun.sweep).
+    """
     hydra_cfg = HydraConfig.get()
     overrides = _task_overrides(hydra_cfg)
     print(f"hebbrun: error: {message}", file=sys.stderr)
     sweep.record_failure(Path(hydra_cfg.runtime.output_dir), int(hydra_cfg.job.num),
                          overrides, message, bad_input)
+    if sweep.optimising(hydra_cfg):
+        raise sweep.PointFailed(message)
+    return math.nan
+
+
+def objective_value(run_dir: Path | None) -> float:
+    """The run's objective (manifest ``objective``, hebbrun.objective); NaN for a dry run,
+    a run without an objective or one whose objective has no finite value."""
+    if run_dir is None:
+        return math.nan
+    from hebbrun.results import read_manifest
+
+    value = (read_manifest(run_dir).get("objective") or {}).get("value")
+    return math.nan if value is None else float(value)
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
-def _app(cfg: DictConfig) -> None:
+def _app(cfg: DictConfig) -> float:
     global _task_error
     try:
         return _task(cfg)
@@ -164,7 +197,9 @@ def _app(cfg: DictConfig) -> None:
         raise
 
 
-def _task(cfg: DictConfig) -> None:
+def _task(cfg: DictConfig) -> float:
+    """One point: run it and return its objective to the sweeper (hebbrun.objective); see
+    hebbrun.sweep for a point that fails."""
     from hebbrun.results import StorageError
     from hebbrun.runner import RunError, RunInterrupted
 
@@ -172,7 +207,8 @@ def _task(cfg: DictConfig) -> None:
     multirun = hydra_cfg.mode == RunMode.MULTIRUN
     overrides = _task_overrides(hydra_cfg)
     try:
-        run_dir = run_config(cfg, overrides)
+        run_dir = run_config(cfg, overrides, sweep_record(hydra_cfg) if multirun else None,
+                             echo=True)
     except RunInterrupted as err:
         where = f"; finished repeats are kept: hebbrun runner.resume={err.run_dir}" \
             if err.run_dir else ""
@@ -193,8 +229,26 @@ def _task(cfg: DictConfig) -> None:
             raise
         traceback.print_exc()
         return _fail_point(f"{type(err).__name__}: {err}".splitlines()[0], bad_input=False)
-    if run_dir is not None:
-        print(f"hebbrun: results in {run_dir} (episodes.csv, runs.csv, timings.csv)")
+    value = objective_value(run_dir)
+    if multirun and math.isnan(value) and sweep.optimising(hydra_cfg):
+        spec = cfg.get("objective") or "the protocol's default"
+        raise sweep.PointFailed(f"{run_dir}: objective {spec} has no finite value (no "
+                                "complete run has one, or the run is a dry run)")
+    return value
+
+
+def sweep_record(hydra_cfg) -> dict:
+    """The manifest's ``sweep`` entry of a multirun point: which sweeper, its direction
+    (``maximize``/``minimize``, a list for several objectives, None when the sweeper has
+    none, as the basic one), the job number and the sweep folder."""
+    direction = hydra_cfg.sweeper.get("direction") if "sweeper" in hydra_cfg else None
+    if isinstance(direction, (list, tuple)) or OmegaConf.is_list(direction):
+        direction = [str(getattr(d, "name", d)) for d in direction]
+    elif direction is not None:
+        direction = str(getattr(direction, "name", direction))
+    return {"sweeper": hydra_cfg.runtime.choices.get("hydra/sweeper"), "direction": direction,
+            "job": int(hydra_cfg.job.num),
+            "dir": str(_original_cwd() / Path(str(hydra_cfg.sweep.dir)))}
 
 
 def main() -> None:
@@ -220,6 +274,13 @@ def main() -> None:
         print(f"hebbrun: error: {err.filename or 'hydra'}: cannot create "
               f"({err.strerror or err})", file=sys.stderr)
         sys.exit(2)
+    except Exception as err:
+        # the sweeper stopped the sweep: its own error, or a failed point it re-raised
+        # (Optuna, when the share of failed trials exceeds its max_failure_rate)
+        stopped = isinstance(err, sweep.PointFailed) or err is not _task_error
+        if user_full_error or sweep.SWEEP_DIR is None or not stopped:
+            raise
+        sys.exit(sweep.sweeper_stopped(err))
     finally:
         if user_full_error is None:
             os.environ.pop("HYDRA_FULL_ERROR", None)

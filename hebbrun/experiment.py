@@ -30,6 +30,7 @@ from hebbrun.config import (
     register_schema,
     validate_node,
 )
+from hebbrun.objective import Objective, resolve_objective
 from hebbrun.protocols.base import PROTOCOLS, Arm, Job, Protocol
 
 ARM_KEYS = ("agent", "modulation", "env")
@@ -79,6 +80,10 @@ class TopLevelConfig:
             folder name (no ``/``, not ``.`` or ``..``, not hidden, not empty).
         seed: root seed (an integer >= 0); spawns one independent stream per (arm, repeat).
         repeats: repeats (independent seeds) per arm, an integer >= 1.
+        objective: what the run returns to a sweeper (Optuna): ``<runs.csv column>:<aggregate>``
+            with the aggregate one of mean, median, min, max over the complete runs of all
+            arms (``final_laps:mean``); null: the protocol's default (``Protocol.objective``).
+            config.yaml records the resolved spec (hebbrun.objective).
         arms: arms compared by the experiment: name -> {agent, modulation, env overrides}.
             Empty: one arm from the top-level agent/modulation/env, named after the agent.
     """
@@ -86,6 +91,7 @@ class TopLevelConfig:
     experiment_name: str = "${protocol.name}"
     seed: int = bounded(0, min=0)
     repeats: int = bounded(10, min=1)
+    objective: str | None = None
     arms: dict = field(default_factory=dict)
     env: dict = field(default_factory=dict)
     agent: dict = field(default_factory=dict)
@@ -137,6 +143,8 @@ class Experiment:
     arms: list[Arm]
     runner: RunnerConfig
     config: DictConfig
+    #: what the run returns to a sweeper (None: the protocol declares no default)
+    objective: Objective | None = None
 
     def jobs(self, arm: Arm) -> list[Job]:
         """All (arm, repeat) jobs of ``arm`` with their seed streams."""
@@ -207,6 +215,7 @@ def build_experiment(cfg: DictConfig, cwd: Path | None = None) -> Experiment:
     runner_node = merge_into_schema(RunnerConfig, top.runner, "runner")
     protocol_cfg = validate_node("protocol", top.protocol)
     protocol = PROTOCOLS[protocol_cfg.name](protocol_cfg)
+    objective = resolve_objective(top.get("objective"), type(protocol))
     arms = build_arms(top, cwd)
     for arm in arms:
         protocol.check_arm(arm)
@@ -214,6 +223,7 @@ def build_experiment(cfg: DictConfig, cwd: Path | None = None) -> Experiment:
     runner = RunnerConfig(**OmegaConf.to_container(runner_node))
     with open_dict(top):
         top.runner = OmegaConf.to_container(runner_node)
+        top.objective = None if objective is None else str(objective)
     return Experiment(name=str(top.experiment_name), root_seed=int(top.seed),
                       repeats=int(top.repeats), protocol=protocol, arms=arms, runner=runner,
-                      config=top)
+                      config=top, objective=objective)

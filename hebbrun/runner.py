@@ -17,6 +17,7 @@ it), then the run folder, the lock (hebbrun.lock), the jobs, the CSVs. Bad input
 from __future__ import annotations
 
 import logging
+import math
 import os
 import shutil
 import signal
@@ -256,9 +257,9 @@ def arm_seeds(experiment: Experiment) -> dict[str, dict[int, str]]:
 
 
 def execute(experiment: Experiment, run_dir: Path, done: dict[str, set[int]],
-            on_stored: Callable[[int], None] = lambda n: None) -> None:
+            on_stored: Callable[[int], None] = lambda n: None) -> list[dict[str, Any]]:
     """Run every (arm, repeat) of ``experiment`` not in ``done`` into ``run_dir``, then
-    write the CSVs from all parts."""
+    write the CSVs from all parts; returns the parts (results.read_parts)."""
     runner = experiment.runner
     batches = make_batches(experiment, done)
     total_jobs = len(experiment.arms) * experiment.repeats
@@ -296,6 +297,7 @@ def execute(experiment: Experiment, run_dir: Path, done: dict[str, set[int]],
     protocol = experiment.protocol
     results.write_csvs(run_dir, parts, protocol.episode_columns, protocol.run_columns,
                        protocol.extra_tables)
+    return parts
 
 
 # --------------------------------------------------------------------------- checks
@@ -397,8 +399,8 @@ def code_changes(manifest: dict[str, Any], code: dict[str, Any]) -> list[str]:
 # --------------------------------------------------------------------------- run
 
 
-def start_or_resume(cfg: DictConfig, cwd: Path,
-                    overrides: Sequence[str] | None = None) -> Path | None:
+def start_or_resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str] | None = None,
+                    sweep: dict[str, Any] | None = None, echo: bool = False) -> Path | None:
     """Validate ``cfg``, then run it (fresh folder, or the resumed one). Returns the run dir
     (None for a dry run).
 
@@ -406,6 +408,10 @@ def start_or_resume(cfg: DictConfig, cwd: Path,
         cfg: a composed config (for a resume only ``runner`` matters).
         cwd: the directory hebbrun was started in (relative paths resolve there).
         overrides: the command-line overrides (checked for a resume).
+        sweep: for a point of a multirun, ``{"sweeper", "direction", "job", "dir"}``,
+            recorded in the manifest of a new run (hebbrun.objective).
+        echo: also print the end-of-run summary (hebbrun.summary) on stdout, as the
+            ``hebbrun`` command and ``hebbrun.run`` do; it always ends run.log.
 
     Raises:
         ConfigError: bad input (nothing is created).
@@ -416,7 +422,7 @@ def start_or_resume(cfg: DictConfig, cwd: Path,
     cwd = Path(cwd)
     runner_cfg = cfg.get("runner") or {}
     if runner_cfg.get("resume"):
-        return _resume(cfg, cwd, overrides or [])
+        return _resume(cfg, cwd, overrides or [], echo)
     experiment = build_experiment(cfg, cwd)
     root = results_root(experiment, cwd)
     check_results_dir(root, experiment.name)
@@ -429,6 +435,8 @@ def start_or_resume(cfg: DictConfig, cwd: Path,
     inputs = {arm.name: arm.inputs for arm in experiment.arms}
     manifest = results.new_manifest(experiment.name, experiment.root_seed, seeds, cwd, inputs,
                                     code)
+    if sweep is not None:
+        manifest["sweep"] = dict(sweep)
     try:
         run_dir = results.create_run_dir(root, experiment.name)
     except OSError as err:
@@ -442,10 +450,10 @@ def start_or_resume(cfg: DictConfig, cwd: Path,
         shutil.rmtree(run_dir, ignore_errors=True)
         raise
     done = {arm.name: set() for arm in experiment.arms}
-    return _run_holding(experiment, run_dir, lock, done)
+    return _run_holding(experiment, run_dir, lock, done, echo=echo)
 
 
-def _resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str]) -> Path | None:
+def _resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str], echo: bool) -> Path | None:
     run_dir = Path(str(cfg.runner.resume)).expanduser()
     run_dir = run_dir if run_dir.is_absolute() else cwd / run_dir
     if not (run_dir / "manifest.json").is_file() or not (run_dir / "config.yaml").is_file():
@@ -495,12 +503,13 @@ def _resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str]) -> Path | None
     except BaseException:
         lock.release()
         raise
-    return _run_holding(experiment, run_dir, lock, done, bad, changes)
+    return _run_holding(experiment, run_dir, lock, done, bad, changes, resumed=True, echo=echo)
 
 
 def _run_holding(experiment: Experiment, run_dir: Path, lock: RunLock,
                  done: dict[str, set[int]], bad: Sequence[tuple[Path, str]] = (),
-                 changes: Sequence[str] = ()) -> Path:
+                 changes: Sequence[str] = (), resumed: bool = False,
+                 echo: bool = False) -> Path:
     """Run the pending jobs of a held run folder and record how it ended."""
     handler = _configure_log(run_dir)
     print(f"hebbrun: run folder {run_dir}", file=sys.stderr)
@@ -522,7 +531,7 @@ def _run_holding(experiment: Experiment, run_dir: Path, lock: RunLock,
                             problem, results.set_aside(path).name)
             for tmp in results.remove_temporary_files(run_dir):
                 log.info("removed %s (left by an interrupted write)", tmp)
-            execute(experiment, run_dir, done, stored)
+            parts = execute(experiment, run_dir, done, stored)
     except BaseException as err:
         status = "interrupted" if isinstance(err, KeyboardInterrupt) else "failed"
         message = str(err).splitlines()[0] if str(err) else type(err).__name__
@@ -542,11 +551,47 @@ def _run_holding(experiment: Experiment, run_dir: Path, lock: RunLock,
         if isinstance(err, RunInterrupted):
             raise err from None
         raise
+    wall_time = round(time.perf_counter() - started, 3)
+    end: dict[str, Any] = {"status": "complete", "finished": results.utc_now(),
+                           "jobs_done": lock.manifest["jobs_total"], "wall_time_s": wall_time}
+    if experiment.objective is not None:
+        value = experiment.objective.value({"arm": p["arm"], **p["run"]} for p in parts)
+        end["objective"] = {"spec": str(experiment.objective),
+                            "value": value if math.isfinite(value) else None}
     try:
-        lock.release(status="complete", finished=results.utc_now(),
-                     jobs_done=lock.manifest["jobs_total"],
-                     wall_time_s=round(time.perf_counter() - started, 3))
+        lock.release(**end)
+        _end_summary(experiment, run_dir, parts, wall_time, resumed, handler, echo)
     finally:
         logging.getLogger("hebbrun").removeHandler(handler)
         handler.close()
     return run_dir
+
+
+def binary_columns(columns: Sequence[str], parts: Sequence[dict[str, Any]]) -> list[str]:
+    """The runs.csv ``columns`` the protocol wrote as booleans (0/1 in the CSV)."""
+    binary = []
+    for column in columns:
+        values = [part["run"].get(column) for part in parts]
+        present = [v for v in values if v is not None]
+        if present and all(isinstance(v, bool) for v in present):
+            binary.append(column)
+    return binary
+
+
+def _end_summary(experiment: Experiment, run_dir: Path, parts: Sequence[dict[str, Any]],
+                 wall_time: float, resumed: bool, handler: logging.Handler, echo: bool) -> None:
+    """The end-of-run table (hebbrun.summary) into run.log, and on stdout with ``echo``."""
+    from hebbrun.summary import run_summary
+
+    headline = experiment.protocol.headline
+    try:
+        text = run_summary(run_dir, headline, binary_columns(headline, parts), wall_time,
+                           resumed)
+    except Exception as err:  # the run is complete; a summary it cannot make is no failure
+        log.warning("no end-of-run summary: %s: %s", type(err).__name__,
+                    (str(err).splitlines() or [""])[0])
+        text = f"results: {run_dir}\nnext: hebbrun-report {run_dir}"
+    if echo:
+        print(text, flush=True)
+    handler.handle(log.makeRecord(log.name, logging.INFO, __file__, 0, "summary\n%s",
+                                  (text,), None))

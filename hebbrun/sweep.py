@@ -9,6 +9,17 @@ each point writes its own record wherever it ran. :class:`SweepSummary`, a Hydra
 ends, prints the summary and sets :data:`FAILED`; ``hebbrun``'s entry point then exits
 with code 2 when every failure was bad input, else 1.
 
+What a failed point gives the sweeper (hebbrun.cli): a sweeper that only launches points
+(basic: it has no ``direction``) gets NaN, which it ignores. A sweeper that optimises the
+returned value (it has a ``direction``: Optuna) gets :class:`PointFailed` raised, so the
+trial is marked failed and never enters the study as a number (optuna 2.x refuses NaN); a
+complete run whose objective has no finite value is such a failed trial too (not recorded
+as a failed point: the run itself is fine). Whether the sweep then goes on is the sweeper's
+choice (Optuna: ``hydra.sweeper.max_failure_rate``, 0 by default; the tune presets set 1.0).
+Should the sweeper stop the sweep (a failed trial over its rate, or Optuna at the end when
+no trial completed), :func:`sweeper_stopped` still prints the failed points, then why it
+stopped.
+
 Ctrl-C or SIGTERM ends the whole sweep (the point is recorded as interrupted, not failed).
 """
 
@@ -26,6 +37,21 @@ RECORD = "hebbrun-failed.json"
 
 #: failed points of the sweep that ended last in this process (filled by SweepSummary)
 FAILED: list[dict[str, Any]] = []
+#: the folder of the sweep running in this process (None when there is none)
+SWEEP_DIR: Path | None = None
+#: the keys that sweep varies (to name its points)
+SWEPT: set[str] = set()
+
+
+class PointFailed(RuntimeError):
+    """Raised to a sweeper that optimises return values for a point without an objective
+    value (see the module docstring); the message is the point's one-line error."""
+
+
+def optimising(hydra_cfg: Any) -> bool:
+    """Whether the multirun's sweeper optimises the returned values (it has a direction)."""
+    node = hydra_cfg.get("sweeper") if hasattr(hydra_cfg, "get") else None
+    return node is not None and node.get("direction") is not None
 
 
 def record_failure(job_dir: Path, number: int, overrides: list[str], message: str,
@@ -69,21 +95,33 @@ class SweepSummary(Callback):
     """Prints the failed points when a multirun ends (see the module docstring)."""
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        global SWEEP_DIR
         FAILED.clear()
+        SWEEP_DIR = Path(str(config.hydra.sweep.dir))
+        swept = _swept_keys(OmegaConf.to_container(config.hydra.overrides.task, resolve=False))
+        params = config.hydra.sweeper.get("params") if "sweeper" in config.hydra else None
+        SWEPT.clear()
+        SWEPT.update(swept | {str(key) for key in (params or {})})  # Optuna's search space
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        global SWEEP_DIR
+        SWEEP_DIR = None
         sweep_dir = Path(str(config.hydra.sweep.dir))
-        failures = read_failures(sweep_dir)
+        failures = _named(read_failures(sweep_dir))
         FAILED[:] = failures
         if not failures:
             return
         total = len([p for p in sweep_dir.iterdir() if p.is_dir() and p.name.isdigit()]) \
             if sweep_dir.is_dir() else None
-        swept = _swept_keys(OmegaConf.to_container(config.hydra.overrides.task, resolve=False))
-        for item in failures:  # name a point by what the sweep varies
-            varied = [o for o in item["overrides"] if o.split("=", 1)[0].lstrip("+~") in swept]
-            item["overrides"] = varied or item["overrides"]
         print(summary_text(failures, total), file=sys.stderr)
+
+
+def _named(failures: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Name each failed point by the overrides the sweep varies (all when none match)."""
+    for item in failures:
+        varied = [o for o in item["overrides"] if o.split("=", 1)[0].lstrip("+~") in SWEPT]
+        item["overrides"] = varied or item["overrides"]
+    return failures
 
 
 def _swept_keys(overrides: list[str]) -> set[str]:
@@ -95,3 +133,26 @@ def _swept_keys(overrides: list[str]) -> set[str]:
     except Exception:  # the summary only loses its brevity
         return set()
     return {o.key_or_group for o in parsed if o.is_sweep_override()}
+
+
+def sweeper_stopped(err: BaseException) -> int:
+    """The sweeper itself raised before the sweep ended (Optuna does when no trial completed:
+    "No trials are completed yet"): print the points that failed so far and the sweeper's
+    error in one line each; returns the exit code (1, or 2 when every failure was bad input)."""
+    global SWEEP_DIR
+    failures = _named(read_failures(SWEEP_DIR)) if SWEEP_DIR is not None and SWEEP_DIR.is_dir() \
+        else []
+    SWEEP_DIR = None
+    FAILED[:] = failures
+    if failures:
+        print(summary_text(failures, None), file=sys.stderr)
+    if isinstance(err, PointFailed):
+        why = ("at a failed trial (Optuna goes on past failed trials with "
+               "hydra.sweeper.max_failure_rate=1.0)")
+        if not failures:  # a run without a finite objective: not listed above
+            why += f": {err}"
+    else:
+        why = f"{type(err).__name__}: {(str(err).strip().splitlines() or [''])[0]}"
+    print(f"hebbrun: error: the sweeper stopped {why}" if isinstance(err, PointFailed)
+          else f"hebbrun: error: the sweeper stopped: {why}", file=sys.stderr)
+    return exit_code(failures) or 1

@@ -9,7 +9,6 @@ run folder, no ``results/<experiment>`` folder, no Hydra output folder or log fi
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -20,18 +19,14 @@ ROOT = Path(__file__).resolve().parent.parent
 PLUGIN_CONF = ROOT / "tests" / "plugins" / "conf"
 COUNTING = ["-cd", str(PLUGIN_CONF), "protocol=counting", "env=counting_env",
             "agent=counting_agent", "modulation=counting_modulation", "runner.progress=false"]
-TOP_KEYS = "experiment_name, seed, repeats, arms, env, agent, modulation, protocol, runner"
+TOP_KEYS = ("experiment_name, seed, repeats, objective, arms, env, agent, modulation, protocol, "
+            "runner")
 RUNNER_KEYS = ("results_dir, workers, batch_size, resume, dry_run, progress, threads, "
                "allow_changed_code")
 
 
 def a_file(cwd: Path) -> None:
     (cwd / "afile").write_text("not a folder\n")
-
-
-def a_read_only_folder(cwd: Path) -> None:
-    (cwd / "ro").mkdir()
-    (cwd / "ro").chmod(0o555)
 
 
 # (id, arguments after COUNTING (None: the built-in config), setup, expected message after
@@ -62,9 +57,6 @@ CASES = [
     ("results-proc", ["runner.results_dir=/proc/hebbrun"], None,
      "runner.results_dir: /proc/hebbrun is not writable (cannot create a folder in /proc: "
      "No such file or directory)"),
-    ("results-read-only", ["runner.results_dir=ro"], a_read_only_folder,
-     "runner.results_dir: {cwd}/ro is not writable (cannot create a folder in {cwd}/ro: "
-     "Permission denied)"),
     ("experiment-folder-is-file", ["runner.results_dir=.", "experiment_name=afile"], a_file,
      "experiment_name: {cwd}/afile is not a folder"),
     ("unknown-agent-key", ["agent.rat=0.1"], None,
@@ -86,6 +78,12 @@ CASES = [
      "runner.threads: must be >= 0, got -1"),
     ("runner-workers-float", ["runner.workers=1.5"], None,
      "runner.workers: must be an integer, got 1.5"),
+    ("objective-column", ["objective=totl:mean"], None,
+     "objective: 'totl' is not a runs.csv column of protocol counting (did you mean 'total'?) "
+     "(columns: total)"),
+    ("objective-aggregate", ["objective=total:avg"], None,
+     "objective: aggregate 'avg' is not one of mean, median, min, max (the form is "
+     "<runs.csv column>:<aggregate>)"),
     ("unknown-option", ["agent=counting_agnet"], None,
      "agent: no option 'counting_agnet' (did you mean 'counting_agent'?) (options: ..."),
     ("unknown-experiment", ["experiment=crash_cont"], None,
@@ -167,8 +165,6 @@ def outcomes(tmp_path_factory) -> dict[str, dict]:
 @pytest.mark.parametrize("case_id, expected", [(c[0], c[3]) for c in CASES],
                          ids=[c[0] for c in CASES])
 def test_bad_input_is_one_line_exit_2_and_creates_nothing(outcomes, case_id, expected):
-    if case_id == "results-read-only" and os.geteuid() == 0:
-        pytest.skip("root may write into a read-only folder")
     outcome = outcomes[case_id]
     cwd = outcome["cwd"]
     assert outcome["code"] == 2, outcome
@@ -190,3 +186,33 @@ def test_a_separate_process_prints_the_same(outcomes, case_id):
                           cwd=outcome["cwd"], capture_output=True, text=True, timeout=300)
     assert (done.returncode, done.stderr) == (outcome["code"], outcome["stderr"])
     assert listing(outcome["cwd"]) == outcome["before"]
+
+
+def test_a_read_only_results_folder_is_refused(tmp_path, monkeypatch):
+    """The probe of hebbrun.runner.check_results_dir meets a folder it may not write into
+    (Permission denied; simulated in-process, since root may write into any folder): one
+    line, exit code 2, nothing created."""
+    import tempfile
+
+    from cli_harness import run_case
+
+    from hebbrun import runner
+
+    (tmp_path / "ro").mkdir()
+    real_mkdtemp = tempfile.mkdtemp
+
+    def mkdtemp(*args, **kwargs):
+        if Path(kwargs.get("dir", "")) == tmp_path / "ro":
+            raise PermissionError(13, "Permission denied", str(tmp_path / "ro"))
+        return real_mkdtemp(*args, **kwargs)
+
+    monkeypatch.setattr(runner.tempfile, "mkdtemp", mkdtemp)
+    monkeypatch.setattr(sys, "argv", list(sys.argv))
+    before = listing(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    outcome = run_case([*COUNTING, "runner.results_dir=ro"], str(tmp_path))
+    assert outcome["code"] == 2, outcome
+    assert outcome["stderr"].splitlines() == [
+        f"hebbrun: error: runner.results_dir: {tmp_path}/ro is not writable (cannot create a "
+        f"folder in {tmp_path}/ro: Permission denied)"]
+    assert listing(tmp_path) == before

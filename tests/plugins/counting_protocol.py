@@ -27,6 +27,8 @@ class CountingProtocol(Protocol):
     config_class = CountingConfig
     episode_columns = ("value", "flag")
     run_columns = ("total",)
+    headline = ("total",)
+    objective = "total:mean"
 
     def budget(self, arm):
         return int(self.cfg.episodes)

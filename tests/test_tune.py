@@ -1,0 +1,165 @@
+"""Hyperparameter search: the app returns the run's objective to the sweeper, so
+``hydra/sweeper=optuna`` works; the tune_global_reward preset runs through the real command;
+a failed point is a failed Optuna trial and the sweep goes on (hebbrun.objective, cli, sweep).
+
+The sweeps keep their Optuna study in an SQLite file, so the tests read what Optuna itself
+recorded for each trial (state and value)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import optuna
+import pytest
+import yaml
+
+from hebbrun.config import ConfigError
+from hebbrun.objective import AGGREGATES, Objective, parse_objective
+from hebbrun.report.stats import STATISTICS
+
+ROOT = Path(__file__).resolve().parent.parent
+PLUGIN_CONF = ROOT / "tests" / "plugins" / "conf"
+COUNTING = ["-cd", str(PLUGIN_CONF), "protocol=counting", "env=counting_env",
+            "agent=counting_agent", "modulation=counting_modulation", "runner.progress=false"]
+TINY = ["repeats=1", "protocol.episodes=1", "protocol.ticks_per_episode=60",
+        "runner.progress=false"]
+
+
+def hebbrun(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "hebbrun.cli", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=600)
+
+
+def study_trials(db: Path, name: str) -> list:
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    return optuna.load_study(study_name=name, storage=f"sqlite:///{db}").trials
+
+
+def run_dirs(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.iterdir() if p.is_dir())
+
+
+def test_the_preset_runs_a_three_trial_optuna_sweep(tmp_path):
+    db = tmp_path / "study.db"
+    done = hebbrun("-m", "experiment=tune_global_reward", *TINY, "hydra.sweeper.n_trials=3",
+                   f"hydra.sweeper.storage=sqlite:///{db}", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    runs = run_dirs(tmp_path / "results" / "tune_global_reward")
+    assert len(runs) == 3
+    manifests = [json.loads((run / "manifest.json").read_text()) for run in runs]
+    assert [m["status"] for m in manifests] == ["complete"] * 3
+    # what the sweeper got back: three finite objectives, the runs' own
+    trials = study_trials(db, "tune_global_reward")
+    assert [t.state.name for t in trials] == ["COMPLETE"] * 3
+    returned = sorted(t.value for t in trials)
+    assert all(math.isfinite(v) for v in returned)
+    assert sorted(m["objective"]["value"] for m in manifests) == pytest.approx(returned)
+    # the searched keys are the preset's, inside its ranges
+    for trial, run in zip(sorted(trials, key=lambda t: t.value),
+                          sorted(runs, key=lambda r: json.loads(
+                              (r / "manifest.json").read_text())["objective"]["value"])):
+        config = yaml.safe_load((run / "config.yaml").read_text())
+        assert config["agent"]["learning_rate"] == pytest.approx(
+            trial.params["agent.learning_rate"])
+        assert 0.1 <= config["agent"]["learning_rate"] <= 10.0
+        assert 0.2 <= config["modulation"]["gain"] <= 20.0
+        assert 1 <= config["modulation"]["horizon"] <= 20
+    # what the report reads: the objective spec (config.yaml) and the direction (manifest)
+    for run, manifest in zip(runs, manifests):
+        assert yaml.safe_load((run / "config.yaml").read_text())["objective"] == \
+            "final_mean_reward:mean"
+        assert manifest["objective"]["spec"] == "final_mean_reward:mean"
+        assert manifest["sweep"]["sweeper"] == "optuna"
+        assert manifest["sweep"]["direction"] == "maximize"
+    [sweep_dir] = (tmp_path / "results" / ".hydra").iterdir()
+    assert {m["sweep"]["dir"] for m in manifests} == {str(sweep_dir)}
+    best = yaml.safe_load((sweep_dir / "optimization_results.yaml").read_text())
+    assert best["best_value"] == pytest.approx(max(returned))
+    # every run ended with its summary table
+    assert done.stdout.count("next: hebbrun-report ") == 3
+    # the report draws the tune figure from the sweep's run folders
+    from hebbrun.report.cli import main as report
+
+    out = tmp_path / "report"
+    assert report([str(tmp_path / "results" / "tune_global_reward"), "--out", str(out)]) == 0
+    table = (out / "tables" / "tune_global_reward_tune.csv").read_text().splitlines()
+    assert table[0].split(",")[:4] == ["trial", "agent.learning_rate", "modulation.gain",
+                                       "modulation.horizon"]
+    assert len(table) == 1 + 3
+    assert (out / "figures" / "tune_global_reward_tune.png").stat().st_size > 10_000
+
+
+OPTUNA_COUNTING = [*COUNTING, "repeats=2", "hydra/sweeper=optuna", "hydra/sweeper/sampler=random",
+                   "hydra.sweeper.sampler.seed=0", "hydra.sweeper.n_jobs=1",
+                   "hydra.sweeper.n_trials=2"]
+
+
+def test_a_failed_point_is_a_failed_trial_and_the_sweep_goes_on(tmp_path):
+    db = tmp_path / "study.db"
+    # the sampler's seed 0 draws fail_repeat 1 (the job fails at repeat 1), then -1 (no failure)
+    done = hebbrun("-m", *OPTUNA_COUNTING, "hydra.sweeper.study_name=fails",
+                   "hydra.sweeper.max_failure_rate=1.0", f"hydra.sweeper.storage=sqlite:///{db}",
+                   "protocol.fail_repeat=choice(-1,1)", cwd=tmp_path)
+    assert done.returncode == 1, done.stderr[-3000:]
+    trials = study_trials(db, "fails")
+    assert [(t.params["protocol.fail_repeat"], t.state.name) for t in trials] == [
+        (1, "FAIL"), (-1, "COMPLETE")]
+    assert trials[0].value is None and math.isfinite(trials[1].value)
+    lines = done.stderr.strip().splitlines()
+    assert lines[-2] == "hebbrun: 1 of 2 sweep point(s) failed:"
+    assert lines[-1].startswith("  #0 protocol.fail_repeat=1: arm 'counting_agent' repeats 0-1 "
+                                "(seeds ")
+    assert lines[-1].endswith(") failed: ValueError: scripted failure")
+
+
+def test_optunas_default_stops_at_the_first_failed_trial_and_says_so(tmp_path):
+    done = hebbrun("-m", *OPTUNA_COUNTING, "protocol.fail_repeat=choice(-1,1)", cwd=tmp_path)
+    assert done.returncode == 1
+    lines = done.stderr.strip().splitlines()
+    assert lines[-3:-1] == ["hebbrun: 1 sweep point(s) failed:",
+                            f"  #0 protocol.fail_repeat=1: {lines[-2].split(': ', 1)[1]}"]
+    assert lines[-1] == ("hebbrun: error: the sweeper stopped at a failed trial (Optuna goes on "
+                         "past failed trials with hydra.sweeper.max_failure_rate=1.0)")
+    assert "Traceback" not in done.stderr
+    assert len(run_dirs(tmp_path / "results" / "counting")) == 1  # the second never ran
+
+
+def test_a_sweep_whose_every_point_fails_still_lists_them(tmp_path):
+    done = hebbrun("-m", *OPTUNA_COUNTING, "hydra.sweeper.max_failure_rate=1.0",
+                   "protocol.fail_repeat=choice(0,1)", cwd=tmp_path)
+    assert done.returncode == 1
+    lines = done.stderr.strip().splitlines()
+    # Optuna stops at the end (no trial completed); the failed points are listed first
+    assert lines[-4] == "hebbrun: 2 sweep point(s) failed:"
+    assert lines[-1] == ("hebbrun: error: the sweeper stopped: ValueError: No trials are "
+                         "completed yet.")
+
+
+def test_the_objective_is_the_aggregate_over_the_complete_runs():
+    rows = [{"status": "complete", "laps": 9.0}, {"status": "complete", "laps": 7.0},
+            {"status": "diverged", "laps": 100.0}, {"status": "complete", "laps": None}]
+    assert Objective("laps", "mean").value(rows) == 8.0
+    assert Objective("laps", "min").value(rows) == 7.0
+    assert math.isnan(Objective("laps", "max").value(rows[2:]))
+    assert parse_objective("laps", ["laps"], "laps") == Objective("laps", "mean")
+    # the aggregates are the report's statistics (the sweep optimises what the report shows)
+    assert set(AGGREGATES) == set(STATISTICS)
+    with pytest.raises(ConfigError, match="^objective: 'lap' is not a runs.csv column of "
+                                          "protocol laps \\(did you mean 'laps'\\?\\)"):
+        parse_objective("lap:mean", ["laps", "crashes"], "laps")
+
+
+def test_without_the_tune_extra_the_message_says_how_to_get_it():
+    from hydra.errors import MissingConfigException
+
+    from hebbrun.cli import composition_error
+
+    err = MissingConfigException("missing", missing_cfg_file="hydra/sweeper/optuna",
+                                 options=["basic"])
+    assert composition_error(err) == (
+        "hydra/sweeper: no option 'optuna' (options: basic) (the Optuna sweeper is the "
+        "optional extra: pip install 'hebbrun[tune]')")
