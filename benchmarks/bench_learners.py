@@ -1,10 +1,11 @@
 """Full-tick throughput of the Hebbian car learners (sense, act, modulate, train).
 
 For each agent (hebbian and raahn with wall_avoidance on controls=1, global_reward with the
-global-reward modulation on controls=2) and B in {1, 200}: a CarLearner drives a
-CarTrackSim, learning on. The timed ticks follow a warm-up long enough to fill the novelty
-buffer (500 ticks), so the buffer runs in its steady state (offers against a full buffer,
-replacements). Runs on the original RAAHN map (built-in ``raahn``).
+global-reward modulation on controls=2) and B in {1, 200}: a learner drives a
+CarTrackSim through the car protocols' CarDriver (act, sim step, observe), learning on.
+The timed ticks follow a warm-up long enough to fill the novelty buffer (500 ticks), so the
+buffer runs in its steady state (offers against a full buffer, replacements). Runs on the
+original RAAHN map (built-in ``raahn``).
 Prints a table and writes ``results/bench/learners.json`` (a list of rows).
 
 Usage: ``python benchmarks/bench_learners.py [--quick] [--track SPEC] [--out PATH]``
@@ -27,10 +28,11 @@ from omegaconf import OmegaConf
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from hebbrun.agents import make_car_learner  # noqa: E402
+from hebbrun.agents import build_learner, env_spec  # noqa: E402
 from hebbrun.config import validate_node  # noqa: E402
 from hebbrun.envs.car_track import CarTrackSim  # noqa: E402
 from hebbrun.envs.tracks import load_track  # noqa: E402
+from hebbrun.protocols.car_session import CarDriver  # noqa: E402
 from hebbrun.rng import BatchRNG  # noqa: E402
 
 AGENTS = [("hebbian", "wall_avoidance", 1), ("raahn", "wall_avoidance", 1),
@@ -45,16 +47,18 @@ def measure(track, agent: str, modulation: str, controls: int, batch: int, warmu
     agent_cfg = validate_node("agent", OmegaConf.create({"name": agent}))
     mod_cfg = validate_node("modulation", OmegaConf.create({"name": modulation}))
     keys = np.arange(1, batch + 1, dtype=np.uint64) * np.uint64(104729)
-    learner = make_car_learner(agent_cfg, mod_cfg, batch, BatchRNG(keys), controls=controls)
     sim = CarTrackSim(track, batch, controls)
+    env = env_spec(OmegaConf.create({"name": "car_track", "controls": controls}))
+    driver = CarDriver(sim, build_learner(agent_cfg, mod_cfg, env.with_data(walls=track.walls),
+                                          batch, BatchRNG(keys)))
     learning = np.ones(batch, dtype=bool)
     for _ in range(warmup):
-        learner.tick(sim, learning)
+        driver.tick(learning)
     best = 0.0
     for _ in range(repeats):
         start = time.perf_counter()
         for _ in range(ticks):
-            learner.tick(sim, learning)
+            driver.tick(learning)
         best = max(best, batch * ticks / (time.perf_counter() - start))
     return {"benchmark": f"learner_{agent}", "agent": agent, "modulation": modulation,
             "controls": controls, "batch": batch, "ticks": ticks, "value": best,

@@ -83,12 +83,6 @@ class BatchRNG:
         self.counter += np.uint64(1)
         return self.keys, counter
 
-    def take(self, index: np.ndarray) -> "BatchRNG":
-        """The streams of a subset of seeds, with the same counter (lockstep preserved)."""
-        sub = BatchRNG(self.keys[index])
-        sub.counter = self.counter
-        return sub
-
 
 @numba.njit(cache=True, inline="always")
 def _splitmix64_scalar(x: np.uint64) -> np.uint64:

@@ -1,4 +1,5 @@
-"""CarLearner: per-tick order, delayed credit, learning off, divergence, batch invariance."""
+"""The car structure on the car track: per-tick order, delayed credit, learning off,
+divergence, batch invariance, pairing checks."""
 
 from __future__ import annotations
 
@@ -9,8 +10,10 @@ import pytest
 from conftest import REFERENCE_MAP  # noqa: E402  (the built-in raahn map file)
 from omegaconf import OmegaConf
 
-from hebbrun.agents import check_agent_env, check_car_pairing, make_car_learner
+from hebbrun.agents import build_learner, check_pairing, env_spec
 from hebbrun.config import ConfigError, validate_node
+from hebbrun.envs.tracks import load_track
+from hebbrun.protocols.car_session import CarDriver
 from hebbrun.rng import BatchRNG
 
 
@@ -20,6 +23,28 @@ def agent(name: str, **overrides):
 
 def modulation(name: str, **overrides):
     return validate_node("modulation", OmegaConf.create({"name": name, **overrides}))
+
+
+def car_env(controls: int = 1, name: str = "car_track", **extra):
+    return env_spec(OmegaConf.create({"name": name, "controls": controls, **extra}))
+
+
+def make_car_learner(agent_cfg, modulation_cfg, batch: int, rng: BatchRNG, controls: int = 1,
+                     track: str = "cross", walls=None):
+    """A car learner built as CarSession builds it, with the walls of ``track``."""
+    walls = load_track(track).walls if walls is None else walls
+    return build_learner(agent_cfg, modulation_cfg, car_env(controls).with_data(walls=walls),
+                         batch, rng)
+
+
+def tick(learner, sim, learning) -> None:
+    """One tick through the learner interface (capture, act, sim step, observe)."""
+    CarDriver(sim, learner).tick(np.asarray(learning, dtype=bool))
+
+
+def reset_episode(learner, mask) -> None:
+    learner.reset(mask)
+    learner.reset_diagnostics(mask)
 
 
 def keys(n: int, offset: int = 0) -> np.ndarray:
@@ -61,19 +86,20 @@ def test_hebbian_wall_avoidance_tick_hand_computed():
     """Tick k: u_k = s(w y_k); after the step the feeler is at k+1; m_k from beta_k vs
     beta_{k+1}; dW = m (2u-1) y_k (noise off)."""
     cfg = agent("hebbian", output_noise=0.0, weight_noise=0.0)
-    learner = make_car_learner(cfg, modulation("wall_avoidance"), 1, BatchRNG(keys(1)))
+    learner = make_car_learner(cfg, modulation("wall_avoidance"), 1, BatchRNG(keys(1)),
+                               walls=FakeTrack.walls)
     w0 = learner.output.copy()
     y0 = np.zeros((1, 11))
     y0[0, 5] = 0.5
     y0[0, 2] = 0.25
     sim = FakeSim([y0, y0, y0], [[[15, 12]]] * 3, [[100.0], [100.0], [103.0]], [[0], [0], [0]])
     # tick 0: the feeler at the new pose sees wall 0 for the first time: only records
-    learner.tick(sim, np.array([True]))
+    tick(learner, sim, np.array([True]))
     u0 = s(float(w0[0, 0] @ y0[0]))
     np.testing.assert_allclose(sim.actions[0][0, 0], u0)
     np.testing.assert_array_equal(learner.output, w0)
     # tick 1: same wall, beta 100 -> 103: m = 1.5
-    learner.tick(sim, np.array([True]))
+    tick(learner, sim, np.array([True]))
     assert learner.modulation[0] == pytest.approx(1.5)
     np.testing.assert_allclose(learner.output[0, 0], w0[0, 0] + 1.5 * (2 * u0 - 1) * y0[0])
 
@@ -92,7 +118,7 @@ def drive_global_reward(horizon: int, credit: str, seed: int, speeds: list):
               for y, sp in zip(ys, speeds, strict=True)]
     weights, outputs = [learner.output.copy()], []
     for _k in range(4):
-        learner.tick(sim, np.array([True]))
+        tick(learner, sim, np.array([True]))
         outputs.append(sim.actions[-1][0, 0])
         weights.append(learner.output.copy())
     return learner, ys, reward, weights, outputs
@@ -139,14 +165,14 @@ def test_reset_episode_discards_pending_samples():
     learner = make_car_learner(cfg, modulation("global_reward", horizon=2), 1, BatchRNG(keys(1)))
     ys = [np.full((1, 11), 0.1 * i) for i in range(6)]
     sim = FakeSim(ys, [[[15, 12]]] * 6, [[0.0]] * 6, [[-1]] * 6)
-    learner.tick(sim, np.array([True]))
-    learner.tick(sim, np.array([True]))
-    learner.reset_episode(np.array([True]))
+    tick(learner, sim, np.array([True]))
+    tick(learner, sim, np.array([True]))
+    reset_episode(learner, np.array([True]))
     w = learner.output.copy()
-    learner.tick(sim, np.array([True]))
-    learner.tick(sim, np.array([True]))
+    tick(learner, sim, np.array([True]))
+    tick(learner, sim, np.array([True]))
     np.testing.assert_array_equal(learner.output, w)  # pending samples were dropped
-    learner.tick(sim, np.array([True]))
+    tick(learner, sim, np.array([True]))
     assert not np.array_equal(learner.output, w)
 
 
@@ -167,13 +193,13 @@ def test_seed_trajectory_does_not_depend_on_the_batch(name, mod, controls):
     alone = make_car_learner(cfg, modulation(mod), 1, BatchRNG(ks[3:4]), controls=controls)
     sim5, sim1 = _real_sim(5, controls), _real_sim(1, controls)
     learning5 = np.array([True, False, True, True, True])
-    for tick in range(400):
-        if tick == 200:  # an episode end for some cars of the batch only
+    for k in range(400):
+        if k == 200:  # an episode end for some cars of the batch only
             mask = np.array([False, True, False, False, True])
             sim5.reset(mask=mask)
-            batch.reset_episode(mask)
-        batch.tick(sim5, learning5)
-        alone.tick(sim1, np.array([True]))
+            reset_episode(batch, mask)
+        tick(batch, sim5, learning5)
+        tick(alone, sim1, np.array([True]))
     np.testing.assert_array_equal(batch.output[3], alone.output[0])
     np.testing.assert_array_equal(batch.encoder[3], alone.encoder[0])
     np.testing.assert_array_equal(sim5.position[3], sim1.position[0])
@@ -187,7 +213,7 @@ def test_learning_off_keeps_weights_but_fills_buffer():
     sim = _real_sim(2)
     w_out, w_enc = learner.output.copy(), learner.encoder.copy()
     for _ in range(50):
-        learner.tick(sim, np.array([False, True]))
+        tick(learner, sim, np.array([False, True]))
     np.testing.assert_array_equal(learner.output[0], w_out[0])
     np.testing.assert_array_equal(learner.encoder[0], w_enc[0])
     assert not np.array_equal(learner.encoder[1], w_enc[1])
@@ -200,13 +226,13 @@ def test_diagnostics_and_reset():
     learner = make_car_learner(agent("raahn"), modulation("wall_avoidance"), 3, BatchRNG(keys(3)))
     sim = _real_sim(3)
     for _ in range(100):
-        learner.tick(sim, np.ones(3, bool))
+        tick(learner, sim, np.ones(3, bool))
     d = learner.diagnostics()
     assert set(d) == {"mean_modulation", "sd_modulation", "weight_norm_output",
                       "weight_norm_encoder", "reconstruction_error", "buffer_fill"}
     assert all(v.shape == (3,) and np.isfinite(v).all() for v in d.values())
     np.testing.assert_array_equal(d["buffer_fill"], [100, 100, 100])
-    learner.reset_episode(np.array([True, False, False]))
+    reset_episode(learner, np.array([True, False, False]))
     d2 = learner.diagnostics()
     assert np.isnan(d2["mean_modulation"][0])
     assert d2["mean_modulation"][1] == d["mean_modulation"][1]
@@ -219,14 +245,14 @@ def test_diverged_seed_stops_and_others_continue():
     learner = make_car_learner(agent("raahn"), modulation("wall_avoidance"), 3, BatchRNG(keys(3)))
     sim = _real_sim(3)
     for _ in range(20):
-        learner.tick(sim, np.ones(3, bool))
+        tick(learner, sim, np.ones(3, bool))
     learner.encoder[1, 0, 0] = np.nan
-    learner.tick(sim, np.ones(3, bool))
+    tick(learner, sim, np.ones(3, bool))
     np.testing.assert_array_equal(learner.diverged, [False, True, False])
     frozen = learner.output[1].copy()
     before = learner.output[[0, 2]].copy()
     for _ in range(20):
-        learner.tick(sim, np.ones(3, bool))
+        tick(learner, sim, np.ones(3, bool))
     np.testing.assert_array_equal(learner.output[1], frozen)
     assert not np.array_equal(learner.output[[0, 2]], before)
     assert np.isfinite(sim.position).all()
@@ -235,19 +261,37 @@ def test_diverged_seed_stops_and_others_continue():
 def test_pairing_errors():
     with pytest.raises(ConfigError, match="agent 'sign_net' needs a 4-dimensional observation; "
                                           "env 'car_track' gives 11"):
-        check_agent_env(agent("sign_net"), "car_track", 11, controls=1)
+        check_pairing(agent("sign_net"), modulation("none"), car_env())
     with pytest.raises(ConfigError, match="controls=2"):
-        check_car_pairing(agent("global_reward"), modulation("global_reward"),
-                          {"name": "car_track", "controls": 1})
+        check_pairing(agent("global_reward"), modulation("global_reward"), car_env(1))
     with pytest.raises(ConfigError, match="episodic"):
-        check_car_pairing(agent("raahn"), modulation("episodic"), {"name": "car_track"})
+        check_pairing(agent("raahn"), modulation("episodic"), car_env())
     with pytest.raises(ConfigError, match="state_norm"):
-        check_car_pairing(agent("raahn"), modulation("global_reward", reward="state_norm"),
-                          {"name": "car_track"})
+        check_pairing(agent("raahn"), modulation("global_reward", reward="state_norm"), car_env())
     with pytest.raises(ConfigError, match="takes one discrete action"):
-        check_agent_env("global_reward", "cartpole", 4, discrete_actions=2)
-    check_car_pairing(agent("raahn"), modulation("wall_avoidance"), {"name": "car_track",
-                                                                     "controls": 2})
+        check_pairing(agent("global_reward"), modulation("global_reward"),
+                      env_spec(OmegaConf.create({"name": "cartpole"})))
+    check_pairing(agent("raahn"), modulation("wall_avoidance"), car_env(2))
+
+
+def test_pairing_messages_name_the_reason():
+    """The declarations give one-line reasons: action space, sizes, learning mode."""
+    with pytest.raises(ConfigError, match=r"^agent.name: agent 'global_reward' steers and "
+                                          r"accelerates \(2 outputs\) and needs env.controls=2; "
+                                          r"env 'car_track' has controls=1$"):
+        check_pairing(agent("global_reward"), modulation("global_reward"), car_env(1))
+    with pytest.raises(ConfigError, match=r"^agent.name: agent 'raahn' needs a 11-dimensional "
+                                          r"observation; env 'car_track' gives 7$"):
+        check_pairing(agent("raahn"), modulation("none"), car_env(n_sensors=7))
+    with pytest.raises(ConfigError, match=r"^agent.name: agent 'ppo' learns only in its own "
+                                          r"training loop .*; protocol 'laps' drives agents "
+                                          r"with learns: online, never$"):
+        check_pairing(agent("ppo"), modulation("none"), car_env(), learns=("online", "never"),
+                      protocol="laps")
+    with pytest.raises(ConfigError, match=r"^modulation.name: 'episodic' does not work with agent "
+                                          r"'hebbian' on env 'car_track' \(use global_reward, "
+                                          r"none, wall_avoidance\)$"):
+        check_pairing(agent("hebbian"), modulation("episodic"), car_env())
 
 
 def test_steering_only_agent_on_two_controls_keeps_speed():
@@ -255,16 +299,17 @@ def test_steering_only_agent_on_two_controls_keeps_speed():
                                BatchRNG(keys(2)), controls=2)
     sim = _real_sim(2, controls=2)
     for _ in range(30):
-        learner.tick(sim, np.ones(2, bool))
+        tick(learner, sim, np.ones(2, bool))
     np.testing.assert_allclose(learner._actions[:, 1], 0.5)
     np.testing.assert_allclose(sim.speed[:, 0], 15.0)
 
 
 def test_runs_on_the_reference_map():
-    learner = make_car_learner(agent("hebbian"), modulation("wall_avoidance"), 2, BatchRNG(keys(2)))
+    learner = make_car_learner(agent("hebbian"), modulation("wall_avoidance"), 2, BatchRNG(keys(2)),
+                               track=str(REFERENCE_MAP))
     sim = _real_sim(2, track=str(REFERENCE_MAP))
     for _ in range(200):
-        learner.tick(sim, np.ones(2, bool))
+        tick(learner, sim, np.ones(2, bool))
     assert np.isfinite(learner.output).all()
 
 
@@ -273,10 +318,10 @@ def _drive(name, mod, controls, track, batch, ticks):
 
     seeds = np.random.SeedSequence(7).spawn(batch)
     learner = make_car_learner(agent(name), modulation(mod), batch,
-                               BatchRNG(keys_from_seeds(seeds)), controls=controls)
+                               BatchRNG(keys_from_seeds(seeds)), controls=controls, track=track)
     sim = _real_sim(batch, controls, track)
     for _ in range(ticks):
-        learner.tick(sim, np.ones(batch, bool))
+        tick(learner, sim, np.ones(batch, bool))
     return sim
 
 

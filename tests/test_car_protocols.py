@@ -92,16 +92,18 @@ def test_a_seed_whose_weights_become_non_finite_stops_with_status_diverged(tmp_p
     """One seed's weights are poisoned mid-run: it stops, says why, the other seeds go on."""
     import numpy as np
 
-    from hebbrun.agents.car_learner import CarLearner
+    from hebbrun.agents.car_learner import CarStructureLearner
 
-    original_tick = CarLearner.tick
+    original_act = CarStructureLearner.act
+    ticks: dict[int, int] = {}
 
-    def poisoned_tick(self, sim, learning):
-        if int(sim.tick[0]) == 100 and self.batch_size == 3:
-            self.output[1] = np.nan  # repeat 1's Hebbian layer
-        return original_tick(self, sim, learning)
+    def poisoned_act(self, observation, learning):
+        ticks[id(self)] = ticks.get(id(self), 0) + 1
+        if ticks[id(self)] == 101 and self.batch_size == 3:
+            self.output[1] = np.nan  # repeat 1's Hebbian layer, at tick 100
+        return original_act(self, observation, learning)
 
-    monkeypatch.setattr(CarLearner, "tick", poisoned_tick)
+    monkeypatch.setattr(CarStructureLearner, "act", poisoned_act)
     cfg = compose_cfg(["agent=hebbian", "protocol=laps", "repeats=3", "protocol.ticks=300",
                        f"runner.results_dir={tmp_path}", "runner.progress=false"])
     run_dir = run_config(cfg)

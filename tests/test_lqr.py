@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from hebbrun.agents.lqr import LQRConfig, LQRController, discretise, expm, solve_dare
-from hebbrun.agents.ppo import evaluate_batched
 from hebbrun.envs.double_pendulum import DoublePendulumBatch, DoublePendulumCartEnv
+from hebbrun.protocols.evaluation import evaluate_batched
 
 
 def test_expm_matches_series_of_diagonalisable_matrix():
@@ -41,3 +41,21 @@ def test_bang_bang_lqr_balances_small_start():
     result = evaluate_batched(ctl.act, batch)
     assert result["balanced"].all()
     assert (result["length"] == 500).all()
+
+
+def test_lqr_agent_acts_with_the_controller_of_the_envs_linear_model():
+    from omegaconf import OmegaConf
+
+    from hebbrun.agents import build_learner, env_spec
+    from hebbrun.config import validate_node
+    from hebbrun.rng import BatchRNG
+
+    env = env_spec(OmegaConf.create({"name": "double_pendulum", "theta0": 0.05, "phi0": 0.05}))
+    learner = build_learner(validate_node("agent", OmegaConf.create({"name": "lqr"})),
+                            validate_node("modulation", OmegaConf.create({"name": "none"})),
+                            env, 3, BatchRNG(np.arange(3, dtype=np.uint64)))
+    ctl = LQRController.for_env(DoublePendulumCartEnv(theta0=0.05, phi0=0.05), LQRConfig())
+    obs = np.random.default_rng(1).normal(size=(3, 6)) * 0.1
+    np.testing.assert_array_equal(learner.act(obs, np.zeros(3, bool)), ctl.act(obs))
+    np.testing.assert_array_equal(learner.policy(2)(obs), ctl.act(obs))
+    np.testing.assert_array_equal(learner.state_dict()["gain"][1], ctl.gain)

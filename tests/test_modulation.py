@@ -6,15 +6,20 @@ import math
 
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
+from hebbrun.agents import env_spec
+from hebbrun.config import ConfigError, validate_node
 from hebbrun.modulation import (
     DelayedCredit,
     GlobalRewardConfig,
+    ModulationContext,
     WallAvoidance,
     WallAvoidanceConfig,
     distance_speed_reward,
     episode_global_reward,
     episodic_modulation,
+    eq_5_1_weights,
     front_distance_reward,
     global_reward,
     global_reward_modulation,
@@ -28,8 +33,14 @@ from hebbrun.modulation import (
 WALLS = np.array([[0.0, 0.0, 100.0, 0.0], [0.0, 0.0, 0.0, 100.0]])
 
 
+def wall_avoidance(cfg, batch: int, walls=WALLS) -> WallAvoidance:
+    """The scheme as a car learner gets it: built with the track's walls."""
+    env = env_spec(OmegaConf.create({"name": "car_track"})).with_data(walls=walls)
+    return WallAvoidance(cfg, ModulationContext(batch, env))
+
+
 def _scheme(variant: str) -> WallAvoidance:
-    return WallAvoidance(WallAvoidanceConfig(variant=variant), 1, WALLS)
+    return wall_avoidance(WallAvoidanceConfig(variant=variant), 1)
 
 
 def _set(s: WallAvoidance, wall: int, angle: float, m: float = 0.0) -> None:
@@ -41,9 +52,13 @@ def _tick(s: WallAvoidance, heading: float, wall: int) -> float:
 
 
 def test_equation_helpers():
-    np.testing.assert_allclose(wall_turn_delta(np.array([100.0, 80.0]), np.array([103.0, 77.0])),
-                               [3.0, 3.0])
-    np.testing.assert_allclose(wall_modulation(np.array([3.0, -2.0])), [1.5, -1.0])
+    # eq. 2-13 judged at beta_k (the equation): beta_k 100 > 90 -> 103 - 100; 80 -> 80 - 77
+    assert wall_turn_delta(100.0, 103.0, 100.0) == pytest.approx(3.0)
+    assert wall_turn_delta(80.0, 77.0, 80.0) == pytest.approx(3.0)
+    # judged at beta_{k+1} (the appendix code): 95 -> 85 crosses 90, so the sign flips
+    assert wall_turn_delta(95.0, 85.0, 85.0) == pytest.approx(10.0)
+    assert wall_turn_delta(95.0, 85.0, 95.0) == pytest.approx(-10.0)
+    np.testing.assert_allclose(wall_modulation(np.array([3.0, -2.0]), 2.0), [1.5, -1.0])
 
 
 @pytest.mark.parametrize("variant", ["code", "equation"])
@@ -117,7 +132,7 @@ def test_code_no_wall_after_reset_keeps_zero_state():
 
 
 def test_batched_cases_at_once():
-    s = WallAvoidance(WallAvoidanceConfig(), 3, WALLS)
+    s = wall_avoidance(WallAvoidanceConfig(), 3)
     s.last_wall[:] = [0, 0, -1]
     s.last_angle[:] = [100.0, 100.0, np.nan]
     m = s.update(np.array([103.0, 97.0, 10.0]), np.array([0, -1, -1]))
@@ -125,8 +140,9 @@ def test_batched_cases_at_once():
 
 
 def test_bad_variant():
-    with pytest.raises(ValueError, match="variant"):
-        WallAvoidance(WallAvoidanceConfig(variant="nope"), 1, WALLS)
+    with pytest.raises(ConfigError, match="variant"):  # the schema refuses it
+        validate_node("modulation", OmegaConf.create({"name": "wall_avoidance",
+                                                      "variant": "nope"}))
 
 
 # --------------------------------------------------------------------------- global reward
@@ -136,12 +152,14 @@ def test_particular_rewards():
     y = np.zeros((2, 11))
     y[1, 5] = 0.5
     speed = np.array([[15.0, 12.0], [3.0, 4.0]])
-    np.testing.assert_allclose(distance_speed_reward(y, speed),
+    w_d, w_s = eq_5_1_weights()  # the global_reward schema's defaults: 1.3, 0.3
+    assert (w_d, w_s) == (1.3, 0.3)
+    np.testing.assert_allclose(distance_speed_reward(y, speed, w_d, w_s),
                                [1.3 + 0.3 * math.hypot(15, 12), 1.3 * 0.5 + 0.3 * 5.0])
-    assert distance_speed_reward(y, speed)[0] == pytest.approx(7.0628, abs=1e-4)
+    assert distance_speed_reward(y, speed, w_d, w_s)[0] == pytest.approx(7.0628, abs=1e-4)
     np.testing.assert_allclose(front_distance_reward(y), [1.0, 0.5])  # eq. 3-5
     state = np.array([[1.0, 0.0, 0.1, 0.0], [0.0, 2.0, 0.0, 0.0]])
-    np.testing.assert_allclose(state_norm_reward(state),
+    np.testing.assert_allclose(state_norm_reward(state, GlobalRewardConfig().state_weights),
                                [-math.sqrt(0.1**2 + 0.13**2), -0.2])  # eqs. 5-5, 5-6
 
 
@@ -212,8 +230,9 @@ def test_immediate_credit_is_the_appendix_wall_avoidance2_trailing_change():
         assert math.atanh(ours[k]) == pytest.approx(code_m[k])
     credit.reset()
     assert credit.step(np.array([1.0]))[1].tolist() == [False]
-    with pytest.raises(ValueError, match="credit"):
-        make_credit(GlobalRewardConfig(credit="later"), 1, 1, 1)
+    with pytest.raises(ConfigError, match="credit"):  # the schema refuses it
+        validate_node("modulation", OmegaConf.create({"name": "global_reward",
+                                                      "credit": "later"}))
 
 
 # --------------------------------------------------------------------------- episodic
@@ -223,3 +242,61 @@ def test_episodic_modulation():
     R = episode_global_reward(np.array([200, 50, 0]))  # eq. 5-7
     np.testing.assert_allclose(R, [1.0, 0.25, 0.0])
     np.testing.assert_allclose(episodic_modulation(R), [0.0, 0.75, 1.0])  # eq. 5-9
+
+
+# --------------------------------------------------------------------------- the interface
+
+
+def test_every_scheme_has_one_call_shape():
+    """step(pre, post, feedback) -> (m, pre, post, has); end_episode(mask, returns) -> m;
+    reset(mask): the same calls for every registered scheme, built by the registry."""
+    from hebbrun.agents import Feedback, Signals
+    from hebbrun.modulation import MODULATIONS, build_modulation
+
+    B = 3
+    car = env_spec(OmegaConf.create({"name": "car_track"})).with_data(walls=WALLS)
+    cartpole = env_spec(OmegaConf.create({"name": "cartpole"}))
+    y = np.full((B, 11), 0.2)
+    signals = Signals(observation=y, speed=np.full((B, 2), 3.0), heading=np.full(B, 100.0),
+                      feeler_wall=np.zeros(B, dtype=np.int64))
+    feedback = Feedback(signals, signals, reward=np.ones(B))
+    pre, post = np.full((B, 5), 0.5), np.full((B, 1), 0.7)
+    for name, cls in MODULATIONS.items():
+        env = car if cls.fits(car) else cartpole
+        cfg = validate_node("modulation", OmegaConf.create({"name": name}))
+        scheme = build_modulation(cfg, ModulationContext(B, env, 5, 1))
+        fb = feedback if env is car else Feedback(Signals(np.zeros((B, 4))),
+                                                  Signals(np.zeros((B, 4))), np.ones(B))
+        for _ in range(3):
+            m, p, q, has = scheme.step(pre, post, fb)
+            assert m.shape == (B,) and p.shape == (B, 5) and q.shape == (B, 1)
+            assert has.shape == (B,) and has.dtype == bool
+        assert scheme.end_episode(np.ones(B, bool), np.full(B, 50.0)).shape == (B,)
+        scheme.reset(np.array([True, False, True]))
+
+
+def test_wall_avoidance_gets_the_walls_when_built():
+    scheme = wall_avoidance(WallAvoidanceConfig(), 2)
+    np.testing.assert_array_equal(scheme.walls, WALLS)
+    with pytest.raises(ValueError, match="declares no static"):
+        env_spec(OmegaConf.create({"name": "cartpole"})).with_data(walls=WALLS)
+
+
+def test_one_beta_function_for_the_sim_and_the_modulation():
+    """The sense kernel's feeler angle, CarTrackSim.wall_angle and the modulation's beta
+    are the one function geometry.feeler_wall_angle (bit for bit)."""
+    from hebbrun.envs.car_track import CarTrackSim
+    from hebbrun.envs.geometry import feeler_wall_angle
+    from hebbrun.envs.tracks import load_track
+
+    sim = CarTrackSim(load_track("cross"), 4, 1)
+    seen = 0
+    for k in range(300):
+        sim.step(np.full((4, 1), 0.5 + 0.3 * math.sin(k / 20)))
+        wall = sim.feeler_wall
+        np.testing.assert_array_equal(sim.wall_angle(wall), sim.feeler_angle)
+        for b in np.flatnonzero(wall >= 0):
+            assert feeler_wall_angle(sim.heading[b], sim.track.walls, wall[b]) == \
+                sim.feeler_angle[b]
+            seen += 1
+    assert seen > 50

@@ -127,3 +127,27 @@ def test_norms_and_finiteness():
     np.testing.assert_allclose(frobenius_norm(w), [5.0, 0.0])
     w[1, 0, 0] = np.nan
     np.testing.assert_array_equal(finite_per_seed(w), [True, False])
+
+
+def test_update_kernels_follow_the_named_eq_2_12_function_on_random_inputs():
+    """One source per equation: the kernels' modulated term is hebbian_delta (eq. 2-12);
+    the per-sample kernel calls it, the episodic kernel sums post*pre first (checked here)."""
+    from hebbrun.agents.networks import hebbian_delta
+
+    rng = np.random.default_rng(5)
+    B, n_out, n_in = 4, 2, 3
+    w = rng.uniform(-1, 1, (B, n_out, n_in))
+    x = rng.uniform(0, 1, (B, n_in))
+    u = rng.uniform(-0.1, 1.1, (B, n_out))
+    m = rng.uniform(-2, 2, B)
+    expected = w + np.array([[[hebbian_delta(0.7, m[b], u[b, i], x[b, j]) for j in range(n_in)]
+                              for i in range(n_out)] for b in range(B)])
+    got = w.copy()
+    modulated_hebbian_update(got, x, u, m, np.ones(B, bool), 0.7, 0.0, 1e9, KEYS[:1].repeat(4),
+                             np.uint64(0))
+    np.testing.assert_array_equal(got, expected)
+    one = w.copy()  # an episode of one sample: the recorded post is 2u - 1
+    episode_hebbian_update(one, x[:, None, :], (2 * u - 1)[:, None, :], np.ones(B, np.int64), m,
+                           np.ones(B, bool), 0.7, 0.0, 1e9, KEYS[:1].repeat(4),
+                           np.zeros(B, np.uint64), False)
+    np.testing.assert_allclose(one, expected, rtol=1e-13, atol=1e-13)

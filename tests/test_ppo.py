@@ -5,12 +5,12 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
 import hebbrun  # noqa: F401
 from hebbrun.agents.ppo import (
     PPOConfig,
     PPOTrainer,
-    evaluate_batched,
     evaluate_policy,
     policy_actor,
     train_ppo,
@@ -18,6 +18,7 @@ from hebbrun.agents.ppo import (
 from hebbrun.cli import compose_group
 from hebbrun.config import ConfigError, validate_node
 from hebbrun.envs.double_pendulum import DoublePendulumBatch, DoublePendulumCartEnv
+from hebbrun.protocols.evaluation import evaluate_batched
 
 TINY = PPOConfig(n_envs=4, n_steps=32, batch_size=64, n_epochs=2, net_arch_pi=[16],
                  net_arch_vf=[16])
@@ -88,8 +89,8 @@ def test_presets_validate():
     for preset in ("ppo", "ppo_seed"):
         node = validate_node("agent", compose_group("agent", preset))
         assert node.name == "ppo"
-    with pytest.raises(ConfigError, match="activation"):
-        PPOTrainer(lambda: DoublePendulumCartEnv(), {**TINY.__dict__, "activation": "gelu"}, 0)
+    with pytest.raises(ConfigError, match="activation"):  # the schema refuses it
+        validate_node("agent", OmegaConf.create({"name": "ppo", "activation": "gelu"}))
 
 
 @pytest.mark.slow
@@ -123,5 +124,41 @@ def test_constant_lr_and_unknown_schedule():
     trainer = PPOTrainer(lambda: DoublePendulumCartEnv(), TINY, 0)
     trainer.learn(256)
     assert trainer.model.lr_schedule(0.5) == pytest.approx(TINY.learning_rate)
-    with pytest.raises(ConfigError, match="lr_schedule"):
-        PPOTrainer(lambda: DoublePendulumCartEnv(), {**TINY.__dict__, "lr_schedule": "cos"}, 0)
+    with pytest.raises(ConfigError, match="lr_schedule"):  # the schema refuses it
+        validate_node("agent", OmegaConf.create({"name": "ppo", "lr_schedule": "cos"}))
+
+
+def test_models_get_a_logger_that_writes_nothing(tmp_path, monkeypatch):
+    """SB3's default logger makes an empty SB3-<date> folder in the temp dir per model."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    trainer = PPOTrainer(lambda: DoublePendulumCartEnv(theta0=0.05, phi0=0.05), TINY, 0)
+    trainer.learn(256)
+    assert trainer.model.logger.output_formats == [] and trainer.model.logger.dir is None
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_ppo_agent_trains_per_seed_saves_a_zip_and_acts_with_the_loaded_model(tmp_path):
+    from hebbrun.agents import PPOLearner, build_learner, env_spec
+    from hebbrun.rng import BatchRNG
+
+    env = env_spec(OmegaConf.create({"name": "double_pendulum", "theta0": 0.05, "phi0": 0.05}))
+    agent = validate_node("agent", OmegaConf.create({"name": "ppo", **{
+        k: v for k, v in TINY.__dict__.items() if k != "name"}}))
+    none = validate_node("modulation", OmegaConf.create({"name": "none"}))
+    learner = build_learner(agent, none, env, 2, BatchRNG(np.arange(2, dtype=np.uint64)))
+    assert isinstance(learner, PPOLearner)
+    episodes = []
+    learner.train(0, env.make_env, 0, 256, lambda i, r, n: episodes.append(n) is not None)
+    assert learner.trained_steps(0) >= 128 and episodes
+    path = learner.save(0, tmp_path / "seed0")
+    assert path.suffix == ".zip" and path.is_file()
+    other = build_learner(agent, none, env, 2, BatchRNG(np.arange(2, dtype=np.uint64)))
+    other.load(1, path)
+    obs = np.random.default_rng(0).normal(size=(2, 6)).astype(np.float32) * 0.05
+    np.testing.assert_array_equal(other.policy(1)(obs), learner.policy(0)(obs))
+    with pytest.raises(RuntimeError, match="ppo seed 0 has no model yet"):
+        other.act(obs, np.zeros(2, bool))
+    other.load(0, path)
+    np.testing.assert_array_equal(other.act(obs, np.zeros(2, bool)), learner.policy(0)(obs))

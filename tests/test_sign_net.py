@@ -8,40 +8,62 @@ import pandas as pd
 import pytest
 from omegaconf import OmegaConf
 
-from hebbrun.agents import check_agent_env, make_cartpole_learner
+from hebbrun.agents import Feedback, Signals, build_learner, check_pairing, env_spec
+from hebbrun.agents.car_learner import output_to_action
+from hebbrun.agents.env_specs import preprocess_cartpole
 from hebbrun.agents.networks import episode_hebbian_update
-from hebbrun.agents.sign_net import (
-    output_to_action,
-    preprocess_cartpole,
-    sequential_sign_update,
-)
+from hebbrun.agents.sign_net import sequential_sign_update
 from hebbrun.config import ConfigError, validate_node
-from hebbrun.modulation.episodic import EpisodicModulation
+from hebbrun.modulation import EpisodicModulation, ModulationContext
 from hebbrun.rng import BatchRNG, uniform01_scalar
+
+CARTPOLE = env_spec(OmegaConf.create({"name": "cartpole"}))
 
 
 def cfg(group, name, **kw):
     return validate_node(group, OmegaConf.create({"name": name, **kw}))
 
 
+def make_cartpole_learner(agent_cfg, modulation_cfg, batch, rng):
+    return build_learner(agent_cfg, modulation_cfg, CARTPOLE, batch, rng)
+
+
+def episodic(modulation_cfg, batch):
+    return EpisodicModulation(modulation_cfg, ModulationContext(batch, CARTPOLE))
+
+
+def end_episode(learner, returns):
+    """A one-step feedback with reward = the episode's return, then the episode end."""
+    returns = np.asarray(returns, dtype=np.float64)
+    obs = np.zeros((len(returns), 4))
+    learner.observe(Feedback(Signals(obs), Signals(obs), reward=returns),
+                    np.ones(len(returns), dtype=bool))
+    learner.reset(returns >= 0)
+
+
 def run_episodes(learner, batch, episodes, seed=0):
-    """Lockstep loop over B CartPole-v0 envs: act/observe every step for the whole batch."""
+    """Lockstep loop over B CartPole-v0 envs: act/observe every step for the whole batch
+    (the reward 1 per step alive is what the episodic modulation sums)."""
     envs = [gym.make("CartPole-v0") for _ in range(batch)]
     obs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(envs)])
     steps = np.zeros(batch, dtype=np.int64)
     returns = [[] for _ in range(batch)]
+    before, rewards = Signals(obs.copy()), np.zeros(batch)
+    feedback = Feedback(before, Signals(obs), reward=rewards)
     while min(len(r) for r in returns) < episodes:
         learning = np.array([len(r) < episodes for r in returns])
-        actions = learner.act(obs, learning)
+        np.copyto(before.observation, obs)
+        actions = learner.act(before.observation, learning)
         done = np.zeros(batch, dtype=bool)
         for i, e in enumerate(envs):
-            o, _, term, trunc, _ = e.step(int(actions[i]))
+            o, r, term, trunc, _ = e.step(int(actions[i]))
             obs[i] = o
+            rewards[i] = r
             steps[i] += 1
             done[i] = term or trunc
-        learner.observe(obs, learning)
+        learner.observe(feedback, learning)
         if done.any():
-            learner.end_episode(done, steps)
+            learner.reset(done)
             for i in np.flatnonzero(done):
                 returns[i].append(int(steps[i]))
                 obs[i] = envs[i].reset()[0]
@@ -80,7 +102,7 @@ def test_sign_net_hand_computed_episode_update():
     learner.act(np.array([[0.01, -0.02, 0.03, 0.04]]), np.array([True]))
     h2 = learner.activations[2][0].copy()
     u = learner.activations[3][0, 0]
-    learner.end_episode(np.array([True]), np.array([50]))
+    end_episode(learner, [50.0])
     sign_post = 1.0 if 2 * u - 1 >= 0 else -1.0
     expected = np.clip(w_out[0, 0] + 0.75 * sign_post * h2, -10, 10)
     np.testing.assert_allclose(learner.layers[-1][0, 0], expected)
@@ -100,19 +122,21 @@ def test_episodic_modulation_baselines_hand_computed():
     episode of a seed only sets Rbar and Rbar <- Rbar + rate (R - Rbar); masked seeds keep
     their baseline and get m = 0."""
     both = np.array([True, True])
-    none = EpisodicModulation(cfg("modulation", "episodic"), 2)
-    np.testing.assert_allclose(none(np.array([50, 200]), both), [0.75, 0.0])
-    optimum = EpisodicModulation(cfg("modulation", "episodic", baseline="optimum"), 2)
-    np.testing.assert_allclose(optimum(np.array([50, 200]), both), [-0.75, 0.0])
-    running = EpisodicModulation(cfg("modulation", "episodic", baseline="running_mean",
-                                     baseline_rate=0.5), 2)
-    np.testing.assert_allclose(running(np.array([100, 40]), both), [0.0, 0.0])  # Rbar .5, .2
-    np.testing.assert_allclose(running(np.array([160, 0]), np.array([True, False])),
+    none = episodic(cfg("modulation", "episodic"), 2)
+    np.testing.assert_allclose(none.end_episode(both, np.array([50, 200])), [0.75, 0.0])
+    optimum = episodic(cfg("modulation", "episodic", baseline="optimum"), 2)
+    np.testing.assert_allclose(optimum.end_episode(both, np.array([50, 200])), [-0.75, 0.0])
+    running = episodic(cfg("modulation", "episodic", baseline="running_mean",
+                           baseline_rate=0.5), 2)
+    np.testing.assert_allclose(running.end_episode(both, np.array([100, 40])),
+                               [0.0, 0.0])                                      # Rbar .5, .2
+    np.testing.assert_allclose(running.end_episode(np.array([True, False]), np.array([160, 0])),
                                [0.8 - 0.5, 0.0])                                # Rbar .65, .2
-    np.testing.assert_allclose(running(np.array([60, 80]), both), [0.3 - 0.65, 0.4 - 0.2])
+    np.testing.assert_allclose(running.end_episode(both, np.array([60, 80])),
+                               [0.3 - 0.65, 0.4 - 0.2])
     np.testing.assert_allclose(running.mean, [0.475, 0.3])
-    with pytest.raises(ValueError, match="baseline"):
-        EpisodicModulation(cfg("modulation", "episodic", baseline="mean"), 1)
+    with pytest.raises(ConfigError, match="baseline"):  # the schema refuses it
+        cfg("modulation", "episodic", baseline="mean")
 
 
 def one_weight_episode(pre, post, start, m, eta=1.0, noise=0.0, mode="sequential"):
@@ -160,7 +184,7 @@ def test_sign_net_optimum_variant_and_frozen_layers_hand_computed():
     before = [w.copy() for w in learner.layers]
     learner.act(np.array([[0.02, 0.1, -0.03, -0.2]]), np.array([True]))
     h2, u = learner.activations[2][0].copy(), learner.activations[3][0, 0]
-    learner.end_episode(np.array([True]), np.array([50]))
+    end_episode(learner, [50.0])
     np.testing.assert_array_equal(learner.layers[0], before[0])
     np.testing.assert_array_equal(learner.layers[1], before[1])
     action = 1.0 if u > 0.5 else -1.0
@@ -193,16 +217,49 @@ def test_car_structure_on_cartpole_runs():
         assert not np.array_equal(w, learner.output)
 
 
+def test_car_structure_on_cartpole_with_immediate_credit_hand_computed():
+    """credit: immediate applies on cart-pole too: the sample of step k is learned at once
+    with m = tanh(gamma (r_{k+1} - r_{k+1-N}) / N), r the eq. 5-5 reward of the state after
+    the step (N = 1 here; the first step has no earlier reward: m = 0)."""
+    agent = cfg("agent", "hebbian", output_noise=0.0, weight_noise=0.0)
+    mod = cfg("modulation", "global_reward", credit="immediate", horizon=1, gain=2.0)
+    learner = make_cartpole_learner(agent, mod, 1, BatchRNG(np.array([3], dtype=np.uint64)))
+    states = [np.array([[0.1 * k, -0.2, 0.05 * k, 0.3]]) for k in range(3)]
+    weights = mod.state_weights
+
+    def r(state):
+        return -np.sqrt(((state[0] * np.asarray(weights)) ** 2).sum())
+
+    w = [learner.output.copy()]
+    outputs = []
+    for k in range(2):
+        learner.act(states[k], np.array([True]))
+        outputs.append(learner.network.outputs[0, 0])
+        learner.observe(Feedback(Signals(states[k]), Signals(states[k + 1]), np.ones(1)),
+                        np.array([True]))
+        w.append(learner.output.copy())
+    np.testing.assert_array_equal(w[1], w[0])  # step 0: no earlier reward
+    m1 = np.tanh(2.0 * (r(states[2]) - r(states[1])))
+    x_p = preprocess_cartpole(states[1])[0]
+    np.testing.assert_allclose(w[2][0, 0], w[1][0, 0] + m1 * (2 * outputs[1] - 1) * x_p)
+    assert learner.modulation[0] == pytest.approx(m1)
+
+
 def test_cartpole_pairing_errors():
+    pendulum = env_spec(OmegaConf.create({"name": "double_pendulum"}))
     with pytest.raises(ConfigError, match="agent 'hebbian' needs a 4-dimensional observation; "
-                                          "env 'double_pendulum_cart' gives 6"):
-        check_agent_env("hebbian", "double_pendulum_cart", 6, discrete_actions=2)
+                                          "env 'double_pendulum' gives 6"):
+        check_pairing(cfg("agent", "hebbian"), cfg("modulation", "none"), pendulum)
     with pytest.raises(ConfigError, match="wall_avoidance"):
-        check_agent_env(cfg("agent", "raahn"), "cartpole", 4, discrete_actions=2,
-                        modulation_cfg=cfg("modulation", "wall_avoidance"))
+        check_pairing(cfg("agent", "raahn"), cfg("modulation", "wall_avoidance"), CARTPOLE)
     with pytest.raises(ConfigError, match="episodic, none"):
-        check_agent_env(cfg("agent", "sign_net"), "cartpole", 4, discrete_actions=2,
-                        modulation_cfg=cfg("modulation", "global_reward"))
+        check_pairing(cfg("agent", "sign_net"), cfg("modulation", "global_reward"), CARTPOLE)
+    with pytest.raises(ConfigError, match=r"^modulation.state_weights: needs 4 values"):
+        check_pairing(cfg("agent", "raahn"),
+                      cfg("modulation", "global_reward", state_weights=[1.0, 1.0]), CARTPOLE)
+    with pytest.raises(ConfigError, match=r"^agent.weight_noise: needs 3 values, one per layer"):
+        check_pairing(cfg("agent", "sign_net", weight_noise=[0.1]), cfg("modulation", "none"),
+                      CARTPOLE)
 
 
 @pytest.mark.slow

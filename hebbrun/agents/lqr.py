@@ -6,19 +6,25 @@ scaling and squaring) and the discrete algebraic Riccati equation solved by fixe
 iteration in numpy (scipy is not a dependency). The env only accepts +-F, so the output is
 bang-bang: push towards +x (action 1) when the LQR force -K s is positive.
 
-The controller does not learn: the ``angle_sweep`` protocol evaluates it only.
+The controller does not learn (``learns: never``): :class:`LQRLearner` is the agent ``lqr``
+on any env that declares a linearised model (``EnvSpec.linear_model``; today the double
+pendulum); the ``angle_sweep`` protocol evaluates it only.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from hebbrun.config import bounded, register_schema
+from hebbrun.agents.base import EnvSpec, Learner, LearnerSpec, register_agent
+from hebbrun.config import bounded
+from hebbrun.modulation.base import UNMODULATED, Modulation
+from hebbrun.rng import BatchRNG
 
 
-@register_schema("agent", "lqr")
 @dataclass
 class LQRConfig:
     """Schema of ``conf/agent/lqr.yaml``.
@@ -132,3 +138,47 @@ class LQRController:
     def act(self, observations: np.ndarray) -> np.ndarray:
         """Bang-bang actions: 1 (+F) where the LQR force is positive, else 0 (-F)."""
         return (self.force(observations) > 0).astype(np.int64)
+
+
+@register_agent
+class LQRLearner(Learner):
+    """The bang-bang LQR controller as a (non-learning) agent: the gains of the env's
+    linearised model, computed when the learner is built; one gain row per seed (the same
+    for all, unless a saved one is loaded)."""
+
+    name = "lqr"
+    config_class = LQRConfig
+
+    @classmethod
+    def spec(cls, cfg: Any, env: EnvSpec) -> LearnerSpec:
+        return LearnerSpec(observation_dims=(len(cfg.q),), action="discrete", action_dims=(2,),
+                           learns="never", modulations=(UNMODULATED,),
+                           env_features=("linear_model",), role="pushes left or right")
+
+    def __init__(self, cfg: Any, modulation: Modulation, env: EnvSpec, batch_size: int,
+                 rng: BatchRNG) -> None:
+        self.batch_size = int(batch_size)
+        self.diverged = np.zeros(self.batch_size, dtype=bool)
+        a, b, dt = env.linear_model()
+        self.controller = LQRController(a, b, dt, cfg)
+        #: (B, 1, n) the gain K of each seed
+        self.gains = np.repeat(self.controller.gain[None], self.batch_size, axis=0)
+
+    def act(self, observation: np.ndarray, learning: np.ndarray) -> np.ndarray:
+        """Bang-bang actions of each seed's gain: 1 where -K_b s_b > 0."""
+        force = -np.einsum("bi,bi->b", np.asarray(observation, dtype=np.float64),
+                           self.gains[:, 0])
+        return (force > 0).astype(np.int64)
+
+    def policy(self, index: int, deterministic: bool = True) -> Callable[[np.ndarray], np.ndarray]:
+        gain = self.gains[index, 0]
+        return lambda obs: (-(np.asarray(obs, dtype=np.float64) @ gain) > 0).astype(np.int64)
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        return {"gain": self.gains.copy()}
+
+    def load_state_dict(self, state: Mapping[str, np.ndarray]) -> None:
+        gain = np.asarray(state["gain"])
+        if gain.shape != self.gains.shape:
+            raise ValueError(f"state gain: shape {gain.shape}, expected {self.gains.shape}")
+        np.copyto(self.gains, gain)

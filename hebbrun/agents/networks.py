@@ -29,22 +29,6 @@ SIGN = 1
 ACTIVATIONS = {"logistic": LOGISTIC, "sign": SIGN}
 
 
-def logistic(z: np.ndarray) -> np.ndarray:
-    """The logistic sigmoid s(z) = 1 / (1 + exp(-z)) (thesis 2-2-1)."""
-    return 1.0 / (1.0 + np.exp(-z))
-
-
-def logistic_derivative(s: np.ndarray) -> np.ndarray:
-    """s'(z) written in terms of the activation s = s(z): s (1 - s) (eqs. 2-9, 2-10)."""
-    return s * (1.0 - s)
-
-
-def sign_activation(z: np.ndarray) -> np.ndarray:
-    """+1 (firing) where z >= 0, else -1 (thesis 5-2). z = 0 maps to +1 (a choice: the
-    thesis does not say; np.sign would give 0, which is neither firing nor non-firing)."""
-    return np.where(z >= 0.0, 1.0, -1.0)
-
-
 def init_weights(
     rng: BatchRNG, n_out: int, n_in: int, scheme: str = "uniform"
 ) -> np.ndarray:
@@ -62,12 +46,6 @@ def init_weights(
     if scheme == "normal":
         return rng.normal((n_out, n_in))
     raise ValueError(f"unknown weight init '{scheme}' (uniform | normal)")
-
-
-def cap_weights(weights: np.ndarray, cap: float = WEIGHT_CAP) -> np.ndarray:
-    """Weight cap: a value beyond +-cap becomes sign*cap (thesis 2-2-2), in place."""
-    np.clip(weights, -cap, cap, out=weights)
-    return weights
 
 
 @numba.njit(cache=True, inline="always")
@@ -109,6 +87,14 @@ def propagate_layer(weights, inputs, outputs, activation, noise_magnitude, keys,
             outputs[b, i] = value
 
 
+@numba.njit(cache=True, inline="always")
+def hebbian_delta(learning_rate, modulation, post, pre):
+    """The modulated Hebbian term of eq. 2-12 for one weight: eta * m * (2u - 1) * x, with u
+    the postsynaptic output and x the presynaptic input (scalars; numba, callable from
+    Python). The weight noise xi and the cap are added by the update kernels."""
+    return learning_rate * modulation * (2.0 * post - 1.0) * pre
+
+
 @numba.njit(cache=True)
 def modulated_hebbian_update(
     weights, presynaptic, postsynaptic, modulation, active, learning_rate, weight_noise, cap,
@@ -133,9 +119,9 @@ def modulated_hebbian_update(
         if not active[b] or m == 0.0:
             continue
         for i in range(n_out):
-            post = 2.0 * postsynaptic[b, i] - 1.0
+            u = postsynaptic[b, i]
             for j in range(n_in):
-                dw = learning_rate * m * post * presynaptic[b, j]
+                dw = hebbian_delta(learning_rate, m, u, presynaptic[b, j])
                 if weight_noise > 0.0:
                     dw += _uniform_noise(keys[b], counter, i * n_in + j, weight_noise)
                 weights[b, i, j] = _capped(weights[b, i, j] + dw, cap)

@@ -1,7 +1,10 @@
 """PPO baseline (stable-baselines3, CPU torch, one thread per process).
 
-Public API (used by the ``angle_sweep`` protocol and by any protocol that trains PPO on a
-gymnasium env, e.g. ``cartpole_solve``):
+:class:`PPOLearner` is the agent ``ppo`` behind the learner interface
+(:mod:`hebbrun.agents.base`): it learns in its own training loop (``learns: trainer``;
+:meth:`PPOLearner.train` per seed on a gymnasium env factory) and acts with each seed's
+trained (or loaded) policy; its saved state is SB3's zip. Protocols drive it through that
+interface; the functions below are its building blocks:
 
 - :class:`PPOConfig`: schema of ``conf/agent/ppo.yaml`` / ``ppo_seed.yaml``.
 - :func:`train_ppo`: train on ``env_fn`` for at most ``total_steps`` env steps, calling
@@ -18,11 +21,14 @@ gymnasium env, e.g. ``cartpole_solve``):
 
 - :class:`PPOTrainer`: the same with access to ``trainer.model`` while training (for
   evaluation at checkpoints from inside ``on_episode``).
-- :func:`evaluate_policy` (any gymnasium env, sequential) and :func:`evaluate_batched`
-  (a :class:`~hebbrun.envs.double_pendulum.DoublePendulumBatch`, all episodes at once).
-- :func:`make_vec_env`: the training vector env: the batched numpy double pendulum when
-  ``env_fn`` builds one and ``agent.batched_env`` is true, else a DummyVecEnv of
-  ``agent.n_envs`` copies; both wrapped in VecMonitor.
+- :func:`evaluate_policy` (any gymnasium env, sequential); batched evaluation of any policy
+  on a DoublePendulumBatch is :func:`hebbrun.protocols.evaluation.evaluate_batched`.
+- :func:`make_vec_env`: the training vector env: the batched numpy double pendulum
+  (:mod:`hebbrun.agents.sb3_vec_env`) when ``env_fn`` builds one and ``agent.batched_env``
+  is true, else a DummyVecEnv of ``agent.n_envs`` copies; both wrapped in VecMonitor.
+
+Every model gets a logger that writes nothing (SB3 would otherwise create an empty
+``SB3-<date>`` folder in the system temp dir per model).
 
 Determinism: an integer seed (the protocols derive it from the job's SeedSequence) seeds
 torch, SB3's samplers and the envs; with one torch thread the same seed gives the same
@@ -32,14 +38,18 @@ stays cheap.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 import gymnasium as gym
 import numpy as np
 
-from hebbrun.config import ConfigError, bounded, register_schema
+from hebbrun.agents.base import EnvSpec, Learner, LearnerSpec, register_agent
+from hebbrun.config import bounded
+from hebbrun.modulation.base import UNMODULATED, Modulation
+from hebbrun.rng import BatchRNG
 
 if TYPE_CHECKING:  # pragma: no cover
     from stable_baselines3 import PPO
@@ -48,10 +58,6 @@ if TYPE_CHECKING:  # pragma: no cover
 EpisodeCallback = Callable[[int, float, int], bool]
 EnvFactory = Callable[[], gym.Env]
 
-ACTIVATIONS = ("relu", "tanh")
-
-
-@register_schema("agent", "ppo")
 @dataclass
 class PPOConfig:
     """Schema of the PPO agent (stable-baselines3 ``PPO`` arguments + vectorisation).
@@ -100,9 +106,6 @@ class PPOConfig:
     lr_final_fraction: float = bounded(0.0, min=0.0)
 
 
-LR_SCHEDULES = ("constant", "linear")
-
-
 def _get(cfg: Any, key: str) -> Any:
     return cfg[key] if isinstance(cfg, dict) else getattr(cfg, key)
 
@@ -113,85 +116,11 @@ def _get_default(cfg: Any, key: str, default: Any) -> Any:
     return getattr(cfg, key, default)
 
 
-def check_config(cfg: Any) -> None:
-    """Raise ConfigError on values SB3 would reject later with a less clear message."""
-    if _get(cfg, "activation") not in ACTIVATIONS:
-        raise ConfigError(f"agent.activation: unknown '{_get(cfg, 'activation')}' "
-                          f"(known: {', '.join(ACTIVATIONS)})")
-    schedule = _get_default(cfg, "lr_schedule", "constant")
-    if schedule not in LR_SCHEDULES:
-        raise ConfigError(f"agent.lr_schedule: unknown '{schedule}' "
-                          f"(known: {', '.join(LR_SCHEDULES)})")
-    for key in ("n_envs", "n_steps", "batch_size", "n_epochs"):
-        if int(_get(cfg, key)) < 1:
-            raise ConfigError(f"agent.{key}: must be >= 1, got {_get(cfg, key)}")
-
-
-def _vec_env_classes():
-    """The SB3 vector-env adapter of the batched double pendulum (built on first use)."""
-    global _BATCHED_VEC_ENV
-    if _BATCHED_VEC_ENV is not None:
-        return _BATCHED_VEC_ENV
-    from stable_baselines3.common.vec_env import VecEnv
-
-    class DoublePendulumVecEnv(VecEnv):
-        """SB3 VecEnv over a :class:`DoublePendulumBatch` with auto-reset (SB3 semantics:
-        ``terminal_observation`` and ``TimeLimit.truncated`` in the infos)."""
-
-        def __init__(self, batch) -> None:
-            self.batch = batch
-            super().__init__(batch.batch_size, batch.observation_space, batch.action_space)
-            self._actions: np.ndarray | None = None
-
-        def reset(self):
-            if self._seeds[0] is not None:
-                self.batch.seed(self._seeds[0])
-            self._reset_seeds()
-            self._reset_options()
-            return self.batch.reset()
-
-        def step_async(self, actions: np.ndarray) -> None:
-            self._actions = np.asarray(actions)
-
-        def step_wait(self):
-            obs, rewards, terminated, truncated = self.batch.step(self._actions)
-            dones = terminated | truncated
-            infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-            if dones.any():
-                for i in np.flatnonzero(dones):
-                    infos[i]["terminal_observation"] = obs[i].copy()
-                    infos[i]["TimeLimit.truncated"] = bool(truncated[i])
-                self.batch.reset_where(dones)
-                obs = self.batch.observations()
-            return obs, rewards.astype(np.float32), dones, infos
-
-        def close(self) -> None:
-            pass
-
-        def get_attr(self, attr_name, indices=None):
-            return [getattr(self.batch.single, attr_name) for _ in self._get_indices(indices)]
-
-        def set_attr(self, attr_name, value, indices=None) -> None:
-            setattr(self.batch.single, attr_name, value)
-
-        def env_method(self, method_name, *args, indices=None, **kwargs):
-            return [getattr(self.batch.single, method_name)(*args, **kwargs)
-                    for _ in self._get_indices(indices)]
-
-        def env_is_wrapped(self, wrapper_class, indices=None):
-            return [False for _ in self._get_indices(indices)]
-
-    _BATCHED_VEC_ENV = DoublePendulumVecEnv
-    return DoublePendulumVecEnv
-
-
-_BATCHED_VEC_ENV = None
-
-
 def make_vec_env(env_fn: EnvFactory, agent_cfg: Any, seed: int) -> "VecEnv":
     """The monitored training vector env of ``agent_cfg.n_envs`` copies of ``env_fn()``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
+    from hebbrun.agents.sb3_vec_env import double_pendulum_vec_env
     from hebbrun.envs.double_pendulum import DoublePendulumBatch, DoublePendulumCartEnv
 
     n_envs = int(_get(agent_cfg, "n_envs"))
@@ -199,7 +128,7 @@ def make_vec_env(env_fn: EnvFactory, agent_cfg: Any, seed: int) -> "VecEnv":
     if bool(_get(agent_cfg, "batched_env")) and isinstance(probe.unwrapped, DoublePendulumCartEnv) \
             and probe.unwrapped is probe:
         batch = DoublePendulumBatch.from_env(probe, n_envs, seed)
-        venv = _vec_env_classes()(batch)
+        venv = double_pendulum_vec_env(batch)
     else:
         probe.close()
         venv = DummyVecEnv([env_fn for _ in range(n_envs)])
@@ -234,8 +163,8 @@ class PPOTrainer:
                  schedule_steps: int | None = None) -> None:
         import torch
         from stable_baselines3 import PPO
+        from stable_baselines3.common.logger import Logger
 
-        check_config(agent_cfg)
         torch.set_num_threads(int(_get(agent_cfg, "threads")))
         self.seed = int(seed) % (2**31)
         self.vec_env = make_vec_env(env_fn, agent_cfg, self.seed)
@@ -274,6 +203,7 @@ class PPOTrainer:
             device="cpu",
             verbose=0,
         )
+        self.model.set_logger(Logger(folder=None, output_formats=[]))  # writes nothing
         self.episodes = 0
 
     def learn(self, total_steps: int, on_episode: EpisodeCallback | None = None,
@@ -342,27 +272,6 @@ def evaluate_policy(model: "PPO", env_fn: EnvFactory, episodes: int, seed: int,
     return returns, lengths
 
 
-def evaluate_batched(act: Callable[[np.ndarray], np.ndarray], batch) -> dict[str, np.ndarray]:
-    """Run one episode on every cart of ``batch`` (a DoublePendulumBatch) at once.
-
-    Args:
-        act: maps observations (B, 6) to actions (B,) (e.g. a deterministic PPO policy or
-            an LQR controller); finished carts keep stepping but are masked out.
-    Returns:
-        ``return``, ``length`` and ``balanced`` (reached the horizon) per cart.
-    """
-    obs = batch.reset()
-    alive = np.ones(batch.batch_size, dtype=bool)
-    length = np.zeros(batch.batch_size, dtype=np.int64)
-    balanced = np.zeros(batch.batch_size, dtype=bool)
-    while alive.any():
-        obs, _, terminated, truncated = batch.step(act(obs))
-        length += alive
-        balanced |= alive & truncated
-        alive &= ~(terminated | truncated)
-    return {"return": length.astype(np.float64), "length": length, "balanced": balanced}
-
-
 def policy_actor(model: "PPO", deterministic: bool = True) -> Callable[[np.ndarray], np.ndarray]:
     """Observations -> actions of a trained model (batched predict, no RNG when deterministic)."""
 
@@ -371,3 +280,89 @@ def policy_actor(model: "PPO", deterministic: bool = True) -> Callable[[np.ndarr
         return np.asarray(actions)
 
     return act
+
+
+@register_agent
+class PPOLearner(Learner):
+    """B seeds of PPO, each its own SB3 model: trained by :meth:`train` (its own loop on
+    a gymnasium env) or loaded by :meth:`load` (SB3's zip), then driven with :meth:`act` or
+    :meth:`policy`. It takes no modulation. (Learning online inside act/observe, e.g. on the
+    car track, is not implemented: the declaration says ``learns: trainer``.)"""
+
+    name = "ppo"
+    config_class = PPOConfig
+    artifact_suffix = ".zip"
+
+    @classmethod
+    def spec(cls, cfg: Any, env: EnvSpec) -> LearnerSpec:
+        return LearnerSpec(observation_dims=None, action=env.action, action_dims=None,
+                           learns="trainer", modulations=(UNMODULATED,), env_features=("make_env",))
+
+    def __init__(self, cfg: Any, modulation: Modulation, env: EnvSpec, batch_size: int,
+                 rng: BatchRNG) -> None:
+        self.cfg = cfg
+        self.env = env
+        self.batch_size = int(batch_size)
+        self.diverged = np.zeros(self.batch_size, dtype=bool)
+        self.trainers: list[PPOTrainer | None] = [None] * self.batch_size
+        self.models: list[Any] = [None] * self.batch_size
+
+    def _model(self, index: int):
+        model = self.models[index]
+        if model is None:
+            raise RuntimeError(f"ppo seed {index} has no model yet: train() or load() it first")
+        return model
+
+    def train(self, index: int, make_env: EnvFactory, seed: int, total_steps: int,
+              on_episode: EpisodeCallback | None = None,
+              progress: Callable[..., Any] | None = None, desc: str = "ppo",
+              schedule_steps: int | None = None) -> None:
+        """Train seed ``index`` (see :class:`PPOTrainer`); ``on_episode`` may call
+        :meth:`policy` / :meth:`trained_steps` of this seed while it trains."""
+        trainer = PPOTrainer(make_env, self.cfg, seed, schedule_steps=schedule_steps)
+        self.trainers[index], self.models[index] = trainer, trainer.model
+        try:
+            trainer.learn(total_steps, on_episode, progress, desc=desc)
+        finally:
+            trainer.vec_env.close()
+
+    def trained_steps(self, index: int) -> int:
+        trainer = self.trainers[index]
+        return 0 if trainer is None else trainer.steps
+
+    def policy(self, index: int, deterministic: bool = True) -> Callable[[np.ndarray], np.ndarray]:
+        return policy_actor(self._model(index), deterministic=deterministic)
+
+    def act(self, observation: np.ndarray, learning: np.ndarray) -> np.ndarray:
+        """Each seed's policy on its observation: sampled where ``learning``, the mode
+        elsewhere (no learning happens here)."""
+        actions = [self._model(b).predict(observation[b:b + 1], deterministic=not learning[b])[0]
+                   for b in range(self.batch_size)]
+        return np.concatenate([np.asarray(a) for a in actions])
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """The policy parameters of every seed, stacked (all seeds need a model)."""
+        params = [self._model(b).policy.state_dict() for b in range(self.batch_size)]
+        return {key: np.stack([p[key].detach().cpu().numpy() for p in params])
+                for key in params[0]}
+
+    def load_state_dict(self, state: Mapping[str, np.ndarray]) -> None:
+        import torch
+
+        for b in range(self.batch_size):
+            policy = self._model(b).policy
+            policy.load_state_dict({key: torch.as_tensor(np.asarray(value)[b])
+                                    for key, value in state.items()})
+
+    def save(self, index: int, path: str | Path) -> Path:
+        """SB3's zip of seed ``index``'s model."""
+        path = Path(path).with_suffix(self.artifact_suffix)
+        self._model(index).save(path)
+        return path
+
+    def load(self, index: int, path: str | Path) -> None:
+        from stable_baselines3 import PPO
+        from stable_baselines3.common.logger import Logger
+
+        self.models[index] = PPO.load(Path(path), device="cpu")
+        self.models[index].set_logger(Logger(folder=None, output_formats=[]))

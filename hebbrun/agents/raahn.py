@@ -4,18 +4,19 @@ The autoencoder (:mod:`hebbrun.agents.autoencoder`, eqs. 2-6 .. 2-11) learns fea
 x_hat = s(W y) from 20 distinct random samples of the novelty buffer
 (:mod:`hebbrun.agents.novelty_buffer`) per tick; the Hebbian output layer learns
 u = s(w x_hat) + noise from the features with eq. 2-12 and (by default) the wall-avoidance
-modulation. The per-tick loop is :class:`hebbrun.agents.car_learner.CarLearner`.
+modulation. The loop is :class:`hebbrun.agents.car_learner.CarStructureLearner`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from hebbrun.agents.base import register_agent
+from hebbrun.agents.car_learner import CarStructureLearner
 from hebbrun.agents.hebbian import HebbianConfig
-from hebbrun.config import bounded, register_schema
+from hebbrun.config import bounded
 
 
-@register_schema("agent", "raahn")
 @dataclass
 class RaahnConfig(HebbianConfig):
     """Schema of ``conf/agent/raahn.yaml``."""
@@ -31,3 +32,12 @@ class RaahnConfig(HebbianConfig):
     novelty_neighbours: int = bounded(20, min=1)
     #: distinct buffer samples the autoencoder trains on per tick
     samples_per_tick: int = bounded(20, min=1)
+
+
+@register_agent
+class RaahnLearner(CarStructureLearner):
+    """``agent: raahn``: 11 -> 5 -> 1 on the car, 4 -> 5 -> 1 on cart-pole (eq. 5-3)."""
+
+    name = "raahn"
+    config_class = RaahnConfig
+    feature_layer = True

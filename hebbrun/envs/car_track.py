@@ -89,7 +89,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from hebbrun.config import ConfigError, bounded, register_schema
-from hebbrun.envs.geometry import angle_between_deg, segment_hit_t
+from hebbrun.envs.geometry import feeler_wall_angle, segment_hit_t
 from hebbrun.envs.tracks import BUILTIN_TRACKS, Track, check_pose_clear, load_track, track_file
 
 ACTION_LOW = -0.1
@@ -225,10 +225,7 @@ def _sense_car(b, walls, p, position, heading, activations, feeler_wall, feeler_
     if best_wall >= 0 and fd < flen:
         feeler_wall[b] = best_wall
         feeler_distance[b] = fd
-        feeler_angle[b] = angle_between_deg(
-            dirs[n_sensors, 0], dirs[n_sensors, 1],
-            walls[best_wall, 2] - walls[best_wall, 0], walls[best_wall, 3] - walls[best_wall, 1],
-        )
+        feeler_angle[b] = feeler_wall_angle(h, walls, best_wall)
     else:
         feeler_wall[b] = -1
         feeler_distance[b] = flen
@@ -329,6 +326,16 @@ def _sense_masked(mask, walls, p, position, heading, activations, feeler_wall, f
 
 
 # --------------------------------------------------------------------------- batched core
+
+
+@numba.njit(cache=True)
+def _wall_angles(heading, walls, wall_index):
+    """beta of each car's feeler with wall ``wall_index[b]`` (NaN for -1)."""
+    out = np.empty(heading.shape[0])
+    for b in range(heading.shape[0]):
+        w = wall_index[b]
+        out[b] = feeler_wall_angle(heading[b], walls, w) if w >= 0 else np.nan
+    return out
 
 
 class CarTrackSim:
@@ -487,14 +494,9 @@ class CarTrackSim:
         Args:
             wall_index: (B,) int wall indices; -1 gives NaN.
         """
-        idx = np.asarray(wall_index, dtype=np.int64)
-        w = self._walls[np.clip(idx, 0, None)]
-        wdx = w[:, 2] - w[:, 0]
-        wdy = w[:, 3] - w[:, 1]
-        rad = np.radians(self.heading)
-        cos = (np.cos(rad) * wdx + np.sin(rad) * wdy) / np.hypot(wdx, wdy)
-        beta = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
-        return np.where(idx >= 0, beta, np.nan)
+        idx = np.ascontiguousarray(wall_index, dtype=np.int64)
+        return _wall_angles(np.ascontiguousarray(self.heading, dtype=np.float64), self._walls,
+                            idx)
 
     def info(self, b: int | None = None) -> dict[str, Any]:
         """The state as a dict (copies): of car b, or batched arrays when b is None."""

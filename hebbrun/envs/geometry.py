@@ -7,7 +7,8 @@ Semantics follow the RAAHN/thesis ``LineSegment`` (``lines.py`` in the MSc appen
   sees it (at distance = its length, i.e. activation 0).
 - Parallel, non-collinear segments never intersect. Collinear overlapping segments intersect;
   the hit distance along the first segment is that of the first shared point.
-- ``angle_between`` is the arccos of the normalised dot product of the two *directions*
+- ``angle_between`` (:func:`angle_between_deg`; the feeler's beta is
+  :func:`feeler_wall_angle`) is the arccos of the normalised dot product of the two *directions*
   (start -> end), in degrees, in [0, 180]; it depends on the orientation of the wall as
   stored (start -> end) but not on positions.
 
@@ -94,6 +95,17 @@ def angle_between_deg(ux, uy, vx, vy) -> float:
     # Clip: rounding can push |c| a hair above 1 for (anti)parallel directions.
     c = min(1.0, max(-1.0, c))
     return math.degrees(math.acos(c))
+
+
+@numba.njit(cache=True, inline="always")
+def feeler_wall_angle(heading_deg, walls, w) -> float:
+    """beta: the angle in degrees in [0, 180] between the feeler direction (cos h, sin h) of
+    a car heading ``heading_deg`` and wall ``w``'s direction (end - start) -- the one
+    definition used by the sense kernel, ``CarTrackSim.wall_angle`` and the wall-avoidance
+    modulation (eqs. 2-13, 2-14)."""
+    rad = math.radians(heading_deg)
+    return angle_between_deg(math.cos(rad), math.sin(rad),
+                             walls[w, 2] - walls[w, 0], walls[w, 3] - walls[w, 1])
 
 
 @numba.njit(cache=True)

@@ -1,7 +1,9 @@
 """Episodic modulation of the cart-pole agent (thesis 5-2, eqs. 5-7 .. 5-9).
 
-The particular reward is 1 per tick alive, so the episode's global reward is
-R = steps_alive / 200 (eq. 5-7; 200 = a perfect CartPole-v0 episode). After the episode
+The particular reward is the env's reward, 1 per tick alive on cart-pole, so the episode's
+global reward is R = (1/200) sum_i r_i = steps_alive / 200 (eq. 5-7; 200 = a perfect
+CartPole-v0 episode): the episode's return over ``perfect_steps``. It needs the env's
+per-step reward (``EnvSpec.episode_reward``). After the episode
 every sample of it is learned with one modulation m (docs/cartpole.md):
 
 - ``baseline: none`` (the thesis, eq. 5-9): m = 1 - R. Much learning after a bad episode,
@@ -18,16 +20,20 @@ every sample of it is learned with one modulation m (docs/cartpole.md):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 
-from hebbrun.config import bounded, register_schema
+from hebbrun.config import bounded
+from hebbrun.modulation.base import (
+    EPISODIC,
+    Credit,
+    Modulation,
+    ModulationContext,
+    register_modulation,
+)
 
-BASELINES = ("none", "optimum", "running_mean")
 
-
-@register_schema("modulation", "episodic")
 @dataclass
 class EpisodicConfig:
     """Schema of ``conf/modulation/episodic.yaml``."""
@@ -41,9 +47,9 @@ class EpisodicConfig:
     baseline_rate: float = bounded(0.1, above=0.0, max=1.0)
 
 
-def episode_global_reward(steps_alive: np.ndarray, perfect_steps: int = 200) -> np.ndarray:
-    """Eq. 5-7: R = (1/200) sum_i r_i with r_i = 1 per tick alive, i.e. steps_alive / 200."""
-    return np.asarray(steps_alive, dtype=np.float64) / float(perfect_steps)
+def episode_global_reward(episode_return: np.ndarray, perfect_steps: int = 200) -> np.ndarray:
+    """Eq. 5-7: R = (1/200) sum_i r_i; with r_i = 1 per tick alive, steps_alive / 200."""
+    return np.asarray(episode_return, dtype=np.float64) / float(perfect_steps)
 
 
 def episodic_modulation(episode_reward: np.ndarray) -> np.ndarray:
@@ -51,37 +57,46 @@ def episodic_modulation(episode_reward: np.ndarray) -> np.ndarray:
     return 1.0 - np.asarray(episode_reward, dtype=np.float64)
 
 
-class EpisodicModulation:
-    """Per-seed episodic modulation of a batch (the baseline is the only state).
-
-    Args:
-        cfg: a validated ``episodic`` modulation config. batch_size: B.
+@register_modulation
+class EpisodicModulation(Modulation):
+    """Per-seed episodic modulation of a batch (the baseline is the only state). No sample
+    gets a modulation during the episode; :meth:`end_episode` gives the one m of all of them.
     """
 
-    def __init__(self, cfg: Any, batch_size: int) -> None:
-        self.perfect_steps = int(getattr(cfg, "perfect_steps", 200))
-        self.baseline = str(getattr(cfg, "baseline", "none"))
-        if self.baseline not in BASELINES:
-            raise ValueError(f"modulation.baseline: one of {', '.join(BASELINES)}, "
-                             f"not '{self.baseline}'")
-        self.rate = float(getattr(cfg, "baseline_rate", 0.1))
-        if self.baseline == "running_mean" and not 0.0 < self.rate <= 1.0:
-            raise ValueError(f"modulation.baseline_rate: in (0, 1], not {self.rate}")
-        self.mean = np.zeros(int(batch_size))
-        self.seen = np.zeros(int(batch_size), dtype=bool)
+    name = "episodic"
+    config_class = EpisodicConfig
+    kind = EPISODIC
+    requires_episode_reward = True
 
-    def __call__(self, steps_alive: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """m of the episodes that ended (``mask``; 0 elsewhere); advances the baseline of
-        those seeds. steps_alive: (B,)."""
+    def __init__(self, cfg, context: ModulationContext) -> None:
+        super().__init__(cfg, context)
+        self.perfect_steps = int(cfg.perfect_steps)
+        self.baseline = str(cfg.baseline)
+        self.rate = float(cfg.baseline_rate)
+        self.mean = np.zeros(self.batch_size)
+        self.seen = np.zeros(self.batch_size, dtype=bool)
+        self._baselines = {"none": self._no_baseline, "optimum": self._optimum,
+                           "running_mean": self._running_mean}
+
+    def step(self, pre: np.ndarray, post: np.ndarray, feedback) -> Credit:
+        return self._zeros, pre, post, self._no_one
+
+    def end_episode(self, mask: np.ndarray, episode_return: np.ndarray) -> np.ndarray:
+        """m of the episodes that ended (``mask``; 0 elsewhere) from their returns (B,);
+        advances the baseline of those seeds."""
         mask = np.asarray(mask, dtype=bool)
-        R = episode_global_reward(steps_alive, self.perfect_steps)
-        if self.baseline == "none":
-            m = episodic_modulation(R)
-        elif self.baseline == "optimum":
-            m = R - 1.0
-        else:
-            m = np.where(self.seen, R - self.mean, 0.0)
-            new = np.where(self.seen, self.mean + self.rate * (R - self.mean), R)
-            self.mean = np.where(mask, new, self.mean)
-            self.seen |= mask
-        return np.where(mask, m, 0.0)
+        R = episode_global_reward(episode_return, self.perfect_steps)
+        return np.where(mask, self._baselines[self.baseline](R, mask), 0.0)
+
+    def _no_baseline(self, R: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        return episodic_modulation(R)  # eq. 5-9
+
+    def _optimum(self, R: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        return R - 1.0
+
+    def _running_mean(self, R: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        m = np.where(self.seen, R - self.mean, 0.0)
+        new = np.where(self.seen, self.mean + self.rate * (R - self.mean), R)
+        self.mean = np.where(mask, new, self.mean)
+        self.seen |= mask
+        return m

@@ -16,7 +16,9 @@ Choices (documented, tested):
   credited with r_j - r_{j-N}, in the modulation step of tick j (after the env step).
 - Pending samples at an episode end (car reset) are **discarded**: r_{k+N} would belong to
   another episode. The first N ticks of an episode therefore learn nothing.
-- ``reward: auto`` picks eq. 5-1 on the car and eqs. 5-5/5-6 on cart-pole.
+- ``reward: auto`` picks the env's first particular reward (``EnvSpec.rewards``): eq. 5-1
+  on the car, eqs. 5-5/5-6 on cart-pole. Both credits work on every env (on cart-pole,
+  ``immediate`` takes r_{k+1} of the state after the step).
 - Eq. 5-5 prints r_k = -sqrt(w_r^T x_k), which is undefined for negative w_r^T x_k; the
   thesis code (cartpole.py ``p_reward``) and the text ("Euclidean distance of the weighted
   state") use r_k = -||w_r (.) x_k||_2, which is what :func:`state_norm_reward` computes.
@@ -33,24 +35,23 @@ Choices (documented, tested):
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
-from hebbrun.config import bounded, register_schema
-from hebbrun.modulation.rewards import (  # noqa: F401  (re-exported)
-    car_particular_reward,
-    distance_speed_reward,
-    front_distance_reward,
-    state_norm_reward,
+from hebbrun.config import ConfigError, bounded
+from hebbrun.modulation.base import (
+    REAL_TIME,
+    Credit,
+    Modulation,
+    ModulationContext,
+    register_modulation,
 )
-
-CAR_REWARDS = ("distance_speed", "front_distance")
-CARTPOLE_REWARDS = ("state_norm",)
+from hebbrun.modulation.rewards import PARTICULAR_REWARDS
 
 
-@register_schema("modulation", "global_reward")
 @dataclass
 class GlobalRewardConfig:
     """Schema of ``conf/modulation/global_reward.yaml``."""
@@ -86,18 +87,25 @@ def global_reward_modulation(r_later: np.ndarray, r_now: np.ndarray, horizon: in
     return np.tanh(gain * (r_later - r_now) / horizon)
 
 
-def resolve_reward(cfg, env_kind: str) -> str:
-    """The reward function name for ``env_kind`` ("car" or "cartpole"); ``auto`` resolves to
-    eq. 5-1 on the car and eq. 5-5 on cart-pole. Raises ValueError on a mismatch."""
+def eq_5_1_weights(modulation_cfg: Any = None) -> tuple[float, float]:
+    """(w_d, w_s) of eq. 5-1: the modulation config's ``distance_weight`` / ``speed_weight``
+    when it has them (global_reward), else the global_reward schema's defaults (1.3, 0.3).
+    The car protocols' ``mean_reward`` and the convergence optimum use these too."""
+    defaults = {f.name: f.default for f in dataclasses.fields(GlobalRewardConfig)}
+
+    def weight(key: str) -> float:
+        if modulation_cfg is not None and key in modulation_cfg:
+            return float(modulation_cfg[key])
+        return float(defaults[key])
+
+    return weight("distance_weight"), weight("speed_weight")
+
+
+def resolve_reward(cfg: Any, env) -> str:
+    """The particular reward of ``cfg.reward`` on ``env`` (an EnvSpec): ``auto`` is the env's
+    first reward (eq. 5-1 on the car, eq. 5-5 on cart-pole)."""
     reward = str(cfg.reward)
-    if reward == "auto":
-        return "distance_speed" if env_kind == "car" else "state_norm"
-    allowed = CAR_REWARDS if env_kind == "car" else CARTPOLE_REWARDS
-    if reward not in allowed:
-        raise ValueError(
-            f"modulation.reward: '{reward}' does not apply to the {env_kind} env "
-            f"(choose auto or one of {', '.join(allowed)})")
-    return reward
+    return env.rewards[0] if reward == "auto" else reward
 
 
 class DelayedCredit:
@@ -112,8 +120,6 @@ class DelayedCredit:
     def __init__(self, cfg, batch_size: int, n_pre: int, n_post: int) -> None:
         self.horizon = int(cfg.horizon)
         self.gain = float(cfg.gain)
-        if self.horizon < 1:
-            raise ValueError("modulation.horizon: must be >= 1")
         n = self.horizon
         self.pre = np.zeros((n, batch_size, n_pre))
         self.post = np.zeros((n, batch_size, n_post))
@@ -143,6 +149,11 @@ class DelayedCredit:
         self.position = (slot + 1) % self.horizon
         return self.modulation, pre_due, post_due, due
 
+    def credit(self, pre: np.ndarray, post: np.ndarray, feedback, reward_fn) -> Credit:
+        """Eq. 3-4: r_k of the state observed at tick k (``feedback.before``); the sample of
+        tick k-N is due."""
+        return self.step(pre, post, reward_fn(feedback.before))
+
     def reset(self, mask: np.ndarray | None = None) -> None:
         """Discard the pending samples of the masked seeds (see the module docstring)."""
         mask = slice(None) if mask is None else np.asarray(mask, dtype=bool)
@@ -165,8 +176,6 @@ class ImmediateCredit:
     def __init__(self, cfg, batch_size: int) -> None:
         self.horizon = int(cfg.horizon)
         self.gain = float(cfg.gain)
-        if self.horizon < 1:
-            raise ValueError("modulation.horizon: must be >= 1")
         self.reward = np.zeros((self.horizon, batch_size))
         self.valid = np.zeros((self.horizon, batch_size), dtype=bool)
         self.position = 0
@@ -183,6 +192,11 @@ class ImmediateCredit:
         self.position = (slot + 1) % self.horizon
         return self.modulation, ok
 
+    def credit(self, pre: np.ndarray, post: np.ndarray, feedback, reward_fn) -> Credit:
+        """r_{k+1} of the state after the move (``feedback.after``); the current sample."""
+        m, ok = self.step(reward_fn(feedback.after))
+        return m, pre, post, ok
+
     def reset(self, mask: np.ndarray | None = None) -> None:
         """Forget the reward history of the masked seeds (a new episode)."""
         mask = slice(None) if mask is None else np.asarray(mask, dtype=bool)
@@ -190,14 +204,49 @@ class ImmediateCredit:
         self.modulation[mask] = 0.0
 
 
-CREDITS = ("delayed", "immediate")
-
-
 def make_credit(cfg, batch_size: int, n_pre: int, n_post: int):
     """The credit assignment named by ``cfg.credit`` (delayed | immediate)."""
-    credit = str(getattr(cfg, "credit", "delayed"))
-    if credit == "delayed":
-        return DelayedCredit(cfg, batch_size, n_pre, n_post)
-    if credit == "immediate":
+    if cfg.credit == "immediate":
         return ImmediateCredit(cfg, batch_size)
-    raise ValueError(f"modulation.credit: unknown '{credit}' ({' | '.join(CREDITS)})")
+    return DelayedCredit(cfg, batch_size, n_pre, n_post)
+
+
+@register_modulation
+class GlobalRewardModulation(Modulation):
+    """The global-reward modulation of a batch: the particular reward of ``cfg.reward`` on
+    the env and the credit assignment of ``cfg.credit`` (see the module docstring)."""
+
+    name = "global_reward"
+    config_class = GlobalRewardConfig
+    kind = REAL_TIME
+
+    def __init__(self, cfg, context: ModulationContext) -> None:
+        super().__init__(cfg, context)
+        self.reward = PARTICULAR_REWARDS[resolve_reward(cfg, context.env)].build(cfg)
+        self.credit_assignment = make_credit(cfg, self.batch_size, context.n_pre,
+                                             context.n_post)
+
+    @classmethod
+    def fits(cls, env) -> bool:
+        return super().fits(env) and bool(env.rewards)  # some particular reward is defined
+
+    @classmethod
+    def check(cls, cfg, env, where: str) -> None:
+        reward = resolve_reward(cfg, env)
+        if reward not in env.rewards:
+            raise ConfigError(f"{where}.reward: '{reward}' does not apply to env '{env.name}' "
+                              f"(use auto or {', '.join(env.rewards) or 'no reward'})")
+        missing = set(PARTICULAR_REWARDS[reward].signals) - env.signals
+        if missing:
+            raise ConfigError(f"{where}.reward: '{reward}' reads {', '.join(sorted(missing))}, "
+                              f"which env '{env.name}' does not provide")
+        problem = PARTICULAR_REWARDS[reward].check(cfg, env)
+        if problem:
+            raise ConfigError(f"{where}.{problem}")
+
+    def step(self, pre: np.ndarray, post: np.ndarray, feedback) -> Credit:
+        return self.credit_assignment.credit(pre, post, feedback, self.reward)
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        """Discard the pending samples / reward history of the masked seeds (new episode)."""
+        self.credit_assignment.reset(mask)

@@ -7,10 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hebbrun.config import register_schema
+from hebbrun.modulation.base import UNMODULATED, Credit, Modulation, register_modulation
 
 
-@register_schema("modulation", "none")
 @dataclass
 class NoModulationConfig:
     """Schema of ``conf/modulation/none.yaml``."""
@@ -18,16 +17,13 @@ class NoModulationConfig:
     name: str = "none"
 
 
-class NoModulation:
-    """m = 0 for every car on every tick."""
+@register_modulation
+class NoModulation(Modulation):
+    """m = 0 for every seed on every tick, the current sample 'due' (it learns nothing)."""
 
-    delayed = False
+    name = "none"
+    config_class = NoModulationConfig
+    kind = UNMODULATED
 
-    def __init__(self, batch_size: int) -> None:
-        self.modulation = np.zeros(batch_size)
-
-    def update(self, heading: np.ndarray, feeler_wall: np.ndarray) -> np.ndarray:
-        return self.modulation
-
-    def reset(self, mask: np.ndarray | None = None) -> None:
-        pass
+    def step(self, pre: np.ndarray, post: np.ndarray, feedback) -> Credit:
+        return self._zeros, pre, post, self._everyone

@@ -1,18 +1,25 @@
-"""Particular reward functions r_k (thesis eqs. 3-5, 5-1, 5-5/5-6).
+"""Particular reward functions r_k (thesis eqs. 3-5, 5-1, 5-5/5-6) and their registry.
 
-Batched: each takes (B, ...) arrays and returns (B,) rewards. Used by the global-reward
-modulation and by the car protocols (``mean_reward`` = mean r_k of eq. 5-1 per episode).
+Batched: each takes (B, ...) arrays and returns (B,) rewards. :data:`PARTICULAR_REWARDS`
+maps a ``modulation.reward`` name to a builder ``(modulation_cfg) -> fn(signals)`` and the
+Signals entries it reads; an env lists the rewards defined on it (``EnvSpec.rewards``).
+The eq. 5-1 weights always come from a modulation config
+(:func:`hebbrun.modulation.global_reward.eq_5_1_weights`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
 
-def distance_speed_reward(activations: np.ndarray, speed: np.ndarray,
-                          distance_weight: float = 1.3, speed_weight: float = 0.3) -> np.ndarray:
-    """Eq. 5-1: r_k = 1.3 d_k + 0.3 s_k with d_k = 1 - y_k[5] (front rangefinder, index 5)
-    and s_k = |(speed_x, speed_y)|. Shapes: (B, 11), (B, 2) -> (B,)."""
+def distance_speed_reward(activations: np.ndarray, speed: np.ndarray, distance_weight: float,
+                          speed_weight: float) -> np.ndarray:
+    """Eq. 5-1: r_k = w_d d_k + w_s s_k (thesis: 1.3, 0.3) with d_k = 1 - y_k[5] (front
+    rangefinder, index 5) and s_k = |(speed_x, speed_y)|. Shapes: (B, 11), (B, 2) -> (B,)."""
     front_distance = 1.0 - activations[:, 5]
     speed_norm = np.sqrt(speed[:, 0] * speed[:, 0] + speed[:, 1] * speed[:, 1])
     return distance_weight * front_distance + speed_weight * speed_norm
@@ -23,13 +30,52 @@ def front_distance_reward(activations: np.ndarray) -> np.ndarray:
     return 1.0 - activations[:, 5]
 
 
-def state_norm_reward(state: np.ndarray, weights=(0.1, 0.1, 1.3, 0.1)) -> np.ndarray:
+def state_norm_reward(state: np.ndarray, weights) -> np.ndarray:
     """Eqs. 5-5, 5-6: r_k = -||w_r (.) x_k||_2 (distance of the weighted state from x_d = 0;
-    see hebbrun.modulation.global_reward on the printed square-root form). (B, 4) -> (B,)."""
+    see hebbrun.modulation.global_reward on the printed square-root form). (B, n) -> (B,)."""
     weighted = state * np.asarray(weights, dtype=np.float64)[None, :]
     return -np.sqrt((weighted * weighted).sum(axis=1))
 
 
-def car_particular_reward(activations: np.ndarray, speed: np.ndarray) -> np.ndarray:
-    """Eq. 5-1 with the thesis weights (1.3, 0.3): the car's default particular reward."""
-    return distance_speed_reward(activations, speed, 1.3, 0.3)
+RewardFn = Callable[[Any], np.ndarray]
+
+
+@dataclass(frozen=True)
+class ParticularReward:
+    """A particular reward: ``build(modulation_cfg)`` gives ``fn(signals) -> (B,)``;
+    ``signals`` are the Signals entries it reads besides the observation; ``check(cfg, env)``
+    returns ``"<key>: <problem>"`` when an option does not fit the env, else None."""
+
+    build: Callable[[Any], RewardFn]
+    signals: tuple[str, ...] = ()
+    check: Callable[[Any, Any], str | None] = lambda cfg, env: None
+
+
+def _distance_speed(cfg: Any) -> RewardFn:
+    from hebbrun.modulation.global_reward import eq_5_1_weights
+
+    w_d, w_s = eq_5_1_weights(cfg)
+    return lambda signals: distance_speed_reward(signals.observation, signals.speed, w_d, w_s)
+
+
+def _front_distance(cfg: Any) -> RewardFn:
+    return lambda signals: front_distance_reward(signals.observation)
+
+
+def _state_norm(cfg: Any) -> RewardFn:
+    weights = [float(w) for w in cfg.state_weights]
+    return lambda signals: state_norm_reward(signals.observation, weights)
+
+
+def _state_norm_check(cfg: Any, env: Any) -> str | None:
+    if len(cfg.state_weights) != env.observation_dim:
+        return (f"state_weights: needs {env.observation_dim} values (one per state variable "
+                f"of env '{env.name}'), got {len(cfg.state_weights)}")
+    return None
+
+
+PARTICULAR_REWARDS: dict[str, ParticularReward] = {
+    "distance_speed": ParticularReward(_distance_speed, ("speed",)),
+    "front_distance": ParticularReward(_front_distance),
+    "state_norm": ParticularReward(_state_norm, check=_state_norm_check),
+}

@@ -39,10 +39,17 @@ from typing import Literal
 import numba
 import numpy as np
 
-from hebbrun.config import bounded, register_schema
+from hebbrun.config import bounded
+from hebbrun.envs.geometry import feeler_wall_angle
+from hebbrun.modulation.base import (
+    REAL_TIME,
+    Credit,
+    Modulation,
+    ModulationContext,
+    register_modulation,
+)
 
 
-@register_schema("modulation", "wall_avoidance")
 @dataclass
 class WallAvoidanceConfig:
     """Schema of ``conf/modulation/wall_avoidance.yaml``."""
@@ -54,25 +61,21 @@ class WallAvoidanceConfig:
     max_turn: float = bounded(2.0, above=0.0)
 
 
-def wall_turn_delta(beta_k: np.ndarray, beta_next: np.ndarray) -> np.ndarray:
-    """Eq. 2-13: Delta = beta_{k+1} - beta_k if beta_k > 90 else beta_k - beta_{k+1}."""
-    return np.where(beta_k > 90.0, beta_next - beta_k, beta_k - beta_next)
+@numba.njit(cache=True, inline="always")
+def wall_turn_delta(beta_k, beta_next, beta_judged):
+    """Eq. 2-13: Delta = beta_{k+1} - beta_k if the judged angle > 90 else beta_k - beta_{k+1}.
 
-
-def wall_modulation(delta: np.ndarray, max_turn: float = 2.0) -> np.ndarray:
-    """Eq. 2-14: m_k = Delta / Theta_max."""
-    return delta / max_turn
+    The equation judges by beta_k (``beta_judged = beta_k``); the appendix code judges by
+    the angle at k+1 (``variant: code``). Scalars (numba; callable from Python)."""
+    if beta_judged > 90.0:
+        return beta_next - beta_k
+    return beta_k - beta_next
 
 
 @numba.njit(cache=True, inline="always")
-def _feeler_wall_angle(hx, hy, walls, w):
-    """beta: angle in degrees between the feeler direction and wall w's direction."""
-    vx = walls[w, 2] - walls[w, 0]
-    vy = walls[w, 3] - walls[w, 1]
-    norm = math.sqrt((hx * hx + hy * hy) * (vx * vx + vy * vy))
-    c = (hx * vx + hy * vy) / norm
-    c = min(1.0, max(-1.0, c))
-    return math.degrees(math.acos(c))
+def wall_modulation(delta, max_turn):
+    """Eq. 2-14: m_k = Delta / Theta_max (scalars or arrays)."""
+    return delta / max_turn
 
 
 @numba.njit(cache=True)
@@ -86,8 +89,7 @@ def wall_avoidance_code_step(heading, feeler_wall, walls, last_wall, last_angle,
             set, like the code's ``None``), modulation (B,): the per-car memory, updated.
     """
     for b in range(heading.shape[0]):
-        rad = math.radians(heading[b])
-        hx, hy = math.cos(rad), math.sin(rad)
+        h = heading[b]
         c = feeler_wall[b]
         last = last_wall[b]
         if c < 0:
@@ -96,24 +98,21 @@ def wall_avoidance_code_step(heading, feeler_wall, walls, last_wall, last_angle,
                     last_angle[b] = 0.0
                     modulation[b] = 0.0
                 continue  # nothing to modulate: m is kept otherwise
-            beta = _feeler_wall_angle(hx, hy, walls, last)  # just left a wall
+            beta = feeler_wall_angle(h, walls, last)  # just left a wall
             new_last_angle = -1.0
         elif c != last:
             if last >= 0:  # the wall changed: compare with the wall seen at k
-                beta = _feeler_wall_angle(hx, hy, walls, last)
-                new_last_angle = _feeler_wall_angle(hx, hy, walls, c)
+                beta = feeler_wall_angle(h, walls, last)
+                new_last_angle = feeler_wall_angle(h, walls, c)
             else:  # first sighting: record only, m is kept
-                last_angle[b] = _feeler_wall_angle(hx, hy, walls, c)
+                last_angle[b] = feeler_wall_angle(h, walls, c)
                 last_wall[b] = c
                 continue
         else:  # the same wall
-            beta = _feeler_wall_angle(hx, hy, walls, c)
+            beta = feeler_wall_angle(h, walls, c)
             new_last_angle = beta
-        delta = beta - last_angle[b]
-        if beta > 90.0:
-            modulation[b] = delta / max_turn
-        else:
-            modulation[b] = -delta / max_turn
+        # eq. 2-13 with beta_k = the remembered angle, judged by the angle at k+1; eq. 2-14
+        modulation[b] = wall_modulation(wall_turn_delta(last_angle[b], beta, beta), max_turn)
         last_angle[b] = new_last_angle
         last_wall[b] = c
 
@@ -123,45 +122,44 @@ def wall_avoidance_equation_step(heading, feeler_wall, walls, last_wall, last_an
                                  modulation, max_turn):
     """One tick of eqs. 2-13, 2-14 as printed for every car, in place (see module doc)."""
     for b in range(heading.shape[0]):
-        rad = math.radians(heading[b])
-        hx, hy = math.cos(rad), math.sin(rad)
+        h = heading[b]
         last = last_wall[b]
         if last < 0:
             modulation[b] = 0.0  # no wall seen at k (a first sighting only records)
         else:
             beta_k = last_angle[b]
-            beta_next = _feeler_wall_angle(hx, hy, walls, last)
-            if beta_k > 90.0:
-                modulation[b] = (beta_next - beta_k) / max_turn
-            else:
-                modulation[b] = (beta_k - beta_next) / max_turn
+            beta_next = feeler_wall_angle(h, walls, last)
+            modulation[b] = wall_modulation(wall_turn_delta(beta_k, beta_next, beta_k), max_turn)
         c = feeler_wall[b]
         last_wall[b] = c
-        last_angle[b] = _feeler_wall_angle(hx, hy, walls, c) if c >= 0 else math.nan
+        last_angle[b] = feeler_wall_angle(h, walls, c) if c >= 0 else math.nan
 
 
-class WallAvoidance:
+@register_modulation
+class WallAvoidance(Modulation):
     """Per-car wall-avoidance state and its per-tick update (eqs. 2-13, 2-14).
 
-    Args:
-        cfg: a :class:`WallAvoidanceConfig` (or a config node with its keys).
-        batch_size: B cars.
-        walls: (W, 4) wall segments of the track (direction start -> end matters).
+    Built with the track's walls (``context.env.data["walls"]``, (W, 4) segments; the
+    direction start -> end matters). Every sample gets its modulation at once (``has`` is
+    true for every seed).
     """
 
-    delayed = False
+    name = "wall_avoidance"
+    config_class = WallAvoidanceConfig
+    kind = REAL_TIME
+    requires_signals = ("heading", "feeler_wall")
+    requires_statics = ("walls",)
 
-    def __init__(self, cfg, batch_size: int, walls: np.ndarray) -> None:
-        if cfg.variant not in ("code", "equation"):
-            raise ValueError(f"modulation.variant: unknown '{cfg.variant}' (code | equation)")
+    def __init__(self, cfg, context: ModulationContext) -> None:
+        super().__init__(cfg, context)
+        batch_size = self.batch_size
         self.variant = str(cfg.variant)
         self.max_turn = float(cfg.max_turn)
-        self.walls = np.ascontiguousarray(walls, dtype=np.float64)
+        self.walls = np.ascontiguousarray(context.env.data["walls"], dtype=np.float64)
         self.last_wall = np.full(batch_size, -1, dtype=np.int64)
         self.last_angle = np.full(batch_size, np.nan)
         self.modulation = np.zeros(batch_size)
-        self._step = (wall_avoidance_code_step if self.variant == "code"
-                      else wall_avoidance_equation_step)
+        self._step = STEPS[self.variant]
 
     def update(self, heading: np.ndarray, feeler_wall: np.ndarray) -> np.ndarray:
         """Advance one tick with the feeler at the new pose; returns m_k, shape (B,)."""
@@ -170,6 +168,11 @@ class WallAvoidance:
                    self.last_wall, self.last_angle, self.modulation, self.max_turn)
         return self.modulation
 
+    def step(self, pre: np.ndarray, post: np.ndarray, feedback) -> Credit:
+        """The sample of tick k judged at pose k+1 (``feedback.after``)."""
+        after = feedback.after
+        return self.update(after.heading, after.feeler_wall), pre, post, self._everyone
+
     def reset(self, mask: np.ndarray | None = None) -> None:
         """Forget the last wall, its angle and the kept m (a new ModulationScheme, as the
         thesis' episode loops create one per episode)."""
@@ -177,3 +180,6 @@ class WallAvoidance:
         self.last_wall[mask] = -1
         self.last_angle[mask] = np.nan
         self.modulation[mask] = 0.0
+
+
+STEPS = {"code": wall_avoidance_code_step, "equation": wall_avoidance_equation_step}

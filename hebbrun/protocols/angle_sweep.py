@@ -1,9 +1,10 @@
 """``angle_sweep``: train on the double pendulum from one start pair per arm (BSc Tables 5-6).
 
-Each arm is one start pair (theta0, phi0) of the env. A learning agent (``ppo``) trains
-until ``max_episodes`` episodes or ``max_steps`` env steps (``arm_max_steps`` gives named
-arms their own step budget), or, with ``stop_at_train_accuracy``, once that share of the
-last ``accuracy_window`` training episodes balanced. At every checkpoint (100, 500, 1,000,
+Each arm is one start pair (theta0, phi0) of the env. An agent with its own training loop
+(``learns: trainer``, e.g. ``ppo``) trains until ``max_episodes`` episodes or ``max_steps``
+env steps (``arm_max_steps`` gives named arms their own step budget), or, with
+``stop_at_train_accuracy``, once that share of the last ``accuracy_window`` training
+episodes balanced. At every checkpoint (100, 500, 1,000,
 5,000, 10,000 episodes) and at the end of training a row goes to ``checkpoints.csv``:
 cumulative training reward, mean training episode length so far, training accuracy (% of
 the last 100 training episodes that stayed balanced for the whole horizon) and evaluation
@@ -11,10 +12,10 @@ accuracy (% of ``eval_episodes`` deterministic episodes of the current policy, f
 same start states at every checkpoint). The wall time at each checkpoint goes to
 ``timings.csv`` (stage ``ep<N>``), never to the metric CSVs.
 
-A controller that does not learn (``lqr``) is evaluated only: its ``eval_episodes``
-episodes are the rows of ``episodes.csv`` and one checkpoint row with ``episodes = 0``,
-``steps = 0`` and an empty training accuracy. For PPO, ``episodes.csv`` holds the training
-episodes.
+A controller that does not learn (``learns: never``, e.g. ``lqr``) is evaluated only: its
+``eval_episodes`` episodes are the rows of ``episodes.csv`` and one checkpoint row with
+``episodes = 0``, ``steps = 0`` and an empty training accuracy. For PPO, ``episodes.csv``
+holds the training episodes.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from hebbrun.agents.base import build_learner, check_pairing, env_spec
+from hebbrun.agents.env_specs import double_pendulum_kwargs
 from hebbrun.config import ConfigError, bounded
 from hebbrun.protocols.base import (
     Arm,
@@ -35,9 +38,11 @@ from hebbrun.protocols.base import (
     RepeatResult,
     register_protocol,
 )
+from hebbrun.protocols.evaluation import evaluate_batched
 
-LEARNING_AGENTS = ("ppo",)
-FIXED_AGENTS = ("lqr",)
+#: learning modes (LearnerSpec.learns) this protocol drives: trained in their own loop, or
+#: evaluated only
+LEARNING_MODES = ("trainer", "never")
 
 
 @dataclass
@@ -67,15 +72,6 @@ def _child_seed(seed: np.random.SeedSequence, index: int) -> np.random.SeedSeque
     return np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, index))
 
 
-def _env_kwargs(arm: Arm) -> dict[str, Any]:
-    from omegaconf import OmegaConf
-
-    kwargs = OmegaConf.to_container(arm.env, resolve=True)
-    kwargs.pop("name", None)
-    kwargs.pop("id", None)
-    return kwargs
-
-
 @register_protocol
 class AngleSweepProtocol(Protocol):
     name = "angle_sweep"
@@ -99,24 +95,18 @@ class AngleSweepProtocol(Protocol):
         if arm.env.name != "double_pendulum":
             raise ConfigError(f"arms.{arm.name}.env.name: angle_sweep needs the double_pendulum "
                               f"env, got '{arm.env.name}'")
-        agent = arm.agent.name
-        if agent not in LEARNING_AGENTS + FIXED_AGENTS:
-            raise ConfigError(f"arms.{arm.name}.agent.name: angle_sweep runs "
-                              f"{', '.join(LEARNING_AGENTS + FIXED_AGENTS)}, got '{agent}'")
-        if arm.modulation.name != "none":
-            raise ConfigError(f"arms.{arm.name}.modulation.name: {agent} takes no modulation "
-                              f"(use 'none'), got '{arm.modulation.name}'")
-        if agent == "ppo":
-            from hebbrun.agents.ppo import check_config
-
-            check_config(arm.agent)
-        cfg = self.cfg
-        if int(cfg.eval_episodes) < 1 or int(cfg.accuracy_window) < 1:
-            raise ConfigError("protocol.eval_episodes / accuracy_window: must be >= 1")
-        if int(cfg.max_steps) < 1 or int(cfg.max_episodes) < 1:
-            raise ConfigError("protocol.max_steps / max_episodes: must be >= 1")
-        if any(int(v) < 1 for v in cfg.arm_max_steps.values()):
+        self._spec(arm)
+        if any(int(v) < 1 for v in self.cfg.arm_max_steps.values()):  # not in the schema
             raise ConfigError("protocol.arm_max_steps: every budget must be >= 1")
+
+    def _spec(self, arm: Arm):
+        return check_pairing(arm.agent, arm.modulation, env_spec(arm.env, f"arms.{arm.name}.env"),
+                             learns=LEARNING_MODES, protocol=self.name,
+                             where=f"arms.{arm.name}.")
+
+    def _learner(self, arm: Arm, jobs: list[Job]):
+        return build_learner(arm.agent, arm.modulation, env_spec(arm.env), len(jobs),
+                             self.batch_rng(jobs))
 
     def max_steps_of(self, arm: Arm) -> int:
         """Training step budget of ``arm``: ``arm_max_steps[arm.name]`` or ``max_steps``."""
@@ -125,40 +115,37 @@ class AngleSweepProtocol(Protocol):
     def budget(self, arm: Arm) -> int:
         horizon = int(arm.env.horizon)
         evals = int(self.cfg.eval_episodes) * horizon
-        if arm.agent.name in FIXED_AGENTS:
+        if self._spec(arm).learns == "never":
             return evals
         n_checks = len([c for c in self.cfg.checkpoints if c <= int(self.cfg.max_episodes)]) + 1
         return self.max_steps_of(arm) + n_checks * evals
 
     # --------------------------------------------------------------------- run
     def run(self, arm: Arm, jobs: list[Job], progress: ProgressFactory) -> Iterator[RepeatResult]:
-        for job in jobs:
-            if arm.agent.name in FIXED_AGENTS:
-                yield self._run_fixed(arm, job, progress)
+        learner = self._learner(arm, jobs)
+        fixed = self._spec(arm).learns == "never"
+        for index, job in enumerate(jobs):
+            if fixed:
+                yield self._run_fixed(arm, learner, index, job, progress)
             else:
-                yield self._run_ppo(arm, job, progress)
+                yield self._run_trainer(arm, learner, index, job, progress)
 
     def _evaluate(self, arm: Arm, job: Job, act) -> dict[str, np.ndarray]:
-        from hebbrun.agents.ppo import evaluate_batched
         from hebbrun.envs.double_pendulum import DoublePendulumBatch
 
         batch = DoublePendulumBatch(int(self.cfg.eval_episodes), _child_seed(job.seed, 1),
-                                    **_env_kwargs(arm))
+                                    **double_pendulum_kwargs(arm.env))
         return evaluate_batched(act, batch)
 
     def _start(self, arm: Arm) -> dict[str, float]:
         return {"start_theta": float(arm.env.theta0), "start_phi": float(arm.env.phi0)}
 
-    def _run_fixed(self, arm: Arm, job: Job, progress: ProgressFactory) -> RepeatResult:
-        from hebbrun.agents.lqr import LQRController
-        from hebbrun.envs.double_pendulum import DoublePendulumCartEnv
-
+    def _run_fixed(self, arm: Arm, learner, index: int, job: Job,
+                   progress: ProgressFactory) -> RepeatResult:
         started = time.perf_counter()
-        env = DoublePendulumCartEnv(**_env_kwargs(arm))
-        controller = LQRController.for_env(env, arm.agent)
         bar = progress(total=int(self.cfg.eval_episodes), desc=f"{arm.name} r{job.repeat} eval",
                        unit="episode")
-        result = self._evaluate(arm, job, lambda obs: controller.act(obs))
+        result = self._evaluate(arm, job, learner.policy(index))
         bar.update(int(self.cfg.eval_episodes))
         bar.close()
         start = self._start(arm)
@@ -179,15 +166,12 @@ class AngleSweepProtocol(Protocol):
             timing=[{"stage": "eval", "wall_time_s": wall, "steps": steps},
                     {"stage": "total", "wall_time_s": wall, "steps": steps}],
             tables={"checkpoints": [checkpoint]},
-            message=f"{arm.name} r{job.repeat}: lqr eval accuracy {accuracy:.1f} %")
+            message=f"{arm.name} r{job.repeat}: {arm.agent.name} eval accuracy {accuracy:.1f} %")
 
-    def _run_ppo(self, arm: Arm, job: Job, progress: ProgressFactory) -> RepeatResult:
-        from hebbrun.agents.ppo import PPOTrainer, policy_actor
-        from hebbrun.envs.double_pendulum import DoublePendulumCartEnv
-
+    def _run_trainer(self, arm: Arm, learner, index: int, job: Job,
+                     progress: ProgressFactory) -> RepeatResult:
         cfg = self.cfg
         started = time.perf_counter()
-        env_kwargs = _env_kwargs(arm)
         horizon = int(arm.env.horizon)
         window = int(cfg.accuracy_window)
         max_episodes = int(cfg.max_episodes)
@@ -196,8 +180,6 @@ class AngleSweepProtocol(Protocol):
         start = self._start(arm)
         train_seed = int(_child_seed(job.seed, 0).generate_state(1)[0])
         max_steps = self.max_steps_of(arm)
-        trainer = PPOTrainer(lambda: DoublePendulumCartEnv(**env_kwargs), arm.agent, train_seed,
-                             schedule_steps=max_steps)
 
         lengths: list[int] = []
         returns: list[float] = []
@@ -207,17 +189,18 @@ class AngleSweepProtocol(Protocol):
         timing: list[dict[str, Any]] = []
 
         def checkpoint() -> float:
-            result = self._evaluate(arm, job, policy_actor(trainer.model, deterministic=True))
+            result = self._evaluate(arm, job, learner.policy(index, deterministic=True))
+            steps = learner.trained_steps(index)
             n = len(lengths)
             eval_accuracy = 100.0 * float(result["balanced"].mean())
-            rows.append({**start, "episodes": n, "steps": trainer.steps,
+            rows.append({**start, "episodes": n, "steps": steps,
                          "cumulative_reward": cumulative[0],
                          "mean_episode_length": float(np.mean(lengths)) if n else None,
                          "train_accuracy":
                              100.0 * float(np.mean(balanced[-window:])) if n else None,
                          "eval_accuracy": eval_accuracy})
             timing.append({"stage": f"ep{n}", "wall_time_s": time.perf_counter() - started,
-                           "steps": trainer.steps})
+                           "steps": steps})
             return eval_accuracy
 
         def on_episode(index: int, episode_return: float, length: int) -> bool:
@@ -234,19 +217,20 @@ class AngleSweepProtocol(Protocol):
                 return 100.0 * float(np.mean(balanced[-window:])) >= float(stop_accuracy)
             return False
 
-        trainer.learn(max_steps, on_episode, progress, desc=f"{arm.name} r{job.repeat}")
+        learner.train(index, env_spec(arm.env).make_env, train_seed, max_steps, on_episode,
+                      progress, desc=f"{arm.name} r{job.repeat}", schedule_steps=max_steps)
+        steps = learner.trained_steps(index)
         if not rows or rows[-1]["episodes"] != len(lengths):
             checkpoint()
         total = time.perf_counter() - started
-        timing.append({"stage": "total", "wall_time_s": total, "steps": trainer.steps})
+        timing.append({"stage": "total", "wall_time_s": total, "steps": steps})
         episodes = [{**start, "return": r, "length": int(n), "balanced": int(b)}
                     for r, n, b in zip(returns, lengths, balanced, strict=True)]
         final = rows[-1]["eval_accuracy"]
-        trainer.vec_env.close()
         return RepeatResult(
             repeat=job.repeat, episodes=episodes,
-            run={"status": "complete", **start, "episodes": len(lengths), "steps": trainer.steps,
+            run={"status": "complete", **start, "episodes": len(lengths), "steps": steps,
                  "final_eval_accuracy": final},
             timing=timing, tables={"checkpoints": rows},
-            message=(f"{arm.name} r{job.repeat}: {len(lengths)} episodes, {trainer.steps} steps, "
+            message=(f"{arm.name} r{job.repeat}: {len(lengths)} episodes, {steps} steps, "
                      f"eval accuracy {final:.1f} % in {total:.0f} s"))

@@ -1,10 +1,13 @@
 """The shared loop of the car protocols: B cars with their learners, and per-car episodes.
 
 A :class:`CarSession` owns one batched :class:`~hebbrun.envs.car_track.CarTrackSim` and one
-batched car learner for the repeats of an arm. Protocols only decide, per tick and per car,
-whether learning is on and when an episode ends; the session accumulates the episode's
-metrics (ticks, laps, crashes, blocked ticks, mean particular reward eq. 5-1, learner
-diagnostics) and turns them into CSV rows.
+batched learner (any agent whose declaration fits the car: :func:`check_car_arm`) for the
+repeats of an arm; a :class:`CarDriver` feeds the learner through the learner interface
+(act, sim step, observe with the signals before and after the move). Protocols only decide,
+per tick and per car, whether learning is on and when an episode ends; the session
+accumulates the episode's metrics (ticks, laps, crashes, blocked ticks, mean particular
+reward eq. 5-1 with the weights of the arm's modulation config, learner diagnostics) and
+turns them into CSV rows.
 """
 
 from __future__ import annotations
@@ -13,23 +16,71 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hebbrun.agents import check_car_pairing, make_car_learner
+from hebbrun.agents.base import Feedback, Learner, Signals, build_learner, check_pairing, env_spec
 from hebbrun.config import ConfigError
 from hebbrun.envs.car_track import make_car_sim
-from hebbrun.modulation.rewards import car_particular_reward
-from hebbrun.protocols.base import Arm, Job
+from hebbrun.modulation.global_reward import eq_5_1_weights
+from hebbrun.modulation.rewards import distance_speed_reward
+from hebbrun.protocols.base import Arm, Job, RepeatResult
+
+#: env configs the car protocols drive
+CAR_ENVS = ("car_track",)
+#: learning modes (LearnerSpec.learns) the car protocols can drive: tick by tick
+CAR_LEARNING = ("online", "never")
 
 CAR_EPISODE_COLUMNS = ("ticks", "laps", "crashes", "blocked_ticks", "mean_reward", "mean_speed")
 DIAGNOSTIC_COLUMNS = ("mean_modulation", "sd_modulation", "weight_norm_output",
                       "weight_norm_encoder", "reconstruction_error", "buffer_fill")
 
 
-def check_car_arm(arm: Arm) -> None:
-    """Raise ConfigError unless the arm pairs a car learner with the car track."""
-    if arm.env.name != "car_track":
+def check_car_arm(arm: Arm, protocol: str) -> None:
+    """Raise ConfigError unless the arm's agent and modulation can drive the car track."""
+    if arm.env.name not in CAR_ENVS:
         raise ConfigError(f"arms.{arm.name}.env.name: this protocol drives the car track; "
                           f"env '{arm.env.name}' is not a car track")
-    check_car_pairing(arm.agent, arm.modulation, arm.env)
+    check_pairing(arm.agent, arm.modulation, env_spec(arm.env, f"arms.{arm.name}.env"),
+                  learns=CAR_LEARNING, protocol=protocol, where=f"arms.{arm.name}.")
+
+
+class CarDriver:
+    """One tick of B cars driven by a learner: :meth:`capture` the signals at tick k, then
+    :meth:`advance` (act, sim step, observe with the signals at k and k+1).
+
+    The signals before the move (``observation`` and ``speed``, what the rewards read) are
+    copies, since the sim updates its arrays in place; those after it (``observation``,
+    ``speed``, ``heading``, ``feeler_wall``) are the sim's own arrays. ``feedback.reward``
+    is None: the car protocols decide episode ends and the particular rewards belong to the
+    modulation.
+    """
+
+    def __init__(self, sim, learner: Learner) -> None:
+        self.sim = sim
+        self.learner = learner
+        self.before = Signals(observation=np.array(sim.activations, dtype=np.float64),
+                              speed=np.array(sim.speed, dtype=np.float64))
+        self.after = Signals()
+        self.feedback = Feedback(self.before, self.after)
+
+    def capture(self) -> Signals:
+        """Copy the sim's observation and speed at tick k into ``before``."""
+        np.copyto(self.before.observation, self.sim.activations)
+        np.copyto(self.before.speed, self.sim.speed)
+        return self.before
+
+    def advance(self, learning: np.ndarray) -> None:
+        """act on ``before``, step the sim, observe ``after`` (call :meth:`capture` first)."""
+        sim, after = self.sim, self.after
+        sim.step(self.learner.act(self.before.observation, learning))
+        after.observation = sim.activations
+        after.speed = sim.speed
+        after.heading = sim.heading
+        after.feeler_wall = sim.feeler_wall
+        self.learner.observe(self.feedback, learning)
+
+    def tick(self, learning: np.ndarray) -> None:
+        """:meth:`capture` then :meth:`advance`."""
+        self.capture()
+        self.advance(learning)
 
 
 @dataclass
@@ -48,8 +99,10 @@ class CarSession:
         self.arm = arm
         self.batch_size = len(jobs)
         self.sim = make_car_sim(arm.env, self.batch_size)
-        self.learner = make_car_learner(arm.agent, arm.modulation, self.batch_size, rng,
-                                        controls=int(arm.env.controls))
+        env = env_spec(arm.env).with_data(walls=self.sim.track.walls)
+        self.learner = build_learner(arm.agent, arm.modulation, env, self.batch_size, rng)
+        self.driver = CarDriver(self.sim, self.learner)
+        self.reward_weights = eq_5_1_weights(arm.modulation)
         self.finished = np.zeros(self.batch_size, dtype=bool)  # runs that are over
         self.diverged_rows: dict[int, dict] = {}  # episode row frozen when a seed diverged
         self.reward_sum = np.zeros(self.batch_size)
@@ -67,8 +120,10 @@ class CarSession:
     def tick(self, learning: np.ndarray) -> None:
         """One tick of every car (learning where ``learning`` is true) and its statistics."""
         # r_k of the state observed at tick k (eq. 5-1), before the learner moves the car
-        self.reward_sum += car_particular_reward(self.sim.activations, self.sim.speed)
-        self.learner.tick(self.sim, learning & ~self.finished)
+        before = self.driver.capture()
+        self.reward_sum += distance_speed_reward(before.observation, before.speed,
+                                                 *self.reward_weights)
+        self.driver.advance(learning & ~self.finished)
         newly_diverged = np.flatnonzero(self.diverged & ~self.finished)
         if len(newly_diverged):
             for car, row in zip(newly_diverged, self.episode_rows(newly_diverged)):
@@ -107,7 +162,8 @@ class CarSession:
         if not mask.any():
             return
         self.sim.reset(mask=mask)
-        self.learner.reset_episode(mask)
+        self.learner.reset(mask)
+        self.learner.reset_diagnostics(mask)
         self._reset_stats(mask)
         if self.recording is not None:  # a recording keeps the latest episode of each car
             restarted = mask[self.recorded_cars]
@@ -142,3 +198,19 @@ def diverged_message(session: CarSession, car: int) -> str:
     """Log line for a seed whose weights became non-finite."""
     return (f"weights became non-finite at tick {int(session.sim.tick[car])} of the episode; "
             "this seed stopped (status 'diverged')")
+
+
+def recorded_cars(jobs: list[Job], record_repeats: int) -> np.ndarray:
+    """Batch indices of the jobs whose trajectories are kept (repeat < record_repeats)."""
+    return np.array([i for i, job in enumerate(jobs) if job.repeat < record_repeats], dtype=int)
+
+
+def finish_car_run(session: CarSession, car: int, job: Job, rows: list[dict], run: dict,
+                   wall_time_s: float) -> RepeatResult:
+    """RepeatResult of one car with the status (complete / diverged) and timing filled in."""
+    diverged = bool(session.diverged[car])
+    run = {"status": "diverged" if diverged else "complete", **run}
+    steps = int(sum(row["ticks"] for row in rows))
+    return RepeatResult(repeat=job.repeat, episodes=rows, run=run,
+                        timing=[{"stage": "total", "wall_time_s": wall_time_s, "steps": steps}],
+                        message=diverged_message(session, car) if diverged else "")

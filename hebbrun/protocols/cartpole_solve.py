@@ -7,9 +7,11 @@ reading. Thesis: sign network with episodic global reward, 10 runs, solved in 34
 episodes on average. ``episodes_to_solve`` is the number of episodes after which the
 criterion first held (so at least ``window``).
 
-Hebbian learners (sign_net, and the car structure with eq. 5-3 preprocessing) run batched:
-B seeds, each with its own CartPole-v0 env seeded from its job, stepped in lockstep.
-PPO trains one seed at a time through ``hebbrun.agents.ppo.train_ppo``.
+Learners that learn online (sign_net, the car structure with eq. 5-3 preprocessing) or not
+at all run batched through the learner interface: B seeds, each with its own CartPole-v0 env
+seeded from its job, stepped in lockstep (act, env steps, observe with the env's reward,
+``reset`` at episode ends). Learners with their own training loop (PPO) train one seed at a
+time (``Learner.train``).
 """
 
 from __future__ import annotations
@@ -22,8 +24,12 @@ from typing import Literal
 import gymnasium as gym
 import numpy as np
 
+from hebbrun.agents.base import Feedback, Signals, build_learner, check_pairing, env_spec
 from hebbrun.config import ConfigError, bounded
 from hebbrun.protocols.base import Arm, Job, Protocol, RepeatResult, register_protocol
+
+#: learning modes (LearnerSpec.learns) this protocol drives
+STEPWISE = ("online", "never")
 
 
 @dataclass
@@ -52,11 +58,6 @@ def job_int_seed(job: Job) -> int:
     return int(job.seed.generate_state(1, np.uint32)[0] >> 1)
 
 
-def is_ppo(arm: Arm) -> bool:
-    """PPO agents train through stable-baselines3 rather than the batched Hebbian loop."""
-    return str(arm.agent.name) == "ppo"
-
-
 @register_protocol
 class CartPoleSolveProtocol(Protocol):
     name = "cartpole_solve"
@@ -70,23 +71,24 @@ class CartPoleSolveProtocol(Protocol):
         if arm.env.name != "cartpole":
             raise ConfigError(f"arms.{arm.name}.env.name: cartpole_solve runs on env 'cartpole', "
                               f"not '{arm.env.name}'")
-        if self.cfg.criterion not in ("mean", "all"):
-            raise ConfigError(f"protocol.criterion: 'mean' or 'all', not '{self.cfg.criterion}'")
-        if not is_ppo(arm):
-            from hebbrun.agents import check_agent_env
+        self._spec(arm)
 
-            check_agent_env(arm.agent, "cartpole", 4, discrete_actions=2,
-                            modulation_cfg=arm.modulation)
+    def _spec(self, arm: Arm):
+        return check_pairing(arm.agent, arm.modulation, env_spec(arm.env, f"arms.{arm.name}.env"),
+                             learns=(*STEPWISE, "trainer"), protocol=self.name,
+                             where=f"arms.{arm.name}.")
 
     def budget(self, arm: Arm) -> int:
         return int(self.cfg.max_episodes) * 200
 
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
-        if is_ppo(arm):
-            for job in jobs:
-                yield self._run_ppo(arm, job, progress)
+        if self._spec(arm).learns in STEPWISE:
+            yield from self._run_stepwise(arm, jobs, progress)
         else:
-            yield from self._run_hebbian(arm, jobs, progress)
+            learner = build_learner(arm.agent, arm.modulation, env_spec(arm.env), len(jobs),
+                                    self.batch_rng(jobs))
+            for index, job in enumerate(jobs):
+                yield self._run_trainer(arm, learner, index, job, progress)
 
     def _result(self, job: Job, returns: list[float], rows: list[dict], solved_at: int | None,
                 wall: float, diverged: bool = False) -> RepeatResult:
@@ -102,15 +104,17 @@ class CartPoleSolveProtocol(Protocol):
                             message="weights became non-finite; this seed stopped" if diverged
                             else "")
 
-    def _run_hebbian(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
-        from hebbrun.agents import make_cartpole_learner
-
+    def _run_stepwise(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()
         n = len(jobs)
-        learner = make_cartpole_learner(arm.agent, arm.modulation, n, self.batch_rng(jobs))
+        learner = build_learner(arm.agent, arm.modulation, env_spec(arm.env), n,
+                                self.batch_rng(jobs))
         envs = [gym.make(str(arm.env.gym_id)) for _ in jobs]
         observations = np.stack([env.reset(seed=job_int_seed(job))[0]
                                  for env, job in zip(envs, jobs)]).astype(np.float64)
+        before = Signals(observation=observations.copy())
+        rewards = np.zeros(n)
+        feedback = Feedback(before, Signals(observation=observations), reward=rewards)
         steps = np.zeros(n, dtype=np.int64)
         returns: list[list[float]] = [[] for _ in jobs]
         rows: list[list[dict]] = [[] for _ in jobs]
@@ -118,17 +122,21 @@ class CartPoleSolveProtocol(Protocol):
         bar = progress(total=n * int(self.cfg.max_episodes), desc=f"{arm.name} episodes",
                        unit="episode")
         while running.any():
-            actions = learner.act(observations, running)
+            np.copyto(before.observation, observations)
+            actions = learner.act(before.observation, running)
             done = np.zeros(n, dtype=bool)
+            rewards[:] = 0.0
             for car in np.flatnonzero(running):
-                obs, _, terminated, truncated, _ = envs[car].step(int(actions[car]))
+                obs, reward, terminated, truncated, _ = envs[car].step(int(actions[car]))
                 observations[car] = obs
+                rewards[car] = reward
                 done[car] = terminated or truncated
             steps += running
-            learner.observe(observations, running)
+            feedback.done = done
+            learner.observe(feedback, running)
             if not done.any():
                 continue
-            learner.end_episode(done, np.where(done, steps, 0))
+            learner.reset(done)
             diagnostics = learner.diagnostics()
             for car in np.flatnonzero(done):
                 returns[car].append(float(steps[car]))  # reward 1 per step alive
@@ -152,15 +160,13 @@ class CartPoleSolveProtocol(Protocol):
                                        time.perf_counter() - started, diverged)
         bar.close()
 
-    def _run_ppo(self, arm: Arm, job: Job, progress) -> RepeatResult:
-        from hebbrun.agents.ppo import train_ppo
-
+    def _run_trainer(self, arm: Arm, learner, index: int, job: Job, progress) -> RepeatResult:
         started = time.perf_counter()
         returns: list[float] = []
         rows: list[dict] = []
         solved_at: list[int] = []
 
-        def on_episode(index: int, episode_return: float, length: int) -> bool:
+        def on_episode(episode: int, episode_return: float, length: int) -> bool:
             returns.append(float(episode_return))
             rows.append({"return": float(episode_return), "steps": int(length),
                          "mean_modulation": None, "weight_norm_output": None})
@@ -169,8 +175,8 @@ class CartPoleSolveProtocol(Protocol):
                 solved_at.append(len(returns))
             return bool(solved_at) or len(returns) >= int(self.cfg.max_episodes)
 
-        train_ppo(lambda: gym.make(str(arm.env.gym_id)), arm.agent, job_int_seed(job),
-                  self.budget(arm), on_episode, progress)
+        learner.train(index, env_spec(arm.env).make_env, job_int_seed(job), self.budget(arm),
+                      on_episode, progress)
         # SB3 may finish a few episodes of other envs in the same step: keep what counted
         cut = solved_at[0] if solved_at else min(len(returns), int(self.cfg.max_episodes))
         return self._result(job, returns[:cut], rows[:cut], solved_at[0] if solved_at else None,

@@ -2,7 +2,8 @@
 
 Measures the mean particular reward r_k (eq. 5-1) per episode: MSc Fig. 5-1 shows it
 converging to about 6.9 for the global-reward agent. The optimum permitted by the dynamics
-is 1.3 * 1 + 0.3 * |(15, 12)| = 7.063 (the thesis text says 6.96: an arithmetic slip).
+is w_d * 1 + w_s * |(15, 12)| = 1.3 + 0.3 * 19.21 = 7.063 with the eq. 5-1 weights of the
+arm's modulation config (the thesis text says 6.96: an arithmetic slip).
 Thesis code (``convergence_test``) stops when the episode counter reaches 15, i.e. after 14
 full episodes; we run the 15 the text describes.
 """
@@ -17,14 +18,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from hebbrun.config import bounded
+from hebbrun.modulation.global_reward import eq_5_1_weights
 from hebbrun.protocols.base import Arm, Job, Protocol, RepeatResult, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
     DIAGNOSTIC_COLUMNS,
     CarSession,
     check_car_arm,
+    finish_car_run,
 )
-from hebbrun.protocols.laps import finish_car_run
 
 
 @dataclass
@@ -38,10 +40,12 @@ class ConvergenceConfig:
     ticks_per_episode: int = bounded(1_200, min=1)
 
 
-def optimum_car_reward(env) -> float:
-    """Largest r_k of eq. 5-1 the dynamics allow: nothing ahead, top speed."""
+def optimum_car_reward(env, modulation=None) -> float:
+    """Largest r_k of eq. 5-1 the dynamics allow: nothing ahead, top speed (weights of the
+    modulation config, or the global_reward defaults: :func:`eq_5_1_weights`)."""
     top_speed = math.hypot(float(env.max_speed), float(env.max_speed) * float(env.speed_y_ratio))
-    return 1.3 * 1.0 + 0.3 * top_speed
+    distance_weight, speed_weight = eq_5_1_weights(modulation)
+    return distance_weight * 1.0 + speed_weight * top_speed
 
 
 @register_protocol
@@ -54,7 +58,7 @@ class ConvergenceProtocol(Protocol):
     objective = "final_mean_reward:mean"
 
     def check_arm(self, arm: Arm) -> None:
-        check_car_arm(arm)
+        check_car_arm(arm, self.name)
 
     def budget(self, arm: Arm) -> int:
         return int(self.cfg.episodes) * int(self.cfg.ticks_per_episode)
@@ -76,7 +80,7 @@ class ConvergenceProtocol(Protocol):
             session.end_episodes(~session.finished)
         bar.close()
         wall = time.perf_counter() - started
-        optimum = optimum_car_reward(arm.env)
+        optimum = optimum_car_reward(arm.env, arm.modulation)
         for car, job in enumerate(jobs):
             run = {"episodes": len(rows[car]), "final_mean_reward": rows[car][-1]["mean_reward"],
                    "optimum_reward": optimum}

@@ -29,8 +29,9 @@ from hebbrun.protocols.car_session import (
     DIAGNOSTIC_COLUMNS,
     CarSession,
     check_car_arm,
+    finish_car_run,
+    recorded_cars,
 )
-from hebbrun.protocols.laps import finish_car_run, recorded_cars
 
 
 @dataclass
@@ -74,7 +75,7 @@ class CrashCountProtocol(Protocol):
     objective = "final_laps:mean"
 
     def check_arm(self, arm: Arm) -> None:
-        check_car_arm(arm)
+        check_car_arm(arm, self.name)
         if self.cfg.min_ticks > self.cfg.success_ticks:
             from hebbrun.config import ConfigError
 

@@ -19,7 +19,8 @@ from hebbrun.protocols.car_session import (
     DIAGNOSTIC_COLUMNS,
     CarSession,
     check_car_arm,
-    diverged_message,
+    finish_car_run,
+    recorded_cars,
 )
 
 
@@ -36,22 +37,6 @@ class LapsConfig:
     record_repeats: int = bounded(1, min=0)
 
 
-def recorded_cars(jobs: list[Job], record_repeats: int) -> np.ndarray:
-    """Batch indices of the jobs whose trajectories are kept (repeat < record_repeats)."""
-    return np.array([i for i, job in enumerate(jobs) if job.repeat < record_repeats], dtype=int)
-
-
-def finish_car_run(session: CarSession, car: int, job: Job, rows: list[dict], run: dict,
-                   wall_time_s: float) -> RepeatResult:
-    """RepeatResult of one car with the status (complete / diverged) and timing filled in."""
-    diverged = bool(session.diverged[car])
-    run = {"status": "diverged" if diverged else "complete", **run}
-    steps = int(sum(row["ticks"] for row in rows))
-    return RepeatResult(repeat=job.repeat, episodes=rows, run=run,
-                        timing=[{"stage": "total", "wall_time_s": wall_time_s, "steps": steps}],
-                        message=diverged_message(session, car) if diverged else "")
-
-
 @register_protocol
 class LapsProtocol(Protocol):
     name = "laps"
@@ -62,7 +47,7 @@ class LapsProtocol(Protocol):
     objective = "laps:mean"
 
     def check_arm(self, arm: Arm) -> None:
-        check_car_arm(arm)
+        check_car_arm(arm, self.name)
 
     def budget(self, arm: Arm) -> int:
         return int(self.cfg.ticks)

@@ -20,8 +20,9 @@ from hebbrun.protocols.car_session import (
     DIAGNOSTIC_COLUMNS,
     CarSession,
     check_car_arm,
+    finish_car_run,
+    recorded_cars,
 )
-from hebbrun.protocols.laps import finish_car_run, recorded_cars
 
 
 @dataclass
@@ -47,7 +48,7 @@ class TrainEvalProtocol(Protocol):
     objective = "eval_laps:mean"
 
     def check_arm(self, arm: Arm) -> None:
-        check_car_arm(arm)
+        check_car_arm(arm, self.name)
 
     def budget(self, arm: Arm) -> int:
         return int(self.cfg.train_ticks) + int(self.cfg.eval_ticks)

@@ -1,0 +1,229 @@
+"""The Hebbian car network of B seeds: optional tied-weight autoencoder with its novelty
+buffer (novelty-RAAHN, eqs. 2-5 .. 2-11) and the Hebbian output layer (eqs. 2-3, 2-12).
+
+One :class:`HebbianNetwork` is what the car agents (hebbian, raahn, global_reward) learn
+with, on the car track and, with eq. 5-3 preprocessing, on cart-pole
+(:class:`hebbrun.agents.car_learner.CarStructureLearner` drives it). It owns the weights,
+the buffer and the per-episode diagnostics accumulators (:class:`LearnerDiagnostics`);
+the learner decides which sample is learned with which modulation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from hebbrun.agents.autoencoder import make_feature_layer, sample_and_train
+from hebbrun.agents.networks import (
+    LOGISTIC,
+    episode_hebbian_update,
+    finite_per_seed,
+    frobenius_norm,
+    init_weights,
+    modulated_hebbian_update,
+    propagate_layer,
+)
+from hebbrun.rng import BatchRNG
+
+
+class LearnerDiagnostics:
+    """Per-seed sums over the current episode, read by the protocols at episode ends.
+
+    ``mean_modulation`` / ``sd_modulation`` (population SD) cover every tick on which a
+    sample received a modulation (every tick for wall_avoidance and none; ticks with a due
+    delayed sample for global_reward; one per episode for episodic), whether learning was on
+    or not. ``reconstruction_error`` is the mean over the autoencoder's training samples of
+    the episode of mean((y - y_hat)^2) (NaN when it did not train).
+    """
+
+    def __init__(self, batch_size: int) -> None:
+        self.modulation_sum = np.zeros(batch_size)
+        self.modulation_sq_sum = np.zeros(batch_size)
+        self.modulation_count = np.zeros(batch_size, dtype=np.int64)
+        self.error_sum = np.zeros(batch_size)
+        self.error_count = np.zeros(batch_size, dtype=np.int64)
+
+    def add_modulation(self, modulation: np.ndarray, mask: np.ndarray) -> None:
+        m = np.where(mask, modulation, 0.0)
+        self.modulation_sum += m
+        self.modulation_sq_sum += m * m
+        self.modulation_count += mask
+
+    def modulation_stats(self) -> tuple[np.ndarray, np.ndarray]:
+        count = self.modulation_count
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(count > 0, self.modulation_sum / count, np.nan)
+            var = np.where(count > 0, self.modulation_sq_sum / count - mean * mean, np.nan)
+        return mean, np.sqrt(np.maximum(var, 0.0))
+
+    def reconstruction_error(self) -> np.ndarray:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(self.error_count > 0, self.error_sum / self.error_count, np.nan)
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        mask = slice(None) if mask is None else np.asarray(mask, dtype=bool)
+        for array in (self.modulation_sum, self.modulation_sq_sum, self.modulation_count,
+                      self.error_sum, self.error_count):
+            array[mask] = 0
+
+
+class EpisodeMemory:
+    """Per-seed record of an episode's layer activations, (B, T, n) arrays that grow."""
+
+    def __init__(self, batch_size: int, sizes: list[int], steps: int = 256) -> None:
+        self.arrays = [np.zeros((batch_size, steps, n)) for n in sizes]
+        self.count = np.zeros(batch_size, dtype=np.int64)
+
+    def record(self, values: list[np.ndarray], mask: np.ndarray) -> None:
+        rows = np.flatnonzero(mask)
+        if not len(rows):
+            return
+        if self.count[rows].max() >= self.arrays[0].shape[1]:
+            self.arrays = [np.concatenate([a, np.zeros_like(a)], axis=1) for a in self.arrays]
+        position = self.count[rows]
+        for array, value in zip(self.arrays, values, strict=False):
+            array[rows, position] = value[rows]
+        self.count[rows] += 1
+
+    def clear(self, mask: np.ndarray) -> None:
+        self.count[mask] = 0
+
+
+class HebbianNetwork:
+    """B seeds of the car network: [autoencoder ->] Hebbian output layer.
+
+    Args:
+        cfg: a validated Hebbian agent config (hebbian / raahn keys).
+        rng: the batch's random streams (the initial weights are drawn here: the encoder's
+            first, then the output layer's).
+        batch_size: B.
+        n_inputs: input size (11 rangefinders; 4 preprocessed cart-pole state variables).
+        n_outputs: Hebbian outputs (1 steering; 2 steering + acceleration).
+        feature_layer: with the novelty-RAAHN autoencoder (``cfg.features`` hidden units).
+
+    Attributes:
+        encoder: (B, features, n_inputs) autoencoder weights W, or None.
+        output: (B, n_outputs, n_in) Hebbian weights w (n_in = features or n_inputs).
+        novelty_buffer: :class:`~hebbrun.agents.novelty_buffer.BatchNoveltyBuffer` or None.
+        features, outputs: (B, .) x_hat_k and u_k of the last propagation.
+        stats: the per-episode :class:`LearnerDiagnostics`.
+    """
+
+    def __init__(self, cfg: Any, rng: BatchRNG, batch_size: int, n_inputs: int,
+                 n_outputs: int, feature_layer: bool) -> None:
+        B = self.batch_size = int(batch_size)
+        self.learning_rate = float(cfg.learning_rate)
+        self.output_noise = float(cfg.output_noise)
+        self.eval_output_noise = bool(cfg.eval_output_noise)
+        self.weight_noise = float(cfg.weight_noise)
+        self.weight_cap = float(cfg.weight_cap)
+        n_features = int(cfg.features) if feature_layer else 0
+        if feature_layer:
+            (self.encoder, self.novelty_buffer, self.autoencoder_rate,
+             self.samples_per_tick) = make_feature_layer(cfg, rng, B, n_inputs)
+        else:
+            self.encoder, self.novelty_buffer = None, None
+        self.n_in = n_features or int(n_inputs)
+        self.output = init_weights(rng, int(n_outputs), self.n_in, str(cfg.init))
+        self.features = np.zeros((B, n_features))
+        self.outputs = np.zeros((B, int(n_outputs)))
+        self.stats = LearnerDiagnostics(B)
+        self._no_noise = np.zeros(B)
+
+    def propagate(self, x: np.ndarray, learning: np.ndarray, keys: np.ndarray,
+                  counter: np.uint64) -> np.ndarray:
+        """x_hat = s(W x) (eq. 2-6) and u = s(w x_hat) + U(-a, a) (eq. 2-3; the output noise
+        where learning, or always with ``eval_output_noise``); returns the Hebbian layer's
+        input (x_hat, or x itself without an autoencoder). Writes ``features``, ``outputs``."""
+        if self.encoder is not None:
+            propagate_layer(self.encoder, x, self.features, LOGISTIC, self._no_noise, keys,
+                            counter)
+            pre = self.features
+        else:
+            pre = x
+        noise = np.where(learning | self.eval_output_noise, self.output_noise, 0.0)
+        propagate_layer(self.output, pre, self.outputs, LOGISTIC, noise, keys, counter)
+        return pre
+
+    def offer(self, x: np.ndarray, alive: np.ndarray) -> None:
+        """Offer the experience x to the novelty buffer (eq. 2-5) of the alive seeds."""
+        if self.novelty_buffer is not None:
+            self.novelty_buffer.add(x, alive)
+
+    def learn_sample(self, pre: np.ndarray, post: np.ndarray, modulation: np.ndarray,
+                     active: np.ndarray, keys: np.ndarray, counter: np.uint64) -> None:
+        """Eq. 2-12 on the output layer for one sample per seed, where ``active``."""
+        modulated_hebbian_update(self.output, np.ascontiguousarray(pre),
+                                 np.ascontiguousarray(post), modulation, active,
+                                 self.learning_rate, self.weight_noise, self.weight_cap, keys,
+                                 counter)
+
+    def learn_episode(self, memory: EpisodeMemory, modulation: np.ndarray, active: np.ndarray,
+                      keys: np.ndarray, counters: np.ndarray) -> None:
+        """Eq. 2-12 summed over an episode's recorded samples (episodic modulation)."""
+        episode_hebbian_update(self.output, memory.arrays[0], memory.arrays[1], memory.count,
+                               modulation, active, self.learning_rate, self.weight_noise,
+                               self.weight_cap, keys, counters, False)
+
+    def train_features(self, learning: np.ndarray, keys: np.ndarray, counter: np.uint64) -> None:
+        """The autoencoder update on buffer samples (eqs. 2-6 .. 2-11), where learning."""
+        if self.encoder is not None:
+            buffer = self.novelty_buffer
+            sample_and_train(self.encoder, buffer.experiences, buffer.fill, learning,
+                             self.samples_per_tick, self.autoencoder_rate, self.weight_cap,
+                             keys, counter, self.stats.error_sum, self.stats.error_count)
+
+    def finite(self) -> np.ndarray:
+        """(B,) bool: every weight of each seed is finite."""
+        if self.encoder is None:
+            return finite_per_seed(self.output)
+        return finite_per_seed(self.output, self.encoder)
+
+    def diagnostics(self) -> dict[str, np.ndarray | None]:
+        """Per-seed diagnostics of the current episode, (B,) float arrays.
+
+        Keys (the results/README.md columns): ``mean_modulation``, ``sd_modulation``,
+        ``weight_norm_output`` (Frobenius norm of w), ``weight_norm_encoder`` (of W),
+        ``reconstruction_error``, ``buffer_fill``; the last three are None without an
+        autoencoder.
+        """
+        mean, sd = self.stats.modulation_stats()
+        out: dict[str, np.ndarray | None] = {
+            "mean_modulation": mean,
+            "sd_modulation": sd,
+            "weight_norm_output": frobenius_norm(self.output),
+            "weight_norm_encoder": None,
+            "reconstruction_error": None,
+            "buffer_fill": None,
+        }
+        if self.encoder is not None:
+            out["weight_norm_encoder"] = frobenius_norm(self.encoder)
+            out["reconstruction_error"] = self.stats.reconstruction_error()
+            out["buffer_fill"] = self.novelty_buffer.fill.astype(np.float64)
+        return out
+
+    _BUFFER_STATE = ("experiences", "scores", "fill", "knn_dist", "knn_index", "knn_count")
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Weights (and the novelty buffer's contents), copies with a leading batch axis."""
+        state = {"output": self.output.copy()}
+        if self.encoder is not None:
+            state["encoder"] = self.encoder.copy()
+            for key in self._BUFFER_STATE:
+                state[f"buffer_{key}"] = getattr(self.novelty_buffer, key).copy()
+        return state
+
+    def load_state_dict(self, state: Mapping[str, np.ndarray]) -> None:
+        """Copy a :meth:`state_dict` into the arrays, in place."""
+        targets = {"output": self.output}
+        if self.encoder is not None:
+            targets["encoder"] = self.encoder
+            for key in self._BUFFER_STATE:
+                targets[f"buffer_{key}"] = getattr(self.novelty_buffer, key)
+        for key, target in targets.items():
+            value = np.asarray(state[key])
+            if value.shape != target.shape:
+                raise ValueError(f"state {key}: shape {value.shape}, expected {target.shape}")
+            np.copyto(target, value)

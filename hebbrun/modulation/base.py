@@ -1,0 +1,140 @@
+"""The modulation interface: one call shape for every modulation scheme, and its registry.
+
+A learner receives a built :class:`Modulation` and calls, for all B seeds in lockstep:
+
+- every tick, after the env step: ``m, pre, post, has = modulation.step(pre, post, feedback)``
+  with the sample of this tick (presynaptic x_k (B, n_pre), postsynaptic u_k (B, n_post))
+  and the :class:`~hebbrun.agents.base.Feedback` (signals at k and k+1, the env reward).
+  It returns the sample to learn now and its modulation: m (B,), that sample's pre/post
+  (the current one, or a delayed one: eq. 3-4) and ``has`` (B,) bool, seeds for which a
+  sample is due (learn where ``has`` and learning);
+- at episode ends: ``m = modulation.end_episode(mask, episode_return)``, the modulation of
+  every recorded sample of the ended episodes (episodic schemes; 0 for the others);
+- ``modulation.reset(mask)``: forget the per-episode memory of the masked seeds.
+
+``kind`` says when a scheme produces its signal: :data:`REAL_TIME` (every tick:
+wall_avoidance, global_reward), :data:`EPISODIC` (at episode ends: episodic) or
+:data:`UNMODULATED` (never: m = 0, the scheme none).
+Learners declare the kinds they accept; :meth:`Modulation.fits` and
+:meth:`Modulation.check` say whether a scheme applies to an env (its signals, statics,
+rewards), so pairings are checked before anything runs.
+
+Adding a modulation is one module (a subclass decorated with :func:`register_modulation`,
+which also registers its config schema) plus one YAML file.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from hebbrun.config import ConfigError, register_schema
+
+if TYPE_CHECKING:  # pragma: no cover
+    from hebbrun.agents.base import EnvSpec, Feedback
+
+Credit = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+#: kinds of modulation (``Modulation.kind``; learners declare the kinds they accept)
+REAL_TIME = "real_time"
+EPISODIC = "episodic"
+UNMODULATED = "unmodulated"
+
+
+@dataclass(frozen=True)
+class ModulationContext:
+    """What a modulation is built with: B seeds, the env (with its ``data``, e.g. the walls)
+    and the sample shape of the learner's modulated layer."""
+
+    batch_size: int
+    env: EnvSpec
+    n_pre: int = 0
+    n_post: int = 0
+
+
+class Modulation(ABC):
+    """Base class of the modulation schemes (see the module docstring)."""
+
+    #: registry name (``modulation.name``)
+    name: ClassVar[str] = ""
+    #: dataclass schema of the scheme's config node
+    config_class: ClassVar[type | None] = None
+    #: REAL_TIME | EPISODIC | UNMODULATED
+    kind: ClassVar[str] = REAL_TIME
+    #: Signals entries it reads (``EnvSpec.signals``)
+    requires_signals: ClassVar[tuple[str, ...]] = ()
+    #: static env data it is built with (``EnvSpec.statics``)
+    requires_statics: ClassVar[tuple[str, ...]] = ()
+    #: it needs the env's per-step reward (``EnvSpec.episode_reward``)
+    requires_episode_reward: ClassVar[bool] = False
+
+    def __init__(self, cfg: Any, context: ModulationContext) -> None:
+        self.cfg = cfg
+        self.batch_size = int(context.batch_size)
+        B = self.batch_size
+        self._zeros = np.zeros(B)
+        self._everyone = np.ones(B, dtype=bool)
+        self._no_one = np.zeros(B, dtype=bool)
+
+    @classmethod
+    def fits(cls, env: EnvSpec) -> bool:
+        """Whether the env provides what this scheme reads."""
+        return (set(cls.requires_signals) <= env.signals
+                and set(cls.requires_statics) <= env.statics
+                and (env.episode_reward or not cls.requires_episode_reward))
+
+    @classmethod  # noqa: B027 (an optional hook: accepts by default)
+    def check(cls, cfg: Any, env: EnvSpec, where: str) -> None:
+        """Raise ConfigError (``<where>.<key>: ...``) if an option does not apply to ``env``."""
+
+    @abstractmethod
+    def step(self, pre: np.ndarray, post: np.ndarray, feedback: Feedback) -> Credit:
+        """(m, pre, post, has) of the sample to learn after this tick (module docstring)."""
+
+    def end_episode(self, mask: np.ndarray, episode_return: np.ndarray) -> np.ndarray:
+        """m (B,) for every sample of the masked seeds' ended episodes (0 elsewhere); the
+        episodic schemes override this, the others give no episode modulation."""
+        return self._zeros
+
+    def reset(self, mask: np.ndarray | None = None) -> None:  # noqa: B027
+        """Forget the per-episode memory of the masked seeds (all when None)."""
+
+
+MODULATIONS: dict[str, type[Modulation]] = {}
+
+
+def register_modulation(cls: type[Modulation]) -> type[Modulation]:
+    """Class decorator: make a modulation scheme (and its schema) available as ``cls.name``."""
+    if not cls.name or cls.config_class is None:
+        raise TypeError(f"modulation {cls.__name__} needs a name and a config_class")
+    register_schema("modulation", cls.name)(cls.config_class)
+    MODULATIONS[cls.name] = cls
+    return cls
+
+
+def modulation_class(cfg: Any, where: str = "modulation") -> type[Modulation]:
+    """The registered scheme of a validated modulation config.
+
+    Raises:
+        ConfigError: the modulation has a config schema but no implementation.
+    """
+    name = str(cfg if isinstance(cfg, str) else cfg["name"])
+    if name not in MODULATIONS:
+        raise ConfigError(f"{where}.name: modulation '{name}' has no implementation "
+                          "(hebbrun.modulation.register_modulation)")
+    return MODULATIONS[name]
+
+
+def usable_modulations(kinds: Iterable[str], env: EnvSpec) -> list[str]:
+    """Names of the registered schemes of the given kinds that apply to ``env``."""
+    kinds = tuple(kinds)
+    return [name for name, cls in MODULATIONS.items() if cls.kind in kinds and cls.fits(env)]
+
+
+def build_modulation(cfg: Any, context: ModulationContext) -> Modulation:
+    """The built scheme of a validated modulation config."""
+    return modulation_class(cfg)(cfg, context)
