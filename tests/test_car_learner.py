@@ -14,7 +14,7 @@ from hebbrun.agents import build_learner, check_pairing, env_spec
 from hebbrun.config import ConfigError, validate_node
 from hebbrun.envs.tracks import load_track
 from hebbrun.protocols.car_session import CarDriver
-from hebbrun.rng import BatchRNG
+from hebbrun.rng import BatchRNG, uniform01_scalar
 
 
 def agent(name: str, **overrides):
@@ -345,3 +345,53 @@ def test_global_reward_learns_steering_and_acceleration():
     sim = _drive("global_reward", "global_reward", 2, track, 6, 6000)
     assert np.median(sim.laps) > 1.5
     assert np.median(sim.speed[:, 0]) > 12.5  # it learned to speed up again after crashes
+
+
+def _no_wall_ticks(learning: list[bool], **agent_options):
+    """Hebbian + wall_avoidance on a scripted sim whose feeler never sees a wall (m = 0 on
+    every tick); returns the learner, the weights before each tick and the weight-noise
+    counter of each tick."""
+    cfg = agent("hebbian", output_noise=0.0, **agent_options)
+    learner = make_car_learner(cfg, modulation("wall_avoidance"), 1, BatchRNG(keys(1)),
+                               walls=FakeTrack.walls)
+    n = len(learning)
+    y = np.random.default_rng(3).uniform(0, 1, (1, 11))
+    sim = FakeSim([y] * (n + 1), [[[15, 12]]] * (n + 1), [[30.0]] * (n + 1), [[-1]] * (n + 1))
+    weights, counters = [], []
+    for on in learning:
+        weights.append(learner.output.copy())
+        counters.append(learner.rng.counter + np.uint64(1))  # output noise, weight noise, ...
+        tick(learner, sim, np.array([on]))
+        assert learner.modulation[0] == 0.0
+    weights.append(learner.output.copy())
+    return learner, weights, counters
+
+
+def test_m_zero_learning_tick_changes_the_weights_by_exactly_the_noise():
+    """Eq. 2-12: dW = eta m (2u - 1) x^T + xi with xi ~ U(-0.1, 0.1) on every learning tick,
+    also when m = 0 (the default, as the thesis code); a learning-off tick changes nothing."""
+    learner, weights, counters = _no_wall_ticks([True, False, True])
+    key = learner.rng.keys[0]
+    for k in (0, 2):
+        xi = np.array([-0.1 + 0.2 * uniform01_scalar(key, counters[k], np.uint64(j))
+                       for j in range(11)])
+        np.testing.assert_array_equal(weights[k + 1][0, 0], weights[k][0, 0] + xi)
+    np.testing.assert_array_equal(weights[2], weights[1])  # learning off: no noise either
+
+
+def test_noise_when_unmodulated_false_restores_no_update_at_m_zero():
+    _, weights, _ = _no_wall_ticks([True, True], noise_when_unmodulated=False)
+    np.testing.assert_array_equal(weights[2], weights[0])
+
+
+def test_delayed_credit_ticks_without_a_due_sample_get_the_noise():
+    """The first N ticks of an episode have no due sample: with the default, the layer still
+    gets xi (a learning tick with m = 0); without it, nothing."""
+    for option, moves in ((True, True), (False, False)):
+        cfg = agent("hebbian", output_noise=0.0, noise_when_unmodulated=option)
+        learner = make_car_learner(cfg, modulation("global_reward", horizon=3), 1,
+                                   BatchRNG(keys(1)))
+        sim = FakeSim([np.full((1, 11), 0.3)] * 3, [[[15, 12]]] * 3, [[0.0]] * 3, [[-1]] * 3)
+        w = learner.output.copy()
+        tick(learner, sim, np.array([True]))
+        assert (not np.array_equal(learner.output, w)) == moves

@@ -57,11 +57,11 @@ def test_hebbian_rule_eq_2_12_hand_computed():
     x = np.array([[1.0, 0.5, 0.0]])
     u = np.array([[0.8]])
     modulated_hebbian_update(w, x, u, np.array([0.5]), np.array([True]), 1.0, 0.0, 10.0,
-                             KEYS[:1], np.uint64(0))
+                             KEYS[:1], np.uint64(0), True)
     np.testing.assert_allclose(w[0, 0], [0.5 * 0.6 * 1.0, 0.5 * 0.6 * 0.5, 0.0])
     # u < 0.5 unlearns: 2u - 1 = -0.8 for u = 0.1
     modulated_hebbian_update(w, x, np.array([[0.1]]), np.array([1.0]), np.array([True]), 1.0,
-                             0.0, 10.0, KEYS[:1], np.uint64(0))
+                             0.0, 10.0, KEYS[:1], np.uint64(0), True)
     np.testing.assert_allclose(w[0, 0], [0.3 - 0.8, 0.15 - 0.4, 0.0])
 
 
@@ -71,23 +71,38 @@ def test_hebbian_weight_noise_and_no_update_when_m_is_zero():
     u = np.full((3, 2), 0.5)  # 2u - 1 = 0: only the noise moves the weights
     m = np.array([1.0, 0.0, 1.0])
     active = np.array([True, True, False])
-    modulated_hebbian_update(w, x, u, m, active, 1.0, 0.1, 10.0, KEYS, np.uint64(3))
+    modulated_hebbian_update(w, x, u, m, active, 1.0, 0.1, 10.0, KEYS, np.uint64(3), False)
     expected = np.array([[-0.1 + 0.2 * uniform01_scalar(KEYS[0], np.uint64(3), np.uint64(i))
                           for i in range(4)]]).reshape(2, 2)
     np.testing.assert_allclose(w[0], expected)
-    assert np.all(w[1] == 0.0)  # m = 0: no update, no noise
+    assert np.all(w[1] == 0.0)  # m = 0 with noise_when_unmodulated off: no update, no noise
     assert np.all(w[2] == 0.0)  # learning off
     assert np.all(np.abs(w[0]) <= 0.1) and np.any(w[0] != 0)
+
+
+def test_m_zero_learning_tick_adds_exactly_the_weight_noise():
+    """Eq. 2-12 with m = 0 (the default): dW = xi, element i * n_in + j of the stream;
+    a seed with learning off does not change."""
+    w = np.array([[[0.3, -0.2], [1.0, 9.95]], [[0.5, 0.5], [0.5, 0.5]]])
+    before = w.copy()
+    x = np.array([[0.4, 0.9], [1.0, 1.0]])
+    u = np.array([[0.8, 0.1], [0.9, 0.9]])
+    modulated_hebbian_update(w, x, u, np.zeros(2), np.array([True, False]), 1.0, 0.1, 10.0,
+                             KEYS[:2], np.uint64(6), True)
+    xi = np.array([-0.1 + 0.2 * uniform01_scalar(KEYS[0], np.uint64(6), np.uint64(i))
+                   for i in range(4)]).reshape(2, 2)
+    np.testing.assert_array_equal(w[0], np.clip(before[0] + xi, -10.0, 10.0))
+    np.testing.assert_array_equal(w[1], before[1])
 
 
 def test_cap_sets_sign_times_ten():
     w = np.array([[[9.5, -9.5, 3.0]]])
     x = np.array([[1.0, 1.0, 1.0]])
     modulated_hebbian_update(w, x, np.array([[1.0]]), np.array([1.0]), np.array([True]), 1.0,
-                             0.0, WEIGHT_CAP, KEYS[:1], np.uint64(0))
+                             0.0, WEIGHT_CAP, KEYS[:1], np.uint64(0), True)
     np.testing.assert_array_equal(w[0, 0], [10.0, -8.5, 4.0])  # 10.5 -> 10
     modulated_hebbian_update(w, x, np.array([[0.0]]), np.array([2.0]), np.array([True]), 1.0,
-                             0.0, WEIGHT_CAP, KEYS[:1], np.uint64(0))
+                             0.0, WEIGHT_CAP, KEYS[:1], np.uint64(0), True)
     np.testing.assert_array_equal(w[0, 0], [8.0, -10.0, 2.0])  # -10.5 -> -10
 
 
@@ -106,12 +121,14 @@ def test_episode_sign_rule_hand_computed():
     pre = np.array([[[1.0, -1.0], [0.3, 2.0], [9.0, 9.0]]])  # third sample not recorded
     post = np.array([[[-0.4], [1.0], [1.0]]])
     episode_hebbian_update(w, pre, post, np.array([2]), np.array([0.5]), np.array([True]),
-                           1.0, 0.0, 10.0, KEYS[:1], event_counter(np.array([0]), 0), True)
+                           1.0, 0.0, 10.0, KEYS[:1], event_counter(np.array([0]), 0), True,
+                           True)
     # sample 0: post -, pre (+,-) -> (-1, +1); sample 1: post +, pre (+,+) -> (+1, +1)
     np.testing.assert_allclose(w[0, 0], [0.5 * (-1 + 1), 0.5 * (1 + 1)])
     w2 = np.zeros((1, 1, 2))
     episode_hebbian_update(w2, pre, post, np.array([2]), np.array([0.5]), np.array([True]),
-                           1.0, 0.0, 10.0, KEYS[:1], event_counter(np.array([0]), 0), False)
+                           1.0, 0.0, 10.0, KEYS[:1], event_counter(np.array([0]), 0), False,
+                           True)
     np.testing.assert_allclose(w2[0, 0], [0.5 * (-0.4 * 1 + 0.3), 0.5 * (0.4 + 2.0)])
 
 
@@ -144,10 +161,10 @@ def test_update_kernels_follow_the_named_eq_2_12_function_on_random_inputs():
                               for i in range(n_out)] for b in range(B)])
     got = w.copy()
     modulated_hebbian_update(got, x, u, m, np.ones(B, bool), 0.7, 0.0, 1e9, KEYS[:1].repeat(4),
-                             np.uint64(0))
+                             np.uint64(0), True)
     np.testing.assert_array_equal(got, expected)
     one = w.copy()  # an episode of one sample: the recorded post is 2u - 1
     episode_hebbian_update(one, x[:, None, :], (2 * u - 1)[:, None, :], np.ones(B, np.int64), m,
                            np.ones(B, bool), 0.7, 0.0, 1e9, KEYS[:1].repeat(4),
-                           np.zeros(B, np.uint64), False)
+                           np.zeros(B, np.uint64), False, True)
     np.testing.assert_allclose(one, expected, rtol=1e-13, atol=1e-13)

@@ -148,7 +148,7 @@ def one_weight_episode(pre, post, start, m, eta=1.0, noise=0.0, mode="sequential
     if mode == "sequential":
         sequential_sign_update(*args)
     else:
-        episode_hebbian_update(*args, True)
+        episode_hebbian_update(*args, True, False)  # the sign net keeps m = 0 a no-op
     return w[0, 0, 0]
 
 
@@ -243,6 +243,26 @@ def test_car_structure_on_cartpole_with_immediate_credit_hand_computed():
     x_p = preprocess_cartpole(states[1])[0]
     np.testing.assert_allclose(w[2][0, 0], w[1][0, 0] + m1 * (2 * outputs[1] - 1) * x_p)
     assert learner.modulation[0] == pytest.approx(m1)
+
+
+def test_car_structure_episodic_perfect_episode_gets_the_noise_alone():
+    """A perfect episode (R = 1, m = 1 - R = 0) still applies eq. 2-12's xi once per weight
+    (event counter of the seed's episode 0); ``noise_when_unmodulated: false`` skips it."""
+    for option in (True, False):
+        agent = cfg("agent", "hebbian", output_noise=0.0, noise_when_unmodulated=option)
+        learner = make_cartpole_learner(agent, cfg("modulation", "episodic"), 1,
+                                        BatchRNG(np.array([8], dtype=np.uint64)))
+        w = learner.output.copy()
+        learner.act(np.array([[0.01, 0.02, -0.01, 0.0]]), np.array([True]))
+        end_episode(learner, [200.0])
+        assert learner.modulation[0] == 0.0
+        if not option:
+            np.testing.assert_array_equal(learner.output, w)
+            continue
+        counter = np.uint64(2**63)  # event_counter(episodes=0, layer=0)
+        xi = np.array([-0.1 + 0.2 * uniform01_scalar(np.uint64(8), counter, np.uint64(j))
+                       for j in range(4)])
+        np.testing.assert_array_equal(learner.output[0, 0], w[0, 0] + xi)
 
 
 def test_cartpole_pairing_errors():

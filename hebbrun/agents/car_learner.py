@@ -22,12 +22,16 @@ with a built :class:`~hebbrun.modulation.base.Modulation`, in DESIGN.md's per-ti
    tick k, stores the sample and credits the sample of tick k-N with
    tanh(gamma (r_k - r_{k-N}) / N) (``credit: immediate``: the current sample with
    r_{k+1} after the move, as the thesis appendix code); episodic and none give no m;
-6. Hebbian update of the output layer with that sample (eq. 2-12);
+6. Hebbian update of the output layer with that sample (eq. 2-12), and on every learning
+   tick the weight noise xi, also when m = 0 or no sample is due (the first N ticks of an
+   episode under delayed credit): the noise is part of every eq. 2-12 update, as in the
+   thesis code (``agent.noise_when_unmodulated: false``: m = 0 or no sample, no update);
 7. autoencoder update on 20 distinct buffer samples (eqs. 2-6 .. 2-11).
 
 ``reset`` (episode ends): with an episodic modulation, every recorded sample of the episode
-is learned with its m (eq. 2-12 summed over the episode, eq. 5-9); pending samples and the
-modulation memory are dropped; weights and the novelty buffer are kept.
+is learned with its m (eq. 2-12 summed over the episode, eq. 5-9, one noise draw per weight
+and episode, also when m = 0; none without ``noise_when_unmodulated``); pending samples and
+the modulation memory are dropped; weights and the novelty buffer are kept.
 
 Learning off (per seed) skips 6 and 7; the buffer offer and the modulation memory still
 advance (so a seed can resume learning seamlessly), and the output noise stays unless the
@@ -121,6 +125,9 @@ class CarStructureLearner(Learner):
         self.continuous = env.action == "continuous"
         self.preprocessing = (None if env.preprocessing is None else
                               tuple(np.asarray(v, dtype=np.float64) for v in env.preprocessing))
+        # eq. 2-12 per tick: the noise on every learning tick (not for an episodic scheme,
+        # whose update is the episode's), or only with a due sample and m != 0
+        self.noise_every_tick = bool(cfg.noise_when_unmodulated) and not self.episodic
         self.diverged = np.zeros(B, dtype=bool)
         self.episodes = np.zeros(B, dtype=np.int64)
         self.episode_return = np.zeros(B)
@@ -184,7 +191,8 @@ class CarStructureLearner(Learner):
         m, pre, post, has_sample = self.scheme.step(self._pre, network.outputs, feedback)
         self.modulation = np.where(has_sample, m, 0.0)
         network.stats.add_modulation(self.modulation, has_sample & self._alive)
-        network.learn_sample(pre, post, self.modulation, learning & has_sample, keys,
+        network.learn_sample(pre, post, self.modulation,
+                             learning if self.noise_every_tick else learning & has_sample, keys,
                              weight_noise_counter)
         network.train_features(learning, keys, sample_counter)
         self.diverged |= ~network.finite()

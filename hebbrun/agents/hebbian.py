@@ -30,6 +30,9 @@ class HebbianConfig:
     eval_output_noise: bool = True
     #: weight noise xi ~ U(-a, a) per weight of each Hebbian step (eq. 2-12)
     weight_noise: float = bounded(0.1, min=0.0)
+    #: add xi on every learning tick, also when m = 0 or no sample is due (eq. 2-12 and the
+    #: thesis code); false: no update at all when m = 0 (hebbrun before issue 13)
+    noise_when_unmodulated: bool = True
     #: weights are capped at +-weight_cap
     weight_cap: float = bounded(10.0, above=0.0)
     #: initial weights: uniform = U(+-sqrt(6/(n_in+n_out))) (net3.py), normal = N(0,1) (Alg. 1)

@@ -119,6 +119,7 @@ class HebbianNetwork:
         self.eval_output_noise = bool(cfg.eval_output_noise)
         self.weight_noise = float(cfg.weight_noise)
         self.weight_cap = float(cfg.weight_cap)
+        self.noise_when_unmodulated = bool(cfg.noise_when_unmodulated)
         n_features = int(cfg.features) if feature_layer else 0
         if feature_layer:
             (self.encoder, self.novelty_buffer, self.autoencoder_rate,
@@ -154,18 +155,20 @@ class HebbianNetwork:
 
     def learn_sample(self, pre: np.ndarray, post: np.ndarray, modulation: np.ndarray,
                      active: np.ndarray, keys: np.ndarray, counter: np.uint64) -> None:
-        """Eq. 2-12 on the output layer for one sample per seed, where ``active``."""
+        """Eq. 2-12 on the output layer for one sample per seed, where ``active``
+        (with m = 0: the weight noise alone, unless ``noise_when_unmodulated`` is off)."""
         modulated_hebbian_update(self.output, np.ascontiguousarray(pre),
                                  np.ascontiguousarray(post), modulation, active,
                                  self.learning_rate, self.weight_noise, self.weight_cap, keys,
-                                 counter)
+                                 counter, self.noise_when_unmodulated)
 
     def learn_episode(self, memory: EpisodeMemory, modulation: np.ndarray, active: np.ndarray,
                       keys: np.ndarray, counters: np.ndarray) -> None:
         """Eq. 2-12 summed over an episode's recorded samples (episodic modulation)."""
         episode_hebbian_update(self.output, memory.arrays[0], memory.arrays[1], memory.count,
                                modulation, active, self.learning_rate, self.weight_noise,
-                               self.weight_cap, keys, counters, False)
+                               self.weight_cap, keys, counters, False,
+                               self.noise_when_unmodulated)
 
     def train_features(self, learning: np.ndarray, keys: np.ndarray, counter: np.uint64) -> None:
         """The autoencoder update on buffer samples (eqs. 2-6 .. 2-11), where learning."""

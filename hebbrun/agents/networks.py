@@ -98,25 +98,26 @@ def hebbian_delta(learning_rate, modulation, post, pre):
 @numba.njit(cache=True)
 def modulated_hebbian_update(
     weights, presynaptic, postsynaptic, modulation, active, learning_rate, weight_noise, cap,
-    keys, counter,
+    keys, counter, noise_when_unmodulated,
 ):
     """The modulated Hebbian rule with postsynaptic normalisation, eq. 2-12, in place.
 
-    For each seed b with ``active[b]`` and m = modulation[b] != 0:
+    For each seed b with ``active[b]`` (a learning tick):
     dW = eta * m * (2u - 1) x^T + xi, xi ~ U(-weight_noise, weight_noise) per weight, then
-    the cap (a weight that would cross +-cap becomes sign*cap). m = 0 means no update at
-    all, no noise either (DESIGN 3; the thesis code adds the noise even when m = 0).
+    the cap (a weight that would cross +-cap becomes sign*cap). With m = 0 only the noise
+    moves the weights (eq. 2-12 and the thesis code: the noise is part of every update);
+    ``noise_when_unmodulated=False`` skips m = 0 entirely instead (no noise either).
 
     Args:
         weights: (B, n_out, n_in). presynaptic x: (B, n_in). postsynaptic u: (B, n_out)
             (the outputs including their output noise, in [-0.1, 1.1]).
         modulation: (B,). active: (B,) bool. keys, counter: per-seed weight-noise stream,
-            element index i * n_in + j.
+            element index i * n_in + j. noise_when_unmodulated: bool.
     """
     n_batch, n_out, n_in = weights.shape
     for b in range(n_batch):
         m = modulation[b]
-        if not active[b] or m == 0.0:
+        if not active[b] or (m == 0.0 and not noise_when_unmodulated):
             continue
         for i in range(n_out):
             u = postsynaptic[b, i]
@@ -130,7 +131,7 @@ def modulated_hebbian_update(
 @numba.njit(cache=True, parallel=True)
 def episode_hebbian_update(
     weights, presynaptic, postsynaptic, counts, modulation, active, learning_rate,
-    weight_noise, cap, keys, counters, sign_rule,
+    weight_noise, cap, keys, counters, sign_rule, noise_when_unmodulated,
 ):
     """Learn every recorded sample of an episode with the episode's modulation, in place
     (episodic modulation, eq. 5-9; cartpole.py adds the summed episode update at once).
@@ -142,18 +143,22 @@ def episode_hebbian_update(
     - ``sign_rule=True``: sgn(post_t) sgn(pre_t)^T, i.e. +eta*m when the pre- and
       postsynaptic signs agree and -eta*m when they differ (thesis 5-2, [12]; sgn(0) = +1).
 
-    xi ~ U(-weight_noise, weight_noise) is drawn once per weight per episode.
+    xi ~ U(-weight_noise, weight_noise) is drawn once per weight per episode. An episode with
+    m = 0 changes the weights by the noise alone, or not at all with
+    ``noise_when_unmodulated=False``; an episode without recorded samples (learning off)
+    changes nothing.
 
     Args:
         weights: (B, n_out, n_in). presynaptic: (B, T, n_in). postsynaptic: (B, T, n_out).
         counts: (B,) samples recorded. modulation: (B,). active: (B,) bool.
         keys, counters: per-seed keys and per-seed event counters (:func:`event_counter`);
-            weight (i, j) uses element index i * n_in + j.
+            weight (i, j) uses element index i * n_in + j. sign_rule,
+            noise_when_unmodulated: bool.
     """
     n_batch, n_out, n_in = weights.shape
     for b in prange(n_batch):
         m = modulation[b]
-        if not active[b] or m == 0.0 or counts[b] == 0:
+        if not active[b] or counts[b] == 0 or (m == 0.0 and not noise_when_unmodulated):
             continue
         for i in range(n_out):
             for j in range(n_in):

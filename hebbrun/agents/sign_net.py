@@ -220,7 +220,7 @@ class SignNetLearner(Learner):
             else:
                 episode_hebbian_update(weights, pre, post, self.memory.count, self.modulation,
                                        active, self.learning_rate, self.weight_noise[layer],
-                                       self.weight_cap, keys, counters, True)
+                                       self.weight_cap, keys, counters, True, False)
         self.scheme.reset(mask)
         self.episode_return[mask] = 0.0
         self.episodes[mask] += 1

@@ -1,5 +1,7 @@
-"""No modulation: m = 0 on every tick, so the Hebbian layer never changes (eq. 2-12 skips
-m = 0). The autoencoder and the novelty buffer still learn: a control arm for ablations."""
+"""No modulation: m = 0 on every tick, so the Hebbian layer learns nothing: with eq. 2-12's
+weight noise on every learning tick (the default) it only random-walks, with
+``agent.noise_when_unmodulated: false`` it never changes. The autoencoder and the novelty
+buffer still learn: a control arm for ablations."""
 
 from __future__ import annotations
 
