@@ -30,15 +30,9 @@ import numpy as np
 from hebbrun.agents.base import build_learner, check_pairing, env_spec
 from hebbrun.agents.env_specs import double_pendulum_kwargs
 from hebbrun.config import ConfigError, bounded
-from hebbrun.protocols.base import (
-    Arm,
-    Job,
-    ProgressFactory,
-    Protocol,
-    RepeatResult,
-    register_protocol,
-)
+from hebbrun.protocols.base import Arm, Job, ProgressFactory, Protocol, register_protocol
 from hebbrun.protocols.evaluation import evaluate_batched
+from hebbrun.results import RepeatResult
 
 #: learning modes (LearnerSpec.learns) this protocol drives: trained in their own loop, or
 #: evaluated only

@@ -21,7 +21,8 @@ from hebbrun.config import ConfigError
 from hebbrun.envs.car_track import make_car_sim
 from hebbrun.modulation.global_reward import eq_5_1_weights
 from hebbrun.modulation.rewards import distance_speed_reward
-from hebbrun.protocols.base import Arm, Job, RepeatResult
+from hebbrun.protocols.base import Arm, Job
+from hebbrun.results import RepeatResult
 
 #: env configs the car protocols drive
 CAR_ENVS = ("car_track",)
@@ -98,7 +99,7 @@ class CarSession:
     def __init__(self, arm: Arm, jobs: list[Job], rng) -> None:
         self.arm = arm
         self.batch_size = len(jobs)
-        self.sim = make_car_sim(arm.env, self.batch_size)
+        self.sim = make_car_sim(arm.env, self.batch_size, keys=rng.keys)
         env = env_spec(arm.env).with_data(walls=self.sim.track.walls)
         self.learner = build_learner(arm.agent, arm.modulation, env, self.batch_size, rng)
         self.driver = CarDriver(self.sim, self.learner)

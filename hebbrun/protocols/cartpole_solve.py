@@ -26,7 +26,8 @@ import numpy as np
 
 from hebbrun.agents.base import Feedback, Signals, build_learner, check_pairing, env_spec
 from hebbrun.config import ConfigError, bounded
-from hebbrun.protocols.base import Arm, Job, Protocol, RepeatResult, register_protocol
+from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
+from hebbrun.results import RepeatResult
 
 #: learning modes (LearnerSpec.learns) this protocol drives
 STEPWISE = ("online", "never")

@@ -19,7 +19,7 @@ import numpy as np
 
 from hebbrun.config import bounded
 from hebbrun.modulation.global_reward import eq_5_1_weights
-from hebbrun.protocols.base import Arm, Job, Protocol, RepeatResult, register_protocol
+from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
     DIAGNOSTIC_COLUMNS,
@@ -27,6 +27,7 @@ from hebbrun.protocols.car_session import (
     check_car_arm,
     finish_car_run,
 )
+from hebbrun.results import RepeatResult
 
 
 @dataclass

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hebbrun.config import bounded
-from hebbrun.protocols.base import Arm, Job, Protocol, RepeatResult, register_protocol
+from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
     DIAGNOSTIC_COLUMNS,
@@ -32,6 +32,7 @@ from hebbrun.protocols.car_session import (
     finish_car_run,
     recorded_cars,
 )
+from hebbrun.results import RepeatResult
 
 
 @dataclass
