@@ -339,14 +339,6 @@ def test_hebbian_and_raahn_learn_to_drive_laps(track):
     assert hebbian.laps.mean() > 3.0
 
 
-@pytest.mark.slow
-def test_global_reward_learns_steering_and_acceleration():
-    track = str(REFERENCE_MAP)
-    sim = _drive("global_reward", "global_reward", 2, track, 6, 6000)
-    assert np.median(sim.laps) > 1.5
-    assert np.median(sim.speed[:, 0]) > 12.5  # it learned to speed up again after crashes
-
-
 def _no_wall_ticks(learning: list[bool], **agent_options):
     """Hebbian + wall_avoidance on a scripted sim whose feeler never sees a wall (m = 0 on
     every tick); returns the learner, the weights before each tick and the weight-noise

@@ -36,13 +36,23 @@ def test_train_eval_drives_laps_with_learning_off(tmp_path):
     assert runs.groupby("arm").eval_laps.median().min() > 9.0  # thesis: 9.86 / 9.91
 
 
-def test_convergence_curve_rises_towards_the_optimum(tmp_path):
-    episodes, runs = run_preset(tmp_path, ["experiment=convergence", "repeats=3"])
-    curve = episodes.groupby("episode").mean_reward.mean()
-    # the first episode averages ~4.8 (slow, crashing); measured at full scale the curve
-    # ends at 6.3-6.6 (thesis: ~6.9; docs/results.md)
-    assert curve.iloc[-3:].mean() > curve.iloc[0] + 0.5
-    assert curve.iloc[-3:].mean() > 5.5 and (runs.optimum_reward.round(4) == 7.0628).all()
+def test_convergence_global_reward_learns_steering_and_acceleration(tmp_path):
+    """The preset at its own scale (30 runs, seconds). One run's outcome is bimodal (a
+    third of the runs spend part of the last episode pinned against a wall), so the test
+    reads medians and shares over the 30 runs. Measured (root seed 0, original map): the
+    median reward rises from 4.8 in episode 0 to 6.97 in episode 14 and the median speed
+    from 14.7 to 19.1 (top speed 19.21: it learned to accelerate); 10 of 30 final episodes
+    are >= 10 % blocked; the steering-only arm ends at 7.00 with 3 of 30."""
+    episodes, runs = run_preset(tmp_path, ["experiment=convergence"])
+    assert (runs.optimum_reward.round(4) == 7.0628).all()
+    both = episodes[episodes.arm == "global_reward"]
+    first, last = both[both.episode == 0], both[both.episode == 14]
+    assert len(last) == 30
+    assert first.mean_reward.median() < 5.5 and last.mean_reward.median() > 6.8
+    assert last.mean_speed.median() > 18.5
+    assert (last.blocked_ticks / last.ticks >= 0.1).mean() < 0.5
+    steering = episodes[(episodes.arm == "steering_only") & (episodes.episode == 14)]
+    assert steering.mean_reward.median() > 6.8
 
 
 def test_crash_count_every_algorithm_learns_crash_free_episodes(tmp_path):
