@@ -5,8 +5,10 @@
     python -m hebbrun.make_reports --scale smoke --no-run   # render only what exists
 
 Experiment ``<name>`` at scale ``<scale>`` lives in ``results/<name>_<scale>/``; it is run
-as ``hebbrun experiment=<name> <overrides of the scale> experiment_name=<name>_<scale>``
-(a subprocess, so a failing experiment is reported and the others still run). The report
+as ``hebbrun experiment=<name> <overrides of the scale> experiment_name=<name>_<scale>
+seed=<s>`` for each root seed the suite lists for that scale (``seeds:``, default [0]; the
+report pools the seeds and shows each), one subprocess each, so a failing experiment is
+reported and the others still run. The report
 (:func:`hebbrun.report.suites.render_suite`) goes to ``results/reports/<suite>_<scale>/``
 and lists what could not be produced.
 """
@@ -23,31 +25,36 @@ from hebbrun.report.published import DEFAULT_SUITES_DIR, ExperimentSpec, Referen
 from hebbrun.report.suites import experiment_dir, has_complete_run, render_suite
 
 
-def run_command(spec: ExperimentSpec, scale: str, results: Path) -> list[str]:
-    """The hebbrun command that produces ``spec`` at ``scale`` under ``results``."""
+def run_command(spec: ExperimentSpec, scale: str, results: Path, seed: int = 0) -> list[str]:
+    """The hebbrun command that produces ``spec`` at ``scale`` and root ``seed``."""
     return [
         sys.executable, "-m", "hebbrun.cli", f"experiment={spec.name}",
         *spec.overrides(scale),
         f"experiment_name={spec.name}_{scale}",
+        f"seed={seed}",
         f"runner.results_dir={Path(results).resolve()}",
     ]
 
 
-def ensure_results(spec: ExperimentSpec, scale: str, results: Path, run: bool) -> str | None:
-    """Run ``spec`` when it has no complete run; returns a problem line or None."""
+def ensure_results(spec: ExperimentSpec, scale: str, results: Path, run: bool) -> list[str]:
+    """Run ``spec`` for each of its root seeds that has no complete run; returns problems."""
     folder = experiment_dir(results, spec, scale)
-    if has_complete_run(folder):
-        return None
-    if not run:
-        return f"{folder}: no complete run (not run: --no-run)"
-    command = run_command(spec, scale, results)
-    print("+ " + " ".join(command[1:]), flush=True)
-    completed = subprocess.run(command, check=False)
-    if completed.returncode != 0:
-        return f"{folder}: `hebbrun experiment={spec.name}` failed (exit {completed.returncode})"
-    if not has_complete_run(folder):
-        return f"{folder}: the run finished but left no complete run folder"
-    return None
+    problems = []
+    for seed in spec.root_seeds(scale):
+        if has_complete_run(folder, seed):
+            continue
+        if not run:
+            problems.append(f"{folder}: no complete run of root seed {seed} (not run: --no-run)")
+            continue
+        command = run_command(spec, scale, results, seed)
+        print("+ " + " ".join(command[1:]), flush=True)
+        completed = subprocess.run(command, check=False)
+        if completed.returncode != 0:
+            problems.append(f"{folder}: `hebbrun experiment={spec.name} seed={seed}` failed "
+                            f"(exit {completed.returncode})")
+        elif not has_complete_run(folder, seed):
+            problems.append(f"{folder}: root seed {seed} finished but left no complete run")
+    return problems
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -78,9 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         problems = []
         for spec in suite.experiments:
             if args.scale in spec.scales:
-                problem = ensure_results(spec, args.scale, args.results, run=not args.no_run)
-                if problem:
-                    problems.append(problem)
+                problems += ensure_results(spec, args.scale, args.results, run=not args.no_run)
         print(render_suite(suite, args.scale, args.results, references, problems=problems))
     return 0
 

@@ -260,18 +260,21 @@ def test_make_reports_runs_missing_experiments_then_renders(tmp_path, monkeypatc
     calls = []
     real_command = make_reports.run_command
 
-    def stand_in(spec, scale, results_dir):
-        # what `hebbrun experiment=... experiment_name=<name>_<scale>` would leave behind
-        target = Path(results_dir) / f"{spec.name}_{scale}" / "20250101-000000-00000042"
-        calls.append(real_command(spec, scale, results_dir))
+    def stand_in(spec, scale, results_dir, seed):
+        # what `hebbrun experiment=... experiment_name=<name>_<scale> seed=<seed>` leaves
+        target = Path(results_dir) / f"{spec.name}_{scale}" / f"20250101-000000-0000004{seed}"
+        calls.append(real_command(spec, scale, results_dir, seed))
         return [sys.executable, "-c",
-                f"import shutil; shutil.copytree({str(LAPS_RUN)!r}, {str(target)!r})"]
+                f"import json, shutil; shutil.copytree({str(LAPS_RUN)!r}, {str(target)!r}); "
+                f"m = json.load(open({str(target / 'manifest.json')!r})); m['root_seed'] = {seed}; "
+                f"json.dump(m, open({str(target / 'manifest.json')!r}, 'w'))"]
 
     monkeypatch.setattr(make_reports, "run_command", stand_in)
     argv = ["--scale", "smoke", "--results", str(results), "--suites-dir", str(tmp_path / "suites")]
     assert make_reports.main(argv) == 0
     assert calls[0][1:4] == ["-m", "hebbrun.cli", "experiment=laps_original"]
     assert "repeats=2" in calls[0] and "experiment_name=laps_original_smoke" in calls[0]
+    assert [c for c in calls[0] if c.startswith("seed=")] == ["seed=0"]
     index = (results / "reports" / "demo_smoke" / "index.md").read_text()
     assert "| laps | hebbian | 0 | mean | 4 | 9.250 |" in index
     assert "| 9.20 | 0.050 | MSc 2-2-4 |" in index  # at this suite's published scale
@@ -282,6 +285,29 @@ def test_make_reports_runs_missing_experiments_then_renders(tmp_path, monkeypatc
     calls.clear()
     assert make_reports.main(argv) == 0
     assert calls == []
+
+
+def test_make_reports_runs_every_root_seed_of_the_scale(tmp_path, monkeypatch):
+    (tmp_path / "suites").mkdir()
+    (tmp_path / "suites" / "demo.yaml").write_text(
+        SUITE.replace("    scales: {smoke:", "    seeds: {smoke: [0, 3]}\n    scales: {smoke:", 1))
+    calls = []
+
+    def stand_in(spec, scale, results_dir, seed):
+        calls.append(seed)
+        target = Path(results_dir) / f"{spec.name}_{scale}" / f"20250101-000000-0000004{seed}"
+        return [sys.executable, "-c",
+                f"import json, shutil; shutil.copytree({str(LAPS_RUN)!r}, {str(target)!r}); "
+                f"m = json.load(open({str(target / 'manifest.json')!r})); m['root_seed'] = {seed}; "
+                f"json.dump(m, open({str(target / 'manifest.json')!r}, 'w'))"]
+
+    monkeypatch.setattr(make_reports, "run_command", stand_in)
+    argv = ["--scale", "smoke", "--results", str(tmp_path / "results"), "--suites-dir",
+            str(tmp_path / "suites")]
+    assert make_reports.main(argv) == 0
+    assert calls == [0, 3]
+    calls.clear()
+    assert make_reports.main(argv) == 0 and calls == []  # both seeds found complete
 
 
 def test_make_reports_lists_an_unreadable_experiment_and_goes_on(tmp_path):

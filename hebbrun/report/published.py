@@ -56,6 +56,12 @@ class ExperimentSpec:
     extras: dict[str, Any] = field(default_factory=dict)
     #: the suite's ``definitions`` (thresholds written down once for all its experiments)
     definitions: dict[str, Any] = field(default_factory=dict)
+    #: root seeds to run per scale (one root seed is one draw; default: [0])
+    seeds: dict[str, list[int]] = field(default_factory=dict)
+
+    def root_seeds(self, scale: str) -> list[int]:
+        """The root seeds experiment ``scale`` runs (each its own run folder)."""
+        return [int(s) for s in self.seeds.get(scale, [0])]
 
     def overrides(self, scale: str) -> list[str]:
         """Hydra overrides of ``scale`` (``KeyError`` naming the scale if undefined)."""
@@ -77,7 +83,8 @@ class Suite:
     definitions: dict[str, Any] = field(default_factory=dict)
 
 
-_SPEC_KEYS = {"name", "protocol", "description", "scales", "published", "published_scale"}
+_SPEC_KEYS = {"name", "protocol", "description", "scales", "published", "published_scale",
+              "seeds"}
 
 
 def load_suite(path: Path) -> Suite:
@@ -114,6 +121,7 @@ def _load_suite(path: Path) -> Suite:
                 scales={k: list(v or []) for k, v in (entry.get("scales") or {}).items()},
                 published=published,
                 published_scale=entry.get("published_scale"),
+                seeds={k: list(v) for k, v in (entry.get("seeds") or {}).items()},
                 extras={k: v for k, v in entry.items() if k not in _SPEC_KEYS},
                 definitions=definitions,
             )

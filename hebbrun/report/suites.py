@@ -20,12 +20,13 @@ def experiment_dir(results: Path, spec: ExperimentSpec, scale: str) -> Path:
     return Path(results) / f"{spec.name}_{scale}"
 
 
-def has_complete_run(folder: Path) -> bool:
-    """True when ``folder`` holds a run whose manifest says ``complete``."""
+def has_complete_run(folder: Path, seed: int | None = None) -> bool:
+    """True when ``folder`` holds a complete run (of root seed ``seed``, when given)."""
     try:
-        return any(read_run(path, tables=False).complete for path in find_run_dirs(folder))
+        runs = [read_run(path, tables=False) for path in find_run_dirs(folder)]
     except ReportInputError:
         return False
+    return any(run.complete and (seed is None or run.root_seed == seed) for run in runs)
 
 
 def render_suite(suite: Suite, scale: str, results: Path, references: References,

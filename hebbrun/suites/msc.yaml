@@ -4,8 +4,9 @@
 # Each experiment names a Hydra experiment preset (conf/experiment/<name>.yaml), the extra
 # overrides per scale, and the published reference values our numbers are set beside.
 # `make reports SCALE=smoke` runs every experiment as
-#   hebbrun experiment=<name> <scales[smoke]...> experiment_name=<name>_smoke
-# when results/<name>_smoke/ has no complete run yet, then renders results/reports/msc_smoke/.
+#   hebbrun experiment=<name> <scales[smoke]...> experiment_name=<name>_smoke seed=<s>
+# for each root seed in `seeds[smoke]` (default [0]) that results/<name>_smoke/ has no
+# complete run of yet, then renders results/reports/msc_smoke/ (seeds shown and pooled).
 #
 # Published values: `arms` are the arms whose pooled values the `statistic` (mean | min |
 # max) is taken over; `value` is the number printed in the thesis; `source` says where.
@@ -50,6 +51,7 @@ experiments:
   - name: laps_original
     protocol: laps
     description: "fresh agent, 10,000 ticks with learning on; laps per run (200 runs)"
+    seeds: {full: [0, 1, 2]}   # one root seed is one draw: the report shows each and pools them
     scales:
       full: []
       smoke: ["repeats=20"]
@@ -71,6 +73,7 @@ experiments:
   - name: train_eval
     protocol: train_eval
     description: "12,000 ticks training, car reset, 10,000 ticks learning off; eval laps (10 runs)"
+    seeds: {full: [0, 1, 2]}   # one root seed is one draw: the report shows each and pools them
     scales:
       full: []
       smoke: ["repeats=4"]
@@ -102,6 +105,7 @@ experiments:
   - name: convergence
     protocol: convergence
     description: "global reward, 15 episodes x 1,200 ticks, agent kept; mean r_k per episode"
+    seeds: {full: [0, 1, 2]}   # one root seed is one draw: the report shows each and pools them
     scales:
       full: []
       smoke: ["repeats=2"]
@@ -123,6 +127,7 @@ experiments:
   - name: crash_count
     protocol: crash_count
     description: "episodes until 10,000 crash-free ticks (<= 50 episodes); 5 runs per arm"
+    seeds: {full: [0, 1, 2]}   # one root seed is one draw: the report shows each and pools them
     scales:
       full: []
       smoke: ["repeats=2", "protocol.max_episodes=10"]
@@ -146,6 +151,7 @@ experiments:
   - name: cartpole_solve
     protocol: cartpole_solve
     description: "CartPole-v0 until the mean return of 100 episodes >= 195; 10 runs"
+    seeds: {full: [0, 1, 2]}   # one root seed is one draw: the report shows each and pools them
     scales:
       full: []
       smoke: ["repeats=2", "protocol.max_episodes=400"]
