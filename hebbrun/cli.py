@@ -56,11 +56,13 @@ def run_config(cfg: DictConfig) -> Path | None:
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
 def _app(cfg: DictConfig) -> None:
+    from hebbrun import requeue
     from hebbrun.config import ConfigError
     from hebbrun.runner import RunError
 
     try:
-        run_dir = run_config(cfg)
+        # a requeued cluster job continues its own run folder (hebbrun.requeue)
+        run_dir = requeue.resume_own_run(cfg) or run_config(cfg)
     except ConfigError as err:
         print(f"hebbrun: error: {err}", file=sys.stderr)
         sys.exit(2)

@@ -25,7 +25,7 @@ import numba
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
-from hebbrun import results
+from hebbrun import requeue, results
 from hebbrun.config import ConfigError
 from hebbrun.experiment import Experiment, build_experiment
 from hebbrun.protocols.base import Arm, Job
@@ -237,6 +237,7 @@ def start_or_resume(cfg: DictConfig, cwd: Path) -> Path | None:
                  for arm in experiment.arms for job in experiment.jobs(arm)}
         manifest = results.new_manifest(experiment.name, experiment.root_seed, seeds, cwd)
     results.write_json_atomic(run_dir / "manifest.json", manifest)
+    requeue.record_run_dir(run_dir)  # a requeued cluster job resumes this folder
     handler = _configure_log(run_dir)
     print(f"hebbrun: run folder {run_dir}", file=sys.stderr)
     started = time.perf_counter()
