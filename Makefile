@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 SCALE  ?= full
 ARGS   ?=
 
-.PHONY: install run test test-slow test-wheel reports bench lint check-numbers clean
+.PHONY: install run test test-slow test-wheel test-cluster reports bench lint check-numbers clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -28,6 +28,11 @@ test: $(STAMP)
 # A regular (non-editable) install outside the checkout runs an experiment and a report
 test-wheel:
 	bash tests/wheel/check_wheel.sh
+
+# A single-node Slurm cluster on this machine (root, Debian 12), then the tests marked cluster
+test-cluster: $(STAMP)
+	bash tests/cluster/slurm-up.sh
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -m cluster tests/cluster $(ARGS)
 
 test-slow: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -m slow $(ARGS)
