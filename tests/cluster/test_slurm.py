@@ -248,3 +248,39 @@ def test_job_requeued_at_its_time_limit_resumes_its_own_run_folder(tmp_path):
     assert err.count(f"hebbrun: requeued job: resuming its run folder {run_dir}") == restarts
     for csv in METRICS:
         assert (run_dir / csv).read_bytes() == (reference_dir / csv).read_bytes()
+
+
+def test_job_requeued_by_the_cluster_resumes_its_own_run_folder(tmp_path):
+    # preemption with PreemptMode=REQUEUE, or an admin's `scontrol requeue`: Slurm stops the
+    # running job (SIGTERM, then SIGKILL KillWait=10 s later) and starts it again under the
+    # same id, without asking submitit; 24 repeats of 1 s outlast that grace
+    name = job_name(tmp_path)
+    run = [*COUNTING, "repeats=24", "runner.batch_size=1", "protocol.sleep_s=1"]
+    for folder in ("reference", "slurm"):
+        (tmp_path / folder).mkdir()
+    reference = subprocess.Popen([sys.executable, "-m", "hebbrun.cli", *run],
+                                 cwd=tmp_path / "reference", stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.PIPE, text=True)
+    with released_requeues(name), open(tmp_path / "sweep.err", "w") as err:
+        proc = subprocess.Popen([sys.executable, "-m", "hebbrun.cli", "-m", *run,
+                                 *slurm_launcher(name)], cwd=tmp_path / "slurm",
+                                stdout=subprocess.DEVNULL, stderr=err)
+        deadline = time.monotonic() + HANG_GUARD_S
+        while not [d for d in run_dirs(tmp_path / "slurm", "counting")
+                   if len(list(d.glob(".parts/*/*.json"))) >= 3]:
+            assert proc.poll() is None and time.monotonic() < deadline, "job made no progress"
+            time.sleep(0.2)
+        [[job]] = squeue(name)
+        subprocess.run(["scontrol", "requeue", job], check=True, timeout=60)
+        assert proc.wait(timeout=HANG_GUARD_S) == 0, (tmp_path / "sweep.err").read_text()[-2000:]
+    _, reference_err = reference.communicate(timeout=HANG_GUARD_S)
+    assert reference.returncode == 0, reference_err[-2000:]
+    [run_dir] = run_dirs(tmp_path / "slurm", "counting")
+    record = manifest(run_dir)
+    assert record["status"] == "complete" and len(record["resumed"]) == 1
+    pending = [int(n) for n in re.findall(r"(\d+) of 24 jobs pending",
+                                          (run_dir / "run.log").read_text())]
+    assert len(pending) == 2 and pending[0] == 24 and pending[1] <= 21
+    [reference_dir] = run_dirs(tmp_path / "reference", "counting")
+    for csv in METRICS:
+        assert (run_dir / csv).read_bytes() == (reference_dir / csv).read_bytes()
