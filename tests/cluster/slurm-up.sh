@@ -60,16 +60,18 @@ if ! munge_ok; then
 fi
 
 # --- slurm.conf --------------------------------------------------------------------------
-HOST=$(hostname -s)
-# the node line as slurmd detects this machine (CPUs, sockets, cores, memory)
+# the node line as slurmd detects this machine (name, CPUs, sockets, cores, memory)
 NODE=$(slurmd -C | head -n 1)
 case "$NODE" in NodeName=*) ;; *) fail "slurmd -C did not describe this node: $NODE" ;; esac
+HOST=${NODE#NodeName=}
+HOST=${HOST%% *}
 mkdir -p "$CONF_DIR" "$LOG_DIR" "$STATE_DIR/slurmctld" "$STATE_DIR/slurmd"
 NEW=$(mktemp)
 cat > "$NEW" <<CONF
 # Written by hebbrun tests/cluster/slurm-up.sh: a single-node test cluster.
 ClusterName=hebbrun
-SlurmctldHost=$HOST
+# daemons and clients meet on the loopback address: no DNS needed
+SlurmctldHost=$HOST(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
@@ -97,7 +99,7 @@ SlurmdTimeout=60
 InactiveLimit=0
 KillWait=10
 MinJobAge=300
-$NODE State=UNKNOWN
+$NODE NodeAddr=127.0.0.1 State=UNKNOWN
 PartitionName=debug Nodes=$HOST Default=YES MaxTime=INFINITE State=UP
 CONF
 
