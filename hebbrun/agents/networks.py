@@ -29,22 +29,6 @@ SIGN = 1
 ACTIVATIONS = {"logistic": LOGISTIC, "sign": SIGN}
 
 
-def logistic(z: np.ndarray) -> np.ndarray:
-    """The logistic sigmoid s(z) = 1 / (1 + exp(-z)) (thesis 2-2-1)."""
-    return 1.0 / (1.0 + np.exp(-z))
-
-
-def logistic_derivative(s: np.ndarray) -> np.ndarray:
-    """s'(z) written in terms of the activation s = s(z): s (1 - s) (eqs. 2-9, 2-10)."""
-    return s * (1.0 - s)
-
-
-def sign_activation(z: np.ndarray) -> np.ndarray:
-    """+1 (firing) where z >= 0, else -1 (thesis 5-2). z = 0 maps to +1 (a choice: the
-    thesis does not say; np.sign would give 0, which is neither firing nor non-firing)."""
-    return np.where(z >= 0.0, 1.0, -1.0)
-
-
 def init_weights(
     rng: BatchRNG, n_out: int, n_in: int, scheme: str = "uniform"
 ) -> np.ndarray:
@@ -62,12 +46,6 @@ def init_weights(
     if scheme == "normal":
         return rng.normal((n_out, n_in))
     raise ValueError(f"unknown weight init '{scheme}' (uniform | normal)")
-
-
-def cap_weights(weights: np.ndarray, cap: float = WEIGHT_CAP) -> np.ndarray:
-    """Weight cap: a value beyond +-cap becomes sign*cap (thesis 2-2-2), in place."""
-    np.clip(weights, -cap, cap, out=weights)
-    return weights
 
 
 @numba.njit(cache=True, inline="always")
@@ -109,33 +87,42 @@ def propagate_layer(weights, inputs, outputs, activation, noise_magnitude, keys,
             outputs[b, i] = value
 
 
+@numba.njit(cache=True, inline="always")
+def hebbian_delta(learning_rate, modulation, post, pre):
+    """The modulated Hebbian term of eq. 2-12 for one weight: eta * m * (2u - 1) * x, with u
+    the postsynaptic output and x the presynaptic input (scalars; numba, callable from
+    Python). The weight noise xi and the cap are added by the update kernels."""
+    return learning_rate * modulation * (2.0 * post - 1.0) * pre
+
+
 @numba.njit(cache=True)
 def modulated_hebbian_update(
     weights, presynaptic, postsynaptic, modulation, active, learning_rate, weight_noise, cap,
-    keys, counter,
+    keys, counter, noise_when_unmodulated,
 ):
     """The modulated Hebbian rule with postsynaptic normalisation, eq. 2-12, in place.
 
-    For each seed b with ``active[b]`` and m = modulation[b] != 0:
+    For each seed b with ``active[b]`` (a learning tick):
     dW = eta * m * (2u - 1) x^T + xi, xi ~ U(-weight_noise, weight_noise) per weight, then
-    the cap (a weight that would cross +-cap becomes sign*cap). m = 0 means no update at
-    all, no noise either (DESIGN 3; the thesis code adds the noise even when m = 0).
+    the cap (a weight that would cross +-cap becomes sign*cap). With m = 0 only the noise
+    moves the weights (eq. 2-12 and the thesis code: the noise is part of every update);
+    ``noise_when_unmodulated=False`` skips m = 0 entirely instead (no noise either).
 
     Args:
         weights: (B, n_out, n_in). presynaptic x: (B, n_in). postsynaptic u: (B, n_out)
             (the outputs including their output noise, in [-0.1, 1.1]).
         modulation: (B,). active: (B,) bool. keys, counter: per-seed weight-noise stream,
-            element index i * n_in + j.
+            element index i * n_in + j. noise_when_unmodulated: bool.
     """
     n_batch, n_out, n_in = weights.shape
     for b in range(n_batch):
         m = modulation[b]
-        if not active[b] or m == 0.0:
+        if not active[b] or (m == 0.0 and not noise_when_unmodulated):
             continue
         for i in range(n_out):
-            post = 2.0 * postsynaptic[b, i] - 1.0
+            u = postsynaptic[b, i]
             for j in range(n_in):
-                dw = learning_rate * m * post * presynaptic[b, j]
+                dw = hebbian_delta(learning_rate, m, u, presynaptic[b, j])
                 if weight_noise > 0.0:
                     dw += _uniform_noise(keys[b], counter, i * n_in + j, weight_noise)
                 weights[b, i, j] = _capped(weights[b, i, j] + dw, cap)
@@ -144,7 +131,7 @@ def modulated_hebbian_update(
 @numba.njit(cache=True, parallel=True)
 def episode_hebbian_update(
     weights, presynaptic, postsynaptic, counts, modulation, active, learning_rate,
-    weight_noise, cap, keys, counters, sign_rule,
+    weight_noise, cap, keys, counters, sign_rule, noise_when_unmodulated,
 ):
     """Learn every recorded sample of an episode with the episode's modulation, in place
     (episodic modulation, eq. 5-9; cartpole.py adds the summed episode update at once).
@@ -156,18 +143,22 @@ def episode_hebbian_update(
     - ``sign_rule=True``: sgn(post_t) sgn(pre_t)^T, i.e. +eta*m when the pre- and
       postsynaptic signs agree and -eta*m when they differ (thesis 5-2, [12]; sgn(0) = +1).
 
-    xi ~ U(-weight_noise, weight_noise) is drawn once per weight per episode.
+    xi ~ U(-weight_noise, weight_noise) is drawn once per weight per episode. An episode with
+    m = 0 changes the weights by the noise alone, or not at all with
+    ``noise_when_unmodulated=False``; an episode without recorded samples (learning off)
+    changes nothing.
 
     Args:
         weights: (B, n_out, n_in). presynaptic: (B, T, n_in). postsynaptic: (B, T, n_out).
         counts: (B,) samples recorded. modulation: (B,). active: (B,) bool.
         keys, counters: per-seed keys and per-seed event counters (:func:`event_counter`);
-            weight (i, j) uses element index i * n_in + j.
+            weight (i, j) uses element index i * n_in + j. sign_rule,
+            noise_when_unmodulated: bool.
     """
     n_batch, n_out, n_in = weights.shape
     for b in prange(n_batch):
         m = modulation[b]
-        if not active[b] or m == 0.0 or counts[b] == 0:
+        if not active[b] or counts[b] == 0 or (m == 0.0 and not noise_when_unmodulated):
             continue
         for i in range(n_out):
             for j in range(n_in):
