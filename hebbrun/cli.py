@@ -165,6 +165,7 @@ def _app(cfg: DictConfig) -> None:
 
 
 def _task(cfg: DictConfig) -> None:
+    from hebbrun import requeue
     from hebbrun.results import StorageError
     from hebbrun.runner import RunError, RunInterrupted
 
@@ -172,7 +173,8 @@ def _task(cfg: DictConfig) -> None:
     multirun = hydra_cfg.mode == RunMode.MULTIRUN
     overrides = _task_overrides(hydra_cfg)
     try:
-        run_dir = run_config(cfg, overrides)
+        # a requeued cluster job continues its own run folder (hebbrun.requeue)
+        run_dir = requeue.resume_own_run(cfg) or run_config(cfg, overrides)
     except RunInterrupted as err:
         where = f"; finished repeats are kept: hebbrun runner.resume={err.run_dir}" \
             if err.run_dir else ""

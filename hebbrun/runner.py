@@ -35,7 +35,7 @@ import numba
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
-from hebbrun import results
+from hebbrun import requeue, results
 from hebbrun.config import ConfigError
 from hebbrun.experiment import Experiment, build_experiment
 from hebbrun.lock import RunLock, check_not_live
@@ -514,6 +514,7 @@ def _run_holding(experiment: Experiment, run_dir: Path, lock: RunLock,
 
     try:
         with _sigterm_as_interrupt():
+            requeue.record_run_dir(run_dir)  # a requeued cluster job resumes this folder
             if changes:
                 log.warning("resuming with changed code (runner.allow_changed_code=true): %s",
                             "; ".join(changes))
