@@ -200,6 +200,7 @@ def _app(cfg: DictConfig) -> float:
 def _task(cfg: DictConfig) -> float:
     """One point: run it and return its objective to the sweeper (hebbrun.objective); see
     hebbrun.sweep for a point that fails."""
+    from hebbrun import requeue
     from hebbrun.results import StorageError
     from hebbrun.runner import RunError, RunInterrupted
 
@@ -207,8 +208,10 @@ def _task(cfg: DictConfig) -> float:
     multirun = hydra_cfg.mode == RunMode.MULTIRUN
     overrides = _task_overrides(hydra_cfg)
     try:
-        run_dir = run_config(cfg, overrides, sweep_record(hydra_cfg) if multirun else None,
-                             echo=True)
+        # a requeued cluster job continues its own run folder (hebbrun.requeue)
+        finished = requeue.resume_own_run(cfg)
+        run_dir = finished or run_config(
+            cfg, overrides, sweep_record(hydra_cfg) if multirun else None, echo=True)
     except RunInterrupted as err:
         where = f"; finished repeats are kept: hebbrun runner.resume={err.run_dir}" \
             if err.run_dir else ""
@@ -229,6 +232,8 @@ def _task(cfg: DictConfig) -> float:
             raise
         traceback.print_exc()
         return _fail_point(f"{type(err).__name__}: {err}".splitlines()[0], bad_input=False)
+    if finished is not None:  # nothing ran here, so no summary was printed
+        print(f"hebbrun: results in {run_dir} (episodes.csv, runs.csv, timings.csv)")
     value = objective_value(run_dir)
     if multirun and math.isnan(value) and sweep.optimising(hydra_cfg):
         spec = cfg.get("objective") or "the protocol's default"

@@ -67,8 +67,8 @@ def test_progress_is_asked_for_or_overridden(tmp_path):
 
 
 def test_a_preset_by_name_and_a_dry_run(tmp_path, capsys):
-    assert hebbrun.run("convergence", ["runner.dry_run=true"], cwd=tmp_path) is None
-    assert "experiment convergence: protocol convergence, 1 arm(s) x 5 repeat(s)" in \
+    assert hebbrun.run("crash_count", ["runner.dry_run=true"], cwd=tmp_path) is None
+    assert "experiment crash_count: protocol crash_count, 3 arm(s) x 5 repeat(s)" in \
         capsys.readouterr().out
     assert list(tmp_path.iterdir()) == []
 

@@ -1,5 +1,7 @@
-"""No modulation: m = 0 on every tick, so the Hebbian layer never changes (eq. 2-12 skips
-m = 0). The autoencoder and the novelty buffer still learn: a control arm for ablations."""
+"""No modulation: m = 0 on every tick, so the Hebbian layer learns nothing: with eq. 2-12's
+weight noise on every learning tick (the default) it only random-walks, with
+``agent.noise_when_unmodulated: false`` it never changes. The autoencoder and the novelty
+buffer still learn: a control arm for ablations."""
 
 from __future__ import annotations
 
@@ -7,10 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hebbrun.config import register_schema
+from hebbrun.modulation.base import UNMODULATED, Credit, Modulation, register_modulation
 
 
-@register_schema("modulation", "none")
 @dataclass
 class NoModulationConfig:
     """Schema of ``conf/modulation/none.yaml``."""
@@ -18,16 +19,13 @@ class NoModulationConfig:
     name: str = "none"
 
 
-class NoModulation:
-    """m = 0 for every car on every tick."""
+@register_modulation
+class NoModulation(Modulation):
+    """m = 0 for every seed on every tick, the current sample 'due' (it learns nothing)."""
 
-    delayed = False
+    name = "none"
+    config_class = NoModulationConfig
+    kind = UNMODULATED
 
-    def __init__(self, batch_size: int) -> None:
-        self.modulation = np.zeros(batch_size)
-
-    def update(self, heading: np.ndarray, feeler_wall: np.ndarray) -> np.ndarray:
-        return self.modulation
-
-    def reset(self, mask: np.ndarray | None = None) -> None:
-        pass
+    def step(self, pre: np.ndarray, post: np.ndarray, feedback) -> Credit:
+        return self._zeros, pre, post, self._everyone

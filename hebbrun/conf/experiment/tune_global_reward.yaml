@@ -15,17 +15,18 @@ defaults:
   - override /hydra/sweeper/sampler: tpe
 
 experiment_name: tune_global_reward
-# the convergence preset's set-up, as one top-level arm (named global_reward, as there, so
-# the default parameters give the convergence preset's numbers): the original map, 2 controls
+# the convergence preset's global_reward arm, as the one top-level arm (named global_reward,
+# as there, so the default parameters give that arm's numbers): the original map, 2 controls
 env:
   track: raahn
   controls: 2
 # Every trial uses the same seeds (common random numbers: trials differ only in their
-# parameters). 10 repeats, not the thesis's 5: one run stuck against a wall moves the mean of
-# 5 by about 0.4, more than the differences the search is after. Confirm the best trial on
-# fresh seeds (seed=1) before believing it.
+# parameters). 30 repeats as in the convergence preset: a run's outcome is bimodal (about a
+# third spend part of the last episode against a wall), so the 95 % interval of a mean of 30
+# is still about +-0.4 (measured at the defaults: 6.30 [5.93, 6.68]); fewer repeats would
+# leave the search chasing noise. Confirm the best trial on fresh seeds (seed=1).
 seed: 0
-repeats: 10
+repeats: 30
 objective: final_mean_reward:mean
 
 hydra:
@@ -33,8 +34,8 @@ hydra:
     direction: maximize
     study_name: tune_global_reward
     # 40 trials: TPE's 10 random start-up trials, then 30 guided by them (about 10 per
-    # parameter); one trial (10 repeats x 15 episodes x 1,200 ticks) takes about 20 s on one
-    # core, so the study takes about 15 minutes.
+    # parameter); one trial (30 repeats x 15 episodes x 1,200 ticks, batched) takes about
+    # 13 s on one core, so the study takes about 10 minutes.
     n_trials: 40
     # trials one after another: each informs the next (raise it with a parallel launcher)
     n_jobs: 1
