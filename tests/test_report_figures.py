@@ -245,3 +245,14 @@ def test_tune_figure(sweep_sections):
     assert [y for _, y in points] == pytest.approx([6.3, 6.85, 5.25])
     best = next(c for c in rate.collections if c.get_label() == "highest objective")
     assert offsets(best)[0].tolist() == pytest.approx([0.5, 6.85])
+
+
+def test_tune_best_trial_follows_the_recorded_direction():
+    import numpy as np
+
+    from hebbrun.report.tune import best_trial
+
+    values = np.array([6.1, np.nan, 6.9, 5.2])
+    assert best_trial(values, "maximize") == 2 and best_trial(values, None) == 2
+    assert best_trial(values, "minimize") == 3
+    assert best_trial(np.array([np.nan]), "maximize") is None

@@ -91,6 +91,8 @@ def test_the_preset_runs_a_three_trial_optuna_sweep(tmp_path):
                                        "modulation.horizon"]
     assert len(table) == 1 + 3
     assert (out / "figures" / "tune_global_reward_tune.png").stat().st_size > 10_000
+    assert "Circled: the best configuration (maximize, as the sweeper recorded" in \
+        (out / "index.md").read_text()
 
 
 OPTUNA_COUNTING = [*COUNTING, "repeats=2", "hydra/sweeper=optuna", "hydra/sweeper/sampler=random",

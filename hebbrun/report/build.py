@@ -360,6 +360,7 @@ def tune_section(samples: list[Sample], references: References) -> Section | Non
         return None
     experiment = samples[0].experiment
     frame = tune.trials(samples, objective)
+    direction = tune.direction_of(samples)
     title = (f"{experiment}: objective {objective} of {len(samples)} configurations\n"
              f"against the {len(parameters)} parameter(s) that differ between them")
     notes = [f"Objective {objective}: the {objective.aggregate} of runs.csv column "
@@ -367,18 +368,20 @@ def tune_section(samples: list[Sample], references: References) -> Section | Non
              "(config.yaml 'objective', else the protocol's default).",
              "Searched parameters: the config keys that differ between the configurations; "
              "runs that differ only in the seed are pooled into one configuration.",
-             "Circled: the highest objective (the sweep's direction is not recorded in the "
-             "run folders)."]
+             (f"Circled: the best configuration ({direction}, as the sweeper recorded in "
+              "the manifests)." if direction else
+              "Circled: the highest objective (the trials' manifests record no sweep "
+              "direction).")]
     members = [r for s in samples for r in s.members]
     section = Section(heading=f"{experiment}: sweep", protocol=samples[0].protocol,
                       members=members,
                       about=[f"{len(samples)} configurations, {len(members)} complete runs."])
     section.tables.append(tune.tune_table(frame, parameters, objective, f"{experiment}_tune",
-                                          title.replace("\n", " "), notes))
+                                          title.replace("\n", " "), notes, direction))
     section.figures.append(FigureEntry(
         f"{experiment}_tune", f"Objective {objective} of each configuration against each "
-                              "searched parameter; circled: the highest.",
-        tune.tune_figure(frame, parameters, objective, title)))
+                              "searched parameter; circled: the best.",
+        tune.tune_figure(frame, parameters, objective, title, direction)))
     return section
 
 

@@ -20,7 +20,7 @@ from hebbrun.experiment import ARM_KEYS, _merge_component
 
 #: Keys that do not change what a run measures: the root seed (one draw of the sample),
 #: the number of repeats (the sample size), and where and how the runner ran.
-POOLING_IGNORED = ("seed", "repeats", "runner", "hydra")
+POOLING_IGNORED = ("seed", "repeats", "runner", "hydra", "objective")
 
 
 def freeze(value: Any) -> Any:

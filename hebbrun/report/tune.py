@@ -11,40 +11,19 @@ arms of the trial.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from hebbrun.objective import AGGREGATES, Objective
 from hebbrun.report import configs
 from hebbrun.report.figures import new_figure
 from hebbrun.report.metrics import completed_runs
 from hebbrun.report.pool import Sample
-from hebbrun.report.stats import STATISTICS, statistic
+from hebbrun.report.stats import statistic
 from hebbrun.report.tables import Column, Table
-
-
-@dataclass(frozen=True)
-class Objective:
-    """``final_mean_reward:mean``: a runs.csv column and an aggregate over runs."""
-
-    column: str
-    aggregate: str
-
-    @classmethod
-    def parse(cls, text: str) -> Objective:
-        """Read ``<column>:<aggregate>`` (the aggregate one of mean, median, min, max)."""
-        column, _, aggregate = str(text).partition(":")
-        aggregate = aggregate or "mean"
-        if not column or aggregate not in STATISTICS:
-            raise ValueError(f"objective {text!r}: expected <runs.csv column>:<aggregate>, "
-                             f"aggregate one of {', '.join(STATISTICS)}")
-        return cls(column, aggregate)
-
-    def __str__(self) -> str:
-        return f"{self.column}:{self.aggregate}"
 
 
 def objective_of(sample: Sample) -> Objective | None:
@@ -59,10 +38,17 @@ def objective_of(sample: Sample) -> Objective | None:
         text = getattr(protocol, "objective", "") if protocol else ""
     if not text:
         return None
-    try:
-        return Objective.parse(text)
-    except ValueError:
-        return None
+    column, _, aggregate = str(text).strip().partition(":")
+    aggregate = aggregate or "mean"
+    return Objective(column, aggregate) if column and aggregate in AGGREGATES else None
+
+
+def direction_of(samples: list[Sample]) -> str | None:
+    """``maximize`` / ``minimize`` as the sweeper recorded it in the trials' manifests
+    (``sweep.direction``), None when it recorded none or the trials disagree."""
+    found = {((r.manifest.get("sweep") or {}).get("direction")) for s in samples
+             for r in s.members}
+    return found.pop() if len(found) == 1 and None not in found else None
 
 
 def trials(samples: list[Sample], objective: Objective) -> pd.DataFrame:
@@ -91,15 +77,24 @@ def _numeric(values: pd.Series) -> bool:
                for v in values.dropna())
 
 
+def best_trial(values: np.ndarray, direction: str | None) -> int | None:
+    """Index of the best finite objective: the lowest when ``direction`` is minimize, else
+    the highest."""
+    if not np.isfinite(values).any():
+        return None
+    return int(np.nanargmin(values) if direction == "minimize" else np.nanargmax(values))
+
+
 def tune_figure(frame: pd.DataFrame, parameters: list[str], objective: Objective,
-                title: str) -> Figure:
-    """One panel per parameter: the objective of every trial against its value."""
+                title: str, direction: str | None = None) -> Figure:
+    """One panel per parameter: the objective of every trial against its value; the best
+    trial (by ``direction``, highest when unknown) circled."""
     count = max(len(parameters), 1)
     cols = min(count, 3)
     rows = math.ceil(count / cols)
     figure, axes = new_figure(rows, cols, size=(4.0 * cols, 3.4 * rows + 0.6), sharey=True)
     values = frame["objective"].to_numpy(float) if not frame.empty else np.array([])
-    best = int(np.nanargmax(values)) if np.isfinite(values).any() else None
+    best = best_trial(values, direction)
     for index, parameter in enumerate(parameters):
         ax = axes[index // cols, index % cols]
         column = frame[parameter]
@@ -114,7 +109,9 @@ def tune_figure(frame: pd.DataFrame, parameters: list[str], objective: Objective
         ax.scatter(x, values, s=28, color="tab:blue", label="trial")
         if best is not None:
             ax.scatter([x[best]], [values[best]], s=90, facecolor="none", edgecolor="crimson",
-                       linewidth=1.5, label="highest objective")
+                       linewidth=1.5,
+                       label="lowest objective" if direction == "minimize"
+                       else "highest objective")
         ax.set_xlabel(parameter)
         if index % cols == 0:
             ax.set_ylabel(f"objective {objective}")
@@ -127,9 +124,10 @@ def tune_figure(frame: pd.DataFrame, parameters: list[str], objective: Objective
 
 
 def tune_table(frame: pd.DataFrame, parameters: list[str], objective: Objective, name: str,
-               title: str, notes: list[str]) -> Table:
-    """The trials, best first."""
-    ordered = frame.sort_values("objective", ascending=False, na_position="last")
+               title: str, notes: list[str], direction: str | None = None) -> Table:
+    """The trials, best first (lowest first when ``direction`` is minimize)."""
+    ordered = frame.sort_values("objective", ascending=direction == "minimize",
+                                na_position="last")
     rows: list[dict[str, Any]] = []
     for record in ordered.to_dict("records"):
         for parameter in parameters:
