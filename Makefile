@@ -48,7 +48,7 @@ check-numbers: $(STAMP)
 	$(BIN)/python tests/regression/preset_digests.py --check tests/regression/preset_digests.json
 
 lint: $(STAMP)
-	$(BIN)/ruff check hebbrun tests benchmarks
+	$(BIN)/ruff check hebbrun hydra_plugins tests benchmarks
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -114,6 +114,21 @@ def test_multirun_summarises_failed_points_and_exits_non_zero(tmp_path):
     assert statuses == ["complete", "failed"]
 
 
+@pytest.mark.parametrize("launcher", ["basic", "joblib"])
+def test_a_point_that_cannot_be_composed_fails_alone(tmp_path, launcher):
+    counting = [a for a in COUNTING if a != "agent=counting_agent"]
+    extra = [] if launcher == "basic" else [f"hydra/launcher={launcher}"]
+    done = hebbrun("-m", *counting, "agent=counting_agent,counting_agnet", "repeats=1",
+                   "seed=3,4", *extra, cwd=tmp_path)
+    assert done.returncode == 2  # the only failures were bad input
+    assert len(run_dirs(tmp_path, "counting")) == 2, done.stderr[-2000:]
+    summary = done.stderr[done.stderr.index("hebbrun: 2 of 4 sweep point(s) failed:"):]
+    assert summary.splitlines()[1].startswith(
+        "  #2 agent=counting_agnet seed=3: agent: no option 'counting_agnet' (did you mean "
+        "'counting_agent'?)")
+    assert summary.splitlines()[2].startswith("  #3 agent=counting_agnet seed=4: agent: ")
+
+
 def test_log_output_to_a_file_has_no_progress_bars(tmp_path):
     done = hebbrun(*COUNTING, "repeats=3", "runner.progress=true", cwd=tmp_path)
     assert done.returncode == 0, done.stderr

@@ -10,6 +10,9 @@ defaults:
   - modulation: wall_avoidance
   - protocol: laps
   - runner: default
+  # the sweeper (hydra_plugins/hebbrun_sweeper), in a nested config so that an experiment
+  # preset can still choose another one (hydra/sweeper: optuna)
+  - hydra_defaults
   - experiment: null
   - override hydra/job_logging: hebbrun
 

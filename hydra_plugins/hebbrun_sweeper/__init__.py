@@ -1,0 +1,1 @@
+"""hebbrun's Hydra sweeper plugin (Hydra finds plugins in the ``hydra_plugins`` package)."""

@@ -1,0 +1,91 @@
+"""hebbrun's default multirun sweeper: Hydra's basic sweeper, but a point that cannot be
+composed fails alone. (It lives in the ``hydra_plugins`` namespace package because Hydra
+instantiates sweepers only from there; Hydra imports it when it scans its plugins.)
+
+Hydra's basic sweeper composes every point of a batch before it launches any and stops the
+whole sweep at the first that fails (``hebbrun -m agent=raahn,rahn`` would run nothing). This
+sweeper composes each point on its own: a point that fails records its one-line error like
+any failed point (:mod:`hebbrun.sweep`: ``<sweep dir>/<job number>/hebbrun-failed.json``,
+listed in the end-of-sweep summary, non-zero exit) and the others are launched, with the job
+numbers they would have had. It is the default (``hydra/sweeper: hebbrun`` in
+hebbrun/conf/config.yaml); ``hydra/sweeper=basic`` restores Hydra's, ``hydra/sweeper=optuna`` tunes.
+"""
+
+
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.config_store import ConfigStore
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from hebbrun import sweep
+
+
+@dataclass
+class HebbrunSweeperConf:
+    """Config of ``hydra/sweeper=hebbrun`` (the basic sweeper's keys)."""
+
+    _target_: str = "hydra_plugins.hebbrun_sweeper.hebbrun_sweeper.HebbrunSweeper"
+    max_batch_size: int | None = None
+    params: dict[str, str] | None = None
+
+
+ConfigStore.instance().store(group="hydra/sweeper", name="hebbrun", node=HebbrunSweeperConf,
+                             provider="hebbrun")
+
+
+def contiguous(points: Sequence[tuple[int, Sequence[str]]]) -> "list[tuple[int, list]]":
+    """Split numbered points into runs of consecutive job numbers: [(first number, points)]."""
+    runs: list[tuple[int, list]] = []
+    for number, point in points:
+        if runs and runs[-1][0] + len(runs[-1][1]) == number:
+            runs[-1][1].append(point)
+        else:
+            runs.append((number, [point]))
+    return runs
+
+
+class HebbrunSweeper(BasicSweeper):
+    """Hydra's basic sweeper with per-point composition (see the module docstring)."""
+
+    def sweep(self, arguments: list[str]) -> Any:
+        from hebbrun.cli import composition_error
+
+        assert self.config is not None and self.launcher is not None
+        assert self.hydra_context is not None
+        params_conf = [*self._parse_config(), *arguments]
+        parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
+        self.overrides = self.split_arguments(parser.parse_overrides(params_conf),
+                                              self.max_batch_size)
+        sweep_dir = Path(self.config.hydra.sweep.dir)
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
+        returns = []
+        first = 0
+        while not self.is_done():
+            batch = self.get_job_batch()
+            composable = []
+            for number, point in enumerate(batch, start=first):
+                try:
+                    self.hydra_context.config_loader.load_sweep_config(self.config, list(point))
+                except (HydraException, OmegaConfBaseException) as err:
+                    message = composition_error(err)
+                    print(f"hebbrun: error: {message}", file=sys.stderr)
+                    sweep.record_failure(sweep_dir / str(number), number, list(point), message,
+                                         bad_input=True)
+                    continue
+                composable.append((number, point))
+            for start, points in contiguous(composable):
+                results = self.launcher.launch(points, initial_job_idx=start)
+                for result in results:
+                    _ = result.return_value  # re-raises what a job did not handle itself
+                returns.append(results)
+            first += len(batch)
+        return returns
