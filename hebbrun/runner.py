@@ -534,11 +534,17 @@ def _run_holding(experiment: Experiment, run_dir: Path, lock: RunLock,
                 log.info("removed %s (left by an interrupted write)", tmp)
             parts = execute(experiment, run_dir, done, stored)
     except BaseException as err:
-        status = "interrupted" if isinstance(err, KeyboardInterrupt) else "failed"
+        # SystemExit: e.g. submitit ending a cluster job at its time limit or on preemption
+        # after requeueing it; the run is resumable, not failed (hebbrun.requeue resumes it)
+        status = "interrupted" if isinstance(err, (KeyboardInterrupt, SystemExit)) \
+            else "failed"
         message = str(err).splitlines()[0] if str(err) else type(err).__name__
-        if status == "interrupted":
+        if isinstance(err, KeyboardInterrupt):
             err = RunInterrupted(getattr(err, "signal_name", "SIGINT"), run_dir)
             message = f"interrupted by {err.signal_name}"
+        elif isinstance(err, SystemExit):
+            message = (f"interrupted: the process exited (code {err.code}), e.g. a cluster job "
+                       "stopped at its time limit or preempted")
         try:
             lock.release(status=status, error=message, jobs_done=jobs_done)
         except results.StorageError as write_error:  # e.g. the disk is still full

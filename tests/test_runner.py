@@ -514,3 +514,28 @@ def test_a_held_run_keeps_its_heartbeat_fresh(tmp_path, monkeypatch):
     held.release()
     assert on_disk["lock"]["heartbeat"] > first and on_disk["jobs_done"] == 5
     assert lock.heartbeat_age(on_disk["lock"]) < 5
+
+
+def test_a_process_exit_mid_run_leaves_an_interrupted_resumable_run(tmp_path, monkeypatch):
+    """submitit ends a cluster job at its time limit with SystemExit after requeueing it: the
+    run is interrupted (resumable), not failed, and the SystemExit reaches submitit."""
+    from hebbrun import results
+
+    real_write = results.write_part
+    written = []
+
+    def exit_after_two(run_dir, *args, **kwargs):
+        real_write(run_dir, *args, **kwargs)
+        written.append(1)
+        if len(written) == 2:
+            raise SystemExit(-1)
+
+    monkeypatch.setattr(results, "write_part", exit_after_two)
+    with pytest.raises(SystemExit):
+        run_config(counting_cfg(tmp_path))
+    run_dir = next((tmp_path / "results" / "counting").iterdir())
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    assert manifest["status"] == "interrupted"
+    assert manifest["error"].startswith("interrupted: the process exited (code -1)")
+    monkeypatch.setattr(results, "write_part", real_write)
+    assert run_config(resume_cfg(run_dir)) == run_dir
