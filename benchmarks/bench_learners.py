@@ -41,10 +41,14 @@ AGENTS = [("hebbian", "wall_avoidance", 1), ("raahn", "wall_avoidance", 1),
 TARGETS = {("hebbian", 200): 150_000.0, ("raahn", 200): 50_000.0}
 
 
+#: agent config overrides applied to every benchmarked agent (--agent-option)
+AGENT_OPTIONS: dict = {}
+
+
 def measure(track, agent: str, modulation: str, controls: int, batch: int, warmup: int,
             ticks: int, repeats: int) -> dict:
     """Best-of-``repeats`` seed-ticks/s of ``ticks`` full learner ticks after ``warmup``."""
-    agent_cfg = validate_node("agent", OmegaConf.create({"name": agent}))
+    agent_cfg = validate_node("agent", OmegaConf.create({"name": agent, **AGENT_OPTIONS}))
     mod_cfg = validate_node("modulation", OmegaConf.create({"name": modulation}))
     keys = np.arange(1, batch + 1, dtype=np.uint64) * np.uint64(104729)
     sim = CarTrackSim(track, batch, controls)
@@ -70,8 +74,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer ticks (smoke run)")
     parser.add_argument("--track", default=None, help="track (default: raahn)")
+    parser.add_argument("--agent-option", action="append", default=[], metavar="KEY=VALUE",
+                        help="agent config override for every agent, e.g. "
+                             "noise_when_unmodulated=false (the pre-issue-13 update rule)")
     parser.add_argument("--out", default=str(ROOT / "results" / "bench" / "learners.json"))
     args = parser.parse_args(argv)
+    AGENT_OPTIONS.update(OmegaConf.from_dotlist(args.agent_option))
     spec = args.track or "raahn"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the reference map's zero-length walls
