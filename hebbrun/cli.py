@@ -233,7 +233,8 @@ def _task(cfg: DictConfig) -> float:
         traceback.print_exc()
         return _fail_point(f"{type(err).__name__}: {err}".splitlines()[0], bad_input=False)
     if finished is not None:  # nothing ran here, so no summary was printed
-        print(f"hebbrun: results in {run_dir} (episodes.csv, runs.csv, timings.csv)")
+        # the summary's last two lines, so a log reads the same either way
+        print(f"results: {run_dir}\nnext: hebbrun-report {run_dir}")
     value = objective_value(run_dir)
     if multirun and math.isnan(value) and sweep.optimising(hydra_cfg):
         spec = cfg.get("objective") or "the protocol's default"

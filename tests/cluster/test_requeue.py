@@ -82,7 +82,7 @@ def test_job_started_again_under_its_job_id_resumes_its_run_folder(tmp_path):
     # requeued after its run finished: nothing runs again
     finished = hebbrun(*COUNTING, "protocol.sleep_s=0.4", cwd=tmp_path, env=job)
     assert finished.returncode == 0, finished.stderr
-    assert f"hebbrun: results in {run_dir.resolve()}" in finished.stdout
+    assert f"results: {run_dir.resolve()}" in finished.stdout
     assert run_dirs(tmp_path) == [run_dir]
     assert json.loads((run_dir / "manifest.json").read_text()) == manifest
 

@@ -138,7 +138,7 @@ def test_seed_sweep_through_slurm_gives_the_basic_launchers_csvs(tmp_path):
     # the two points are different runs, and each was written by a Slurm job
     assert (got[0] / "runs.csv").read_bytes() != (got[1] / "runs.csv").read_bytes()
     outputs = "\n".join(slurm_logs(tmp_path / "slurm", "_log.out").values())
-    assert all(f"hebbrun: results in {got[seed]}" in outputs for seed in (0, 1))
+    assert all(f"results: {got[seed]}" in outputs for seed in (0, 1))
 
 
 def test_arm_parameter_sweep_with_two_workers_inside_each_slurm_job(tmp_path):
@@ -158,9 +158,9 @@ def test_arm_parameter_sweep_with_two_workers_inside_each_slurm_job(tmp_path):
     assert sorted(expected) == sorted(got) == [3, 5]
     for features, run_dir in got.items():
         assert manifest(run_dir)["status"] == "complete"
-        # both repeats ran, in two batches over two worker processes of the Slurm job
+        # both repeats of both arms ran, in four batches over two worker processes of the job
         log = (run_dir / "run.log").read_text()
-        assert "2 of 2 jobs pending in 2 batch(es), 2 worker(s)" in log
+        assert "4 of 4 jobs pending in 4 batch(es), 2 worker(s)" in log
         for name in METRICS:
             assert (run_dir / name).read_bytes() == (expected[features] / name).read_bytes()
     assert (got[3] / "runs.csv").read_bytes() != (got[5] / "runs.csv").read_bytes()
