@@ -63,6 +63,10 @@ class RepeatResult:
         message: optional human-readable note for the log (e.g. why a seed diverged).
         artifacts: optional named numpy arrays saved to ``artifacts/<arm>_r<repeat>.npz``
             (trajectories for replays, weight traces).
+        agent_state: the repeat's final learner state, the bytes of a file the learner's
+            ``load`` reads (``Learner.dump``), saved to
+            ``artifacts/<arm>_r<repeat>_agent<agent_suffix>`` and recorded in the manifest.
+        agent_suffix: that file's suffix (``.npz``; SB3's ``.zip`` for PPO).
     """
 
     repeat: int
@@ -72,6 +76,8 @@ class RepeatResult:
     tables: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     message: str = ""
     artifacts: dict[str, np.ndarray] = field(default_factory=dict)
+    agent_state: bytes | None = None
+    agent_suffix: str = ".npz"
 
 
 class StorageError(RuntimeError):
@@ -267,6 +273,12 @@ def write_part(run_dir: Path, arm: str, seed: str, result: RepeatResult) -> None
         art_dir.mkdir(exist_ok=True)
         write_atomic(art_dir / f"{arm}_r{result.repeat}.npz",
                      lambda handle: np.savez_compressed(handle, **result.artifacts), binary=True)
+    agent = None
+    if result.agent_state is not None:
+        (run_dir / "artifacts").mkdir(exist_ok=True)
+        name = f"artifacts/{arm}_r{result.repeat}_agent{result.agent_suffix}"
+        write_atomic(run_dir / name, lambda handle: handle.write(result.agent_state), binary=True)
+        agent = {"file": name, "sha256": hashlib.sha256(result.agent_state).hexdigest()}
     path = part_path(run_dir, arm, result.repeat)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -277,6 +289,8 @@ def write_part(run_dir: Path, arm: str, seed: str, result: RepeatResult) -> None
         "run": result.run, "timing": result.timing, "tables": result.tables,
         "message": result.message,
     }
+    if agent is not None:
+        payload["agent"] = agent
     # through JSON once, so that the text is exactly what reading the file gives back (numpy
     # scalars, integer keys)
     text = _canonical(json.loads(_canonical(payload)))
@@ -378,6 +392,17 @@ def read_parts(run_dir: Path, arm_seeds: dict[str, dict[int, str]]) -> list[dict
                 raise StorageError(f"{path}: {problem}")
             parts.append(part)
     return parts
+
+
+def saved_agents(run_dir: Path, arm_seeds: dict[str, dict[int, str]]) -> dict[str, dict]:
+    """The saved final learner states of a run's parts, for the manifest's ``agents``:
+    ``{arm: {"<repeat>": {"file": "artifacts/...", "sha256": ...}}}`` (arms without any
+    omitted)."""
+    agents: dict[str, dict] = {}
+    for part in read_parts(run_dir, arm_seeds):
+        if part.get("agent"):
+            agents.setdefault(part["arm"], {})[str(part["repeat"])] = part["agent"]
+    return agents
 
 
 # --- CSV -----------------------------------------------------------------------------------

@@ -523,6 +523,7 @@ def _run_holding(experiment: Experiment, run_dir: Path, lock: RunLock,
             for tmp in results.remove_temporary_files(run_dir):
                 log.info("removed %s (left by an interrupted write)", tmp)
             execute(experiment, run_dir, done, stored)
+            lock.set(agents=results.saved_agents(run_dir, arm_seeds(experiment)))
     except BaseException as err:
         status = "interrupted" if isinstance(err, KeyboardInterrupt) else "failed"
         message = str(err).splitlines()[0] if str(err) else type(err).__name__

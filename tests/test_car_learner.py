@@ -259,8 +259,8 @@ def test_diverged_seed_stops_and_others_continue():
 
 
 def test_pairing_errors():
-    with pytest.raises(ConfigError, match="agent 'sign_net' needs a 4-dimensional observation; "
-                                          "env 'car_track' gives 11"):
+    with pytest.raises(ConfigError, match="agent 'sign_net' produces discrete actions; "
+                                          r"env 'car_track' takes 1 continuous control\(s\)"):
         check_pairing(agent("sign_net"), modulation("none"), car_env())
     with pytest.raises(ConfigError, match="controls=2"):
         check_pairing(agent("global_reward"), modulation("global_reward"), car_env(1))
@@ -284,10 +284,11 @@ def test_pairing_messages_name_the_reason():
                                           r"observation; env 'car_track' gives 7$"):
         check_pairing(agent("raahn"), modulation("none"), car_env(n_sensors=7))
     with pytest.raises(ConfigError, match=r"^agent.name: agent 'ppo' learns only in its own "
-                                          r"training loop .*; protocol 'laps' drives agents "
+                                          r"training loop .*; protocol 'stepwise' drives agents "
                                           r"with learns: online, never$"):
-        check_pairing(agent("ppo"), modulation("none"), car_env(), learns=("online", "never"),
-                      protocol="laps")
+        check_pairing(agent("ppo"), modulation("none"),
+                      env_spec(OmegaConf.create({"name": "cartpole"})),
+                      learns=("online", "never"), protocol="stepwise")
     with pytest.raises(ConfigError, match=r"^modulation.name: 'episodic' does not work with agent "
                                           r"'hebbian' on env 'car_track' \(use global_reward, "
                                           r"none, wall_avoidance\)$"):

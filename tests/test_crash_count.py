@@ -34,9 +34,10 @@ class ScriptedSession:
 
     script: list[list[list[int]]] = []
 
-    def __init__(self, arm, jobs, rng):
+    def __init__(self, arm, jobs, rng, reward_cfg=None):
         n = len(jobs)
         self.sim = ScriptedSim(n)
+        self.learner = _NoLearner()
         self.episode = np.zeros(n, dtype=np.int64)
         self.finished = np.zeros(n, dtype=bool)
         self.diverged = np.zeros(n, dtype=bool)
@@ -67,6 +68,13 @@ class ScriptedSession:
         self.sim.tick[mask] = 0
         self.sim.crashes[mask] = 0
         self.episode[mask] += 1
+
+
+class _NoLearner:
+    artifact_suffix = ".npz"
+
+    def dump(self, index):
+        return b""
 
 
 class Job:

@@ -55,23 +55,42 @@ def compose_cfg(overrides: list[str]):
 
 @pytest.mark.parametrize("overrides,message", [
     (["agent=ppo", "modulation=none", "protocol=laps"],
-     r"^arms\.ppo\.agent\.name: agent 'ppo' learns only in its own training loop on a "
-     r"gymnasium env \(learns: trainer\); protocol 'laps' drives agents with learns: online, "
-     r"never$"),
-    (["agent=ppo", "modulation=none", "protocol=crash_count"], r"agent 'ppo' learns only"),
+     r"^arms\.ppo\.agent\.n_envs: ppo learns online on env 'car_track', from the protocol's one "
+     r"env per seed, so n_envs must be 1, got 8 \(agent=ppo_car is set up for the car\)$"),
+    (["agent=ppo_car", "agent.lr_schedule=linear", "modulation=none", "protocol=crash_count"],
+     r"^arms\.ppo\.agent\.lr_schedule: 'linear' needs a step budget known in advance; learning "
+     r"online on env 'car_track' there is none \(use constant\)$"),
+    (["agent=ppo_car", "modulation=wall_avoidance", "protocol=convergence"],
+     r"^arms\.ppo\.modulation\.name: 'wall_avoidance' does not work with agent 'ppo' on env "
+     r"'car_track' \(use none\)$"),
+    (["agent=ppo_car", "modulation=none", "protocol=train_eval", "+agent.sb3_kwargs.n_step=8"],
+     r"^arms\.ppo\.agent\.sb3_kwargs\.n_step: not an argument of stable_baselines3\.PPO "
+     r"\(did you mean 'n_steps'\?\)$"),
     (["agent=sign_net", "modulation=episodic", "protocol=laps"],
-     r"^arms\.sign_net\.agent\.name: agent 'sign_net' needs a 4-dimensional observation; env "
-     r"'car_track' gives 11$"),
-    (["agent=lqr", "modulation=none", "protocol=laps"], r"agent 'lqr' needs a 6-dimensional"),
+     r"^arms\.sign_net\.agent\.name: agent 'sign_net' produces discrete actions; env "
+     r"'car_track' takes 1 continuous control\(s\) \(env\.controls=1\)$"),
+    (["agent=lqr", "modulation=none", "protocol=laps"], r"agent 'lqr' produces discrete actions"),
+    (["agent=lqr", "modulation=none", "env=cartpole", "protocol=cartpole_solve"],
+     r"^arms\.lqr\.agent\.q: needs 4 entries, one per state variable of env 'cartpole', "
+     r"got 6$"),
     (["agent=raahn", "modulation=wall_avoidance", "env=cartpole", "protocol=cartpole_solve"],
      r"^arms\.raahn\.modulation\.name: 'wall_avoidance' does not work with agent 'raahn' on env "
      r"'cartpole' \(use episodic, global_reward, none\)$"),
     (["agent=ppo", "modulation=episodic", "env=cartpole", "protocol=cartpole_solve"],
      r"'episodic' does not work with agent 'ppo' on env 'cartpole' \(use none\)"),
-    (["agent=raahn", "modulation=none", "env=double_pendulum", "protocol=angle_sweep"],
-     r"agent 'raahn' needs a 4-dimensional observation; env 'double_pendulum' gives 6"),
-    (["agent=sign_net", "modulation=none", "env=double_pendulum", "protocol=angle_sweep"],
-     r"needs a 4-dimensional observation"),
+    (["agent=global_reward", "modulation=global_reward", "env=double_pendulum",
+      "protocol=angle_sweep"],
+     r"^arms\.global_reward\.agent\.name: agent 'global_reward' produces continuous controls; "
+     r"env 'double_pendulum' takes one discrete action of 2$"),
+    (["agent=raahn", "modulation=global_reward", "env=double_pendulum", "protocol=angle_sweep"],
+     r"^arms\.raahn\.modulation\.state_weights: needs 6 values \(one per state variable of env "
+     r"'double_pendulum'\), got 4$"),
+    (["agent=hebbian", "modulation=wall_avoidance", "env=double_pendulum",
+      "protocol=angle_sweep"],
+     r"'wall_avoidance' does not work with agent 'hebbian' on env 'double_pendulum' "
+     r"\(use episodic, global_reward, none\)"),
+    (["agent=sign_net", "modulation=episodic", "env=cartpole", "protocol=angle_sweep"],
+     r"^arms\.sign_net\.env\.name: angle_sweep needs the double_pendulum env, got 'cartpole'$"),
 ])
 def test_impossible_pairings_are_refused_before_a_run_folder(tmp_path, overrides, message):
     cfg = compose_cfg([*overrides, f"runner.results_dir={tmp_path / 'results'}",

@@ -267,9 +267,9 @@ def test_car_structure_episodic_perfect_episode_gets_the_noise_alone():
 
 def test_cartpole_pairing_errors():
     pendulum = env_spec(OmegaConf.create({"name": "double_pendulum"}))
-    with pytest.raises(ConfigError, match="agent 'hebbian' needs a 4-dimensional observation; "
-                                          "env 'double_pendulum' gives 6"):
-        check_pairing(cfg("agent", "hebbian"), cfg("modulation", "none"), pendulum)
+    with pytest.raises(ConfigError, match="agent 'global_reward' produces continuous controls; "
+                                          "env 'double_pendulum' takes one discrete action of 2"):
+        check_pairing(cfg("agent", "global_reward"), cfg("modulation", "none"), pendulum)
     with pytest.raises(ConfigError, match="wall_avoidance"):
         check_pairing(cfg("agent", "raahn"), cfg("modulation", "wall_avoidance"), CARTPOLE)
     with pytest.raises(ConfigError, match="episodic, none"):

@@ -30,6 +30,7 @@ Adding an agent is one module (a :class:`Learner` subclass decorated with
 
 from __future__ import annotations
 
+import io
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
@@ -62,14 +63,17 @@ class EnvSpec:
         statics: names of static env data given to components when they are built (``data``).
         rewards: particular rewards defined on this env (:mod:`hebbrun.modulation.rewards`);
             the first is the one ``reward: auto`` picks.
-        episode_reward: the protocol passes the env's per-step reward in ``Feedback.reward``
-            (an episode's return exists, for episodic modulation).
+        episode_reward: the protocol passes a per-step reward in ``Feedback.reward`` (the
+            env's; on the car track the protocol's own, :mod:`hebbrun.protocols.car_session`),
+            so an episode's return exists (episodic modulation, PPO learning online).
         preprocessing: (scale, offset) of the eq. 5-3-style affine map of the observation the
             car structure uses on this env, or None.
         linear_model: returns (A, B, dt) of the linearised dynamics s' = A s + B F sampled
             every dt (for LQR), or None.
         make_env: builds one gymnasium env of this config (for learners with their own
             training loop), or None.
+        action_bounds: (low, high) of every continuous control the env accepts (actions
+            outside are clipped by the env), or None.
         data: the statics of a built env (``{"walls": (W, 4) array}``); empty at check time.
     """
 
@@ -84,6 +88,7 @@ class EnvSpec:
     preprocessing: tuple[np.ndarray, np.ndarray] | None = None
     linear_model: Callable[[], tuple[np.ndarray, np.ndarray, float]] | None = None
     make_env: Callable[[], Any] | None = None
+    action_bounds: tuple[float, float] | None = None
     data: Mapping[str, Any] = field(default_factory=dict)
 
     def with_data(self, **data: Any) -> EnvSpec:
@@ -173,9 +178,11 @@ class LearnerSpec:
             ``never`` (a fixed controller).
         modulations: modulation kinds it accepts (``Modulation.kind``: REAL_TIME, EPISODIC,
             UNMODULATED of :mod:`hebbrun.modulation.base`).
-        env_features: EnvSpec entries that must be set: ``preprocessing``,
-            ``linear_model``, ``make_env``.
+        env_features: EnvSpec entries that must be set (not None, not false):
+            ``preprocessing``, ``linear_model``, ``make_env``, ``episode_reward``.
         role: how messages name what it is ("steers with 2 outputs", ...).
+        uses_reward: it reads ``Feedback.reward`` every step (protocols whose reward costs
+            work compute it only then).
     """
 
     observation_dims: tuple[int, ...] | None
@@ -185,6 +192,7 @@ class LearnerSpec:
     modulations: tuple[str, ...]
     env_features: tuple[str, ...] = ()
     role: str = ""
+    uses_reward: bool = False
 
 
 LEARNING_MODES = {
@@ -260,10 +268,17 @@ class Learner(ABC):
 
     # --- one seed's state in a file (Hebbian agents: npz of the state_dict row) -------
 
+    def dump(self, index: int) -> bytes:
+        """Seed ``index``'s state as the bytes of a file :meth:`load` reads (an npz of its
+        :meth:`state_dict` row here; what the runner stores in ``artifacts/``)."""
+        buffer = io.BytesIO()
+        np.savez(buffer, **{key: value[index] for key, value in self.state_dict().items()})
+        return buffer.getvalue()
+
     def save(self, index: int, path: str | Path) -> Path:
         """Write seed ``index``'s state to ``path`` (``artifact_suffix``); returns the path."""
         path = Path(path).with_suffix(self.artifact_suffix)
-        np.savez(path, **{key: value[index] for key, value in self.state_dict().items()})
+        path.write_bytes(self.dump(index))
         return path
 
     def load(self, index: int, path: str | Path) -> None:
@@ -381,7 +396,7 @@ def check_learner(agent_cfg: Any, env: EnvSpec, learns: Iterable[str] | None = N
                           f"(learns: {spec.learns}); protocol '{protocol}' drives agents with "
                           f"learns: {', '.join(learns)}")
     for feature in spec.env_features:
-        if getattr(env, feature) is None:
+        if getattr(env, feature) is None or getattr(env, feature) is False:
             raise ConfigError(f"{where}agent.name: agent '{name}' needs the env's {feature} "
                               f"(EnvSpec.{feature}); env '{env.name}' declares none")
     cls.check(agent_cfg, env, f"{where}agent")

@@ -56,7 +56,7 @@ import numpy as np
 
 from hebbrun.agents.base import EnvSpec, Feedback, Learner, LearnerSpec
 from hebbrun.agents.hebbian_network import EpisodeMemory, HebbianNetwork
-from hebbrun.agents.networks import event_counter
+from hebbrun.agents.networks import LOGISTIC, event_counter, propagate_layer
 from hebbrun.modulation.base import EPISODIC, REAL_TIME, UNMODULATED, Modulation
 from hebbrun.rng import BatchRNG
 
@@ -65,8 +65,6 @@ from hebbrun.rng import BatchRNG
 CONSTANT_ACCELERATION = 0.5
 #: the car network's rangefinders (the rewards read the front one, index 5)
 CAR_OBSERVATION = 11
-#: the eq. 5-3 cart-pole network of thesis 5-2 (4 state variables)
-DISCRETE_OBSERVATION = 4
 
 
 def output_to_action(u: np.ndarray) -> np.ndarray:
@@ -104,8 +102,10 @@ class CarStructureLearner(Learner):
                 modulations=(REAL_TIME, UNMODULATED), role=cls.role)
         if cls.n_outputs != 1:
             return None
+        # the eq. 5-3 network of thesis 5-2 on whatever state the env preprocesses (cart-pole's
+        # 4 variables, the double pendulum's 6)
         return LearnerSpec(
-            observation_dims=(DISCRETE_OBSERVATION,), action="discrete", action_dims=(2,),
+            observation_dims=None, action="discrete", action_dims=(2,),
             learns="online", modulations=(REAL_TIME, EPISODIC, UNMODULATED),
             env_features=("preprocessing",), role="rounds one logistic output to an action")
 
@@ -212,6 +212,38 @@ class CarStructureLearner(Learner):
         self.episode_return[mask] = 0.0
         self.episodes[mask] += 1
         self.diverged |= ~self.network.finite()
+
+    def policy(self, index: int, deterministic: bool = True):
+        """Seed ``index``'s current network as a function of N observations (learning off,
+        no output noise): the same propagation as :meth:`act`, without the noise, rounded to
+        the action on a discrete env (the controls on the car). Only the deterministic
+        policy exists (the output noise is drawn in lockstep with the batch)."""
+        if not deterministic:
+            raise NotImplementedError(f"agent '{self.name}' has only a deterministic policy")
+        network = self.network
+        layers = [w[index] for w in (network.encoder, network.output) if w is not None]
+        preprocessing, continuous = self.preprocessing, self.continuous
+        diverged = bool(self.diverged[index])
+        controls = self._actions.shape[1]
+
+        def act(observations: np.ndarray) -> np.ndarray:
+            x = np.asarray(observations, dtype=np.float64)
+            if preprocessing is not None:
+                x = preprocess(x, *preprocessing)
+            n = x.shape[0]
+            zero, keys = np.zeros(n), np.zeros(n, dtype=np.uint64)
+            for weights in layers:
+                out = np.zeros((n, weights.shape[0]))
+                propagate_layer(np.ascontiguousarray(np.broadcast_to(weights, (n, *weights.shape))),
+                                np.ascontiguousarray(x), out, LOGISTIC, zero, keys, np.uint64(0))
+                x = out
+            if continuous:
+                actions = np.full((n, controls), CONSTANT_ACCELERATION)
+                actions[:, :x.shape[1]] = 0.5 if diverged else x
+                return actions
+            return np.zeros(n, dtype=np.int64) if diverged else output_to_action(x)
+
+        return act
 
     # ------------------------------------------------------------------ stats, state
 

@@ -7,8 +7,9 @@ iteration in numpy (scipy is not a dependency). The env only accepts +-F, so the
 bang-bang: push towards +x (action 1) when the LQR force -K s is positive.
 
 The controller does not learn (``learns: never``): :class:`LQRLearner` is the agent ``lqr``
-on any env that declares a linearised model (``EnvSpec.linear_model``; today the double
-pendulum); the ``angle_sweep`` protocol evaluates it only.
+on any env that declares a linearised model (``EnvSpec.linear_model``: the double pendulum,
+and cart-pole, where it is a ceiling for the learners: ``agent=lqr_cartpole``, a 4-entry
+``q``); ``angle_sweep`` and ``cartpole_solve`` evaluate it only.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from hebbrun.agents.base import EnvSpec, Learner, LearnerSpec, register_agent
-from hebbrun.config import bounded
+from hebbrun.config import ConfigError, bounded
 from hebbrun.modulation.base import UNMODULATED, Modulation
 from hebbrun.rng import BatchRNG
 
@@ -151,9 +152,15 @@ class LQRLearner(Learner):
 
     @classmethod
     def spec(cls, cfg: Any, env: EnvSpec) -> LearnerSpec:
-        return LearnerSpec(observation_dims=(len(cfg.q),), action="discrete", action_dims=(2,),
+        return LearnerSpec(observation_dims=None, action="discrete", action_dims=(2,),
                            learns="never", modulations=(UNMODULATED,),
                            env_features=("linear_model",), role="pushes left or right")
+
+    @classmethod
+    def check(cls, cfg: Any, env: EnvSpec, where: str) -> None:
+        if len(cfg.q) != env.observation_dim:
+            raise ConfigError(f"{where}.q: needs {env.observation_dim} entries, one per state "
+                              f"variable of env '{env.name}', got {len(cfg.q)}")
 
     def __init__(self, cfg: Any, modulation: Modulation, env: EnvSpec, batch_size: int,
                  rng: BatchRNG) -> None:

@@ -38,15 +38,16 @@ stays cheap.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 import gymnasium as gym
 import numpy as np
 
-from hebbrun.agents.base import EnvSpec, Learner, LearnerSpec, register_agent
+from hebbrun.agents.base import EnvSpec, Feedback, Learner, LearnerSpec, register_agent
 from hebbrun.config import bounded
 from hebbrun.modulation.base import UNMODULATED, Modulation
 from hebbrun.rng import BatchRNG
@@ -77,6 +78,11 @@ class PPOConfig:
             the trainer (``total_steps`` of the first :meth:`PPOTrainer.learn` call, or
             ``schedule_steps``), then stays there.
         lr_final_fraction: see ``lr_schedule``.
+        log_std_init, sb3_kwargs, tensorboard_log: see the fields.
+
+    On an env without a gymnasium factory (the car track) the agent learns online from the
+    protocol's ticks (:mod:`hebbrun.agents.ppo_online`): one env per seed, so ``n_envs``
+    must be 1 there and the rollout is ``n_steps`` ticks.
     """
 
     name: str = "ppo"
@@ -104,6 +110,15 @@ class PPOConfig:
     #: constant | linear (to learning_rate * lr_final_fraction over the step budget)
     lr_schedule: Literal["constant", "linear"] = "constant"
     lr_final_fraction: float = bounded(0.0, min=0.0)
+    #: initial log standard deviation of the Gaussian policy (continuous actions only; SB3's
+    #: default 0 is a standard deviation of 1, the whole width of the car's [0, 1] controls)
+    log_std_init: float = 0.0
+    #: any further argument of stable_baselines3.PPO (``+agent.sb3_kwargs.target_kl=0.02``);
+    #: names are checked against PPO's signature when the experiment is built
+    sb3_kwargs: dict[str, Any] = field(default_factory=dict)
+    #: folder for SB3's TensorBoard logs (one sub-folder per seed; needs the
+    #: ``[tensorboard]`` extra), or null for none
+    tensorboard_log: str | None = None
 
 
 def _get(cfg: Any, key: str) -> Any:
@@ -136,16 +151,128 @@ def make_vec_env(env_fn: EnvFactory, agent_cfg: Any, seed: int) -> "VecEnv":
     return VecMonitor(venv)
 
 
-def _policy_kwargs(cfg: Any) -> dict[str, Any]:
+#: PPO arguments hebbrun sets itself: from PPOConfig fields, or fixed
+_OWN_ARGUMENTS = {
+    "learning_rate": "agent.learning_rate", "n_steps": "agent.n_steps",
+    "batch_size": "agent.batch_size", "n_epochs": "agent.n_epochs", "gamma": "agent.gamma",
+    "gae_lambda": "agent.gae_lambda", "clip_range": "agent.clip_range",
+    "ent_coef": "agent.ent_coef", "vf_coef": "agent.vf_coef",
+    "max_grad_norm": "agent.max_grad_norm", "normalize_advantage": "agent.normalize_advantage",
+    "tensorboard_log": "agent.tensorboard_log", "policy": "hebbrun (MlpPolicy)",
+    "env": "hebbrun (the protocol's env)", "seed": "hebbrun (from the job's seed)",
+    "device": "hebbrun (cpu)", "verbose": "hebbrun", "_init_setup_model": "hebbrun",
+}
+#: policy_kwargs hebbrun sets from PPOConfig fields
+_OWN_POLICY_ARGUMENTS = {
+    "net_arch": "agent.net_arch_pi / agent.net_arch_vf", "activation_fn": "agent.activation",
+    "ortho_init": "agent.ortho_init", "optimizer_kwargs": "agent.adam_eps",
+    "log_std_init": "agent.log_std_init",
+}
+#: set by the online mode (hebbrun.agents.ppo_online)
+_ONLINE_ARGUMENTS = {"rollout_buffer_class": "hebbrun in online mode",
+                     "rollout_buffer_kwargs": "hebbrun in online mode"}
+
+
+def _plain(value: Any) -> Any:
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
+
+
+def check_sb3_kwargs(cfg: Any, where: str, online: bool = False) -> None:
+    """Raise ConfigError (one line, naming the key) for an ``sb3_kwargs`` entry that
+    stable-baselines3's ``PPO`` does not accept or that hebbrun sets itself; also checks
+    that ``tensorboard_log`` can work (the tensorboard package is installed)."""
+    import importlib.util
+    import inspect
+
+    from stable_baselines3 import PPO
+
+    from hebbrun.config import ConfigError, did_you_mean
+
+    accepted = [name for name in inspect.signature(PPO.__init__).parameters if name != "self"]
+    extra = _plain(_get_default(cfg, "sb3_kwargs", {})) or {}
+    for key, value in extra.items():
+        if key not in accepted:
+            raise ConfigError(f"{where}.sb3_kwargs.{key}: not an argument of "
+                              f"stable_baselines3.PPO{did_you_mean(key, accepted)}")
+        owner = _OWN_ARGUMENTS.get(key) or (_ONLINE_ARGUMENTS.get(key) if online else None)
+        if owner:
+            raise ConfigError(f"{where}.sb3_kwargs.{key}: set by {owner}, not here")
+        if key == "policy_kwargs":
+            if not isinstance(value, dict):
+                raise ConfigError(f"{where}.sb3_kwargs.policy_kwargs: must be a mapping")
+            for sub in value:
+                if sub in _OWN_POLICY_ARGUMENTS:
+                    raise ConfigError(f"{where}.sb3_kwargs.policy_kwargs.{sub}: set by "
+                                      f"{_OWN_POLICY_ARGUMENTS[sub]}, not here")
+    if _get_default(cfg, "tensorboard_log", None) and importlib.util.find_spec(
+            "tensorboard") is None:
+        raise ConfigError(f"{where}.tensorboard_log: needs the tensorboard package "
+                          "(pip install 'hebbrun[tensorboard]')")
+
+
+def _policy_kwargs(cfg: Any, continuous: bool = False) -> dict[str, Any]:
     import torch.nn as nn
 
     activation = {"relu": nn.ReLU, "tanh": nn.Tanh}[_get(cfg, "activation")]
-    return {
+    kwargs = {
         "net_arch": {"pi": list(_get(cfg, "net_arch_pi")), "vf": list(_get(cfg, "net_arch_vf"))},
         "activation_fn": activation,
         "ortho_init": bool(_get(cfg, "ortho_init")),
         "optimizer_kwargs": {"eps": float(_get(cfg, "adam_eps"))},
     }
+    if continuous:
+        kwargs["log_std_init"] = float(_get_default(cfg, "log_std_init", 0.0))
+    extra = _plain(_get_default(cfg, "sb3_kwargs", {})) or {}
+    kwargs.update(extra.get("policy_kwargs") or {})
+    return kwargs
+
+
+def _logger(cfg: Any, seed: int):
+    """A logger that writes nothing, or SB3's TensorBoard output under ``tensorboard_log``
+    (``<folder>/ppo_seed<seed>``)."""
+    from stable_baselines3.common.logger import Logger, configure
+
+    folder = _get_default(cfg, "tensorboard_log", None)
+    if not folder:
+        return Logger(folder=None, output_formats=[])
+    return configure(str(Path(str(folder)) / f"ppo_seed{int(seed)}"), ["tensorboard"])
+
+
+def make_model(env: Any, agent_cfg: Any, seed: int, learning_rate: Any, batch_size: int,
+               **extra: Any) -> "PPO":
+    """SB3's ``PPO`` of a :class:`PPOConfig` on ``env`` (a gymnasium env or VecEnv), with the
+    config's ``sb3_kwargs`` and ``extra`` arguments, on the CPU, with its logger set."""
+    import gymnasium.spaces as spaces
+    from stable_baselines3 import PPO
+
+    sb3 = {key: value for key, value in (_plain(_get_default(agent_cfg, "sb3_kwargs", {}))
+                                         or {}).items() if key != "policy_kwargs"}
+    continuous = isinstance(env.action_space, spaces.Box)
+    model = PPO(
+        "MlpPolicy",
+        env,
+        learning_rate=learning_rate,
+        n_steps=int(_get(agent_cfg, "n_steps")),
+        batch_size=batch_size,
+        n_epochs=int(_get(agent_cfg, "n_epochs")),
+        gamma=float(_get(agent_cfg, "gamma")),
+        gae_lambda=float(_get(agent_cfg, "gae_lambda")),
+        clip_range=float(_get(agent_cfg, "clip_range")),
+        ent_coef=float(_get(agent_cfg, "ent_coef")),
+        vf_coef=float(_get(agent_cfg, "vf_coef")),
+        max_grad_norm=float(_get(agent_cfg, "max_grad_norm")),
+        normalize_advantage=bool(_get(agent_cfg, "normalize_advantage")),
+        policy_kwargs=_policy_kwargs(agent_cfg, continuous),
+        seed=seed,
+        device="cpu",
+        verbose=0,
+        **sb3,
+        **extra,
+    )
+    model.set_logger(_logger(agent_cfg, seed))
+    return model
 
 
 class PPOTrainer:
@@ -162,8 +289,6 @@ class PPOTrainer:
     def __init__(self, env_fn: EnvFactory, agent_cfg: Any, seed: int,
                  schedule_steps: int | None = None) -> None:
         import torch
-        from stable_baselines3 import PPO
-        from stable_baselines3.common.logger import Logger
 
         torch.set_num_threads(int(_get(agent_cfg, "threads")))
         self.seed = int(seed) % (2**31)
@@ -184,26 +309,7 @@ class PPOTrainer:
                 done = min(1.0, self.steps / total)
                 return lr0 + (final - lr0) * done
 
-        self.model = PPO(
-            "MlpPolicy",
-            self.vec_env,
-            learning_rate=learning_rate,
-            n_steps=int(_get(agent_cfg, "n_steps")),
-            batch_size=batch_size,
-            n_epochs=int(_get(agent_cfg, "n_epochs")),
-            gamma=float(_get(agent_cfg, "gamma")),
-            gae_lambda=float(_get(agent_cfg, "gae_lambda")),
-            clip_range=float(_get(agent_cfg, "clip_range")),
-            ent_coef=float(_get(agent_cfg, "ent_coef")),
-            vf_coef=float(_get(agent_cfg, "vf_coef")),
-            max_grad_norm=float(_get(agent_cfg, "max_grad_norm")),
-            normalize_advantage=bool(_get(agent_cfg, "normalize_advantage")),
-            policy_kwargs=_policy_kwargs(agent_cfg),
-            seed=self.seed,
-            device="cpu",
-            verbose=0,
-        )
-        self.model.set_logger(Logger(folder=None, output_formats=[]))  # writes nothing
+        self.model = make_model(self.vec_env, agent_cfg, self.seed, learning_rate, batch_size)
         self.episodes = 0
 
     def learn(self, total_steps: int, on_episode: EpisodeCallback | None = None,
@@ -284,10 +390,19 @@ def policy_actor(model: "PPO", deterministic: bool = True) -> Callable[[np.ndarr
 
 @register_agent
 class PPOLearner(Learner):
-    """B seeds of PPO, each its own SB3 model: trained by :meth:`train` (its own loop on
-    a gymnasium env) or loaded by :meth:`load` (SB3's zip), then driven with :meth:`act` or
-    :meth:`policy`. It takes no modulation. (Learning online inside act/observe, e.g. on the
-    car track, is not implemented: the declaration says ``learns: trainer``.)"""
+    """B seeds of PPO, each its own SB3 model. It takes no modulation.
+
+    - On an env with a gymnasium factory (``EnvSpec.make_env``: cart-pole, the double
+      pendulum) it learns in its own training loop (``learns: trainer``, :meth:`train` per
+      seed), then acts with each seed's trained (or loaded) policy.
+    - On an env without one (the car track) it learns online (``learns: online``) from the
+      ticks a protocol drives, with the protocol's reward (``Feedback.reward``): SB3's
+      rollout buffer and ``train()`` driven from outside (:mod:`hebbrun.agents.ppo_online`).
+
+    :meth:`act` samples the policy where ``learning`` (noise from the seeds' counter-based
+    streams) and takes its mode elsewhere; continuous actions are clipped to the env's
+    action box (``EnvSpec.action_bounds``). The saved state is SB3's zip.
+    """
 
     name = "ppo"
     config_class = PPOConfig
@@ -295,17 +410,77 @@ class PPOLearner(Learner):
 
     @classmethod
     def spec(cls, cfg: Any, env: EnvSpec) -> LearnerSpec:
+        if env.make_env is None:
+            return LearnerSpec(observation_dims=None, action=env.action, action_dims=None,
+                               learns="online", modulations=(UNMODULATED,),
+                               env_features=("episode_reward",), uses_reward=True,
+                               role="learns from the protocol's reward")
         return LearnerSpec(observation_dims=None, action=env.action, action_dims=None,
                            learns="trainer", modulations=(UNMODULATED,), env_features=("make_env",))
+
+    @classmethod
+    def check(cls, cfg: Any, env: EnvSpec, where: str) -> None:
+        from hebbrun.config import ConfigError
+
+        online = env.make_env is None
+        check_sb3_kwargs(cfg, where, online)
+        if not online:
+            return
+        if int(cfg.n_envs) != 1:
+            raise ConfigError(f"{where}.n_envs: ppo learns online on env '{env.name}', from the "
+                              f"protocol's one env per seed, so n_envs must be 1, got "
+                              f"{int(cfg.n_envs)} (agent=ppo_car is set up for the car)")
+        if str(cfg.lr_schedule) != "constant":
+            raise ConfigError(f"{where}.lr_schedule: '{cfg.lr_schedule}' needs a step budget "
+                              f"known in advance; learning online on env '{env.name}' there is "
+                              "none (use constant)")
 
     def __init__(self, cfg: Any, modulation: Modulation, env: EnvSpec, batch_size: int,
                  rng: BatchRNG) -> None:
         self.cfg = cfg
         self.env = env
-        self.batch_size = int(batch_size)
-        self.diverged = np.zeros(self.batch_size, dtype=bool)
-        self.trainers: list[PPOTrainer | None] = [None] * self.batch_size
-        self.models: list[Any] = [None] * self.batch_size
+        self.rng = rng
+        self.batch_size = B = int(batch_size)
+        self.diverged = np.zeros(B, dtype=bool)
+        self.trainers: list[PPOTrainer | None] = [None] * B
+        self.models: list[Any] = [None] * B
+        self.discrete = env.action == "discrete"
+        self.online = env.make_env is None
+        low, high = env.action_bounds or (-np.inf, np.inf)
+        self.action_low, self.action_high = float(low), float(high)
+        self._actions = (np.zeros(B, dtype=np.int64) if self.discrete
+                         else np.zeros((B, env.action_dim)))
+        self.online_seeds: list[Any] = [None] * B
+        if self.online:
+            self._build_online_models()
+
+    def _spaces(self) -> tuple[gym.Space, gym.Space]:
+        env = self.env
+        observation = gym.spaces.Box(-np.inf, np.inf, (env.observation_dim,), np.float32)
+        if self.discrete:
+            return observation, gym.spaces.Discrete(env.action_dim)
+        return observation, gym.spaces.Box(self.action_low, self.action_high, (env.action_dim,),
+                                           np.float32)
+
+    def _build_online_models(self) -> None:
+        import torch
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        from hebbrun.agents.ppo_online import OnlineSeed, ProtocolEnv, seeded_rollout_buffer_class
+
+        torch.set_num_threads(int(self.cfg.threads))
+        observation_space, action_space = self._spaces()
+        n_steps = int(self.cfg.n_steps)
+        for b in range(self.batch_size):
+            seed = int(self.rng.keys[b] % np.uint64(2**31))
+            venv = DummyVecEnv([lambda: ProtocolEnv(observation_space, action_space)])
+            model = make_model(venv, self.cfg, seed, float(self.cfg.learning_rate),
+                               min(int(self.cfg.batch_size), n_steps),
+                               rollout_buffer_class=seeded_rollout_buffer_class(),
+                               rollout_buffer_kwargs={"generator_seed": seed})
+            model.policy.set_training_mode(False)
+            self.models[b] = model
+            self.online_seeds[b] = OnlineSeed(model, bool(self.cfg.tensorboard_log))
 
     def _model(self, index: int):
         model = self.models[index]
@@ -333,12 +508,71 @@ class PPOLearner(Learner):
     def policy(self, index: int, deterministic: bool = True) -> Callable[[np.ndarray], np.ndarray]:
         return policy_actor(self._model(index), deterministic=deterministic)
 
+    # --- driven step by step (online learning on the car; acting anywhere) --------------
+
     def act(self, observation: np.ndarray, learning: np.ndarray) -> np.ndarray:
-        """Each seed's policy on its observation: sampled where ``learning``, the mode
-        elsewhere (no learning happens here)."""
-        actions = [self._model(b).predict(observation[b:b + 1], deterministic=not learning[b])[0]
-                   for b in range(self.batch_size)]
-        return np.concatenate([np.asarray(a) for a in actions])
+        """Each seed's action: a sample of its policy where ``learning`` (stored for the
+        online update), the mode elsewhere; continuous actions clipped to the env's box."""
+        import torch
+
+        from hebbrun.agents.ppo_online import sample_action
+
+        learning = np.asarray(learning, dtype=bool)
+        # one lockstep draw per tick for every seed (counter-based streams)
+        noise = self.rng.random((1,)) if self.discrete else self.rng.normal((self.env.action_dim,))
+        obs = torch.as_tensor(np.asarray(observation, dtype=np.float32))
+        for b in range(self.batch_size):
+            model = self._model(b)
+            obs_b = obs[b:b + 1]
+            online = self.online_seeds[b]
+            if online is not None:
+                if not learning[b]:
+                    online.close_episode(obs_b)  # learning paused: a truncation
+                online.train_if_full(obs_b)
+            with torch.no_grad():
+                distribution = model.policy.get_distribution(obs_b)
+                if learning[b]:
+                    action = sample_action(distribution, noise[b], self.discrete)
+                    if online is not None:
+                        value = model.policy.predict_values(obs_b)
+                        log_prob = distribution.log_prob(action)
+                        stored = action.numpy().reshape(1, -1)
+                        online.pending = (obs_b.numpy(), stored, value, log_prob)
+                else:
+                    action = distribution.mode()
+                    if online is not None:
+                        online.pending = None
+            self._actions[b] = action.numpy().reshape(self._actions[b].shape)
+        if self.discrete:
+            return self._actions
+        return np.clip(self._actions, self.action_low, self.action_high)
+
+    def observe(self, feedback: Feedback, learning: np.ndarray) -> None:
+        """Online: store each learning seed's transition with the protocol's reward."""
+        if not self.online:
+            return
+        if feedback.reward is None:
+            raise RuntimeError("ppo learns online from Feedback.reward; the protocol passed none")
+        after = feedback.after.observation
+        for b, online in enumerate(self.online_seeds):
+            if learning[b] and online.pending is not None:
+                online.add(float(feedback.reward[b]), after[b])
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        """Online: the masked seeds' episodes ended (a truncation, see ppo_online)."""
+        if not self.online:
+            return
+        import torch
+
+        mask = np.ones(self.batch_size, dtype=bool) if mask is None else np.asarray(mask, bool)
+        for b in np.flatnonzero(mask):
+            online = self.online_seeds[b]
+            if online.open:
+                online.close_episode(torch.as_tensor(online.next_observation))
+            online.episode_start = True
+            online.pending = None
+
+    # --- state -------------------------------------------------------------------------
 
     def state_dict(self) -> dict[str, np.ndarray]:
         """The policy parameters of every seed, stacked (all seeds need a model)."""
@@ -354,15 +588,31 @@ class PPOLearner(Learner):
             policy.load_state_dict({key: torch.as_tensor(np.asarray(value)[b])
                                     for key, value in state.items()})
 
-    def save(self, index: int, path: str | Path) -> Path:
-        """SB3's zip of seed ``index``'s model."""
-        path = Path(path).with_suffix(self.artifact_suffix)
-        self._model(index).save(path)
-        return path
+    def dump(self, index: int) -> bytes:
+        """SB3's zip of seed ``index``'s model (without the online rollout-buffer class,
+        so that SB3 loads it anywhere)."""
+        from stable_baselines3.common.utils import get_schedule_fn
+
+        model = self._model(index)
+        schedule = model.learning_rate, model.lr_schedule
+        if callable(model.learning_rate):  # a linear schedule's closure: saved as its last value
+            model.learning_rate = float(model.policy.optimizer.param_groups[0]["lr"])
+            model.lr_schedule = get_schedule_fn(model.learning_rate)
+        buffer = io.BytesIO()
+        try:
+            model.save(buffer, exclude=["rollout_buffer_class", "rollout_buffer_kwargs"])
+        finally:
+            model.learning_rate, model.lr_schedule = schedule
+        return buffer.getvalue()
 
     def load(self, index: int, path: str | Path) -> None:
         from stable_baselines3 import PPO
-        from stable_baselines3.common.logger import Logger
 
-        self.models[index] = PPO.load(Path(path), device="cpu")
-        self.models[index].set_logger(Logger(folder=None, output_formats=[]))
+        from hebbrun.agents.ppo_online import OnlineSeed
+
+        model = PPO.load(Path(path), device="cpu")
+        model.set_logger(_logger({}, 0))
+        model.policy.set_training_mode(False)
+        self.models[index] = model
+        if self.online:
+            self.online_seeds[index] = OnlineSeed(model)

@@ -44,9 +44,6 @@ from hebbrun.config import ConfigError, bounded
 from hebbrun.modulation.base import EPISODIC, UNMODULATED, Modulation
 from hebbrun.rng import BatchRNG
 
-#: the thesis network's input: the 4 cart-pole state variables
-OBSERVATION_DIMS = (4,)
-
 
 @dataclass
 class SignNetConfig:
@@ -131,7 +128,9 @@ class SignNetLearner(Learner):
 
     @classmethod
     def spec(cls, cfg: Any, env: EnvSpec) -> LearnerSpec:
-        return LearnerSpec(observation_dims=OBSERVATION_DIMS, action="discrete",
+        # the thesis's 4-12-24-1 on cart-pole; the input layer takes any state (the double
+        # pendulum's 6 variables: 6-12-24-1)
+        return LearnerSpec(observation_dims=None, action="discrete",
                            action_dims=(2,), learns="online", modulations=(EPISODIC, UNMODULATED),
                            env_features=("preprocessing",) if cfg.preprocess else (),
                            role="rounds one logistic output to an action")
@@ -226,6 +225,32 @@ class SignNetLearner(Learner):
         self.episodes[mask] += 1
         self.memory.clear(mask)
         self.diverged |= ~finite_per_seed(*self.layers)
+
+    def policy(self, index: int, deterministic: bool = True):
+        """Seed ``index``'s current network as a function of N observations (learning off, no
+        output noise), rounded to the action; only the deterministic policy exists."""
+        if not deterministic:
+            raise NotImplementedError(f"agent '{self.name}' has only a deterministic policy")
+        layers = [w[index] for w in self.layers]
+        preprocessing = self.preprocessing
+        diverged = bool(self.diverged[index])
+
+        def act(observations: np.ndarray) -> np.ndarray:
+            x = np.asarray(observations, dtype=np.float64)
+            if preprocessing is not None:
+                x = preprocess(x, *preprocessing)
+            n = x.shape[0]
+            zero, keys = np.zeros(n), np.zeros(n, dtype=np.uint64)
+            for layer, weights in enumerate(layers):
+                out = np.zeros((n, weights.shape[0]))
+                propagate_layer(np.ascontiguousarray(np.broadcast_to(weights, (n, *weights.shape))),
+                                np.ascontiguousarray(x), out,
+                                LOGISTIC if layer == len(layers) - 1 else SIGN, zero, keys,
+                                np.uint64(0))
+                x = out
+            return np.zeros(n, dtype=np.int64) if diverged else output_to_action(x)
+
+        return act
 
     def diagnostics(self) -> dict[str, np.ndarray | None]:
         """mean/sd of the episode modulations since the last reset, weight norms per layer."""

@@ -524,10 +524,15 @@ class DoublePendulumBatch:
         self.reset_where(np.ones(self.batch_size, dtype=bool))
         return self.observations()
 
-    def reset_where(self, mask: np.ndarray) -> None:
+    def reset_where(self, mask: np.ndarray, noise: np.ndarray | None = None) -> None:
+        """Reset the masked carts to the start state plus U(-start_noise, start_noise) per
+        component, drawn from the batch's generator, or ``noise`` ((n, 6) values in
+        [-1, 1), scaled by start_noise) for callers that keep one stream per cart."""
         n = int(mask.sum())
         if n:
-            noise = self.rng.uniform(-self.single.start_noise, self.single.start_noise, size=(n, 6))
+            a = self.single.start_noise
+            noise = (self.rng.uniform(-a, a, size=(n, 6)) if noise is None
+                     else a * np.asarray(noise, dtype=np.float64).reshape(n, 6))
             self.state[mask] = self.single.start + noise
             self.steps[mask] = 0
 

@@ -12,10 +12,19 @@ accuracy (% of ``eval_episodes`` deterministic episodes of the current policy, f
 same start states at every checkpoint). The wall time at each checkpoint goes to
 ``timings.csv`` (stage ``ep<N>``), never to the metric CSVs.
 
+Agents that learn online (``learns: online``: the Hebbian car structure with the eq.
+5-3-style preprocessing of the pendulum state, the sign network on the 6-dim state) run
+batched through the learner interface: B seeds, each its own cart with its own start-noise
+stream, stepped in lockstep (act, step, observe with the env's reward 1 per step, ``reset``
+at the end of an episode: termination or the ``horizon``); a seed stops at the same budgets
+(episodes, steps, train accuracy; a started episode cut by the step budget is not counted)
+and is evaluated at the same checkpoints with its policy at that moment (learning off, no
+output noise: :meth:`~hebbrun.agents.base.Learner.policy`).
+
 A controller that does not learn (``learns: never``, e.g. ``lqr``) is evaluated only: its
 ``eval_episodes`` episodes are the rows of ``episodes.csv`` and one checkpoint row with
-``episodes = 0``, ``steps = 0`` and an empty training accuracy. For PPO, ``episodes.csv``
-holds the training episodes.
+``episodes = 0``, ``steps = 0`` and an empty training accuracy. For the learners,
+``episodes.csv`` holds the training episodes.
 """
 
 from __future__ import annotations
@@ -27,16 +36,16 @@ from typing import Any
 
 import numpy as np
 
-from hebbrun.agents.base import build_learner, check_pairing, env_spec
+from hebbrun.agents.base import Feedback, Signals, build_learner, check_pairing, env_spec
 from hebbrun.agents.env_specs import double_pendulum_kwargs
 from hebbrun.config import ConfigError, bounded
 from hebbrun.protocols.base import Arm, Job, ProgressFactory, Protocol, register_protocol
 from hebbrun.protocols.evaluation import evaluate_batched
 from hebbrun.results import RepeatResult
 
-#: learning modes (LearnerSpec.learns) this protocol drives: trained in their own loop, or
-#: evaluated only
-LEARNING_MODES = ("trainer", "never")
+#: learning modes (LearnerSpec.learns) this protocol drives: trained in their own loop,
+#: online step by step, or evaluated only
+LEARNING_MODES = ("trainer", "online", "never")
 
 
 @dataclass
@@ -116,8 +125,12 @@ class AngleSweepProtocol(Protocol):
 
     # --------------------------------------------------------------------- run
     def run(self, arm: Arm, jobs: list[Job], progress: ProgressFactory) -> Iterator[RepeatResult]:
+        learns = self._spec(arm).learns
+        if learns == "online":
+            yield from self._run_online(arm, jobs, progress)
+            return
         learner = self._learner(arm, jobs)
-        fixed = self._spec(arm).learns == "never"
+        fixed = learns == "never"
         for index, job in enumerate(jobs):
             if fixed:
                 yield self._run_fixed(arm, learner, index, job, progress)
@@ -160,7 +173,118 @@ class AngleSweepProtocol(Protocol):
             timing=[{"stage": "eval", "wall_time_s": wall, "steps": steps},
                     {"stage": "total", "wall_time_s": wall, "steps": steps}],
             tables={"checkpoints": [checkpoint]},
-            message=f"{arm.name} r{job.repeat}: {arm.agent.name} eval accuracy {accuracy:.1f} %")
+            message=f"{arm.name} r{job.repeat}: {arm.agent.name} eval accuracy {accuracy:.1f} %",
+            agent_state=learner.dump(index), agent_suffix=learner.artifact_suffix)
+
+    def _run_online(self, arm: Arm, jobs: list[Job],
+                    progress: ProgressFactory) -> Iterator[RepeatResult]:
+        from hebbrun.envs.double_pendulum import DoublePendulumBatch
+
+        cfg = self.cfg
+        started = time.perf_counter()
+        n = len(jobs)
+        learner = self._learner(arm, jobs)
+        horizon = int(arm.env.horizon)
+        window = int(cfg.accuracy_window)
+        max_episodes = int(cfg.max_episodes)
+        max_steps = self.max_steps_of(arm)
+        checkpoints = sorted({int(c) for c in cfg.checkpoints if 0 < int(c) <= max_episodes})
+        stop_accuracy = cfg.stop_at_train_accuracy
+        start = self._start(arm)
+        carts = DoublePendulumBatch(n, 0, **double_pendulum_kwargs(arm.env))
+        # one start-noise stream per seed (the batch's own generator serves finished carts)
+        streams = [np.random.default_rng(_child_seed(job.seed, 0)) for job in jobs]
+
+        def restart(mask: np.ndarray) -> None:
+            carts.reset_where(mask, np.stack([streams[b].uniform(-1.0, 1.0, 6)
+                                              for b in np.flatnonzero(mask)]))
+
+        restart(np.ones(n, dtype=bool))
+        episodes: list[list[dict[str, Any]]] = [[] for _ in jobs]
+        rows: list[list[dict[str, Any]]] = [[] for _ in jobs]
+        timing: list[list[dict[str, Any]]] = [[] for _ in jobs]
+        cumulative = np.zeros(n)
+        steps = np.zeros(n, dtype=np.int64)
+        length = np.zeros(n, dtype=np.int64)
+        running = np.ones(n, dtype=bool)
+        before = Signals(observation=np.zeros((n, 6)))
+        rewards = np.zeros(n)
+        feedback = Feedback(before, Signals(observation=np.zeros((n, 6))), reward=rewards)
+
+        def checkpoint(b: int) -> None:
+            result = self._evaluate(arm, jobs[b], learner.policy(b, deterministic=True))
+            done = [row["balanced"] for row in episodes[b]]
+            count = len(done)
+            rows[b].append({**start, "episodes": count, "steps": int(steps[b]),
+                            "cumulative_reward": float(cumulative[b]),
+                            "mean_episode_length":
+                                float(np.mean([row["length"] for row in episodes[b]]))
+                                if count else None,
+                            "train_accuracy":
+                                100.0 * float(np.mean(done[-window:])) if count else None,
+                            "eval_accuracy": 100.0 * float(result["balanced"].mean())})
+            timing[b].append({"stage": f"ep{count}", "steps": int(steps[b]),
+                              "wall_time_s": time.perf_counter() - started})
+
+        def finished(b: int) -> bool:
+            count = len(episodes[b])
+            if count >= max_episodes or steps[b] >= max_steps:
+                return True
+            if stop_accuracy is None or count < window:
+                return False
+            recent = [row["balanced"] for row in episodes[b][-window:]]
+            return 100.0 * float(np.mean(recent)) >= float(stop_accuracy)
+
+        bar = progress(total=n * max_steps, desc=f"{arm.name} steps", unit="step")
+        tick = 0
+        while running.any():
+            np.copyto(before.observation, carts.state)
+            actions = learner.act(before.observation, running)
+            _, step_rewards, terminated, truncated = carts.step(actions)
+            feedback.after.observation = carts.state.copy()
+            np.copyto(rewards, np.where(running, step_rewards, 0.0))
+            ended = terminated | truncated
+            done = ended & running
+            feedback.done = done
+            learner.observe(feedback, running)
+            steps += running
+            length += running
+            cumulative += rewards
+            tick += 1
+            if tick % 256 == 0:
+                bar.update(int(256 * running.sum()))
+            if ended.any():
+                if done.any():
+                    learner.reset(done)
+                    learner.reset_diagnostics(done)
+                    for b in np.flatnonzero(done):
+                        episodes[b].append({**start, "return": float(length[b]),
+                                            "length": int(length[b]),
+                                            "balanced": int(length[b] >= horizon)})
+                        length[b] = 0
+                        if len(episodes[b]) in checkpoints:
+                            checkpoint(int(b))
+                    restart(done)
+                carts.reset_where(ended & ~running)
+            stop = [int(b) for b in np.flatnonzero(running) if finished(int(b))]
+            for b in stop:
+                running[b] = False
+                if not rows[b] or rows[b][-1]["episodes"] != len(episodes[b]):
+                    checkpoint(b)
+                total = time.perf_counter() - started
+                timing[b].append({"stage": "total", "wall_time_s": total,
+                                  "steps": int(steps[b])})
+                final = rows[b][-1]["eval_accuracy"]
+                yield RepeatResult(
+                    repeat=jobs[b].repeat, episodes=episodes[b],
+                    run={"status": "complete", **start, "episodes": len(episodes[b]),
+                         "steps": int(steps[b]), "final_eval_accuracy": final},
+                    timing=timing[b], tables={"checkpoints": rows[b]},
+                    message=(f"{arm.name} r{jobs[b].repeat}: {len(episodes[b])} episodes, "
+                             f"{int(steps[b])} steps, eval accuracy {final:.1f} % in "
+                             f"{total:.0f} s"),
+                    agent_state=learner.dump(b), agent_suffix=learner.artifact_suffix)
+        bar.close()
 
     def _run_trainer(self, arm: Arm, learner, index: int, job: Job,
                      progress: ProgressFactory) -> RepeatResult:
@@ -227,4 +351,5 @@ class AngleSweepProtocol(Protocol):
                  "final_eval_accuracy": final},
             timing=timing, tables={"checkpoints": rows},
             message=(f"{arm.name} r{job.repeat}: {len(lengths)} episodes, {steps} steps, "
-                     f"eval accuracy {final:.1f} % in {total:.0f} s"))
+                     f"eval accuracy {final:.1f} % in {total:.0f} s"),
+            agent_state=learner.dump(index), agent_suffix=learner.artifact_suffix)

@@ -8,15 +8,38 @@ per tick and per car, whether learning is on and when an episode ends; the sessi
 accumulates the episode's metrics (ticks, laps, crashes, blocked ticks, mean particular
 reward eq. 5-1 with the weights of the arm's modulation config, learner diagnostics) and
 turns them into CSV rows.
+
+The protocol's reward (:class:`CarRewardConfig`, part of every car protocol's config) is what
+the driver passes in ``Feedback.reward`` to a learner that reads one (``LearnerSpec.uses_reward``:
+PPO learning online); the Hebbian agents learn from their modulation and never see it, so it is
+computed only for learners that read it. Per move from tick k to k+1:
+
+- ``distance_speed`` (crash_count, convergence): eq. 5-1, r = w_d (1 - y_{k+1}[5]) + w_s |s_{k+1}|
+  of the state after the move, with the weights of the arm's modulation config (the
+  global_reward defaults 1.3 and 0.3 for an arm without them): the protocols' own measure
+  (``mean_reward``, the convergence optimum) of the state the action led to;
+- ``lap_progress`` (laps, train_eval): ``lap_reward`` times the lap progress of the move
+  (laps_{k+1} - laps_k; ``laps`` is the env's |accumulated angle| / 360);
+
+minus ``crash_penalty`` on a tick with a crash (0 for eq. 5-1 by default: the equation alone).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Literal
 
 import numpy as np
 
-from hebbrun.agents.base import Feedback, Learner, Signals, build_learner, check_pairing, env_spec
+from hebbrun.agents.base import (
+    Feedback,
+    Learner,
+    Signals,
+    build_learner,
+    check_pairing,
+    env_spec,
+    learner_class,
+)
 from hebbrun.config import ConfigError
 from hebbrun.envs.car_track import make_car_sim
 from hebbrun.modulation.global_reward import eq_5_1_weights
@@ -43,6 +66,45 @@ def check_car_arm(arm: Arm, protocol: str) -> None:
                   learns=CAR_LEARNING, protocol=protocol, where=f"arms.{arm.name}.")
 
 
+@dataclass
+class CarRewardConfig:
+    """The reward fields of every car protocol's schema (see the module docstring)."""
+
+    name: str = ""
+    #: reward passed to learners that read one (ppo; the Hebbian agents ignore it):
+    #: distance_speed = eq. 5-1 of the state after the move, lap_progress = lap_reward x the
+    #: lap progress of the move
+    reward: Literal["distance_speed", "lap_progress"] = "distance_speed"
+    #: reward per lap of progress (reward: lap_progress)
+    lap_reward: float = 1000.0
+    #: subtracted from the reward on a tick with a crash
+    crash_penalty: float = 0.0
+
+
+class CarReward:
+    """The protocol's reward of each car's move (:class:`CarRewardConfig`), (B,) per tick."""
+
+    def __init__(self, cfg: Any, modulation_cfg: Any, batch_size: int) -> None:
+        self.progress = str(cfg.reward) == "lap_progress"
+        self.weights = eq_5_1_weights(modulation_cfg)
+        self.lap_reward = float(cfg.lap_reward)
+        self.crash_penalty = float(cfg.crash_penalty)
+        self.laps_before = np.zeros(int(batch_size))
+
+    def capture(self, sim) -> None:
+        """Remember the laps before the move (for ``lap_progress``)."""
+        np.copyto(self.laps_before, sim.laps)
+
+    def __call__(self, after: Signals, sim) -> np.ndarray:
+        if self.progress:
+            reward = self.lap_reward * (sim.laps - self.laps_before)
+        else:
+            reward = distance_speed_reward(after.observation, after.speed, *self.weights)
+        if self.crash_penalty:
+            reward = reward - self.crash_penalty * sim.crashed
+        return reward
+
+
 class CarDriver:
     """One tick of B cars driven by a learner: :meth:`capture` the signals at tick k, then
     :meth:`advance` (act, sim step, observe with the signals at k and k+1).
@@ -50,13 +112,15 @@ class CarDriver:
     The signals before the move (``observation`` and ``speed``, what the rewards read) are
     copies, since the sim updates its arrays in place; those after it (``observation``,
     ``speed``, ``heading``, ``feeler_wall``) are the sim's own arrays. ``feedback.reward``
-    is None: the car protocols decide episode ends and the particular rewards belong to the
-    modulation.
+    is the protocol's reward of the move (a :class:`CarReward`) when one is given, else None
+    (the Hebbian agents' particular rewards belong to their modulation); ``feedback.done`` is
+    None: the car protocols decide episode ends (``Learner.reset``).
     """
 
-    def __init__(self, sim, learner: Learner) -> None:
+    def __init__(self, sim, learner: Learner, reward: CarReward | None = None) -> None:
         self.sim = sim
         self.learner = learner
+        self.reward = reward
         self.before = Signals(observation=np.array(sim.activations, dtype=np.float64),
                               speed=np.array(sim.speed, dtype=np.float64))
         self.after = Signals()
@@ -66,6 +130,8 @@ class CarDriver:
         """Copy the sim's observation and speed at tick k into ``before``."""
         np.copyto(self.before.observation, self.sim.activations)
         np.copyto(self.before.speed, self.sim.speed)
+        if self.reward is not None:
+            self.reward.capture(self.sim)
         return self.before
 
     def advance(self, learning: np.ndarray) -> None:
@@ -76,6 +142,8 @@ class CarDriver:
         after.speed = sim.speed
         after.heading = sim.heading
         after.feeler_wall = sim.feeler_wall
+        if self.reward is not None:
+            self.feedback.reward = self.reward(after, sim)
         self.learner.observe(self.feedback, learning)
 
     def tick(self, learning: np.ndarray) -> None:
@@ -96,13 +164,16 @@ class Trajectory:
 class CarSession:
     """Batched cars + learners for the jobs of one arm, with per-car episode statistics."""
 
-    def __init__(self, arm: Arm, jobs: list[Job], rng) -> None:
+    def __init__(self, arm: Arm, jobs: list[Job], rng, reward_cfg: Any = None) -> None:
         self.arm = arm
         self.batch_size = len(jobs)
         self.sim = make_car_sim(arm.env, self.batch_size, keys=rng.keys)
         env = env_spec(arm.env).with_data(walls=self.sim.track.walls)
         self.learner = build_learner(arm.agent, arm.modulation, env, self.batch_size, rng)
-        self.driver = CarDriver(self.sim, self.learner)
+        reads_reward = learner_class(arm.agent).spec(arm.agent, env).uses_reward
+        reward = (CarReward(reward_cfg or CarRewardConfig(), arm.modulation, self.batch_size)
+                  if reads_reward else None)
+        self.driver = CarDriver(self.sim, self.learner, reward)
         self.reward_weights = eq_5_1_weights(arm.modulation)
         self.finished = np.zeros(self.batch_size, dtype=bool)  # runs that are over
         self.diverged_rows: dict[int, dict] = {}  # episode row frozen when a seed diverged
@@ -208,10 +279,13 @@ def recorded_cars(jobs: list[Job], record_repeats: int) -> np.ndarray:
 
 def finish_car_run(session: CarSession, car: int, job: Job, rows: list[dict], run: dict,
                    wall_time_s: float) -> RepeatResult:
-    """RepeatResult of one car with the status (complete / diverged) and timing filled in."""
+    """RepeatResult of one car with the status (complete / diverged), timing and the
+    learner's final state (saved in ``artifacts/``) filled in."""
     diverged = bool(session.diverged[car])
     run = {"status": "diverged" if diverged else "complete", **run}
     steps = int(sum(row["ticks"] for row in rows))
     return RepeatResult(repeat=job.repeat, episodes=rows, run=run,
                         timing=[{"stage": "total", "wall_time_s": wall_time_s, "steps": steps}],
-                        message=diverged_message(session, car) if diverged else "")
+                        message=diverged_message(session, car) if diverged else "",
+                        agent_state=session.learner.dump(car),
+                        agent_suffix=session.learner.artifact_suffix)

@@ -92,7 +92,7 @@ class CartPoleSolveProtocol(Protocol):
                 yield self._run_trainer(arm, learner, index, job, progress)
 
     def _result(self, job: Job, returns: list[float], rows: list[dict], solved_at: int | None,
-                wall: float, diverged: bool = False) -> RepeatResult:
+                wall: float, learner, index: int, diverged: bool = False) -> RepeatResult:
         window = int(self.cfg.window)
         means = [float(np.mean(returns[i - window:i])) for i in range(window, len(returns) + 1)]
         run = {"status": "diverged" if diverged else "complete", "solved": solved_at is not None,
@@ -103,7 +103,8 @@ class CartPoleSolveProtocol(Protocol):
         return RepeatResult(repeat=job.repeat, episodes=rows, run=run,
                             timing=[{"stage": "total", "wall_time_s": wall, "steps": steps}],
                             message="weights became non-finite; this seed stopped" if diverged
-                            else "")
+                            else "", agent_state=learner.dump(index),
+                            agent_suffix=learner.artifact_suffix)
 
     def _run_stepwise(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()
@@ -158,7 +159,7 @@ class CartPoleSolveProtocol(Protocol):
                     bar.update(int(self.cfg.max_episodes) - len(returns[car]))
                     yield self._result(jobs[car], returns[car], rows[car],
                                        len(returns[car]) if solved else None,
-                                       time.perf_counter() - started, diverged)
+                                       time.perf_counter() - started, learner, int(car), diverged)
         bar.close()
 
     def _run_trainer(self, arm: Arm, learner, index: int, job: Job, progress) -> RepeatResult:
@@ -181,7 +182,7 @@ class CartPoleSolveProtocol(Protocol):
         # SB3 may finish a few episodes of other envs in the same step: keep what counted
         cut = solved_at[0] if solved_at else min(len(returns), int(self.cfg.max_episodes))
         return self._result(job, returns[:cut], rows[:cut], solved_at[0] if solved_at else None,
-                            time.perf_counter() - started)
+                            time.perf_counter() - started, learner, index)
 
 
 def _value(diagnostics: dict, key: str, car: int) -> float | None:

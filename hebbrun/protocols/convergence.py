@@ -23,6 +23,7 @@ from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
     DIAGNOSTIC_COLUMNS,
+    CarRewardConfig,
     CarSession,
     check_car_arm,
     finish_car_run,
@@ -31,7 +32,7 @@ from hebbrun.results import RepeatResult
 
 
 @dataclass
-class ConvergenceConfig:
+class ConvergenceConfig(CarRewardConfig):
     """Schema of ``conf/protocol/convergence.yaml``."""
 
     name: str = "convergence"
@@ -67,7 +68,7 @@ class ConvergenceProtocol(Protocol):
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()
         everyone = np.arange(len(jobs))
-        session = CarSession(arm, jobs, self.batch_rng(jobs))
+        session = CarSession(arm, jobs, self.batch_rng(jobs), self.cfg)
         learning = np.ones(len(jobs), dtype=bool)
         rows: list[list[dict]] = [[] for _ in jobs]
         bar = progress(total=self.budget(arm), desc=f"{arm.name} ticks", unit="tick")

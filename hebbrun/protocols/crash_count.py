@@ -27,6 +27,7 @@ from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
     DIAGNOSTIC_COLUMNS,
+    CarRewardConfig,
     CarSession,
     check_car_arm,
     finish_car_run,
@@ -36,7 +37,7 @@ from hebbrun.results import RepeatResult
 
 
 @dataclass
-class CrashCountConfig:
+class CrashCountConfig(CarRewardConfig):
     """Schema of ``conf/protocol/crash_count.yaml``."""
 
     name: str = "crash_count"
@@ -89,7 +90,7 @@ class CrashCountProtocol(Protocol):
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()
         n = len(jobs)
-        session = CarSession(arm, jobs, self.batch_rng(jobs))
+        session = CarSession(arm, jobs, self.batch_rng(jobs), self.cfg)
         rows: list[list[dict]] = [[] for _ in jobs]
         episodes = np.zeros(n, dtype=np.int64)
         succeeded = np.zeros(n, dtype=bool)

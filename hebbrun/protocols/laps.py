@@ -9,6 +9,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -17,6 +18,7 @@ from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
     DIAGNOSTIC_COLUMNS,
+    CarRewardConfig,
     CarSession,
     check_car_arm,
     finish_car_run,
@@ -26,10 +28,12 @@ from hebbrun.results import RepeatResult
 
 
 @dataclass
-class LapsConfig:
+class LapsConfig(CarRewardConfig):
     """Schema of ``conf/protocol/laps.yaml``."""
 
     name: str = "laps"
+    #: the reward of learners that read one (CarRewardConfig): lap progress
+    reward: Literal["distance_speed", "lap_progress"] = "lap_progress"
     #: ticks per run (thesis: 10,000)
     ticks: int = bounded(10_000, min=1)
     #: learning on during the run
@@ -55,7 +59,7 @@ class LapsProtocol(Protocol):
 
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()
-        session = CarSession(arm, jobs, self.batch_rng(jobs))
+        session = CarSession(arm, jobs, self.batch_rng(jobs), self.cfg)
         learning = np.full(len(jobs), bool(self.cfg.learning))
         session.start_recording(recorded_cars(jobs, int(self.cfg.record_repeats)))
         for _ in progress(range(int(self.cfg.ticks)), desc=f"{arm.name} ticks", unit="tick"):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
     DIAGNOSTIC_COLUMNS,
+    CarRewardConfig,
     CarSession,
     check_car_arm,
     finish_car_run,
@@ -27,10 +29,12 @@ from hebbrun.results import RepeatResult
 
 
 @dataclass
-class TrainEvalConfig:
+class TrainEvalConfig(CarRewardConfig):
     """Schema of ``conf/protocol/train_eval.yaml``."""
 
     name: str = "train_eval"
+    #: the reward of learners that read one (CarRewardConfig): lap progress
+    reward: Literal["distance_speed", "lap_progress"] = "lap_progress"
     #: training phase (thesis: 12,000)
     train_ticks: int = bounded(12_000, min=1)
     #: evaluation phase, learning off (thesis: 10,000)
@@ -57,7 +61,7 @@ class TrainEvalProtocol(Protocol):
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()
         everyone = np.arange(len(jobs))
-        session = CarSession(arm, jobs, self.batch_rng(jobs))
+        session = CarSession(arm, jobs, self.batch_rng(jobs), self.cfg)
         phases = {}
         for phase, ticks, learning in (("train", self.cfg.train_ticks, True),
                                        ("eval", self.cfg.eval_ticks, False)):

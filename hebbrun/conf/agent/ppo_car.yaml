@@ -1,0 +1,15 @@
+# PPO learning online on the car track (hebbrun/agents/ppo_online.py): one SB3 model per seed
+# fed from the protocol's ticks (one env per seed: n_envs 1), SB3's train() every n_steps
+# ticks, the protocol's reward (hebbrun/protocols/car_session.py). Tuned on the `cross` track
+# (docs/versus.md).
+# Every key, its meaning and its default: the schema (PPOConfig in hebbrun/agents/ppo.py);
+# this file only selects it and overrides what differs.
+defaults:
+  - ppo_schema
+  - _self_
+name: ppo
+learning_rate: 3.0e-4
+n_envs: 1
+n_steps: 2048
+batch_size: 64
+log_std_init: -1.0
