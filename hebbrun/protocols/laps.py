@@ -1,7 +1,8 @@
 """``laps``: a fresh agent per run drives N ticks with learning on (MSc 2-2-4, after [1]).
 
 Thesis: 200 runs x 10,000 ticks; Hebbian 9.2 laps, novelty-RAAHN 8.8 laps on average.
-One episode per run: the row in episodes.csv and runs.csv are the same run.
+One episode per run: the row in episodes.csv and runs.csv are the same run; with
+``segment_ticks`` episodes.csv has one row per segment of the run instead (the car drives on).
 """
 
 from __future__ import annotations
@@ -40,6 +41,10 @@ class LapsConfig(CarRewardConfig):
     learning: bool = True
     #: trajectories of the first repeats go to artifacts/ (replays)
     record_repeats: int = bounded(1, min=0)
+    #: one episodes.csv row per this many ticks (a learning curve; the car is not reset, a
+    #: row holds the segment's ticks, laps, crashes, blocked ticks, means and diagnostics;
+    #: runs.csv keeps the run's totals); null: one row for the whole run
+    segment_ticks: int | None = bounded(None, min=1)
 
 
 @register_protocol
@@ -59,15 +64,40 @@ class LapsProtocol(Protocol):
 
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()
+        everyone = np.arange(len(jobs))
         session = CarSession(arm, jobs, self.batch_rng(jobs), self.cfg)
         learning = np.full(len(jobs), bool(self.cfg.learning))
         session.start_recording(recorded_cars(jobs, int(self.cfg.record_repeats)))
-        for _ in progress(range(int(self.cfg.ticks)), desc=f"{arm.name} ticks", unit="tick"):
+        ticks, segment = int(self.cfg.ticks), self.cfg.segment_ticks
+        segments: list[list[dict]] = [[] for _ in jobs]
+        previous = None
+        for tick in progress(range(ticks), desc=f"{arm.name} ticks", unit="tick"):
             session.tick(learning)
+            if segment and ((tick + 1) % int(segment) == 0 or tick + 1 == ticks):
+                totals = session.episode_rows(everyone)
+                for car in everyone:
+                    segments[car].append(segment_row(totals[car], previous and previous[car]))
+                previous = totals
+                session.learner.reset_diagnostics()
         wall = time.perf_counter() - started
-        rows = session.episode_rows(np.arange(len(jobs)))
+        rows = previous if segment else session.episode_rows(everyone)
         for car, job in enumerate(jobs):
-            result = finish_car_run(session, car, job, [rows[car]],
+            result = finish_car_run(session, car, job, segments[car] if segment else [rows[car]],
                                     {k: rows[car][k] for k in self.run_columns}, wall)
             result.artifacts = session.recorded(car)
             yield result
+
+
+def segment_row(now: dict, before: dict | None) -> dict:
+    """The row of a segment from the run's totals at its end (``now``) and at its start."""
+    if before is None:
+        return dict(now)
+    row = dict(now)
+    for key in ("ticks", "laps", "crashes", "blocked_ticks"):
+        row[key] = now[key] - before[key]
+    for key in ("mean_reward", "mean_speed"):  # means over the run so far -> of the segment
+        if row["ticks"] and now[key] is not None and before[key] is not None:
+            row[key] = (now[key] * now["ticks"] - before[key] * before["ticks"]) / row["ticks"]
+        else:
+            row[key] = None
+    return row

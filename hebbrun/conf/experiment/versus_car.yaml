@@ -1,0 +1,27 @@
+# @package _global_
+# Hebbian learning vs PPO on the car (issue 11 section 4; docs/versus.md): crash_count on the
+# original map, 5 repeats each. Every agent learns online during the protocol's ticks: the
+# Hebbian agents from their modulation, PPO (one SB3 model per seed, steering only like
+# hebbian/raahn) from the protocol's reward, eq. 5-1 of the state after each move. The laps
+# arm at the same tick budget is the preset versus_car_laps; versus_generalise drives the
+# agents saved here on other tracks.
+defaults:
+  - /agent@arms.hebbian.agent: hebbian
+  - /modulation@arms.hebbian.modulation: wall_avoidance
+  - /agent@arms.raahn.agent: raahn
+  - /modulation@arms.raahn.modulation: wall_avoidance
+  - /agent@arms.global_reward.agent: global_reward
+  - /modulation@arms.global_reward.modulation: global_reward
+  - /agent@arms.ppo.agent: ppo_car
+  - /modulation@arms.ppo.modulation: none
+  - override /protocol: crash_count
+
+experiment_name: versus_car
+env:
+  track: raahn
+repeats: 5
+protocol:
+  record_repeats: 0
+arms:
+  global_reward:
+    env: {controls: 2}

@@ -1,0 +1,21 @@
+# @package _global_
+# Generalisation (docs/versus.md): every agent versus_car trained (on the original map) driven
+# with learning off for 10,000 ticks on each track: the original map itself (the reference),
+# cross, oval and clover. Each agent keeps its own controls and sensors (protocol.env_keys:
+# track). protocol.agents: the newest complete versus_car run (or name a run folder:
+# protocol.agents=results/versus_car/<run id>).
+defaults:
+  - override /protocol: evaluate
+  - override /agent: hebbian          # unused: each saved agent is rebuilt from its run
+  - override /modulation: none
+
+experiment_name: versus_generalise
+repeats: 1
+protocol:
+  agents: ${runner.results_dir}/versus_car
+  ticks: 10000
+arms:
+  raahn: {env: {track: raahn}}
+  cross: {env: {track: cross}}
+  oval: {env: {track: oval}}
+  clover: {env: {track: clover}}

@@ -1,0 +1,393 @@
+"""``evaluate``: drive the saved agents of a finished run with learning off, on any env/track.
+
+``hebbrun protocol=evaluate protocol.agents=results/crash_count/<run id> env.track=oval``
+loads every saved repeat of the trained run (``artifacts/<arm>_r<repeat>_agent.*``, recorded
+in its manifest) into the agent its config describes and drives it on this experiment's env:
+the generalisation test (trained on one track, driven on another). ``protocol.agents`` is a
+run folder or an experiment folder (``results/versus_car``: its newest complete run).
+
+The experiment's arms say *where* to evaluate: each saved agent drives the env it was trained
+on with the keys ``protocol.env_keys`` taken from the arm's env (default: ``track`` on the car,
+``theta0`` and ``phi0`` on the pendulum), so ``env.track=oval`` moves every agent to the oval
+and keeps its own controls, sensors and physics; ``protocol.env_keys=[track,controls]
+env.controls=1`` also imposes the controls. When the arm's env is another env altogether, it
+is used as it is. The arms' agent and modulation nodes are not used (each saved agent is
+rebuilt from the trained run's config). Each repeat evaluates every saved agent once, with its
+own seed stream (output noise of the Hebbian agents, start noise of the pendulum):
+
+- car track: one episode of ``ticks`` ticks from the start pose, learning off (as the
+  evaluation phase of train_eval): laps, crashes and blocked ticks;
+- double pendulum: ``episodes`` episodes of the agent's deterministic policy: the share that
+  balanced for the whole horizon.
+
+``episodes.csv`` has one row per saved agent (``trained_arm``, ``trained_repeat``; the
+column ``trained_env`` names the track or start pair it was trained on), ``runs.csv`` one per
+(arm, repeat) with the means over the saved agents. The run records the trained run's
+config and every agent file (path, sha256) as inputs, so a resume cannot mix them. An agent
+that does not fit the env (other observation or action sizes, a modulation or agent that
+cannot run there) is refused with one line before anything runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+import zlib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import OmegaConf, open_dict
+
+from hebbrun.agents.base import build_learner, check_pairing, env_spec, learner_class
+from hebbrun.config import ConfigError, bounded
+from hebbrun.protocols.base import Arm, Job, ProgressFactory, Protocol, register_protocol
+from hebbrun.results import RepeatResult
+from hebbrun.rng import BatchRNG, keys_from_seeds
+
+
+@dataclass
+class EvaluateConfig:
+    """Schema of ``conf/protocol/evaluate.yaml``."""
+
+    name: str = "evaluate"
+    #: the trained run: its folder, or an experiment folder (its newest complete run);
+    #: relative paths resolve against the directory hebbrun was started in
+    agents: str | None = None
+    #: only these arms of the trained run (empty: every arm with saved agents)
+    arms: list[str] = field(default_factory=list)
+    #: car track: ticks each saved agent drives (learning off, one episode)
+    ticks: int = bounded(10_000, min=1)
+    #: double pendulum: deterministic episodes per saved agent
+    episodes: int = bounded(100, min=1)
+    #: env keys the arms' env sets for the saved agents (the rest is the env each was trained
+    #: on); null: track on the car, theta0 and phi0 on the pendulum
+    env_keys: list[str] | None = None
+
+    @staticmethod
+    def prepare(node: Any, cwd: Any, where: str) -> dict[str, dict[str, str]]:
+        """Resolve ``agents`` to a complete run folder (absolute), check that every saved
+        agent it records exists with its recorded sha256, and return the records of its
+        config and agent files (``<where>.agents.config``, ``<where>.agents.<arm>.r<n>``)."""
+        run_dir = resolve_run(node.agents, Path(cwd), f"{where}.agents")
+        node.agents = str(run_dir)
+        manifest = _manifest(run_dir, f"{where}.agents")
+        agents = manifest.get("agents") or {}
+        chosen = list(node.arms) or list(agents)
+        unknown = [arm for arm in chosen if arm not in agents]
+        if unknown:
+            raise ConfigError(f"{where}.arms: no saved agents of arm {', '.join(unknown)} in "
+                              f"{run_dir} (saved: {', '.join(agents) or 'none'})")
+        config = run_dir / "config.yaml"
+        records = {f"{where}.agents.config": _record(config, str(config))}
+        for arm in chosen:
+            for repeat, saved in sorted(agents[arm].items(), key=lambda kv: int(kv[0])):
+                path = run_dir / saved["file"]
+                record = _record(path, saved["file"], f"{where}.agents")
+                if record["sha256"] != saved["sha256"]:
+                    raise ConfigError(f"{where}.agents: {path} changed since the run saved it "
+                                      f"(sha256 {saved['sha256'][:12]} -> "
+                                      f"{record['sha256'][:12]})")
+                records[f"{where}.agents.{arm}.r{int(repeat)}"] = record
+        return records
+
+
+def _record(path: Path, spec: str, where: str = "protocol.agents") -> dict[str, str]:
+    try:
+        data = path.read_bytes()
+    except OSError as err:
+        raise ConfigError(f"{where}: {path}: {err.strerror or err}") from None
+    return {"spec": spec, "path": str(path), "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def _manifest(run_dir: Path, where: str) -> dict[str, Any]:
+    import json
+
+    try:
+        manifest = json.loads((run_dir / "manifest.json").read_text())
+    except (OSError, ValueError) as err:
+        raise ConfigError(f"{where}: {run_dir}: unreadable manifest.json "
+                          f"({str(err).splitlines()[0]})") from None
+    if manifest.get("status") != "complete":
+        raise ConfigError(f"{where}: {run_dir} is not complete (status "
+                          f"'{manifest.get('status')}'); evaluate a finished run")
+    if not manifest.get("agents"):
+        raise ConfigError(f"{where}: {run_dir} saved no agents (a run made before hebbrun "
+                          "saved final learner states, or a protocol that trains none)")
+    return manifest
+
+
+def resolve_run(spec: Any, cwd: Path, where: str = "protocol.agents") -> Path:
+    """The run folder ``spec`` names: a run folder itself, or the newest complete run of an
+    experiment folder (run ids start with their UTC start time, so they sort by age).
+
+    Raises:
+        ConfigError: missing, not a folder, or no complete run in it.
+    """
+    import json
+
+    if spec is None or not str(spec):
+        raise ConfigError(f"{where}: missing: the run whose saved agents to evaluate "
+                          "(protocol.agents=results/<experiment>/<run id>, or "
+                          "results/<experiment> for its newest complete run)")
+    path = Path(str(spec)).expanduser()
+    path = (path if path.is_absolute() else cwd / path).resolve()
+    if not path.is_dir():
+        raise ConfigError(f"{where}: {path} is not a folder")
+    if (path / "manifest.json").is_file():
+        return path
+    for run_dir in sorted((p for p in path.iterdir() if p.is_dir()), reverse=True):
+        try:
+            manifest = json.loads((run_dir / "manifest.json").read_text())
+        except (OSError, ValueError):
+            continue
+        if manifest.get("status") == "complete" and manifest.get("agents"):
+            return run_dir
+    raise ConfigError(f"{where}: {path} holds no complete run with saved agents (run the "
+                      "training experiment first, or name a run folder)")
+
+
+# --------------------------------------------------------------------------- evaluators
+
+
+@dataclass(frozen=True)
+class Evaluator:
+    """How saved agents are driven on one kind of env: ``run(cfg, arm, saved, seeds,
+    progress)`` returns one metric row per saved agent; ``label(env_cfg)`` names the track or
+    start pair; ``budget(cfg, env_cfg)`` is the ticks per agent; ``env_keys`` the env keys an
+    evaluation arm sets by default."""
+
+    run: Callable[..., list[dict[str, Any]]]
+    label: Callable[[Any], str]
+    budget: Callable[[Any, Any], int]
+    env_keys: tuple[str, ...]
+
+
+def _car_label(env: Any) -> str:
+    track = str(env.track)
+    return Path(track).stem if "/" in track or "." in track else track
+
+
+def _pendulum_label(env: Any) -> str:
+    return f"theta0={float(env.theta0):.2f} phi0={float(env.phi0):.2f}"
+
+
+def _run_car(cfg: Any, arm: Arm, saved: list[tuple[int, Path]], seeds: list,
+             progress: ProgressFactory) -> list[dict[str, Any]]:
+    from hebbrun.protocols.car_session import CarSession
+
+    jobs = [Job(arm=arm, repeat=repeat, seed=seed) for (repeat, _), seed in zip(saved, seeds)]
+    session = CarSession(arm, jobs, BatchRNG(keys_from_seeds(seeds)))
+    for index, (_, path) in enumerate(saved):
+        session.learner.load(index, path)
+    learning = np.zeros(len(saved), dtype=bool)
+    for _ in progress(range(int(cfg.ticks)), desc=f"{arm.name} ticks", unit="tick"):
+        session.tick(learning)
+    rows = session.episode_rows(np.arange(len(saved)))
+    return [{"steps": row["ticks"], "laps": row["laps"], "crashes": row["crashes"],
+             "blocked_ticks": row["blocked_ticks"]} for row in rows]
+
+
+def _run_pendulum(cfg: Any, arm: Arm, saved: list[tuple[int, Path]], seeds: list,
+                  progress: ProgressFactory) -> list[dict[str, Any]]:
+    from hebbrun.agents.env_specs import double_pendulum_kwargs
+    from hebbrun.envs.double_pendulum import DoublePendulumBatch
+    from hebbrun.protocols.evaluation import evaluate_batched
+
+    learner = build_learner(arm.agent, arm.modulation, env_spec(arm.env), len(saved),
+                            BatchRNG(keys_from_seeds(seeds)))
+    rows = []
+    for index, ((_, path), seed) in enumerate(zip(saved, seeds)):
+        learner.load(index, path)
+        batch = DoublePendulumBatch(int(cfg.episodes), seed, **double_pendulum_kwargs(arm.env))
+        result = evaluate_batched(learner.policy(index, deterministic=True), batch)
+        rows.append({"steps": int(result["length"].sum()), "episodes": int(cfg.episodes),
+                     "balanced_share": float(result["balanced"].mean()),
+                     "mean_return": float(result["return"].mean())})
+    return rows
+
+
+#: env config name -> how saved agents are evaluated on it
+EVALUATORS: dict[str, Evaluator] = {
+    "car_track": Evaluator(_run_car, _car_label, lambda cfg, env: int(cfg.ticks), ("track",)),
+    "double_pendulum": Evaluator(_run_pendulum, _pendulum_label,
+                                 lambda cfg, env: int(cfg.episodes) * int(env.horizon),
+                                 ("theta0", "phi0")),
+}
+
+
+# --------------------------------------------------------------------------- the protocol
+
+
+@dataclass
+class SavedArm:
+    """One arm of the trained run: its resolved configs and saved agents (repeat, file)."""
+
+    name: str
+    env: Any
+    agent: Any
+    modulation: Any
+    agents: list[tuple[int, Path]]
+
+
+@register_protocol
+class EvaluateProtocol(Protocol):
+    name = "evaluate"
+    config_class = EvaluateConfig
+    episode_columns = ("trained_arm", "trained_repeat", "agent", "trained_env", "env", "steps",
+                       "laps", "crashes", "blocked_ticks", "episodes", "balanced_share",
+                       "mean_return")
+    run_columns = ("agents", "mean_laps", "mean_crashes", "mean_balanced_share")
+    headline = ("mean_laps", "mean_crashes", "mean_balanced_share")
+    objective = "mean_laps:mean"
+
+    def __init__(self, cfg) -> None:
+        super().__init__(cfg)
+        self._saved: list[SavedArm] | None = None
+
+    # ------------------------------------------------------------------ inputs and checks
+
+    def check_arm(self, arm: Arm) -> None:
+        if arm.env.name not in EVALUATORS:
+            raise ConfigError(f"arms.{arm.name}.env.name: evaluate drives saved agents on "
+                              f"{', '.join(EVALUATORS)}, not '{arm.env.name}'")
+
+    def check_arms(self, arms: list[Arm]) -> None:
+        """Prepare the inputs (EvaluateConfig.prepare, against the process's working
+        directory: the directory hebbrun was started in), record them in every arm, and
+        refuse a saved agent that does not fit an arm's env."""
+        with open_dict(self.cfg):
+            records = EvaluateConfig.prepare(self.cfg, Path.cwd(), "protocol")
+        for arm in arms:
+            arm.inputs.update(records)
+        saved = self.saved_arms()
+        for arm in arms:
+            env_spec(arm.env, f"arms.{arm.name}.env")
+            for trained in saved:
+                _check_fit(trained, arm, driven_env(self.cfg, trained.env, arm.env))
+
+    def saved_arms(self) -> list[SavedArm]:
+        """The trained run's arms with saved agents (``protocol.arms`` only, when given)."""
+        if self._saved is not None:
+            return self._saved
+        from hebbrun.experiment import build_arms
+
+        run_dir = Path(str(self.cfg.agents))
+        manifest = _manifest(run_dir, "protocol.agents")
+        config = OmegaConf.load(run_dir / "config.yaml")
+        chosen = list(self.cfg.arms) or list(manifest["agents"])
+        try:
+            arms = build_arms(config, Path(manifest.get("cwd") or run_dir))
+        except ConfigError as err:
+            raise ConfigError(f"protocol.agents: {run_dir}/config.yaml no longer builds: "
+                              f"{err}") from None
+        self._saved = [
+            SavedArm(arm.name, arm.env, arm.agent, arm.modulation,
+                     [(int(repeat), run_dir / entry["file"]) for repeat, entry in
+                      sorted(manifest["agents"][arm.name].items(), key=lambda kv: int(kv[0]))])
+            for arm in arms if arm.name in chosen]
+        return self._saved
+
+    def budget(self, arm: Arm) -> int:
+        evaluator = EVALUATORS[str(arm.env.name)]
+        return sum(evaluator.budget(self.cfg, driven_env(self.cfg, saved.env, arm.env))
+                   * len(saved.agents) for saved in self.saved_arms())
+
+    # ------------------------------------------------------------------ run
+
+    def run(self, arm: Arm, jobs: list[Job], progress: ProgressFactory) -> Iterator[RepeatResult]:
+        evaluator = EVALUATORS[str(arm.env.name)]
+        for job in jobs:
+            started = time.perf_counter()
+            rows: list[dict[str, Any]] = []
+            for trained in self.saved_arms():
+                env = driven_env(self.cfg, trained.env, arm.env)
+                _check_fit(trained, arm, env)
+                _check_files(trained, arm)
+                driven = Arm(name=trained.name, index=arm.index, env=env,
+                             agent=trained.agent, modulation=trained.modulation)
+                seeds = [_agent_seed(job.seed, trained.name, repeat)
+                         for repeat, _ in trained.agents]
+                results = evaluator.run(self.cfg, driven, trained.agents, seeds, progress)
+                for (repeat, _), result in zip(trained.agents, results, strict=True):
+                    rows.append({"trained_arm": trained.name, "trained_repeat": repeat,
+                                 "agent": str(trained.agent.name),
+                                 "trained_env": EVALUATORS[str(trained.env.name)].label(
+                                     trained.env) if str(trained.env.name) in EVALUATORS
+                                 else str(trained.env.name),
+                                 "env": evaluator.label(env), **result})
+            wall = time.perf_counter() - started
+            yield RepeatResult(
+                repeat=job.repeat, episodes=rows,
+                run={"status": "complete", "agents": len(rows),
+                     "mean_laps": _mean(rows, "laps"), "mean_crashes": _mean(rows, "crashes"),
+                     "mean_balanced_share": _mean(rows, "balanced_share")},
+                timing=[{"stage": "total", "wall_time_s": wall,
+                         "steps": int(sum(row["steps"] for row in rows))}],
+                message=f"{arm.name} r{job.repeat}: {len(rows)} saved agents evaluated")
+
+
+def driven_env(cfg: Any, trained_env: Any, arm_env: Any) -> Any:
+    """The env a saved agent is evaluated on: its training env with the ``env_keys`` of the
+    arm's env (the arm's env as it is when it is another env)."""
+    if str(trained_env.name) != str(arm_env.name):
+        return arm_env
+    keys = cfg.env_keys if cfg.env_keys is not None else EVALUATORS[str(arm_env.name)].env_keys
+    env = OmegaConf.create(OmegaConf.to_container(trained_env, resolve=True))
+    for key in keys:
+        if key not in arm_env:
+            raise ConfigError(f"protocol.env_keys: env '{arm_env.name}' has no key '{key}'")
+        env[key] = arm_env[key]
+    return env
+
+
+def _mean(rows: list[dict[str, Any]], key: str) -> float | None:
+    values = [row[key] for row in rows if row.get(key) is not None]
+    return float(np.mean(values)) if values else None
+
+
+def _agent_seed(seed: np.random.SeedSequence, arm: str, repeat: int) -> np.random.SeedSequence:
+    """The evaluation stream of one saved agent: a child of the job's seed."""
+    return np.random.SeedSequence(seed.entropy,
+                                  spawn_key=(*seed.spawn_key, zlib.crc32(arm.encode()), repeat))
+
+
+def _check_fit(trained: SavedArm, arm: Arm, env: Any) -> None:
+    """ConfigError (one line) when the saved agents of ``trained`` cannot drive ``arm``.
+
+    Where the learner's declaration leaves a size open (``None``: PPO's networks, the
+    cart-pole/pendulum car structure's input layer), its saved state was built for the sizes
+    of the env it was trained on, so the target env must have the same; sizes it declares
+    and the modulation are checked by the pairing check on the target env.
+    """
+    source, target = env_spec(trained.env), env_spec(env)
+    spec = learner_class(trained.agent).spec(trained.agent, source)
+    where = f"protocol.agents: saved arm '{trained.name}'"
+    trained_on = f"was trained on env '{source.name}' with"
+    problem = None
+    if source.action != target.action or (spec.action_dims is None
+                                          and source.action_dim != target.action_dim):
+        problem = (f"{trained_on} {source.describe_actions()}; arms.{arm.name}.env "
+                   f"'{target.name}' takes {target.describe_actions()}")
+    elif spec.observation_dims is None and source.observation_dim != target.observation_dim:
+        problem = (f"{trained_on} {source.observation_dim} observations; arms.{arm.name}.env "
+                   f"'{target.name}' gives {target.observation_dim}")
+    if problem:
+        raise ConfigError(f"{where} {problem}")
+    try:
+        check_pairing(trained.agent, trained.modulation, target)
+    except ConfigError as err:
+        raise ConfigError(f"{where} cannot drive arms.{arm.name}.env: {err}") from None
+
+
+def _check_files(trained: SavedArm, arm: Arm) -> None:
+    """The agent files are the recorded inputs (same path and content)."""
+    for repeat, path in trained.agents:
+        record = arm.inputs.get(f"protocol.agents.{trained.name}.r{repeat}")
+        if record is None or record["path"] != str(path):
+            raise ConfigError(f"protocol.agents: {path} is not an input of the run")
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        if digest != record["sha256"]:
+            raise ConfigError(f"protocol.agents: {path} changed since the run started")

@@ -1,0 +1,156 @@
+"""Saved agents and the evaluate protocol: every run saves each repeat's final learner state
+(recorded in the manifest); evaluate drives them with learning off on another track or start
+pair, records the files as inputs, and refuses agents that do not fit with one line."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from hydra import compose, initialize_config_dir
+
+from hebbrun.cli import CONFIG_DIR, run_config
+from hebbrun.config import ConfigError
+
+TINY_CAR = ["experiment=versus_car", "env.track=cross", "repeats=2", "protocol.min_ticks=20",
+            "protocol.success_ticks=60", "protocol.max_episodes=2", "arms.ppo.agent.n_steps=32",
+            "arms.ppo.agent.batch_size=16", "arms.ppo.agent.n_epochs=1",
+            "arms.ppo.agent.net_arch_pi=[8]", "arms.ppo.agent.net_arch_vf=[8]",
+            "arms.raahn.agent.buffer_capacity=20", "arms.global_reward.agent.buffer_capacity=20"]
+
+
+def compose_cfg(overrides: list[str]):
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return compose(config_name="config", overrides=overrides)
+
+
+def run(results: Path, overrides: list[str]) -> Path:
+    run_dir = run_config(compose_cfg([*overrides, f"runner.results_dir={results}",
+                                      "runner.progress=false"]))
+    assert run_dir is not None
+    return run_dir
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory) -> Path:
+    """A tiny versus_car run: hebbian, raahn, global_reward (controls 2) and ppo on cross."""
+    return run(tmp_path_factory.mktemp("trained") / "results", TINY_CAR)
+
+
+def test_every_repeat_saves_its_final_learner_state_in_the_manifest(trained):
+    manifest = json.loads((trained / "manifest.json").read_text())
+    assert list(manifest["agents"]) == ["hebbian", "raahn", "global_reward", "ppo"]
+    for arm, saved in manifest["agents"].items():
+        assert sorted(saved) == ["0", "1"]
+        for repeat, entry in saved.items():
+            suffix = ".zip" if arm == "ppo" else ".npz"
+            assert entry["file"] == f"artifacts/{arm}_r{repeat}_agent{suffix}"
+            assert hashlib.sha256((trained / entry["file"]).read_bytes()).hexdigest() == \
+                entry["sha256"]
+    with np.load(trained / "artifacts" / "raahn_r1_agent.npz") as state:
+        assert {"output", "encoder", "buffer_experiences", "diverged"} <= set(state.files)
+        assert state["output"].shape == (1, 5)
+
+
+def test_evaluate_drives_every_saved_agent_on_other_tracks(trained, tmp_path):
+    results = trained.parent.parent  # results/versus_car/<run>: the default is the newest
+    overrides = ["experiment=versus_generalise", "protocol.ticks=80",
+                 f"runner.results_dir={results}"]
+    run_dir = run_config(compose_cfg([*overrides, "runner.progress=false"]))
+    episodes = pd.read_csv(run_dir / "episodes.csv")
+    assert episodes.arm.unique().tolist() == ["raahn", "cross", "oval", "clover"]
+    per_arm = episodes[episodes.arm == "oval"]
+    assert per_arm.trained_arm.tolist() == ["hebbian"] * 2 + ["raahn"] * 2 + \
+        ["global_reward"] * 2 + ["ppo"] * 2
+    assert per_arm.trained_repeat.tolist() == [0, 1] * 4
+    assert (per_arm.trained_env == "cross").all() and (per_arm.env == "oval").all()
+    assert (episodes.steps == 80).all() and episodes.laps.ge(0).all()
+    assert episodes.balanced_share.isna().all()
+    runs = pd.read_csv(run_dir / "runs.csv")
+    assert (runs.agents == 8).all()
+    np.testing.assert_allclose(runs.mean_laps, episodes.groupby("arm", sort=False).laps.mean())
+    # the trained run's config and every agent file are inputs (path and sha256)
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    inputs = manifest["inputs"]["oval"]
+    assert inputs["protocol.agents.config"]["path"] == str(trained / "config.yaml")
+    assert inputs["protocol.agents.ppo.r1"]["path"] == str(trained / "artifacts" /
+                                                           "ppo_r1_agent.zip")
+    assert len([key for key in inputs if key.startswith("protocol.agents.")]) == 9
+    # same seed, same numbers
+    again = run_config(compose_cfg([*overrides, "runner.progress=false"]))
+    assert (again / "episodes.csv").read_text() == (run_dir / "episodes.csv").read_text()
+
+
+def refused(tmp_path: Path, overrides: list[str]) -> str:
+    results = tmp_path / "eval"
+    with pytest.raises(ConfigError) as caught:
+        run_config(compose_cfg([*overrides, f"runner.results_dir={results}",
+                                "runner.progress=false"]))
+    assert not results.exists()
+    message = str(caught.value)
+    assert "\n" not in message
+    return message
+
+
+def test_an_agent_that_does_not_fit_the_env_is_refused_in_one_line(trained, tmp_path):
+    base = ["protocol=evaluate", f"protocol.agents={trained}", "repeats=1"]
+    assert refused(tmp_path, [*base, "protocol.env_keys=[track,controls]", "env.controls=1"]) == (
+        "protocol.agents: saved arm 'global_reward' cannot drive arms.raahn.env: agent.name: "
+        "agent 'global_reward' steers and accelerates (2 outputs) and needs env.controls=2; "
+        "env 'car_track' has controls=1")
+    assert refused(tmp_path, [*base, "protocol.env_keys=[track,controls]", "env.controls=2",
+                              "protocol.arms=[ppo]"]) == (
+        "protocol.agents: saved arm 'ppo' was trained on env 'car_track' with 1 continuous "
+        "control(s) (env.controls=1); arms.raahn.env 'car_track' takes 2 continuous "
+        "control(s) (env.controls=2)")
+    assert refused(tmp_path, [*base, "env=double_pendulum"]) == (
+        "protocol.agents: saved arm 'hebbian' was trained on env 'car_track' with 1 continuous "
+        "control(s) (env.controls=1); arms.raahn.env 'double_pendulum' takes one discrete "
+        "action of 2")
+
+
+def test_missing_incomplete_or_altered_runs_are_refused(trained, tmp_path):
+    assert refused(tmp_path, ["protocol=evaluate"]).startswith(
+        "protocol.agents: missing: the run whose saved agents to evaluate")
+    assert refused(tmp_path, ["protocol=evaluate", f"protocol.agents={tmp_path / 'none'}"]) == (
+        f"protocol.agents: {tmp_path / 'none'} is not a folder")
+    assert "holds no complete run with saved agents" in refused(
+        tmp_path, ["protocol=evaluate", f"protocol.agents={tmp_path}"])
+    assert refused(tmp_path, ["protocol=evaluate", f"protocol.agents={trained}",
+                              "protocol.arms=[sarsa]"]) == (
+        f"protocol.arms: no saved agents of arm sarsa in {trained} (saved: hebbian, raahn, "
+        "global_reward, ppo)")
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    for name in ("manifest.json", "config.yaml"):
+        (copy / name).write_bytes((trained / name).read_bytes())
+    (copy / "artifacts").mkdir()
+    for path in (trained / "artifacts").glob("*_agent.*"):
+        (copy / "artifacts" / path.name).write_bytes(path.read_bytes())
+    (copy / "artifacts" / "raahn_r0_agent.npz").write_bytes(b"not an agent")
+    assert refused(tmp_path, ["protocol=evaluate", f"protocol.agents={copy}"]).startswith(
+        f"protocol.agents: {copy / 'artifacts' / 'raahn_r0_agent.npz'} changed since the run "
+        "saved it (sha256 ")
+    manifest = json.loads((copy / "manifest.json").read_text())
+    (copy / "manifest.json").write_text(json.dumps({**manifest, "status": "failed"}))
+    assert refused(tmp_path, ["protocol=evaluate", f"protocol.agents={copy}"]) == (
+        f"protocol.agents: {copy} is not complete (status 'failed'); evaluate a finished run")
+
+
+def test_pendulum_agents_are_evaluated_on_another_start_pair(tmp_path):
+    trained = run(tmp_path / "results", [
+        "env=double_pendulum", "protocol=angle_sweep", "agent=hebbian", "modulation=episodic",
+        "modulation.perfect_steps=500", "protocol.max_episodes=10", "protocol.checkpoints=[5]",
+        "protocol.eval_episodes=3", "repeats=2", "env.theta0=0.05", "env.phi0=0.05"])
+    run_dir = run(tmp_path / "results", ["protocol=evaluate", f"protocol.agents={trained}",
+                                         "env=double_pendulum", "env.theta0=0.1", "env.phi0=0.0",
+                                         "protocol.episodes=4", "repeats=1"])
+    episodes = pd.read_csv(run_dir / "episodes.csv")
+    assert episodes.trained_env.tolist() == ["theta0=0.05 phi0=0.05"] * 2
+    assert episodes.env.tolist() == ["theta0=0.10 phi0=0.00"] * 2
+    assert (episodes.episodes == 4).all() and episodes.balanced_share.between(0, 1).all()
+    assert episodes.laps.isna().all()
