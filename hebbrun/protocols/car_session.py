@@ -21,7 +21,8 @@ computed only for learners that read it. Per move from tick k to k+1:
 - ``lap_progress`` (laps, train_eval): ``lap_reward`` times the lap progress of the move
   (laps_{k+1} - laps_k; ``laps`` is the env's |accumulated angle| / 360);
 
-minus ``crash_penalty`` on a tick with a crash (0 for eq. 5-1 by default: the equation alone).
+minus ``crash_penalty`` on a tick with a crash and ``blocked_penalty`` on every tick the car is
+blocked (both 0 by default for eq. 5-1: the equation alone).
 """
 
 from __future__ import annotations
@@ -79,6 +80,9 @@ class CarRewardConfig:
     lap_reward: float = 1000.0
     #: subtracted from the reward on a tick with a crash
     crash_penalty: float = 0.0
+    #: subtracted from the reward on every tick the car is blocked (pressed against a wall,
+    #: not moving; only its first such tick is a crash)
+    blocked_penalty: float = 0.0
 
 
 class CarReward:
@@ -89,6 +93,7 @@ class CarReward:
         self.weights = eq_5_1_weights(modulation_cfg)
         self.lap_reward = float(cfg.lap_reward)
         self.crash_penalty = float(cfg.crash_penalty)
+        self.blocked_penalty = float(cfg.blocked_penalty)
         self.laps_before = np.zeros(int(batch_size))
 
     def capture(self, sim) -> None:
@@ -102,6 +107,8 @@ class CarReward:
             reward = distance_speed_reward(after.observation, after.speed, *self.weights)
         if self.crash_penalty:
             reward = reward - self.crash_penalty * sim.crashed
+        if self.blocked_penalty:
+            reward = reward - self.blocked_penalty * sim.blocked
         return reward
 
 
