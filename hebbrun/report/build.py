@@ -21,7 +21,7 @@ import matplotlib
 import pandas as pd
 from matplotlib.figure import Figure
 
-from hebbrun.report import degradation, figures, tune
+from hebbrun.report import degradation, figures, tune, versus
 from hebbrun.report.index import write_index
 from hebbrun.report.load import Inventory, RunData
 from hebbrun.report.metrics import (
@@ -266,6 +266,7 @@ FIGURE_BUILDERS: dict[str, Callable[[Sample, Context], list[FigureEntry]]] = {
     "crash_count": crash_count_figures,
     "cartpole_solve": cartpole_figures,
     "angle_sweep": angle_sweep_figures,
+    **versus.figure_builders(FigureEntry),
 }
 
 
@@ -394,6 +395,7 @@ def build_sections(samples: list[Sample], references: References) -> list[Sectio
                       tune_section(experiment_samples, references)):
             if extra is not None:
                 sections.append(extra)
+    sections.extend(versus.versus_sections(samples, Section, FigureEntry))
     return sections
 
 

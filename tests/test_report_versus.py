@@ -1,0 +1,92 @@
+"""The versus report parts (hebbrun/report/versus.py) on hand-made tables: ticks to the first
+crash-free episode, the laps arm, the generalisation matrix, and the sections build_report adds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from hebbrun.report import versus
+from hebbrun.report.build import Section, build_sections
+from hebbrun.report.load import RunData
+from hebbrun.report.pool import Sample
+from hebbrun.report.published import References
+
+
+def sample(experiment: str, protocol: str, tables: dict[str, pd.DataFrame],
+           config: dict | None = None) -> Sample:
+    config = {"experiment_name": experiment, "protocol": {"name": protocol, "ticks": 1000},
+              "agent": {"name": "hebbian"}, "modulation": {"name": "none"},
+              "env": {"name": "car_track"}, **(config or {})}
+    run = RunData(path=Path("/nowhere") / experiment / "r1", experiment=experiment,
+                  run_id="r1", protocol=protocol, status="complete", config=config,
+                  manifest={"root_seed": 0}, tables=tables)
+    return Sample(experiment=experiment, protocol=protocol, members=[run], tables=tables)
+
+
+CRASH_EPISODES = pd.DataFrame({
+    "arm": ["hebbian"] * 4 + ["ppo"] * 2, "repeat": [0, 0, 0, 1, 0, 0],
+    "episode": [0, 1, 2, 0, 0, 1], "ticks": [2500, 3000, 10000, 10000, 2600, 2700],
+    "laps": [1.0, 2.0, 9.5, 9.0, 0.1, 0.2], "crashes": [3, 1, 0, 0, 9, 8],
+    "success": [0, 0, 1, 1, 0, 0]})
+CRASH_RUNS = pd.DataFrame({"arm": ["hebbian", "hebbian", "ppo"], "repeat": [0, 1, 0],
+                           "status": ["complete"] * 3, "episodes_to_success": [3, 1, None],
+                           "success": [1, 1, 0], "final_laps": [9.5, 9.0, None],
+                           "total_crashes": [4, 0, 17]})
+TIMINGS = pd.DataFrame({"arm": ["hebbian", "hebbian", "ppo"], "repeat": [0, 1, 0],
+                        "stage": ["total"] * 3, "wall_time_s": [3.0, 2.0, 40.0],
+                        "steps": [15500, 10000, 5300]})
+LAPS_EPISODES = pd.DataFrame({
+    "arm": ["ppo"] * 4, "repeat": [0, 0, 1, 1], "episode": [0, 1, 0, 1],
+    "ticks": [10000] * 4, "laps": [0.5, 4.0, 1.0, 6.0], "crashes": [5, 0, 2, 1]})
+
+
+def test_ticks_to_the_first_crash_free_episode_and_final_laps():
+    crash = sample("versus_car", "crash_count", {"episodes": CRASH_EPISODES, "runs": CRASH_RUNS,
+                                                 "timings": TIMINGS})
+    success = versus.ticks_to_success(crash)
+    assert success.ticks.tolist()[:2] == [15500.0, 10000.0] and np.isnan(success.ticks[2])
+    assert success.final_laps.tolist()[:2] == [9.5, 9.0]
+    laps_runs = pd.DataFrame({"arm": ["ppo", "ppo"], "repeat": [0, 1],
+                              "status": ["complete"] * 2})
+    laps = sample("versus_car_laps", "laps", {"episodes": LAPS_EPISODES, "runs": laps_runs})
+    table = versus.car_table(crash, laps)
+    rows = {row["arm"]: row for row in table.rows}
+    assert rows["Hebbian"]["succeeded"] == "2/2" and rows["Hebbian"]["ticks_median"] == 12750
+    assert rows["Hebbian"]["final_laps"] == 9.25 and rows["Hebbian"]["wall_crash"] == 3.0
+    assert rows["ppo"]["succeeded"] == "0/1" and rows["ppo"]["ticks_median"] is None
+    assert rows["ppo"]["laps_last"] == 5.0  # laps per 10,000 ticks in the last segment
+    assert rows["ppo"]["laps_clean"] == 20000.0  # repeat 0 at 20,000; repeat 1 never
+    curves = versus.crash_count_curves(crash)
+    assert curves.ticks_end.tolist() == [2500, 5500, 15500, 10000, 2600, 5300]
+    np.testing.assert_allclose(curves.laps_per[:3], [4.0, 20.0 / 3.0, 9.5])
+
+
+def test_the_generalisation_matrix_is_the_mean_over_saved_agents():
+    episodes = pd.DataFrame({
+        "arm": ["oval"] * 4 + ["cross"] * 4, "repeat": [0] * 8, "episode": list(range(8)),
+        "trained_arm": ["hebbian", "hebbian", "ppo", "ppo"] * 2,
+        "trained_repeat": [0, 1, 0, 1] * 2, "agent": ["hebbian", "hebbian", "ppo", "ppo"] * 2,
+        "trained_env": ["raahn"] * 8, "env": ["oval"] * 4 + ["cross"] * 4,
+        "steps": [100] * 8, "laps": [1.0, 3.0, 0.0, 0.5, 2.0, 2.0, 0.1, 0.3],
+        "crashes": [0, 2, 5, 7, 1, 1, 3, 3], "balanced_share": [np.nan] * 8})
+    runs = pd.DataFrame({"arm": ["oval", "cross"], "repeat": [0, 0], "status": ["complete"] * 2})
+    evaluation = sample("versus_generalise", "evaluate", {"episodes": episodes, "runs": runs})
+    [table] = versus.evaluate_tables(evaluation, None)
+    rows = {row["trained_arm"]: row for row in table.rows}
+    assert rows["Hebbian"]["laps_oval"] == 2.0 and rows["Hebbian"]["crashes_oval"] == 1.0
+    assert rows["ppo"]["laps_cross"] == 0.2 and rows["ppo"]["trained_env"] == "raahn"
+    assert [c.key for c in table.columns][3:] == ["laps_oval", "crashes_oval", "laps_cross",
+                                                  "crashes_cross"]
+
+
+def test_build_report_adds_the_comparison_sections():
+    crash = sample("versus_car_smoke", "crash_count", {"episodes": CRASH_EPISODES,
+                                                       "runs": CRASH_RUNS, "timings": TIMINGS})
+    found = versus.versus_sections([crash], Section, lambda *a: a)
+    assert [s.heading for s in found] == ["Hebbian learning vs PPO: the car"]
+    assert found[0].tables[0].name == "versus_car"
+    headings = [s.heading for s in build_sections([crash], References([]))]
+    assert headings[-1] == "Hebbian learning vs PPO: the car"
