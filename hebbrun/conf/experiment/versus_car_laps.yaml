@@ -3,7 +3,8 @@
 # tick budget crash_count allows a repeat at most (max_episodes x success_ticks = 50 x 10,000
 # = 500,000 ticks) in one laps run without a stopping rule or a reset, a row of episodes.csv
 # per 10,000 ticks (laps per 10,000 ticks along the run: a learning curve). PPO learns from
-# the laps protocol's reward: lap progress (1,000 per lap) minus a crash penalty.
+# the laps protocol's reward: lap progress (1,000 per lap, about 1 per tick at full speed)
+# minus 10 per crash and 1 per blocked tick (tuned on `cross`, docs/versus.md).
 defaults:
   - /agent@arms.hebbian.agent: hebbian
   - /modulation@arms.hebbian.modulation: wall_avoidance
@@ -23,6 +24,8 @@ protocol:
   ticks: 500000
   segment_ticks: 10000
   record_repeats: 0
+  crash_penalty: 10
+  blocked_penalty: 1
 arms:
   global_reward:
     env: {controls: 2}
