@@ -228,3 +228,20 @@ def test_online_learners_run_the_angle_sweep(tmp_path, arm):
     alone = run(tmp_path, [*overrides, "runner.batch_size=1"], "alone")
     assert csvs(run_dir) == csvs(alone)
     assert (run_dir / "checkpoints.csv").read_text() == (alone / "checkpoints.csv").read_text()
+
+
+def test_laps_segments_add_up_to_the_run(tmp_path):
+    """protocol.segment_ticks: one row per segment (the car drives on); the rows add up to
+    the run's totals, and without it the run is one row as before."""
+    common = ["agent=hebbian", "modulation=wall_avoidance", "env.track=cross", "repeats=2",
+              "protocol.ticks=2500"]
+    run_dir = run(tmp_path, [*common, "protocol.segment_ticks=1000"], "segments")
+    episodes = pd.read_csv(run_dir / "episodes.csv")
+    runs = pd.read_csv(run_dir / "runs.csv").set_index("repeat")
+    assert episodes.groupby("repeat").ticks.apply(list).tolist() == [[1000, 1000, 500]] * 2
+    for column in ("ticks", "crashes", "blocked_ticks"):
+        assert episodes.groupby("repeat")[column].sum().tolist() == runs[column].tolist()
+    np.testing.assert_allclose(episodes.groupby("repeat").laps.sum(), runs.laps)
+    whole = run(tmp_path, common, "whole")
+    assert (whole / "runs.csv").read_text() == (run_dir / "runs.csv").read_text()
+    assert len(pd.read_csv(whole / "episodes.csv")) == 2
