@@ -8,13 +8,13 @@ STAMP  := $(VENV)/.installed
 SCALE  ?= full
 ARGS   ?=
 
-.PHONY: install run test test-slow test-wheel reports bench lint check-numbers clean
+.PHONY: install run test test-slow test-wheel test-cluster reports bench lint check-numbers clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(PIP) --upgrade pip
 	$(PIP) torch==2.13.0
-	$(PIP) -e '.[dev]'
+	$(PIP) -e '.[dev,tune]'
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -28,6 +28,11 @@ test: $(STAMP)
 # A regular (non-editable) install outside the checkout runs an experiment and a report
 test-wheel:
 	bash tests/wheel/check_wheel.sh
+
+# A single-node Slurm cluster on this machine (root, Debian 12), then the tests marked cluster
+test-cluster: $(STAMP)
+	bash tests/cluster/slurm-up.sh
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -m cluster tests/cluster $(ARGS)
 
 test-slow: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -m slow $(ARGS)
@@ -43,7 +48,7 @@ check-numbers: $(STAMP)
 	$(BIN)/python tests/regression/preset_digests.py --check tests/regression/preset_digests.json
 
 lint: $(STAMP)
-	$(BIN)/ruff check hebbrun tests benchmarks
+	$(BIN)/ruff check hebbrun hydra_plugins tests benchmarks
 
 clean:
 	rm -rf $(VENV) build *.egg-info

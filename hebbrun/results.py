@@ -394,12 +394,12 @@ def read_parts(run_dir: Path, arm_seeds: dict[str, dict[int, str]]) -> list[dict
     return parts
 
 
-def saved_agents(run_dir: Path, arm_seeds: dict[str, dict[int, str]]) -> dict[str, dict]:
-    """The saved final learner states of a run's parts, for the manifest's ``agents``:
-    ``{arm: {"<repeat>": {"file": "artifacts/...", "sha256": ...}}}`` (arms without any
-    omitted)."""
+def saved_agents(parts: list[dict[str, Any]]) -> dict[str, dict]:
+    """The saved final learner states of a run's parts (:func:`read_parts`), for the
+    manifest's ``agents``: ``{arm: {"<repeat>": {"file": "artifacts/...", "sha256": ...}}}``
+    (arms without any omitted)."""
     agents: dict[str, dict] = {}
-    for part in read_parts(run_dir, arm_seeds):
+    for part in parts:
         if part.get("agent"):
             agents.setdefault(part["arm"], {})[str(part["repeat"])] = part["agent"]
     return agents

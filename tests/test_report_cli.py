@@ -42,9 +42,10 @@ def test_report_writes_tables_figures_and_index(report):
         for suffix in (".md", ".csv", ".tex"):
             assert (report / "tables" / f"{name}{suffix}").exists()
         assert f"tables/{name}.csv" in index
-    # both complete crash_count runs (root seeds 0 and 1) are pooled; the running one is not
+    # both complete crash_count runs (root seeds 0 and 1) are pooled; the one whose manifest
+    # still says running (no process holds it: interrupted, hebbrun.lock.run_status) is not
     assert "20250101-000000-0000000b" in index and "20250101-100000-0000001b" in index
-    assert "20250102-000000-0000000c: status 'running', not used" in index
+    assert "20250102-000000-0000000c: status 'interrupted', not used" in index
     assert "| final_laps | global_reward | all | mean | 3 | 9.740 |" in index
     assert "Pooled 2 complete runs (root seeds 0, 1)" in index
     assert "Reduced scale, not comparable: 4 runs per arm" in index  # laps_original
@@ -167,7 +168,7 @@ def test_unreadable_files_are_one_line(tmp_path, capsys, damage, problem):
 
 def test_folder_without_complete_runs(capsys, tmp_path):
     message = bad_input([str(FIXTURES / "partial")], capsys, tmp_path)
-    assert message.endswith("no complete run to report (found 2 run folder(s): 1 running, "
+    assert message.endswith("no complete run to report (found 2 run folder(s): 1 interrupted, "
                             "1 failed)")
 
 
@@ -192,7 +193,7 @@ def test_list_prints_an_index_of_the_runs(capsys, tmp_path):
     rows = {line.split()[1]: line.split() for line in out[1:]}
     assert rows["20250101-100000-0000001b"][:5] == ["crash_count", "20250101-100000-0000001b",
                                                     "complete", "1", "6/6"]
-    assert rows["20250102-000000-0000000c"][2:5] == ["running", "2", "0/6"]
+    assert rows["20250102-000000-0000000c"][2:5] == ["interrupted", "2", "0/6"]
     # the sweep's trials differ in two keys; the seed alone does not count
     tune = [line for line in out if line.startswith("tune_global_reward")]
     assert len(tune) == 4
@@ -260,18 +261,21 @@ def test_make_reports_runs_missing_experiments_then_renders(tmp_path, monkeypatc
     calls = []
     real_command = make_reports.run_command
 
-    def stand_in(spec, scale, results_dir):
-        # what `hebbrun experiment=... experiment_name=<name>_<scale>` would leave behind
-        target = Path(results_dir) / f"{spec.name}_{scale}" / "20250101-000000-00000042"
-        calls.append(real_command(spec, scale, results_dir))
+    def stand_in(spec, scale, results_dir, seed):
+        # what `hebbrun experiment=... experiment_name=<name>_<scale> seed=<seed>` leaves
+        target = Path(results_dir) / f"{spec.name}_{scale}" / f"20250101-000000-0000004{seed}"
+        calls.append(real_command(spec, scale, results_dir, seed))
         return [sys.executable, "-c",
-                f"import shutil; shutil.copytree({str(LAPS_RUN)!r}, {str(target)!r})"]
+                f"import json, shutil; shutil.copytree({str(LAPS_RUN)!r}, {str(target)!r}); "
+                f"m = json.load(open({str(target / 'manifest.json')!r})); m['root_seed'] = {seed}; "
+                f"json.dump(m, open({str(target / 'manifest.json')!r}, 'w'))"]
 
     monkeypatch.setattr(make_reports, "run_command", stand_in)
     argv = ["--scale", "smoke", "--results", str(results), "--suites-dir", str(tmp_path / "suites")]
     assert make_reports.main(argv) == 0
     assert calls[0][1:4] == ["-m", "hebbrun.cli", "experiment=laps_original"]
     assert "repeats=2" in calls[0] and "experiment_name=laps_original_smoke" in calls[0]
+    assert [c for c in calls[0] if c.startswith("seed=")] == ["seed=0"]
     index = (results / "reports" / "demo_smoke" / "index.md").read_text()
     assert "| laps | hebbian | 0 | mean | 4 | 9.250 |" in index
     assert "| 9.20 | 0.050 | MSc 2-2-4 |" in index  # at this suite's published scale
@@ -282,6 +286,29 @@ def test_make_reports_runs_missing_experiments_then_renders(tmp_path, monkeypatc
     calls.clear()
     assert make_reports.main(argv) == 0
     assert calls == []
+
+
+def test_make_reports_runs_every_root_seed_of_the_scale(tmp_path, monkeypatch):
+    (tmp_path / "suites").mkdir()
+    (tmp_path / "suites" / "demo.yaml").write_text(
+        SUITE.replace("    scales: {smoke:", "    seeds: {smoke: [0, 3]}\n    scales: {smoke:", 1))
+    calls = []
+
+    def stand_in(spec, scale, results_dir, seed):
+        calls.append(seed)
+        target = Path(results_dir) / f"{spec.name}_{scale}" / f"20250101-000000-0000004{seed}"
+        return [sys.executable, "-c",
+                f"import json, shutil; shutil.copytree({str(LAPS_RUN)!r}, {str(target)!r}); "
+                f"m = json.load(open({str(target / 'manifest.json')!r})); m['root_seed'] = {seed}; "
+                f"json.dump(m, open({str(target / 'manifest.json')!r}, 'w'))"]
+
+    monkeypatch.setattr(make_reports, "run_command", stand_in)
+    argv = ["--scale", "smoke", "--results", str(tmp_path / "results"), "--suites-dir",
+            str(tmp_path / "suites")]
+    assert make_reports.main(argv) == 0
+    assert calls == [0, 3]
+    calls.clear()
+    assert make_reports.main(argv) == 0 and calls == []  # both seeds found complete
 
 
 def test_make_reports_lists_an_unreadable_experiment_and_goes_on(tmp_path):
