@@ -299,7 +299,9 @@ class Learner(ABC):
 
     def policy(self, index: int, deterministic: bool = True) -> Callable[[np.ndarray], np.ndarray]:
         """Seed ``index``'s current policy as a function of any number of observations
-        (learning off). Learners with ``learns`` trainer or never provide it."""
+        (learning off). Learners with ``learns`` trainer or never provide it, and the online
+        learners that protocols evaluate at checkpoints (the car structure, the sign net:
+        their deterministic policy, without output noise)."""
         raise NotImplementedError(f"agent '{self.name}' is driven with act(); it has no "
                                   "standalone policy")
 

@@ -256,8 +256,10 @@ class EvaluateProtocol(Protocol):
 
     def check_arms(self, arms: list[Arm]) -> None:
         """Prepare the inputs (EvaluateConfig.prepare, against the process's working
-        directory: the directory hebbrun was started in), record them in every arm, and
-        refuse a saved agent that does not fit an arm's env."""
+        directory: the directory hebbrun was started in; the experiment runs the prepare
+        hooks of the arm groups only), record them in every arm (the manifest's inputs: a
+        resume whose ``protocol.agents`` resolves to another run or file content is
+        refused), and refuse a saved agent that does not fit an arm's env."""
         with open_dict(self.cfg):
             records = EvaluateConfig.prepare(self.cfg, Path.cwd(), "protocol")
         for arm in arms:
