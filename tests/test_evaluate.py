@@ -154,3 +154,22 @@ def test_pendulum_agents_are_evaluated_on_another_start_pair(tmp_path):
     assert episodes.env.tolist() == ["theta0=0.10 phi0=0.00"] * 2
     assert (episodes.episodes == 4).all() and episodes.balanced_share.between(0, 1).all()
     assert episodes.laps.isna().all()
+
+
+def test_a_resume_cannot_mix_saved_agents(trained, tmp_path):
+    """protocol.agents=<experiment folder> names its newest complete run; if a newer one
+    appears before a resume, the resume is refused (the recorded inputs differ)."""
+    import shutil
+
+    experiment = tmp_path / "results" / "versus_car"
+    shutil.copytree(trained, experiment / trained.name)
+    results = tmp_path / "eval"
+    run_dir = run(results, ["protocol=evaluate", f"protocol.agents={experiment}", "repeats=1",
+                            "protocol.ticks=30", "protocol.arms=[hebbian]"])
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    (run_dir / "manifest.json").write_text(json.dumps({**manifest, "status": "interrupted"}))
+    shutil.copytree(trained, experiment / "29991231-000000-00000000")
+    with pytest.raises(ConfigError, match=r"^protocol\.agents\.config: .* resolves to "
+                                          r".*29991231-000000-00000000/config\.yaml from .*, "
+                                          r"the run used .*" + trained.name):
+        run_config(compose_cfg([f"runner.resume={run_dir}", "runner.progress=false"]))
