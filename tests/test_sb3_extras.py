@@ -74,6 +74,35 @@ def test_tensorboard_log_needs_the_tensorboard_extra(monkeypatch, tmp_path):
     check_sb3_kwargs(agent, "agent")  # with the package installed the option is accepted
 
 
+def test_tensorboard_logs_every_seeds_updates_in_both_modes(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from hebbrun.agents.base import Feedback, Signals
+
+    agent = ppo(tensorboard_log=str(tmp_path / "tb"))
+    check_sb3_kwargs(agent, "agent")
+    none = validate_node("modulation", OmegaConf.create({"name": "none"}))
+    car = build_learner(agent, none, env_spec(OmegaConf.create({"name": "car_track"})), 2,
+                        BatchRNG(np.array([3, 4], dtype=np.uint64)))
+    obs = np.random.default_rng(0).random((2, 11))
+    feedback = Feedback(Signals(observation=obs), Signals(observation=obs), reward=np.ones(2))
+    for _ in range(40):  # two updates per seed (16-tick rollouts)
+        car.act(obs, np.ones(2, dtype=bool))
+        car.observe(feedback, np.ones(2, dtype=bool))
+    pendulum = env_spec(OmegaConf.create({"name": "double_pendulum"}))
+    trainer = build_learner(agent, none, pendulum, 1, BatchRNG(np.ones(1, dtype=np.uint64)))
+    trainer.train(0, pendulum.make_env, 7, 64)
+    folders = sorted(p.name for p in (tmp_path / "tb").iterdir())
+    assert folders == ["ppo_seed3", "ppo_seed4", "ppo_seed7"]
+    for folder in folders:
+        events = EventAccumulator(str(tmp_path / "tb" / folder))
+        events.Reload()
+        assert "train/loss" in events.Tags()["scalars"]
+    events = EventAccumulator(str(tmp_path / "tb" / "ppo_seed3"))
+    events.Reload()
+    assert [e.step for e in events.Scalars("train/loss")] == [16, 32]
+
+
 @pytest.mark.parametrize("env_id,kwargs,action", [
     ("hebbrun/CarTrack-v0", {"max_ticks": 12}, np.array([0.6])),
     ("hebbrun/DoublePendulumCart-v0", {"horizon": 12}, 1),
