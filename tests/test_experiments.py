@@ -23,7 +23,10 @@ TINY = {
     "angle_sweep": ["protocol.max_steps=600", "protocol.checkpoints=[2,4]",
                     "protocol.max_episodes=4", "protocol.eval_episodes=2",
                     "protocol.accuracy_window=2"],
+    "evaluate": ["protocol.ticks=20"],
 }
+#: evaluate presets drive the saved agents of this preset's newest run (run first, tiny)
+TRAINED_BY = {"versus_generalise": "versus_car"}
 
 
 def compose_preset(name: str, overrides: list[str]):
@@ -35,6 +38,11 @@ def compose_preset(name: str, overrides: list[str]):
 def test_preset_runs_at_tiny_scale(preset, tmp_path):
     protocol = compose_preset(preset, []).protocol.name
     assert protocol in TINY, f"add tiny overrides for protocol '{protocol}' to TINY"
+    if protocol == "evaluate":
+        trained = TRAINED_BY[preset]
+        run_config(compose_preset(trained, [
+            "repeats=1", f"runner.results_dir={tmp_path}", "runner.progress=false",
+            *TINY[compose_preset(trained, []).protocol.name]]))
     cfg = compose_preset(preset, ["repeats=1", f"runner.results_dir={tmp_path}",
                                   "runner.progress=false", *TINY[protocol]])
     run_dir = run_config(cfg)
