@@ -43,6 +43,17 @@ load.SCHEMA.setdefault("evaluate", {
 })
 
 
+def colours(names: list[str]) -> dict[str, str]:
+    """A distinct colour per name: the report's fixed arm colours where a name has one, the
+    other colours of the cycle for the rest."""
+    from hebbrun.report.figures import ARM_COLOURS
+
+    fixed = {name: ARM_COLOURS[name] for name in names if name in ARM_COLOURS}
+    free = [c for c in (arm_colour("", i) for i in range(10)) if c not in fixed.values()]
+    rest = [name for name in names if name not in fixed]
+    return {**fixed, **{name: free[i % len(free)] for i, name in enumerate(rest)}}
+
+
 def _wall(sample: Sample) -> pd.DataFrame:
     """Per (arm, repeat) the wall time of the stage ``total`` (s)."""
     timings = sample.table("timings")
@@ -109,10 +120,11 @@ def car_curves_figure(crash: Sample | None, laps: Sample | None):
     for sample in (crash, laps):
         if sample is not None:
             arms.extend(a for a in sample.arms if a not in arms)
+    palette = colours(arms)
     if crash is not None:
         curves = crash_count_curves(crash)
         for arm, frame in curves.groupby("arm", sort=False):
-            colour = arm_colour(str(arm), arms.index(str(arm)))
+            colour = palette[str(arm)]
             for index, (_, run) in enumerate(frame.groupby("repeat", sort=True)):
                 ax.plot(run["ticks_end"], run["laps_per"], marker="o", markersize=3,
                         linewidth=0.8, alpha=0.6, color=colour,
@@ -124,7 +136,7 @@ def car_curves_figure(crash: Sample | None, laps: Sample | None):
             mean = frame.groupby("episode", sort=True).agg(
                 ticks_end=("ticks_end", "mean"), laps_per=("laps_per", "mean"))
             ax.plot(mean["ticks_end"], mean["laps_per"], linewidth=2.2, linestyle="--",
-                    color=arm_colour(str(arm), arms.index(str(arm))),
+                    color=palette[str(arm)],
                     label=f"{arm_label(str(arm))}, laps run (mean of {frame['repeat'].nunique()})")
     ax.set_xscale("log")
     ax.set_xlabel("ticks driven, learning on (log scale)")
@@ -192,9 +204,11 @@ def car_table(crash: Sample | None, laps: Sample | None) -> Table:
              "there); the median, min and max are over the runs that had one "
              "(crash-free 10k episode: how many).",
              "Final laps: laps of that episode (MSc Fig. 5-3).",
-             "Wall time: the longest repeat of the arm (its repeats run batched).",
-             "Laps arm (versus_car_laps): the same agents learning for the whole tick budget in "
-             "one laps run (no stopping rule, no resets), one row per 10,000 ticks."]
+             "Wall time: the longest repeat of the arm (its repeats run batched)."]
+    if laps is not None:
+        notes.append("Laps arm (versus_car_laps): the same agents learning for the whole tick "
+                     "budget in one laps run (no stopping rule, no resets), one row per 10,000 "
+                     "ticks; a crash-free segment: 10,000 ticks without a crash.")
     return Table(name="versus_car", title="Hebbian agents vs PPO on the car", columns=columns,
                  rows=rows, notes=notes)
 
@@ -221,13 +235,13 @@ def pendulum_figure(sample: Sample):
                     zip(checkpoints["start_theta"], checkpoints["start_phi"])})
     figure, axes = new_figure(1, max(1, len(pairs)), size=(4.2 * max(1, len(pairs)), 4.4),
                               sharey=True)
-    agents = list(dict.fromkeys(labels.values()))
+    palette = colours(list(dict.fromkeys(labels.values())))
     for ax, (theta, phi) in zip(axes[0], pairs):
         pair = checkpoints[(checkpoints["start_theta"] == theta)
                            & (checkpoints["start_phi"] == phi)]
         for arm, frame in pair.groupby("arm", sort=False):
             agent = labels.get(str(arm), str(arm))
-            colour = arm_colour(agent, agents.index(agent) if agent in agents else 0)
+            colour = palette.get(agent, "black")
             fixed = frame["steps"].max() == 0
             for index, (_, run) in enumerate(frame.groupby("repeat", sort=True)):
                 label = agent if index == 0 else None
