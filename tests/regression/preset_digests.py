@@ -43,6 +43,9 @@ SCALE = {
     "angle_sweep": ["protocol.max_steps=2048", "protocol.checkpoints=[5,10]",
                     "protocol.max_episodes=30", "protocol.eval_episodes=3",
                     "protocol.accuracy_window=5", "repeats=1"],
+    # drives the agents of the newest complete run it names (versus_generalise: versus_car,
+    # whose cases run before it in the same results folder: the cases go alphabetically)
+    "evaluate": ["protocol.ticks=1000", "repeats=1"],
 }
 
 CAR_PROTOCOLS = ("laps", "train_eval", "convergence", "crash_count")
