@@ -241,7 +241,9 @@ def test_laps_segments_add_up_to_the_run(tmp_path):
     assert episodes.groupby("repeat").ticks.apply(list).tolist() == [[1000, 1000, 500]] * 2
     for column in ("ticks", "crashes", "blocked_ticks"):
         assert episodes.groupby("repeat")[column].sum().tolist() == runs[column].tolist()
-    np.testing.assert_allclose(episodes.groupby("repeat").laps.sum(), runs.laps)
+    # a segment's laps are driven either way round; the run's are |total angle| / 360
+    assert (episodes.laps >= 0).all()
+    assert (episodes.groupby("repeat").laps.sum() >= runs.laps - 1e-9).all()
     whole = run(tmp_path, common, "whole")
     assert (whole / "runs.csv").read_text() == (run_dir / "runs.csv").read_text()
     assert len(pd.read_csv(whole / "episodes.csv")) == 2

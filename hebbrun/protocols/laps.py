@@ -42,8 +42,8 @@ class LapsConfig(CarRewardConfig):
     #: trajectories of the first repeats go to artifacts/ (replays)
     record_repeats: int = bounded(1, min=0)
     #: one episodes.csv row per this many ticks (a learning curve; the car is not reset, a
-    #: row holds the segment's ticks, laps, crashes, blocked ticks, means and diagnostics;
-    #: runs.csv keeps the run's totals); null: one row for the whole run
+    #: row holds the segment's ticks, laps driven either way round, crashes, blocked ticks,
+    #: means and diagnostics; runs.csv keeps the run's totals); null: one row for the run
     segment_ticks: int | None = bounded(None, min=1)
 
 
@@ -70,14 +70,19 @@ class LapsProtocol(Protocol):
         session.start_recording(recorded_cars(jobs, int(self.cfg.record_repeats)))
         ticks, segment = int(self.cfg.ticks), self.cfg.segment_ticks
         segments: list[list[dict]] = [[] for _ in jobs]
-        previous = None
+        previous, angle = None, session.sim.lap_angle.copy()
         for tick in progress(range(ticks), desc=f"{arm.name} ticks", unit="tick"):
             session.tick(learning)
             if segment and ((tick + 1) % int(segment) == 0 or tick + 1 == ticks):
                 totals = session.episode_rows(everyone)
+                # laps driven in the segment, either way round (the run's laps is |total| / 360)
+                laps = np.abs(session.sim.lap_angle - angle) / 360.0
                 for car in everyone:
-                    segments[car].append(segment_row(totals[car], previous and previous[car]))
-                previous = totals
+                    row = segment_row(totals[car], previous and previous[car])
+                    if int(car) not in session.diverged_rows:
+                        row["laps"] = float(laps[car])
+                    segments[car].append(row)
+                previous, angle = totals, session.sim.lap_angle.copy()
                 session.learner.reset_diagnostics()
         wall = time.perf_counter() - started
         rows = previous if segment else session.episode_rows(everyone)
