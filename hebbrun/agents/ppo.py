@@ -1,12 +1,14 @@
 """PPO baseline (stable-baselines3, CPU torch, one thread per process).
 
 :class:`PPOLearner` is the agent ``ppo`` behind the learner interface
-(:mod:`hebbrun.agents.base`): it learns in its own training loop (``learns: trainer``;
-:meth:`PPOLearner.train` per seed on a gymnasium env factory) and acts with each seed's
-trained (or loaded) policy; its saved state is SB3's zip. Protocols drive it through that
-interface; the functions below are its building blocks:
+(:mod:`hebbrun.agents.base`): on an env with a gymnasium factory it learns in its own
+training loop (``learns: trainer``; :meth:`PPOLearner.train` per seed), on the car track it
+learns online from the protocol's ticks (``learns: online``; :mod:`hebbrun.agents.ppo_online`);
+it acts with each seed's policy; its saved state is SB3's zip. Protocols drive it through
+that interface; the functions below are its building blocks:
 
-- :class:`PPOConfig`: schema of ``conf/agent/ppo.yaml`` / ``ppo_seed.yaml``.
+- :class:`PPOConfig`: schema of ``conf/agent/ppo.yaml`` / ``ppo_seed.yaml`` / ``ppo_car.yaml``;
+  :func:`make_model` builds SB3's ``PPO`` from it (``sb3_kwargs``, TensorBoard logger).
 - :func:`train_ppo`: train on ``env_fn`` for at most ``total_steps`` env steps, calling
   ``on_episode(episode_index, episode_return, episode_length)`` after every finished
   training episode (in env-index order within a step, so deterministic); returning True
