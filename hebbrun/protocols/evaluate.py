@@ -14,8 +14,9 @@ env.controls=1`` also imposes the controls. When the arm's env is another env al
 is used as it is. The arms' agent and modulation nodes are not used (each saved agent is
 rebuilt from the trained run's config); without ``arms`` the experiment's one arm is named
 after the top-level agent as always, so name the arms by where they drive
-(``+arms.oval.env.track=oval``, as versus_generalise does). Each repeat evaluates every saved agent once, with its
-own seed stream (output noise of the Hebbian agents, start noise of the pendulum):
+(``+arms.oval.env.track=oval``, as versus_generalise does). Each repeat evaluates every saved
+agent once, with its own seed stream (output noise of the Hebbian agents, start noise of the
+pendulum):
 
 - car track: one episode of ``ticks`` ticks from the start pose, learning off (as the
   evaluation phase of train_eval): laps, crashes and blocked ticks;
