@@ -533,6 +533,7 @@ def _run_holding(experiment: Experiment, run_dir: Path, lock: RunLock,
             for tmp in results.remove_temporary_files(run_dir):
                 log.info("removed %s (left by an interrupted write)", tmp)
             parts = execute(experiment, run_dir, done, stored)
+            lock.set(agents=results.saved_agents(parts))
     except BaseException as err:
         # SystemExit: e.g. submitit ending a cluster job at its time limit or on preemption
         # after requeueing it; the run is resumable, not failed (hebbrun.requeue resumes it)
