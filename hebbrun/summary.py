@@ -28,7 +28,7 @@ import yaml
 
 from hebbrun import results
 from hebbrun.report.load import RunData, read_csv
-from hebbrun.report.metrics import Context, completed_runs, summary_rows
+from hebbrun.report.metrics import Context, completed_runs, incomplete_runs, summary_rows
 from hebbrun.report.pool import Sample, group_runs
 from hebbrun.report.published import DEFAULT_SUITES_DIR, References, load_suites
 from hebbrun.report.scale import ScaleCheck, check_scale
@@ -139,16 +139,8 @@ def _layout(rows: list[dict[str, str]], with_published: bool) -> list[str]:
 
 
 def _excluded_line(sample: Sample) -> list[str]:
-    runs = sample.table("runs")
-    if runs is None or "status" not in runs:
-        return []
-    other = runs[runs["status"].astype(str) != "complete"]
-    if other.empty:
-        return []
-    counts = other.groupby([other["arm"].astype(str), other["status"].astype(str)],
-                           sort=False).size()
-    parts = [f"{arm} {count} {status}" for (arm, status), count in counts.items()]
-    return ["not in the figures (see run.log): " + ", ".join(parts)]
+    parts = [f"{arm} {count} {status}" for arm, status, count in incomplete_runs(sample)]
+    return ["not in the figures (see run.log): " + ", ".join(parts)] if parts else []
 
 
 def run_summary(run_dir: Path, headline: Sequence[str], binary: Sequence[str] = (),

@@ -59,7 +59,7 @@ def test_ticks_to_the_first_crash_free_episode_and_final_laps():
     assert rows["ppo"]["succeeded"] == "0/1" and rows["ppo"]["ticks_median"] is None
     assert rows["ppo"]["laps_last"] == 5.0  # laps per 10,000 ticks in the last segment
     assert rows["ppo"]["laps_clean"] == 20000.0  # repeat 0 at 20,000; repeat 1 never
-    curves = versus.crash_count_curves(crash)
+    curves = versus.tick_curves(crash)
     assert curves.ticks_end.tolist() == [2500, 5500, 15500, 10000, 2600, 5300]
     np.testing.assert_allclose(curves.laps_per[:3], [4.0, 20.0 / 3.0, 9.5])
 

@@ -39,7 +39,7 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from hebbrun.config import ConfigError, register_schema
+from hebbrun.config import ConfigError, Registry
 from hebbrun.rng import BatchRNG
 
 ActionKind = Literal["continuous", "discrete"]
@@ -319,16 +319,12 @@ class Learner(ABC):
         raise NotImplementedError(f"agent '{self.name}' has no training loop of its own")
 
 
-AGENTS: dict[str, type[Learner]] = {}
+AGENTS = Registry("agent", "agent", "has no learner (hebbrun.agents.register_agent)")
 
 
 def register_agent(cls: type[Learner]) -> type[Learner]:
     """Class decorator: make a learner (and its config schema) available as ``cls.name``."""
-    if not cls.name or cls.config_class is None:
-        raise TypeError(f"learner {cls.__name__} needs a name and a config_class")
-    register_schema("agent", cls.name)(cls.config_class)
-    AGENTS[cls.name] = cls
-    return cls
+    return AGENTS.register(cls)
 
 
 def learner_class(agent_cfg: Any, where: str = "agent") -> type[Learner]:
@@ -337,11 +333,7 @@ def learner_class(agent_cfg: Any, where: str = "agent") -> type[Learner]:
     Raises:
         ConfigError: the agent has a config schema but no learner.
     """
-    name = str(_get(agent_cfg, "name"))
-    if name not in AGENTS:
-        raise ConfigError(f"{where}.name: agent '{name}' has no learner "
-                          "(hebbrun.agents.register_agent)")
-    return AGENTS[name]
+    return AGENTS.lookup(str(_get(agent_cfg, "name")), where)
 
 
 # --------------------------------------------------------------------------- pairing

@@ -56,7 +56,7 @@ import numpy as np
 
 from hebbrun.agents.base import EnvSpec, Feedback, Learner, LearnerSpec
 from hebbrun.agents.hebbian_network import EpisodeMemory, HebbianNetwork
-from hebbrun.agents.networks import LOGISTIC, event_counter, propagate_layer
+from hebbrun.agents.networks import LOGISTIC, event_counter, propagate_frozen
 from hebbrun.modulation.base import EPISODIC, REAL_TIME, UNMODULATED, Modulation
 from hebbrun.rng import BatchRNG
 
@@ -230,13 +230,8 @@ class CarStructureLearner(Learner):
             x = np.asarray(observations, dtype=np.float64)
             if preprocessing is not None:
                 x = preprocess(x, *preprocessing)
+            x = propagate_frozen(layers, [LOGISTIC] * len(layers), x)
             n = x.shape[0]
-            zero, keys = np.zeros(n), np.zeros(n, dtype=np.uint64)
-            for weights in layers:
-                out = np.zeros((n, weights.shape[0]))
-                propagate_layer(np.ascontiguousarray(np.broadcast_to(weights, (n, *weights.shape))),
-                                np.ascontiguousarray(x), out, LOGISTIC, zero, keys, np.uint64(0))
-                x = out
             if continuous:
                 actions = np.full((n, controls), CONSTANT_ACCELERATION)
                 actions[:, :x.shape[1]] = 0.5 if diverged else x

@@ -87,6 +87,29 @@ def propagate_layer(weights, inputs, outputs, activation, noise_magnitude, keys,
             outputs[b, i] = value
 
 
+def propagate_frozen(layers: list[np.ndarray], activations: list[int],
+                     observations: np.ndarray) -> np.ndarray:
+    """N observations through one seed's layers, no output noise (a frozen policy).
+
+    Args:
+        layers: one seed's weights per layer, each (n_out, n_in).
+        activations: LOGISTIC or SIGN per layer.
+        observations: (N, n_in), already preprocessed.
+
+    Returns:
+        (N, n_out) of the last layer; the same numbers :func:`propagate_layer` gives.
+    """
+    x = np.ascontiguousarray(observations, dtype=np.float64)
+    n = x.shape[0]
+    zero, keys = np.zeros(n), np.zeros(n, dtype=np.uint64)
+    for weights, activation in zip(layers, activations, strict=True):
+        out = np.zeros((n, weights.shape[0]))
+        propagate_layer(np.ascontiguousarray(np.broadcast_to(weights, (n, *weights.shape))),
+                        x, out, activation, zero, keys, np.uint64(0))
+        x = out
+    return x
+
+
 @numba.njit(cache=True, inline="always")
 def hebbian_delta(learning_rate, modulation, post, pre):
     """The modulated Hebbian term of eq. 2-12 for one weight: eta * m * (2u - 1) * x, with u

@@ -38,6 +38,7 @@ from hebbrun.agents.networks import (
     finite_per_seed,
     frobenius_norm,
     init_weights,
+    propagate_frozen,
     propagate_layer,
 )
 from hebbrun.config import ConfigError, bounded
@@ -235,20 +236,15 @@ class SignNetLearner(Learner):
         preprocessing = self.preprocessing
         diverged = bool(self.diverged[index])
 
+        # sign hidden layers, a logistic output (thesis 5-2)
+        activations = [SIGN] * (len(layers) - 1) + [LOGISTIC]
+
         def act(observations: np.ndarray) -> np.ndarray:
             x = np.asarray(observations, dtype=np.float64)
             if preprocessing is not None:
                 x = preprocess(x, *preprocessing)
-            n = x.shape[0]
-            zero, keys = np.zeros(n), np.zeros(n, dtype=np.uint64)
-            for layer, weights in enumerate(layers):
-                out = np.zeros((n, weights.shape[0]))
-                propagate_layer(np.ascontiguousarray(np.broadcast_to(weights, (n, *weights.shape))),
-                                np.ascontiguousarray(x), out,
-                                LOGISTIC if layer == len(layers) - 1 else SIGN, zero, keys,
-                                np.uint64(0))
-                x = out
-            return np.zeros(n, dtype=np.int64) if diverged else output_to_action(x)
+            x = propagate_frozen(layers, activations, x)
+            return np.zeros(x.shape[0], dtype=np.int64) if diverged else output_to_action(x)
 
         return act
 

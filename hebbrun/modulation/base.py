@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from hebbrun.config import ConfigError, register_schema
+from hebbrun.config import Registry
 
 if TYPE_CHECKING:  # pragma: no cover
     from hebbrun.agents.base import EnvSpec, Feedback
@@ -104,16 +104,13 @@ class Modulation(ABC):
         """Forget the per-episode memory of the masked seeds (all when None)."""
 
 
-MODULATIONS: dict[str, type[Modulation]] = {}
+MODULATIONS = Registry("modulation", "modulation",
+                       "has no implementation (hebbrun.modulation.register_modulation)")
 
 
 def register_modulation(cls: type[Modulation]) -> type[Modulation]:
     """Class decorator: make a modulation scheme (and its schema) available as ``cls.name``."""
-    if not cls.name or cls.config_class is None:
-        raise TypeError(f"modulation {cls.__name__} needs a name and a config_class")
-    register_schema("modulation", cls.name)(cls.config_class)
-    MODULATIONS[cls.name] = cls
-    return cls
+    return MODULATIONS.register(cls)
 
 
 def modulation_class(cfg: Any, where: str = "modulation") -> type[Modulation]:
@@ -122,11 +119,7 @@ def modulation_class(cfg: Any, where: str = "modulation") -> type[Modulation]:
     Raises:
         ConfigError: the modulation has a config schema but no implementation.
     """
-    name = str(cfg if isinstance(cfg, str) else cfg["name"])
-    if name not in MODULATIONS:
-        raise ConfigError(f"{where}.name: modulation '{name}' has no implementation "
-                          "(hebbrun.modulation.register_modulation)")
-    return MODULATIONS[name]
+    return MODULATIONS.lookup(str(cfg if isinstance(cfg, str) else cfg["name"]), where)
 
 
 def usable_modulations(kinds: Iterable[str], env: EnvSpec) -> list[str]:

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
-from hebbrun.config import register_schema
+from hebbrun.config import Registry
 from hebbrun.results import RepeatResult  # noqa: F401  (re-exported for plugins)
 from hebbrun.rng import BatchRNG, keys_from_seeds
 
@@ -106,13 +106,10 @@ class Protocol(ABC):
         return BatchRNG(keys_from_seeds([job.seed for job in jobs]))
 
 
-PROTOCOLS: dict[str, type[Protocol]] = {}
+PROTOCOLS = Registry("protocol", "protocol", "has no implementation "
+                     "(hebbrun.protocols.register_protocol)")
 
 
 def register_protocol(cls: type[Protocol]) -> type[Protocol]:
     """Class decorator: make a protocol (and its config schema) available under ``cls.name``."""
-    if cls.config_class is None:
-        raise TypeError(f"protocol {cls.__name__} needs a config_class dataclass")
-    register_schema("protocol", cls.name)(cls.config_class)
-    PROTOCOLS[cls.name] = cls
-    return cls
+    return PROTOCOLS.register(cls)

@@ -75,15 +75,21 @@ def completed_episodes(sample: Sample) -> pd.DataFrame:
     return episodes.merge(done.drop_duplicates(), on=["arm", "repeat"], how="inner")
 
 
-def _status_note(sample: Sample) -> list[str]:
+def incomplete_runs(sample: Sample) -> list[tuple[str, str, int]]:
+    """(arm, status, count) of the runs of ``sample`` that did not complete, in run order."""
     runs = sample.table("runs")
     if runs is None or "status" not in runs:
         return []
     other = runs[runs["status"].astype(str) != "complete"]
-    if other.empty:
+    counts = other.groupby([other["arm"].astype(str), other["status"].astype(str)],
+                           sort=False).size()
+    return [(arm, status, int(count)) for (arm, status), count in counts.items()]
+
+
+def _status_note(sample: Sample) -> list[str]:
+    parts = [f"{arm}: {count} {status}" for arm, status, count in incomplete_runs(sample)]
+    if not parts:
         return []
-    counts = other.groupby(["arm", "status"]).size()
-    parts = [f"{arm}: {count} {status}" for (arm, status), count in counts.items()]
     return ["Excluded runs that did not complete (see run.log): " + "; ".join(parts) + "."]
 
 

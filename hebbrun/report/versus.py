@@ -74,9 +74,10 @@ def _arm_wall(sample: Sample, arm: str) -> float | None:
 # --------------------------------------------------------------------------- car
 
 
-def crash_count_curves(sample: Sample) -> pd.DataFrame:
-    """Per (arm, repeat, episode) of a crash_count sample: ``ticks_end`` (ticks driven up to
-    the episode's end) and ``laps_per`` (laps per 10,000 ticks in the episode)."""
+def tick_curves(sample: Sample) -> pd.DataFrame:
+    """Per (arm, repeat, episode) of a crash_count sample, or segment of a laps sample with
+    segments: ``ticks_end`` (ticks driven up to the episode's end) and ``laps_per`` (laps
+    per 10,000 ticks in the episode)."""
     episodes = completed_episodes(sample).sort_values(["arm", "repeat", "episode"], kind="stable")
     if episodes.empty:
         return pd.DataFrame(columns=["arm", "repeat", "episode", "ticks_end", "laps_per"])
@@ -89,7 +90,7 @@ def crash_count_curves(sample: Sample) -> pd.DataFrame:
 def ticks_to_success(sample: Sample) -> pd.DataFrame:
     """Per (arm, repeat): ticks driven until the end of the first crash-free 10,000-tick
     episode (NaN when the run never had one), the episodes it took and its laps."""
-    curves = crash_count_curves(sample)
+    curves = tick_curves(sample)
     rows = []
     for (arm, repeat), run in curves.groupby(["arm", "repeat"], sort=False):
         hit = run[run["success"].astype(bool)] if "success" in run else run.iloc[0:0]
@@ -98,18 +99,6 @@ def ticks_to_success(sample: Sample) -> pd.DataFrame:
                      "ticks_run": float(run["ticks"].sum()),
                      "final_laps": float(hit["laps"].iloc[0]) if len(hit) else np.nan})
     return pd.DataFrame(rows, columns=["arm", "repeat", "ticks", "ticks_run", "final_laps"])
-
-
-def laps_curves(sample: Sample) -> pd.DataFrame:
-    """Per (arm, repeat, segment) of a laps sample with segments: ``ticks_end`` and
-    ``laps_per``."""
-    episodes = completed_episodes(sample).sort_values(["arm", "repeat", "episode"], kind="stable")
-    if episodes.empty:
-        return pd.DataFrame(columns=["arm", "repeat", "episode", "ticks_end", "laps_per"])
-    episodes = episodes.copy()
-    episodes["ticks_end"] = episodes.groupby(["arm", "repeat"], sort=False)["ticks"].cumsum()
-    episodes["laps_per"] = episodes["laps"] / episodes["ticks"] * PER_TICKS
-    return episodes
 
 
 def car_curves_figure(crash: Sample | None, laps: Sample | None):
@@ -122,7 +111,7 @@ def car_curves_figure(crash: Sample | None, laps: Sample | None):
             arms.extend(a for a in sample.arms if a not in arms)
     palette = colours(arms)
     if crash is not None:
-        curves = crash_count_curves(crash)
+        curves = tick_curves(crash)
         for arm, frame in curves.groupby("arm", sort=False):
             colour = palette[str(arm)]
             for index, (_, run) in enumerate(frame.groupby("repeat", sort=True)):
@@ -131,7 +120,7 @@ def car_curves_figure(crash: Sample | None, laps: Sample | None):
                         label=f"{arm_label(str(arm))}, crash_count (each run)"
                         if index == 0 else None)
     if laps is not None:
-        curves = laps_curves(laps)
+        curves = tick_curves(laps)
         for arm, frame in curves.groupby("arm", sort=False):
             mean = frame.groupby("episode", sort=True).agg(
                 ticks_end=("ticks_end", "mean"), laps_per=("laps_per", "mean"))
@@ -164,7 +153,7 @@ def car_table(crash: Sample | None, laps: Sample | None) -> Table:
             arms.extend(a for a in sample.arms if a not in arms)
     success = ticks_to_success(crash) if crash is not None else pd.DataFrame(
         columns=["arm", "repeat", "ticks", "ticks_run", "final_laps"])
-    segments = laps_curves(laps) if laps is not None else pd.DataFrame(
+    segments = tick_curves(laps) if laps is not None else pd.DataFrame(
         columns=["arm", "repeat", "episode", "ticks_end", "laps_per"])
     for arm in arms:
         mine = success[success["arm"] == arm]
