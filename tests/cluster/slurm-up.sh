@@ -66,19 +66,6 @@ case "$NODE" in NodeName=*) ;; *) fail "slurmd -C did not describe this node: $N
 HOST=${NODE#NodeName=}
 HOST=${HOST%% *}
 mkdir -p "$CONF_DIR" "$LOG_DIR" "$STATE_DIR/slurmctld" "$STATE_DIR/slurmd"
-# A requeued job starts again under its old job id, on this one node, often within a second.
-# slurmd refuses a launch credential no newer than the old job's revocation ("Job credential
-# revoked": the job then fails instead of resuming), so a restart waits 2 s in the
-# controller's prolog, before its new credential is made; first starts do not wait.
-PROLOG=$CONF_DIR/prolog-slurmctld.sh
-cat > "$PROLOG" <<'SCRIPT'
-#!/bin/sh
-seen=/var/lib/slurm/slurmctld/started/$SLURM_JOB_ID
-[ -e "$seen" ] && sleep 2
-mkdir -p "${seen%/*}" && touch "$seen"
-exit 0
-SCRIPT
-chmod 755 "$PROLOG"
 NEW=$(mktemp)
 cat > "$NEW" <<CONF
 # Written by hebbrun tests/cluster/slurm-up.sh: a single-node test cluster.
@@ -112,7 +99,6 @@ SlurmdTimeout=60
 InactiveLimit=0
 KillWait=10
 MinJobAge=300
-PrologSlurmctld=$PROLOG
 $NODE NodeAddr=127.0.0.1 State=UNKNOWN
 PartitionName=debug Nodes=$HOST Default=YES MaxTime=INFINITE State=UP
 CONF

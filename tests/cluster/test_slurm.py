@@ -101,8 +101,11 @@ def released_requeues(name: str):
     """Start requeued jobs called ``name`` as soon as Slurm holds them.
 
     Slurm keeps a requeued job pending for about two minutes (reason ``BeginTime``) before it
-    may start again; ``scontrol update StartTime=now`` lifts only that wait, so the test takes
-    a minute or two instead of several. What runs after the requeue is unchanged.
+    may start again; ``scontrol update StartTime=now+3`` shortens only that wait, so the test
+    takes a minute or two instead of several. What runs after the requeue is unchanged. The
+    wait is Slurm's guard against a race: slurmd refuses a launch credential no newer than the
+    old job's revocation ("Job credential revoked", and the job fails instead of resuming), so
+    the restart keeps a few seconds of it (``StartTime=now`` lost that race now and then).
     """
     stop = threading.Event()
 
@@ -110,7 +113,7 @@ def released_requeues(name: str):
         while not stop.wait(1.0):
             for job, reason in squeue(name, "%i %r"):
                 if reason == "BeginTime":
-                    subprocess.run(["scontrol", "update", f"jobid={job}", "StartTime=now"],
+                    subprocess.run(["scontrol", "update", f"jobid={job}", "StartTime=now+3"],
                                    capture_output=True, timeout=60)
 
     thread = threading.Thread(target=release, daemon=True)
