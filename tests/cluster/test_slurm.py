@@ -98,7 +98,7 @@ def wait_until_gone(name: str) -> None:
 
 @contextmanager
 def released_requeues(name: str):
-    """Start requeued jobs called ``name`` as soon as Slurm holds them.
+    """Start requeued jobs called ``name`` 3 s after Slurm holds them, not two minutes.
 
     Slurm keeps a requeued job pending for about two minutes (reason ``BeginTime``) before it
     may start again; ``scontrol update StartTime=now+3`` shortens only that wait, so the test
@@ -109,10 +109,16 @@ def released_requeues(name: str):
     """
     stop = threading.Event()
 
+    released: dict[str, float] = {}
+
     def release() -> None:
         while not stop.wait(1.0):
             for job, reason in squeue(name, "%i %r"):
-                if reason == "BeginTime":
+                # once per requeue: the job stays "BeginTime" until the scheduler starts it,
+                # and releasing it again would push its start back each time; requeues of one
+                # job are at least a time limit (a minute) apart
+                if reason == "BeginTime" and time.monotonic() - released.get(job, -60) > 30:
+                    released[job] = time.monotonic()
                     subprocess.run(["scontrol", "update", f"jobid={job}", "StartTime=now+3"],
                                    capture_output=True, timeout=60)
 
