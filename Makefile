@@ -38,7 +38,7 @@ test-slow: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -m slow $(ARGS)
 
 reports: $(STAMP)
-	$(BIN)/python -m hebbrun.make_reports --scale $(SCALE) $(ARGS)
+	$(BIN)/python -m hebbrun.report.make_reports --scale $(SCALE) $(ARGS)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py $(ARGS)

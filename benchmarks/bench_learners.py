@@ -28,12 +28,13 @@ from omegaconf import OmegaConf
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from hebbrun.agents import build_learner, env_spec  # noqa: E402
-from hebbrun.config import validate_node  # noqa: E402
+from hebbrun.core.config import validate_node  # noqa: E402
+from hebbrun.core.declarations import env_declaration  # noqa: E402
+from hebbrun.core.rng import BatchRNG  # noqa: E402
+from hebbrun.engine.assembly import build_learner  # noqa: E402
 from hebbrun.envs.car_track import CarTrackSim  # noqa: E402
 from hebbrun.envs.tracks import load_track  # noqa: E402
 from hebbrun.protocols.car_session import CarDriver  # noqa: E402
-from hebbrun.rng import BatchRNG  # noqa: E402
 
 AGENTS = [("hebbian", "wall_avoidance", 1), ("raahn", "wall_avoidance", 1),
           ("global_reward", "global_reward", 2)]
@@ -52,7 +53,7 @@ def measure(track, agent: str, modulation: str, controls: int, batch: int, warmu
     mod_cfg = validate_node("modulation", OmegaConf.create({"name": modulation}))
     keys = np.arange(1, batch + 1, dtype=np.uint64) * np.uint64(104729)
     sim = CarTrackSim(track, batch, controls)
-    env = env_spec(OmegaConf.create({"name": "car_track", "controls": controls}))
+    env = env_declaration(OmegaConf.create({"name": "car_track", "controls": controls}))
     driver = CarDriver(sim, build_learner(agent_cfg, mod_cfg, env.with_data(walls=track.walls),
                                           batch, BatchRNG(keys)))
     learning = np.ones(batch, dtype=bool)

@@ -48,8 +48,8 @@ def batch_rate(batch_size: int, substeps: int, steps: int) -> float:
 
 def ppo_rate(preset: str, steps: int) -> float:
     from hebbrun.agents.ppo import PPOTrainer
-    from hebbrun.cli import compose_group
-    from hebbrun.config import validate_node
+    from hebbrun.core.config import validate_node
+    from hebbrun.engine.cli import compose_group
     from hebbrun.envs.double_pendulum import DoublePendulumCartEnv
 
     cfg = validate_node("agent", compose_group("agent", preset))

@@ -1,7 +1,14 @@
-"""hebbrun: experiment runner for reward-modulated Hebbian learning and its PPO baseline."""
+"""hebbrun: experiment runner for reward-modulated Hebbian learning and its deep-RL baselines.
+
+Public entry points: :func:`run` (an experiment, as the ``hebbrun`` command runs it),
+:func:`load` (every run of a results folder as one DataFrame) and :class:`ConfigError` (bad
+input, with the command's one-line message).
+"""
 
 from hebbrun import envs as _envs  # noqa: F401  (registers the gymnasium environments)
+from hebbrun.core.config import ConfigError
+from hebbrun.engine.api import run
+from hebbrun.report.frames import load
 
 __version__ = "0.1.0"
-from hebbrun.api import run  # noqa: E402,F401  (an experiment from Python, as the command runs it)
-from hebbrun.report.frames import load  # noqa: E402,F401  (every run as one DataFrame)
+__all__ = ["ConfigError", "__version__", "load", "run"]

@@ -1,4 +1,4 @@
-"""Run the ``hebbrun`` entry point (``hebbrun.cli.main``) for many argument lists in one
+"""Run the ``hebbrun`` entry point (``hebbrun.engine.cli.main``) for many argument lists in one
 process, each in its own working directory: the bad-input table of test_bad_inputs.py costs
 one interpreter start instead of one per case.
 
@@ -19,10 +19,10 @@ import sys
 def run_case(args: list[str], cwd: str) -> dict:
     from hydra.core.global_hydra import GlobalHydra
 
-    from hebbrun import cli, sweep
+    from hebbrun.engine import cli, multirun
 
     GlobalHydra.instance().clear()
-    sweep.FAILED.clear()
+    multirun.FAILED.clear()
     cli._task_error = None
     os.chdir(cwd)
     sys.argv = ["hebbrun", *args]

@@ -12,8 +12,8 @@ import hebbrun.agents.lqr  # noqa: F401  (registers the schemas used below)
 import hebbrun.agents.ppo  # noqa: F401
 import hebbrun.envs.double_pendulum  # noqa: F401
 import hebbrun.modulation.none  # noqa: F401
-from hebbrun.cli import compose_group
-from hebbrun.config import ConfigError, validate_node
+from hebbrun.core.config import ConfigError, validate_node
+from hebbrun.engine.cli import compose_group
 from hebbrun.protocols.angle_sweep import AngleSweepProtocol
 from hebbrun.protocols.base import Arm, Job
 
@@ -101,8 +101,8 @@ def test_check_arm_rejects_other_agents_and_envs():
 def test_experiment_presets_compose():
     from hydra import compose, initialize_config_dir
 
-    from hebbrun.cli import CONFIG_DIR as conf
-    from hebbrun.experiment import build_experiment
+    from hebbrun.engine.cli import CONFIG_DIR as conf
+    from hebbrun.engine.experiment import build_experiment
 
     for preset, agent in (("ppo_angle_sweep", "ppo"), ("ppo_angle_sweep_thesis", "ppo"),
                           ("lqr_angle_sweep", "lqr")):

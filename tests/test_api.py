@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 import hebbrun
-from hebbrun.config import ConfigError
+from hebbrun.core.config import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
 PLUGIN_CONF = ROOT / "tests" / "plugins" / "conf"
@@ -101,7 +101,7 @@ def test_the_callers_hydra_stays_initialised(tmp_path):
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from hebbrun.cli import CONFIG_DIR
+    from hebbrun.engine.cli import CONFIG_DIR
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         hebbrun.run(None, [*COUNTING, "repeats=1"], config_dir=PLUGIN_CONF, cwd=tmp_path)

@@ -182,21 +182,21 @@ def test_bad_input_is_one_line_exit_2_and_creates_nothing(outcomes, case_id, exp
 def test_a_separate_process_prints_the_same(outcomes, case_id):
     args = next(c[1] for c in CASES if c[0] == case_id)
     outcome = outcomes[case_id]
-    done = subprocess.run([sys.executable, "-m", "hebbrun.cli", *case_args(case_id, args)],
+    done = subprocess.run([sys.executable, "-m", "hebbrun.engine.cli", *case_args(case_id, args)],
                           cwd=outcome["cwd"], capture_output=True, text=True, timeout=300)
     assert (done.returncode, done.stderr) == (outcome["code"], outcome["stderr"])
     assert listing(outcome["cwd"]) == outcome["before"]
 
 
 def test_a_read_only_results_folder_is_refused(tmp_path, monkeypatch):
-    """The probe of hebbrun.runner.check_results_dir meets a folder it may not write into
+    """The probe of hebbrun.engine.runner.check_results_dir meets a folder it may not write into
     (Permission denied; simulated in-process, since root may write into any folder): one
     line, exit code 2, nothing created."""
     import tempfile
 
     from cli_harness import run_case
 
-    from hebbrun import runner
+    from hebbrun.engine import runner
 
     (tmp_path / "ro").mkdir()
     real_mkdtemp = tempfile.mkdtemp

@@ -10,11 +10,12 @@ import pytest
 from conftest import REFERENCE_MAP  # noqa: E402  (the built-in raahn map file)
 from omegaconf import OmegaConf
 
-from hebbrun.agents import build_learner, check_pairing, env_spec
-from hebbrun.config import ConfigError, validate_node
+from hebbrun.core.config import ConfigError, validate_node
+from hebbrun.core.declarations import env_declaration
+from hebbrun.core.rng import BatchRNG, uniform01_scalar
+from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.envs.tracks import load_track
 from hebbrun.protocols.car_session import CarDriver
-from hebbrun.rng import BatchRNG, uniform01_scalar
 
 
 def agent(name: str, **overrides):
@@ -26,7 +27,7 @@ def modulation(name: str, **overrides):
 
 
 def car_env(controls: int = 1, name: str = "car_track", **extra):
-    return env_spec(OmegaConf.create({"name": name, "controls": controls, **extra}))
+    return env_declaration(OmegaConf.create({"name": name, "controls": controls, **extra}))
 
 
 def make_car_learner(agent_cfg, modulation_cfg, batch: int, rng: BatchRNG, controls: int = 1,
@@ -43,7 +44,7 @@ def tick(learner, sim, learning) -> None:
 
 
 def reset_episode(learner, mask) -> None:
-    learner.reset(mask)
+    learner.end_episode(mask)
     learner.reset_diagnostics(mask)
 
 
@@ -270,7 +271,7 @@ def test_pairing_errors():
         check_pairing(agent("raahn"), modulation("global_reward", reward="state_norm"), car_env())
     with pytest.raises(ConfigError, match="takes one discrete action"):
         check_pairing(agent("global_reward"), modulation("global_reward"),
-                      env_spec(OmegaConf.create({"name": "cartpole"})))
+                      env_declaration(OmegaConf.create({"name": "cartpole"})))
     check_pairing(agent("raahn"), modulation("wall_avoidance"), car_env(2))
 
 
@@ -287,7 +288,7 @@ def test_pairing_messages_name_the_reason():
                                           r"training loop .*; protocol 'stepwise' drives agents "
                                           r"with learns: online, never$"):
         check_pairing(agent("ppo"), modulation("none"),
-                      env_spec(OmegaConf.create({"name": "cartpole"})),
+                      env_declaration(OmegaConf.create({"name": "cartpole"})),
                       learns=("online", "never"), protocol="stepwise")
     with pytest.raises(ConfigError, match=r"^modulation.name: 'episodic' does not work with agent "
                                           r"'hebbian' on env 'car_track' \(use global_reward, "
@@ -315,7 +316,7 @@ def test_runs_on_the_reference_map():
 
 
 def _drive(name, mod, controls, track, batch, ticks):
-    from hebbrun.rng import keys_from_seeds
+    from hebbrun.core.rng import keys_from_seeds
 
     seeds = np.random.SeedSequence(7).spawn(batch)
     learner = make_car_learner(agent(name), modulation(mod), batch,

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 from hydra import compose, initialize_config_dir
 
-from hebbrun.cli import CONFIG_DIR, run_config
+from hebbrun.engine.cli import CONFIG_DIR, run_config
 
 
 def compose_cfg(overrides: list[str]):

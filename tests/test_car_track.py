@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from omegaconf import OmegaConf
 
 import hebbrun  # noqa: F401  (registers the gymnasium ids)
-from hebbrun.config import ConfigError, validate_node
+from hebbrun.core.config import ConfigError, validate_node
 from hebbrun.envs import car_track
 from hebbrun.envs.car_track import (
     CarTrackConfig,
@@ -304,7 +304,7 @@ def test_random_driving_invariants(name, pattern, seed):
 def test_composed_env_config_is_the_schema_defaults_and_builds_a_sim():
     from hydra import compose, initialize_config_dir
 
-    from hebbrun.cli import CONFIG_DIR
+    from hebbrun.engine.cli import CONFIG_DIR
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         composed = compose("config", overrides=["env=car_track"]).env

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from hebbrun.lock import run_status
+from hebbrun.engine.lock import run_status
 
 ROOT = Path(__file__).resolve().parent.parent
 PLUGIN_CONF = ROOT / "tests" / "plugins" / "conf"
@@ -21,7 +21,7 @@ COUNTING = ["-cd", str(PLUGIN_CONF), "protocol=counting", "env=counting_env",
 
 
 def hebbrun(*args: str, cwd: Path, **kwargs) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "hebbrun.cli", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "hebbrun.engine.cli", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=300, **kwargs)
 
 
@@ -53,7 +53,7 @@ def test_kill_minus_nine_then_resume_gives_the_uninterrupted_csvs(tmp_path):
     reference = hebbrun(*COUNTING, "repeats=6", "runner.batch_size=1", cwd=tmp_path)
     assert reference.returncode == 0, reference.stderr
     [reference_dir] = run_dirs(tmp_path, "counting")
-    proc = subprocess.Popen([sys.executable, "-m", "hebbrun.cli", *COUNTING, "repeats=6",
+    proc = subprocess.Popen([sys.executable, "-m", "hebbrun.engine.cli", *COUNTING, "repeats=6",
                              "runner.batch_size=1", "protocol.sleep_s=0.4"], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 60
@@ -145,7 +145,7 @@ def wait_for(condition, timeout: float = 60.0) -> None:
 
 
 def test_a_live_run_is_not_resumed_twice_and_sigterm_interrupts_it(tmp_path):
-    proc = subprocess.Popen([sys.executable, "-m", "hebbrun.cli", *COUNTING, "repeats=3",
+    proc = subprocess.Popen([sys.executable, "-m", "hebbrun.engine.cli", *COUNTING, "repeats=3",
                              "runner.batch_size=1", "protocol.sleep_s=3"], cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -193,7 +193,7 @@ def alive(pid: int) -> bool:
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
 @pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGTERM])
 def test_workers_die_with_their_parent(tmp_path, how):
-    proc = subprocess.Popen([sys.executable, "-m", "hebbrun.cli", *COUNTING, "repeats=8",
+    proc = subprocess.Popen([sys.executable, "-m", "hebbrun.engine.cli", *COUNTING, "repeats=8",
                              "runner.batch_size=1", "runner.workers=2", "protocol.sleep_s=2"],
                             cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:

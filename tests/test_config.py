@@ -10,8 +10,8 @@ from typing import Literal
 import pytest
 from omegaconf import OmegaConf
 
-from hebbrun import registry
-from hebbrun.config import ConfigError, bounded, merge_into_schema, validate_node
+from hebbrun.core import registry
+from hebbrun.core.config import ConfigError, bounded, merge_into_schema, validate_node
 
 
 @dataclass
@@ -84,8 +84,8 @@ def test_group_yaml_files_only_select_their_schema_and_override():
     import yaml
     from hydra import compose, initialize_config_dir
 
-    from hebbrun.cli import CONFIG_DIR
-    from hebbrun.config import SCHEMAS, omegaconf_schema
+    from hebbrun.core.config import SCHEMAS, omegaconf_schema
+    from hebbrun.engine.cli import CONFIG_DIR
 
     root = Path(CONFIG_DIR)
     checked = 0

@@ -13,8 +13,8 @@ import pandas as pd
 import pytest
 from hydra import compose, initialize_config_dir
 
-from hebbrun.cli import CONFIG_DIR, run_config
-from hebbrun.config import ConfigError
+from hebbrun.core.config import ConfigError
+from hebbrun.engine.cli import CONFIG_DIR, run_config
 
 TINY_CAR = ["experiment=versus_car", "env.track=cross", "repeats=2", "protocol.min_ticks=20",
             "protocol.success_ticks=60", "protocol.max_episodes=2", "arms.ppo.agent.n_steps=32",

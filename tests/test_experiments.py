@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 from hydra import compose, initialize_config_dir
 
-from hebbrun.cli import CONFIG_DIR, run_config
+from hebbrun.engine.cli import CONFIG_DIR, run_config
 
 PRESETS = sorted(p.stem for p in (Path(CONFIG_DIR) / "experiment").glob("*.yaml"))
 

@@ -15,11 +15,13 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from hebbrun.agents import AGENTS, build_learner, env_spec
-from hebbrun.cli import CONFIG_DIR, run_config
-from hebbrun.config import ConfigError, validate_node
+from hebbrun.agents import AGENTS
+from hebbrun.core.config import ConfigError, validate_node
+from hebbrun.core.declarations import env_declaration
+from hebbrun.core.rng import BatchRNG
+from hebbrun.engine.assembly import build_learner
+from hebbrun.engine.cli import CONFIG_DIR, run_config
 from hebbrun.modulation import MODULATIONS
-from hebbrun.rng import BatchRNG
 
 ROOT = Path(__file__).resolve().parent.parent
 PLUGIN_CONF = ROOT / "tests" / "plugins" / "conf"
@@ -104,7 +106,7 @@ def test_impossible_pairings_are_refused_before_a_run_folder(tmp_path, overrides
 def test_immediate_credit_is_accepted_on_cartpole():
     cfg = compose_cfg(["experiment=cartpole_solve",
                        "arms.car_structure.modulation.credit=immediate", "runner.dry_run=true"])
-    from hebbrun.experiment import build_experiment
+    from hebbrun.engine.experiment import build_experiment
 
     experiment = build_experiment(cfg)
     arm = next(a for a in experiment.arms if a.name == "car_structure")
@@ -114,7 +116,7 @@ def test_immediate_credit_is_accepted_on_cartpole():
 def _plugin_run(tmp_path: Path, protocol: str, *overrides: str) -> Path:
     env = {**os.environ, "HEBBRUN_PLUGINS": "plugins.wall_follower"}
     done = subprocess.run(
-        [sys.executable, "-m", "hebbrun.cli", "-cd", str(PLUGIN_CONF), "agent=wall_follower",
+        [sys.executable, "-m", "hebbrun.engine.cli", "-cd", str(PLUGIN_CONF), "agent=wall_follower",
          "env.track=cross", "repeats=2", "runner.progress=false", f"protocol={protocol}",
          *overrides],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
@@ -151,14 +153,14 @@ def _hebbian(name: str, modulation: str, env, batch: int = 2, **agent):
 @pytest.mark.parametrize("name", ["hebbian", "raahn", "sign_net"])
 def test_a_saved_seed_loads_into_another_learner(tmp_path, name):
     """save(index) writes one seed's state (npz); load(index) restores it elsewhere."""
-    cartpole = env_spec(OmegaConf.create({"name": "cartpole"}))
+    cartpole = env_declaration(OmegaConf.create({"name": "cartpole"}))
     modulation = "episodic"
     extra = {"buffer_capacity": 20} if name == "raahn" else {}
     source = _hebbian(name, modulation, cartpole, output_noise=0.0, **extra)
     obs = np.random.default_rng(0).normal(size=(2, 4)) * 0.05
     for _ in range(30):
         source.act(obs, np.ones(2, dtype=bool))
-    source.reset()
+    source.end_episode()
     path = source.save(1, tmp_path / "seed1")
     assert path.suffix == ".npz" and path.is_file()
     target = _hebbian(name, modulation, cartpole, batch=3, output_noise=0.0, **extra)

@@ -46,11 +46,13 @@ def test_bang_bang_lqr_balances_small_start():
 def test_lqr_agent_acts_with_the_controller_of_the_envs_linear_model():
     from omegaconf import OmegaConf
 
-    from hebbrun.agents import build_learner, env_spec
-    from hebbrun.config import validate_node
-    from hebbrun.rng import BatchRNG
+    from hebbrun.core.config import validate_node
+    from hebbrun.core.declarations import env_declaration
+    from hebbrun.core.rng import BatchRNG
+    from hebbrun.engine.assembly import build_learner
 
-    env = env_spec(OmegaConf.create({"name": "double_pendulum", "theta0": 0.05, "phi0": 0.05}))
+    env = env_declaration(OmegaConf.create({"name": "double_pendulum", "theta0": 0.05,
+                                            "phi0": 0.05}))
     learner = build_learner(validate_node("agent", OmegaConf.create({"name": "lqr"})),
                             validate_node("modulation", OmegaConf.create({"name": "none"})),
                             env, 3, BatchRNG(np.arange(3, dtype=np.uint64)))

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from hebbrun.agents import env_spec
-from hebbrun.config import ConfigError, validate_node
+from hebbrun.core.config import ConfigError, validate_node
+from hebbrun.core.declarations import env_declaration
 from hebbrun.modulation import (
     DelayedCredit,
     GlobalRewardConfig,
@@ -35,7 +35,7 @@ WALLS = np.array([[0.0, 0.0, 100.0, 0.0], [0.0, 0.0, 0.0, 100.0]])
 
 def wall_avoidance(cfg, batch: int, walls=WALLS) -> WallAvoidance:
     """The scheme as a car learner gets it: built with the track's walls."""
-    env = env_spec(OmegaConf.create({"name": "car_track"})).with_data(walls=walls)
+    env = env_declaration(OmegaConf.create({"name": "car_track"})).with_data(walls=walls)
     return WallAvoidance(cfg, ModulationContext(batch, env))
 
 
@@ -250,12 +250,12 @@ def test_episodic_modulation():
 def test_every_scheme_has_one_call_shape():
     """step(pre, post, feedback) -> (m, pre, post, has); end_episode(mask, returns) -> m;
     reset(mask): the same calls for every registered scheme, built by the registry."""
-    from hebbrun.agents import Feedback, Signals
+    from hebbrun.core.declarations import Feedback, Signals
     from hebbrun.modulation import MODULATIONS, build_modulation
 
     B = 3
-    car = env_spec(OmegaConf.create({"name": "car_track"})).with_data(walls=WALLS)
-    cartpole = env_spec(OmegaConf.create({"name": "cartpole"}))
+    car = env_declaration(OmegaConf.create({"name": "car_track"})).with_data(walls=WALLS)
+    cartpole = env_declaration(OmegaConf.create({"name": "cartpole"}))
     y = np.full((B, 11), 0.2)
     signals = Signals(observation=y, speed=np.full((B, 2), 3.0), heading=np.full(B, 100.0),
                       feeler_wall=np.zeros(B, dtype=np.int64))
@@ -279,7 +279,7 @@ def test_wall_avoidance_gets_the_walls_when_built():
     scheme = wall_avoidance(WallAvoidanceConfig(), 2)
     np.testing.assert_array_equal(scheme.walls, WALLS)
     with pytest.raises(ValueError, match="declares no static"):
-        env_spec(OmegaConf.create({"name": "cartpole"})).with_data(walls=WALLS)
+        env_declaration(OmegaConf.create({"name": "cartpole"})).with_data(walls=WALLS)
 
 
 def test_one_beta_function_for_the_sim_and_the_modulation():

@@ -18,7 +18,7 @@ from hebbrun.agents.networks import (
     modulated_hebbian_update,
     propagate_layer,
 )
-from hebbrun.rng import BatchRNG, uniform01_scalar
+from hebbrun.core.rng import BatchRNG, uniform01_scalar
 
 KEYS = np.array([11, 22, 33], dtype=np.uint64)
 

@@ -14,12 +14,13 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from hebbrun.agents import build_learner, env_spec
-from hebbrun.agents.base import Feedback, Signals
-from hebbrun.agents.env_specs import cartpole_linear_model, pendulum_preprocessing
-from hebbrun.cli import CONFIG_DIR, run_config
-from hebbrun.config import validate_node
-from hebbrun.rng import BatchRNG
+from hebbrun.core.config import validate_node
+from hebbrun.core.declarations import Feedback, Signals, env_declaration
+from hebbrun.core.rng import BatchRNG
+from hebbrun.engine.assembly import build_learner
+from hebbrun.engine.cli import CONFIG_DIR, run_config
+from hebbrun.envs.cartpole import cartpole_linear_model
+from hebbrun.envs.double_pendulum import pendulum_preprocessing
 
 #: a PPO small enough for tests: 4 updates of 1 epoch in 130 ticks
 TINY_PPO = ["agent=ppo_car", "modulation=none", "agent.n_steps=32", "agent.batch_size=16",
@@ -78,7 +79,7 @@ def test_ppo_on_the_car_is_deterministic_and_independent_of_its_batch(tmp_path):
 
 
 def car_learner(batch: int = 2, n_steps: int = 8, **agent):
-    env = env_spec(OmegaConf.create({"name": "car_track", "controls": 2}))
+    env = env_declaration(OmegaConf.create({"name": "car_track", "controls": 2}))
     cfg = validate_node("agent", OmegaConf.create({
         "name": "ppo", "n_envs": 1, "n_steps": n_steps, "batch_size": 4, "n_epochs": 2,
         "net_arch_pi": [8], "net_arch_vf": [8], **agent}))
@@ -101,7 +102,7 @@ def drive(learner, ticks: int, rewards=1.0, end_at=()):
         feedback.after.observation = obs
         learner.observe(feedback, np.ones(B, dtype=bool))
         if tick in end_at:
-            learner.reset(np.ones(B, dtype=bool))
+            learner.end_episode(np.ones(B, dtype=bool))
     return np.array(actions)
 
 
@@ -197,7 +198,7 @@ def test_pendulum_preprocessing_maps_the_termination_limits_to_0_and_1():
     low = np.array([-2.4, -1.25, -limit, -3.2, -limit, -2.5])
     np.testing.assert_allclose(low * scale + offset, 0.0, atol=1e-12)
     np.testing.assert_allclose(-low * scale + offset, 1.0, atol=1e-12)
-    spec = env_spec(OmegaConf.create({"name": "double_pendulum", "x_threshold": 1.2}))
+    spec = env_declaration(OmegaConf.create({"name": "double_pendulum", "x_threshold": 1.2}))
     np.testing.assert_allclose(spec.preprocessing[0][0], 1 / 2.4)
 
 

@@ -15,8 +15,8 @@ from hebbrun.agents.ppo import (
     policy_actor,
     train_ppo,
 )
-from hebbrun.cli import compose_group
-from hebbrun.config import ConfigError, validate_node
+from hebbrun.core.config import ConfigError, validate_node
+from hebbrun.engine.cli import compose_group
 from hebbrun.envs.double_pendulum import DoublePendulumBatch, DoublePendulumCartEnv
 from hebbrun.protocols.evaluation import evaluate_batched
 
@@ -140,10 +140,13 @@ def test_models_get_a_logger_that_writes_nothing(tmp_path, monkeypatch):
 
 
 def test_ppo_agent_trains_per_seed_saves_a_zip_and_acts_with_the_loaded_model(tmp_path):
-    from hebbrun.agents import PPOLearner, build_learner, env_spec
-    from hebbrun.rng import BatchRNG
+    from hebbrun.agents import PPOLearner
+    from hebbrun.core.declarations import env_declaration
+    from hebbrun.core.rng import BatchRNG
+    from hebbrun.engine.assembly import build_learner
 
-    env = env_spec(OmegaConf.create({"name": "double_pendulum", "theta0": 0.05, "phi0": 0.05}))
+    env = env_declaration(OmegaConf.create({"name": "double_pendulum", "theta0": 0.05,
+                                            "phi0": 0.05}))
     agent = validate_node("agent", OmegaConf.create({"name": "ppo", **{
         k: v for k, v in TINY.__dict__.items() if k != "name"}}))
     none = validate_node("modulation", OmegaConf.create({"name": "none"}))

@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 from hydra import compose, initialize_config_dir
 
-from hebbrun.cli import CONFIG_DIR, run_config
+from hebbrun.engine.cli import CONFIG_DIR, run_config
 
 pytestmark = pytest.mark.slow
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hebbrun import make_reports
+from hebbrun.report import make_reports
 from hebbrun.report import replay as replay_module
 from hebbrun.report.cli import main
 
@@ -43,7 +43,7 @@ def test_report_writes_tables_figures_and_index(report):
             assert (report / "tables" / f"{name}{suffix}").exists()
         assert f"tables/{name}.csv" in index
     # both complete crash_count runs (root seeds 0 and 1) are pooled; the one whose manifest
-    # still says running (no process holds it: interrupted, hebbrun.lock.run_status) is not
+    # still says running (no process holds it: interrupted, hebbrun.engine.lock.run_status) is not
     assert "20250101-000000-0000000b" in index and "20250101-100000-0000001b" in index
     assert "20250102-000000-0000000c: status 'interrupted', not used" in index
     assert "| final_laps | global_reward | all | mean | 3 | 9.740 |" in index
@@ -273,7 +273,7 @@ def test_make_reports_runs_missing_experiments_then_renders(tmp_path, monkeypatc
     monkeypatch.setattr(make_reports, "run_command", stand_in)
     argv = ["--scale", "smoke", "--results", str(results), "--suites-dir", str(tmp_path / "suites")]
     assert make_reports.main(argv) == 0
-    assert calls[0][1:4] == ["-m", "hebbrun.cli", "experiment=laps_original"]
+    assert calls[0][1:4] == ["-m", "hebbrun.engine.cli", "experiment=laps_original"]
     assert "repeats=2" in calls[0] and "experiment_name=laps_original_smoke" in calls[0]
     assert [c for c in calls[0] if c.startswith("seed=")] == ["seed=0"]
     index = (results / "reports" / "demo_smoke" / "index.md").read_text()

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from hebbrun.report.stats import (
+from hebbrun.core.stats import (
     clopper_pearson,
     per_group,
     share_of,

@@ -10,10 +10,10 @@ import pandas as pd
 import pytest
 from omegaconf import OmegaConf
 
-from hebbrun.cli import run_config
-from hebbrun.config import ConfigError
-from hebbrun.experiment import job_seed
-from hebbrun.runner import RunError
+from hebbrun.core.config import ConfigError
+from hebbrun.engine.cli import run_config
+from hebbrun.engine.experiment import job_seed
+from hebbrun.engine.runner import RunError
 
 
 def counting_cfg(tmp_path: Path, **runner) -> OmegaConf:
@@ -142,7 +142,7 @@ def test_dry_run_prints_jobs_and_ticks(tmp_path, capsys):
 
 
 def test_run_ids_are_unique_within_a_second(tmp_path):
-    from hebbrun.results import create_run_dir
+    from hebbrun.engine.results import create_run_dir
 
     dirs = {create_run_dir(tmp_path, "x") for _ in range(50)}
     assert len(dirs) == 50
@@ -151,7 +151,7 @@ def test_run_ids_are_unique_within_a_second(tmp_path):
 def test_a_protocol_can_check_the_whole_list_of_arms(tmp_path):
     from hydra import compose, initialize_config_dir
 
-    from hebbrun.cli import CONFIG_DIR
+    from hebbrun.engine.cli import CONFIG_DIR
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         cfg = compose(config_name="config", overrides=[
@@ -194,7 +194,7 @@ def test_manifest_records_inputs_code_and_lock(tmp_path):
 
 
 def test_part_files_carry_a_checksum_of_their_content(tmp_path):
-    from hebbrun.results import read_part
+    from hebbrun.engine.results import read_part
 
     run_dir = run_config(counting_cfg(tmp_path))
     path = run_dir / ".parts" / "first" / "r00000.json"
@@ -248,7 +248,7 @@ def test_dry_run_resume_lists_missing_jobs_and_changes_nothing(tmp_path, capsys)
 
 
 def test_resume_refuses_changed_code_unless_allowed(tmp_path, monkeypatch):
-    from hebbrun import results
+    from hebbrun.engine import results
 
     reference = read_bytes(run_config(counting_cfg(tmp_path)))
     run_dir = run_config(counting_cfg(tmp_path))
@@ -283,7 +283,7 @@ def test_resume_refuses_changed_package_versions(tmp_path):
 def test_editing_a_plugin_changes_the_code_fingerprint(tmp_path, monkeypatch):
     import importlib
 
-    from hebbrun import results
+    from hebbrun.engine import results
 
     (tmp_path / "edited_plugin.py").write_text("VALUE = 1\n")
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -296,7 +296,7 @@ def test_editing_a_plugin_changes_the_code_fingerprint(tmp_path, monkeypatch):
 
 
 def test_resume_refuses_other_command_line_overrides_by_name():
-    from hebbrun.runner import resume_override_problem
+    from hebbrun.engine.runner import resume_override_problem
 
     assert resume_override_problem(["runner.resume=x", "runner.workers=2"]) is None
     assert resume_override_problem(["experiment=laps", "seed=3"]) is None  # no resume asked
@@ -307,7 +307,7 @@ def test_resume_refuses_other_command_line_overrides_by_name():
 
 
 def test_resume_refuses_a_run_held_by_a_live_process(tmp_path):
-    from hebbrun.lock import RunLock, run_status
+    from hebbrun.engine.lock import RunLock, run_status
 
     run_dir = run_config(counting_cfg(tmp_path))
     make_resumable(run_dir)
@@ -328,7 +328,7 @@ def test_resume_refuses_a_run_held_by_a_live_process(tmp_path):
 def test_status_of_a_run_whose_process_died(tmp_path, monkeypatch):
     import socket
 
-    from hebbrun import lock
+    from hebbrun.engine import lock
 
     run_dir = run_config(counting_cfg(tmp_path))
     manifest = json.loads((run_dir / "manifest.json").read_text())
@@ -366,7 +366,7 @@ def subprocess_pid_that_exited() -> int:
 def test_disk_full_ends_the_run_as_failed_and_leaves_no_temporary_files(tmp_path, monkeypatch):
     import errno
 
-    from hebbrun import results
+    from hebbrun.engine import results
 
     real_sync = results._sync
     writes = []
@@ -398,7 +398,7 @@ def test_disk_full_through_the_command_is_one_line_exit_1(tmp_path, monkeypatch,
 
     from hydra.core.global_hydra import GlobalHydra
 
-    from hebbrun import cli, results
+    from hebbrun.engine import cli, results
 
     real_sync = results._sync
 
@@ -428,7 +428,7 @@ def test_disk_full_through_the_command_is_one_line_exit_1(tmp_path, monkeypatch,
 def test_disk_full_when_the_run_starts_leaves_no_run_folder(tmp_path, monkeypatch):
     import errno
 
-    from hebbrun import results
+    from hebbrun.engine import results
 
     def full_disk(handle):
         raise OSError(errno.ENOSPC, "No space left on device")
@@ -445,7 +445,7 @@ COUNTING_GROUPS = ["protocol=counting", "env=counting_env", "agent=counting_agen
 
 
 def test_repeat_result_lives_in_results():
-    from hebbrun import results
+    from hebbrun.engine import results
     from hebbrun.protocols import base
 
     assert base.RepeatResult is results.RepeatResult
@@ -454,7 +454,7 @@ def test_repeat_result_lives_in_results():
 def car_cfg(tmp_path: Path, track: str):
     from hydra import compose, initialize_config_dir
 
-    from hebbrun.cli import CONFIG_DIR
+    from hebbrun.engine.cli import CONFIG_DIR
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         return compose(config_name="config", overrides=[
@@ -500,7 +500,7 @@ def test_resume_refuses_a_changed_map_or_a_relative_map_resolved_elsewhere(
 def test_a_held_run_keeps_its_heartbeat_fresh(tmp_path, monkeypatch):
     import time
 
-    from hebbrun import lock
+    from hebbrun.engine import lock
 
     monkeypatch.setattr(lock, "HEARTBEAT_S", 0.05)
     run_dir = run_config(counting_cfg(tmp_path))
@@ -519,7 +519,7 @@ def test_a_held_run_keeps_its_heartbeat_fresh(tmp_path, monkeypatch):
 def test_a_process_exit_mid_run_leaves_an_interrupted_resumable_run(tmp_path, monkeypatch):
     """submitit ends a cluster job at its time limit with SystemExit after requeueing it: the
     run is interrupted (resumable), not failed, and the SystemExit reaches submitit."""
-    from hebbrun import results
+    from hebbrun.engine import results
 
     real_write = results.write_part
     written = []

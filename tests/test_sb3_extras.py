@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from hebbrun.agents import build_learner, env_spec
 from hebbrun.agents.ppo import PPOTrainer, check_sb3_kwargs
-from hebbrun.config import ConfigError, validate_node
-from hebbrun.rng import BatchRNG
+from hebbrun.core.config import ConfigError, validate_node
+from hebbrun.core.declarations import env_declaration
+from hebbrun.core.rng import BatchRNG
+from hebbrun.engine.assembly import build_learner
 
 
 def ppo(**keys):
@@ -27,11 +28,11 @@ def test_sb3_kwargs_reach_sb3s_ppo_in_both_modes():
     agent = ppo(sb3_kwargs={"target_kl": 0.02, "clip_range_vf": 0.3,
                             "policy_kwargs": {"share_features_extractor": False}})
     check_sb3_kwargs(agent, "agent")
-    pendulum = env_spec(OmegaConf.create({"name": "double_pendulum"}))
+    pendulum = env_declaration(OmegaConf.create({"name": "double_pendulum"}))
     model = PPOTrainer(pendulum.make_env, agent, seed=0).model
     assert model.target_kl == 0.02 and model.clip_range_vf(1.0) == 0.3
     assert model.policy.share_features_extractor is False
-    car = env_spec(OmegaConf.create({"name": "car_track"}))
+    car = env_declaration(OmegaConf.create({"name": "car_track"}))
     online = build_learner(agent, validate_node("modulation", OmegaConf.create({"name": "none"})),
                            car, 1, BatchRNG(np.ones(1, dtype=np.uint64)))
     assert online.models[0].target_kl == 0.02
@@ -53,7 +54,7 @@ def test_sb3_kwargs_are_refused_by_name(kwargs, message):
 
 
 def test_online_mode_keeps_its_rollout_buffer():
-    car = env_spec(OmegaConf.create({"name": "car_track"}))
+    car = env_declaration(OmegaConf.create({"name": "car_track"}))
     agent = ppo(sb3_kwargs={"rollout_buffer_kwargs": {}})
     from hebbrun.agents.ppo import PPOLearner
 
@@ -77,19 +78,19 @@ def test_tensorboard_log_needs_the_tensorboard_extra(monkeypatch, tmp_path):
 def test_tensorboard_logs_every_seeds_updates_in_both_modes(tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    from hebbrun.agents.base import Feedback, Signals
+    from hebbrun.core.declarations import Feedback, Signals
 
     agent = ppo(tensorboard_log=str(tmp_path / "tb"))
     check_sb3_kwargs(agent, "agent")
     none = validate_node("modulation", OmegaConf.create({"name": "none"}))
-    car = build_learner(agent, none, env_spec(OmegaConf.create({"name": "car_track"})), 2,
+    car = build_learner(agent, none, env_declaration(OmegaConf.create({"name": "car_track"})), 2,
                         BatchRNG(np.array([3, 4], dtype=np.uint64)))
     obs = np.random.default_rng(0).random((2, 11))
     feedback = Feedback(Signals(observation=obs), Signals(observation=obs), reward=np.ones(2))
     for _ in range(40):  # two updates per seed (16-tick rollouts)
         car.act(obs, np.ones(2, dtype=bool))
         car.observe(feedback, np.ones(2, dtype=bool))
-    pendulum = env_spec(OmegaConf.create({"name": "double_pendulum"}))
+    pendulum = env_declaration(OmegaConf.create({"name": "double_pendulum"}))
     trainer = build_learner(agent, none, pendulum, 1, BatchRNG(np.ones(1, dtype=np.uint64)))
     trainer.train(0, pendulum.make_env, 7, 64)
     folders = sorted(p.name for p in (tmp_path / "tb").iterdir())

@@ -11,8 +11,9 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from hebbrun.cli import CONFIG_DIR, run_config
-from hebbrun.config import ConfigError, validate_node
+from hebbrun.core.config import ConfigError, validate_node
+from hebbrun.core.rng import BatchRNG, uniform01_scalar
+from hebbrun.engine.cli import CONFIG_DIR, run_config
 from hebbrun.envs.car_track import (
     SENSOR_NOISE_STREAM,
     CarTrackConfig,
@@ -21,7 +22,6 @@ from hebbrun.envs.car_track import (
     make_car_sim,
 )
 from hebbrun.envs.tracks import Track, load_track
-from hebbrun.rng import BatchRNG, uniform01_scalar
 
 KEYS = np.array([11, 22, 33], dtype=np.uint64)
 

@@ -8,9 +8,9 @@ from functools import cache
 import pytest
 from hydra import compose, initialize_config_dir
 
-from hebbrun.cli import CONFIG_DIR, compose_group
-from hebbrun.config import to_container, validate_node
-from hebbrun.experiment import build_experiment
+from hebbrun.core.config import to_container, validate_node
+from hebbrun.engine.cli import CONFIG_DIR, compose_group
+from hebbrun.engine.experiment import build_experiment
 
 AGENTS = {"hebbian": "wall_avoidance", "raahn": "wall_avoidance",
           "global_reward": "global_reward"}

@@ -8,16 +8,17 @@ import pandas as pd
 import pytest
 from omegaconf import OmegaConf
 
-from hebbrun.agents import Feedback, Signals, build_learner, check_pairing, env_spec
 from hebbrun.agents.car_learner import output_to_action
-from hebbrun.agents.env_specs import preprocess_cartpole
 from hebbrun.agents.networks import episode_hebbian_update
 from hebbrun.agents.sign_net import sequential_sign_update
-from hebbrun.config import ConfigError, validate_node
+from hebbrun.core.config import ConfigError, validate_node
+from hebbrun.core.declarations import Feedback, Signals, env_declaration
+from hebbrun.core.rng import BatchRNG, uniform01_scalar
+from hebbrun.engine.assembly import build_learner, check_pairing
+from hebbrun.envs.cartpole import preprocess_cartpole
 from hebbrun.modulation import EpisodicModulation, ModulationContext
-from hebbrun.rng import BatchRNG, uniform01_scalar
 
-CARTPOLE = env_spec(OmegaConf.create({"name": "cartpole"}))
+CARTPOLE = env_declaration(OmegaConf.create({"name": "cartpole"}))
 
 
 def cfg(group, name, **kw):
@@ -38,7 +39,7 @@ def end_episode(learner, returns):
     obs = np.zeros((len(returns), 4))
     learner.observe(Feedback(Signals(obs), Signals(obs), reward=returns),
                     np.ones(len(returns), dtype=bool))
-    learner.reset(returns >= 0)
+    learner.end_episode(returns >= 0)
 
 
 def run_episodes(learner, batch, episodes, seed=0):
@@ -63,7 +64,7 @@ def run_episodes(learner, batch, episodes, seed=0):
             done[i] = term or trunc
         learner.observe(feedback, learning)
         if done.any():
-            learner.reset(done)
+            learner.end_episode(done)
             for i in np.flatnonzero(done):
                 returns[i].append(int(steps[i]))
                 obs[i] = envs[i].reset()[0]
@@ -266,7 +267,7 @@ def test_car_structure_episodic_perfect_episode_gets_the_noise_alone():
 
 
 def test_cartpole_pairing_errors():
-    pendulum = env_spec(OmegaConf.create({"name": "double_pendulum"}))
+    pendulum = env_declaration(OmegaConf.create({"name": "double_pendulum"}))
     with pytest.raises(ConfigError, match="agent 'global_reward' produces continuous controls; "
                                           "env 'double_pendulum' takes one discrete action of 2"):
         check_pairing(cfg("agent", "global_reward"), cfg("modulation", "none"), pendulum)
@@ -288,7 +289,7 @@ def test_cartpole_sign_net_optimum_arm_solves_on_3_seeds(tmp_path):
     first 3 repeats within 1,000 episodes (measured: 20 of 20 seeds within 691)."""
     from hydra import compose, initialize_config_dir
 
-    from hebbrun.cli import CONFIG_DIR, run_config
+    from hebbrun.engine.cli import CONFIG_DIR, run_config
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         config = compose(config_name="config", overrides=[

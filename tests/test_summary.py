@@ -1,4 +1,4 @@
-"""A run ends by saying what happened: the end-of-run table (hebbrun.summary), printed and in
+"""A run ends by saying what happened: the end-of-run table (hebbrun.engine.summary), printed and in
 run.log; published values only at the published scale (the report's rule, applied to a run
 folder written by hand at that scale, so no full-scale run is needed)."""
 
@@ -13,8 +13,8 @@ import pytest
 from scipy import stats as scipy_stats
 
 import hebbrun
-from hebbrun.runner import binary_columns
-from hebbrun.summary import METHOD, run_summary, wall_time_text
+from hebbrun.engine.runner import binary_columns
+from hebbrun.engine.summary import METHOD, run_summary, wall_time_text
 
 ROOT = Path(__file__).resolve().parent.parent
 PLUGIN_CONF = ROOT / "tests" / "plugins" / "conf"
@@ -35,8 +35,8 @@ def crash_count_folder(tmp_path: Path, overrides: list[str]) -> Path:
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from hebbrun.cli import CONFIG_DIR
-    from hebbrun.experiment import build_experiment
+    from hebbrun.engine.cli import CONFIG_DIR
+    from hebbrun.engine.experiment import build_experiment
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         cfg = compose("config", overrides=["experiment=crash_count", *overrides])

@@ -10,7 +10,7 @@ import pytest
 import yaml
 from omegaconf import OmegaConf
 
-from hebbrun.config import ConfigError, validate_node
+from hebbrun.core.config import ConfigError, validate_node
 from hebbrun.envs.car_track import CarTrackConfig, make_car_sim
 from hebbrun.envs.track_shape import WallGraph, check_track_shape, escaping_ray
 from hebbrun.envs.tracks import BUILTIN_TRACKS, load_track, load_track_file
@@ -177,7 +177,7 @@ def test_the_cli_refuses_a_bad_track_before_creating_anything(tmp_path):
 
     (tmp_path / "open.yaml").write_text(yaml.safe_dump(ring(loops=[INNER], polylines=[OUTER])))
     done = subprocess.run(
-        [sys.executable, "-m", "hebbrun.cli", "env.track=open.yaml", "repeats=1",
+        [sys.executable, "-m", "hebbrun.engine.cli", "env.track=open.yaml", "repeats=1",
          "protocol.ticks=10", f"runner.results_dir={tmp_path / 'results'}"],
         cwd=tmp_path, capture_output=True, text=True)
     assert done.returncode == 2

@@ -14,7 +14,7 @@ import pytest
 import yaml
 from conftest import REFERENCE_MAP  # noqa: E402  (the built-in raahn map file)
 
-from hebbrun.config import ConfigError
+from hebbrun.core.config import ConfigError
 from hebbrun.envs.geometry import point_segment_distance
 from hebbrun.envs.tracks import (
     BUILTIN_PARAMS,

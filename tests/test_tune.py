@@ -1,6 +1,6 @@
 """Hyperparameter search: the app returns the run's objective to the sweeper, so
 ``hydra/sweeper=optuna`` works; the tune_global_reward preset runs through the real command;
-a failed point is a failed Optuna trial and the sweep goes on (hebbrun.objective, cli, sweep).
+a failed point is a failed Optuna trial and the sweep goes on (hebbrun.engine.objective, cli, sweep).
 
 The sweeps keep their Optuna study in an SQLite file, so the tests read what Optuna itself
 recorded for each trial (state and value)."""
@@ -17,9 +17,9 @@ import optuna
 import pytest
 import yaml
 
-from hebbrun.config import ConfigError
-from hebbrun.objective import AGGREGATES, Objective, parse_objective
-from hebbrun.report.stats import STATISTICS
+from hebbrun.core.config import ConfigError
+from hebbrun.core.stats import STATISTICS
+from hebbrun.engine.objective import AGGREGATES, Objective, parse_objective
 
 ROOT = Path(__file__).resolve().parent.parent
 PLUGIN_CONF = ROOT / "tests" / "plugins" / "conf"
@@ -30,7 +30,7 @@ TINY = ["repeats=1", "protocol.episodes=1", "protocol.ticks_per_episode=60",
 
 
 def hebbrun(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "hebbrun.cli", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "hebbrun.engine.cli", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=600)
 
 
@@ -158,7 +158,7 @@ def test_the_objective_is_the_aggregate_over_the_complete_runs():
 def test_without_the_tune_extra_the_message_says_how_to_get_it():
     from hydra.errors import MissingConfigException
 
-    from hebbrun.cli import composition_error
+    from hebbrun.engine.cli import composition_error
 
     err = MissingConfigException("missing", missing_cfg_file="hydra/sweeper/optuna",
                                  options=["basic"])

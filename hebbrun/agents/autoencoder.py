@@ -19,7 +19,7 @@ from numba import prange
 
 from hebbrun.agents.networks import init_weights
 from hebbrun.agents.novelty_buffer import PARALLEL_MIN_BATCH, BatchNoveltyBuffer
-from hebbrun.rng import BatchRNG, uniform01_scalar
+from hebbrun.core.rng import BatchRNG, uniform01_scalar
 
 
 def encode(weights: np.ndarray, y: np.ndarray) -> np.ndarray:

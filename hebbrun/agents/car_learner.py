@@ -8,7 +8,7 @@ with a built :class:`~hebbrun.modulation.base.Modulation`, in DESIGN.md's per-ti
 ``act`` (tick k):
 
 1. observe y_k (the rangefinders after the last move; on cart-pole the preprocessed state
-   x_p = scale (.) x + offset of ``EnvSpec.preprocessing``, eq. 5-3);
+   x_p = scale (.) x + offset of ``EnvDeclaration.preprocessing``, eq. 5-3);
 2. propagate: features x_hat_k = s(W y_k) (eq. 2-6; raahn / global_reward only), outputs
    u_k = s(w x_k) + U(-0.1, 0.1) (x_k = x_hat_k, or y_k for the pure Hebbian agent);
 3. offer y_k to the novelty buffer (and, with an episodic modulation, record the sample);
@@ -37,7 +37,7 @@ Learning off (per seed) skips 6 and 7; the buffer offer and the modulation memor
 advance (so a seed can resume learning seamlessly), and the output noise stays unless the
 agent config sets ``eval_output_noise: false``.
 
-Randomness: three lockstep draws per tick from the batch's :class:`~hebbrun.rng.BatchRNG`
+Randomness: three lockstep draws per tick from the batch's :class:`~hebbrun.core.rng.BatchRNG`
 (output noise in ``act``; weight noise and autoencoder sample choice in ``observe``; every
 seed consumes them whether it learns or not), so a seed's trajectory does not depend on its
 batch-mates. Episodic updates draw from per-seed event counters.
@@ -54,11 +54,19 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from hebbrun.agents.base import EnvSpec, Feedback, Learner, LearnerSpec
+from hebbrun.agents.base import Learner
 from hebbrun.agents.hebbian_network import EpisodeMemory, HebbianNetwork
 from hebbrun.agents.networks import LOGISTIC, event_counter, propagate_frozen
-from hebbrun.modulation.base import EPISODIC, REAL_TIME, UNMODULATED, Modulation
-from hebbrun.rng import BatchRNG
+from hebbrun.core.declarations import (
+    EPISODIC,
+    REAL_TIME,
+    UNMODULATED,
+    EnvDeclaration,
+    Feedback,
+    LearnerDeclaration,
+)
+from hebbrun.core.rng import BatchRNG
+from hebbrun.modulation.base import Modulation
 
 #: acceleration output used when a steering-only agent drives a controls=2 car (thesis 4-1:
 #: "the acceleration control variable u_a is simply set to 0.5 (constant speed)")
@@ -94,9 +102,9 @@ class CarStructureLearner(Learner):
     role: ClassVar[str] = "steers (1 output)"
 
     @classmethod
-    def spec(cls, cfg: Any, env: EnvSpec) -> LearnerSpec | None:
+    def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration | None:
         if env.action == "continuous":
-            return LearnerSpec(
+            return LearnerDeclaration(
                 observation_dims=(CAR_OBSERVATION,), action="continuous",
                 action_dims=tuple(c for c in (1, 2) if c >= cls.n_outputs), learns="online",
                 modulations=(REAL_TIME, UNMODULATED), role=cls.role)
@@ -104,17 +112,17 @@ class CarStructureLearner(Learner):
             return None
         # the eq. 5-3 network of thesis 5-2 on whatever state the env preprocesses (cart-pole's
         # 4 variables, the double pendulum's 6)
-        return LearnerSpec(
+        return LearnerDeclaration(
             observation_dims=None, action="discrete", action_dims=(2,),
             learns="online", modulations=(REAL_TIME, EPISODIC, UNMODULATED),
             env_features=("preprocessing",), role="rounds one logistic output to an action")
 
     @classmethod
-    def sample_shape(cls, cfg: Any, env: EnvSpec) -> tuple[int, int]:
+    def sample_shape(cls, cfg: Any, env: EnvDeclaration) -> tuple[int, int]:
         n_in = int(cfg.features) if cls.feature_layer else env.observation_dim
         return n_in, cls.n_outputs
 
-    def __init__(self, cfg: Any, modulation: Modulation, env: EnvSpec, batch_size: int,
+    def __init__(self, cfg: Any, modulation: Modulation, env: EnvDeclaration, batch_size: int,
                  rng: BatchRNG) -> None:
         B = self.batch_size = int(batch_size)
         self.rng = rng
@@ -197,7 +205,7 @@ class CarStructureLearner(Learner):
         network.train_features(learning, keys, sample_counter)
         self.diverged |= ~network.finite()
 
-    def reset(self, mask: np.ndarray | None = None) -> None:
+    def end_episode(self, mask: np.ndarray | None = None) -> None:
         """Episode ends of the masked seeds (see the module docstring)."""
         mask = np.ones(self.batch_size, dtype=bool) if mask is None else np.asarray(mask, bool)
         if self.episodic:

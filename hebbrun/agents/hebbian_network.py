@@ -25,7 +25,7 @@ from hebbrun.agents.networks import (
     modulated_hebbian_update,
     propagate_layer,
 )
-from hebbrun.rng import BatchRNG
+from hebbrun.core.rng import BatchRNG
 
 
 class LearnerDiagnostics:

@@ -7,7 +7,7 @@ iteration in numpy (scipy is not a dependency). The env only accepts +-F, so the
 bang-bang: push towards +x (action 1) when the LQR force -K s is positive.
 
 The controller does not learn (``learns: never``): :class:`LQRLearner` is the agent ``lqr``
-on any env that declares a linearised model (``EnvSpec.linear_model``: the double pendulum,
+on any env that declares a linearised model (``EnvDeclaration.linear_model``: the double pendulum,
 and cart-pole, where it is a ceiling for the learners: ``agent=lqr_cartpole``, a 4-entry
 ``q``); ``angle_sweep`` and ``cartpole_solve`` evaluate it only.
 """
@@ -20,10 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from hebbrun.agents.base import EnvSpec, Learner, LearnerSpec, register_agent
-from hebbrun.config import ConfigError, bounded
-from hebbrun.modulation.base import UNMODULATED, Modulation
-from hebbrun.rng import BatchRNG
+from hebbrun.agents.base import Learner, register_agent
+from hebbrun.core.config import ConfigError, bounded
+from hebbrun.core.declarations import UNMODULATED, EnvDeclaration, LearnerDeclaration
+from hebbrun.core.rng import BatchRNG
+from hebbrun.modulation.base import Modulation
 
 
 @dataclass
@@ -151,18 +152,18 @@ class LQRLearner(Learner):
     config_class = LQRConfig
 
     @classmethod
-    def spec(cls, cfg: Any, env: EnvSpec) -> LearnerSpec:
-        return LearnerSpec(observation_dims=None, action="discrete", action_dims=(2,),
+    def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration:
+        return LearnerDeclaration(observation_dims=None, action="discrete", action_dims=(2,),
                            learns="never", modulations=(UNMODULATED,),
                            env_features=("linear_model",), role="pushes left or right")
 
     @classmethod
-    def check(cls, cfg: Any, env: EnvSpec, where: str) -> None:
+    def check(cls, cfg: Any, env: EnvDeclaration, where: str) -> None:
         if len(cfg.q) != env.observation_dim:
             raise ConfigError(f"{where}.q: needs {env.observation_dim} entries, one per state "
                               f"variable of env '{env.name}', got {len(cfg.q)}")
 
-    def __init__(self, cfg: Any, modulation: Modulation, env: EnvSpec, batch_size: int,
+    def __init__(self, cfg: Any, modulation: Modulation, env: EnvDeclaration, batch_size: int,
                  rng: BatchRNG) -> None:
         self.batch_size = int(batch_size)
         self.diverged = np.zeros(self.batch_size, dtype=bool)

@@ -6,7 +6,7 @@ as ``(B, n_out, n_in)``; there is no bias (thesis, RAAHN). All arithmetic is exp
 in numba kernels (no BLAS), so a seed's numbers do not depend on the batch it runs in.
 
 Randomness: every kernel that draws takes the per-seed ``keys`` and one ``counter`` from
-:meth:`hebbrun.rng.BatchRNG.next_counters`; element ``i`` of seed ``b`` is
+:meth:`hebbrun.core.rng.BatchRNG.next_counters`; element ``i`` of seed ``b`` is
 ``uniform01_scalar(keys[b], counter, i)``, the same number :meth:`BatchRNG.random` would give.
 Draws of masked-out seeds are simply not looked at (the counter advances for everyone).
 """
@@ -19,7 +19,7 @@ import numba
 import numpy as np
 from numba import prange
 
-from hebbrun.rng import BatchRNG, uniform01_scalar
+from hebbrun.core.rng import BatchRNG, uniform01_scalar
 
 #: weights are capped at +-WEIGHT_CAP (thesis 2-2-2, net3.py ``weight_cap``)
 WEIGHT_CAP = 10.0

@@ -49,10 +49,11 @@ from typing import TYPE_CHECKING, Any, Literal
 import gymnasium as gym
 import numpy as np
 
-from hebbrun.agents.base import EnvSpec, Feedback, Learner, LearnerSpec, register_agent
-from hebbrun.config import bounded
-from hebbrun.modulation.base import UNMODULATED, Modulation
-from hebbrun.rng import BatchRNG
+from hebbrun.agents.base import Learner, register_agent
+from hebbrun.core.config import bounded
+from hebbrun.core.declarations import UNMODULATED, EnvDeclaration, Feedback, LearnerDeclaration
+from hebbrun.core.rng import BatchRNG
+from hebbrun.modulation.base import Modulation
 
 if TYPE_CHECKING:  # pragma: no cover
     from stable_baselines3 import PPO
@@ -190,7 +191,7 @@ def check_sb3_kwargs(cfg: Any, where: str, online: bool = False) -> None:
 
     from stable_baselines3 import PPO
 
-    from hebbrun.config import ConfigError, did_you_mean
+    from hebbrun.core.config import ConfigError, did_you_mean
 
     accepted = [name for name in inspect.signature(PPO.__init__).parameters if name != "self"]
     extra = _plain(_get_default(cfg, "sb3_kwargs", {})) or {}
@@ -394,7 +395,7 @@ def policy_actor(model: "PPO", deterministic: bool = True) -> Callable[[np.ndarr
 class PPOLearner(Learner):
     """B seeds of PPO, each its own SB3 model. It takes no modulation.
 
-    - On an env with a gymnasium factory (``EnvSpec.make_env``: cart-pole, the double
+    - On an env with a gymnasium factory (``EnvDeclaration.make_env``: cart-pole, the double
       pendulum) it learns in its own training loop (``learns: trainer``, :meth:`train` per
       seed), then acts with each seed's trained (or loaded) policy.
     - On an env without one (the car track) it learns online (``learns: online``) from the
@@ -403,7 +404,7 @@ class PPOLearner(Learner):
 
     :meth:`act` samples the policy where ``learning`` (noise from the seeds' counter-based
     streams) and takes its mode elsewhere; continuous actions are clipped to the env's
-    action box (``EnvSpec.action_bounds``). The saved state is SB3's zip.
+    action box (``EnvDeclaration.action_bounds``). The saved state is SB3's zip.
     """
 
     name = "ppo"
@@ -411,18 +412,18 @@ class PPOLearner(Learner):
     artifact_suffix = ".zip"
 
     @classmethod
-    def spec(cls, cfg: Any, env: EnvSpec) -> LearnerSpec:
+    def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration:
         if env.make_env is None:
-            return LearnerSpec(observation_dims=None, action=env.action, action_dims=None,
+            return LearnerDeclaration(observation_dims=None, action=env.action, action_dims=None,
                                learns="online", modulations=(UNMODULATED,),
                                env_features=("episode_reward",), uses_reward=True,
                                role="learns from the protocol's reward")
-        return LearnerSpec(observation_dims=None, action=env.action, action_dims=None,
+        return LearnerDeclaration(observation_dims=None, action=env.action, action_dims=None,
                            learns="trainer", modulations=(UNMODULATED,), env_features=("make_env",))
 
     @classmethod
-    def check(cls, cfg: Any, env: EnvSpec, where: str) -> None:
-        from hebbrun.config import ConfigError
+    def check(cls, cfg: Any, env: EnvDeclaration, where: str) -> None:
+        from hebbrun.core.config import ConfigError
 
         online = env.make_env is None
         check_sb3_kwargs(cfg, where, online)
@@ -437,7 +438,7 @@ class PPOLearner(Learner):
                               f"known in advance; learning online on env '{env.name}' there is "
                               "none (use constant)")
 
-    def __init__(self, cfg: Any, modulation: Modulation, env: EnvSpec, batch_size: int,
+    def __init__(self, cfg: Any, modulation: Modulation, env: EnvDeclaration, batch_size: int,
                  rng: BatchRNG) -> None:
         self.cfg = cfg
         self.env = env
@@ -560,7 +561,7 @@ class PPOLearner(Learner):
             if learning[b] and online.pending is not None:
                 online.add(float(feedback.reward[b]), after[b])
 
-    def reset(self, mask: np.ndarray | None = None) -> None:
+    def end_episode(self, mask: np.ndarray | None = None) -> None:
         """Online: the masked seeds' episodes ended (a truncation, see ppo_online)."""
         if not self.online:
             return

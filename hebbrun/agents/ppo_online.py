@@ -9,7 +9,8 @@ every ``n_steps`` transitions its ``train()`` runs (SB3's PPO update, unchanged)
 
 - ``act`` (tick k): the policy's action distribution at the observation; with learning on a
   sample (kept unclipped for the buffer, as SB3 does) and its value and log-probability, with
-  learning off its mode; the env gets the action clipped to its box (``EnvSpec.action_bounds``);
+  learning off its mode; the env gets the action clipped to its box
+  (``EnvDeclaration.action_bounds``);
 - ``observe``: the transition (observation, action, the protocol's reward ``Feedback.reward``,
   episode start, value, log-probability) goes into the buffer;
 - ``reset`` (the protocol ends the seed's episodes): every car-protocol episode end is a
@@ -20,11 +21,11 @@ every ``n_steps`` transitions its ``train()`` runs (SB3's PPO update, unchanged)
   returns and advantages (GAE) with the value of the current observation, then ``train()``.
 
 Determinism: the action noise comes from the seeds' counter-based streams
-(:class:`~hebbrun.rng.BatchRNG`, one lockstep draw per tick for every seed), the minibatch order
-of ``train()`` from a per-seed generator (:class:`SeededRolloutBuffer`; SB3's own buffer uses
-numpy's global state), and the initial weights from SB3's seeding of each model when it is
-built (one after the other). So a seed's numbers do not depend on its batch-mates; with one
-torch thread the same seed gives the same CSVs.
+(:class:`~hebbrun.core.rng.BatchRNG`, one lockstep draw per tick for every seed), the
+minibatch order of ``train()`` from a per-seed generator (:class:`SeededRolloutBuffer`;
+SB3's own buffer uses numpy's global state), and the initial weights from SB3's seeding of
+each model when it is built (one after the other). So a seed's numbers do not depend on its
+batch-mates; with one torch thread the same seed gives the same CSVs.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from hebbrun.agents.base import register_agent
 from hebbrun.agents.car_learner import CarStructureLearner
 from hebbrun.agents.hebbian import HebbianConfig
-from hebbrun.config import bounded
+from hebbrun.core.config import bounded
 
 
 @dataclass

@@ -25,7 +25,7 @@ import numba
 import numpy as np
 from numba import prange
 
-from hebbrun.agents.base import EnvSpec, Feedback, Learner, LearnerSpec, register_agent
+from hebbrun.agents.base import Learner, register_agent
 from hebbrun.agents.car_learner import output_to_action, preprocess
 from hebbrun.agents.hebbian_network import EpisodeMemory, LearnerDiagnostics
 from hebbrun.agents.networks import (
@@ -41,9 +41,16 @@ from hebbrun.agents.networks import (
     propagate_frozen,
     propagate_layer,
 )
-from hebbrun.config import ConfigError, bounded
-from hebbrun.modulation.base import EPISODIC, UNMODULATED, Modulation
-from hebbrun.rng import BatchRNG
+from hebbrun.core.config import ConfigError, bounded
+from hebbrun.core.declarations import (
+    EPISODIC,
+    UNMODULATED,
+    EnvDeclaration,
+    Feedback,
+    LearnerDeclaration,
+)
+from hebbrun.core.rng import BatchRNG
+from hebbrun.modulation.base import Modulation
 
 
 @dataclass
@@ -128,23 +135,23 @@ class SignNetLearner(Learner):
     config_class = SignNetConfig
 
     @classmethod
-    def spec(cls, cfg: Any, env: EnvSpec) -> LearnerSpec:
+    def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration:
         # the thesis's 4-12-24-1 on cart-pole; the input layer takes any state (the double
         # pendulum's 6 variables: 6-12-24-1)
-        return LearnerSpec(observation_dims=None, action="discrete",
+        return LearnerDeclaration(observation_dims=None, action="discrete",
                            action_dims=(2,), learns="online", modulations=(EPISODIC, UNMODULATED),
                            env_features=("preprocessing",) if cfg.preprocess else (),
                            role="rounds one logistic output to an action")
 
     @classmethod
-    def check(cls, cfg: Any, env: EnvSpec, where: str) -> None:
+    def check(cls, cfg: Any, env: EnvDeclaration, where: str) -> None:
         n_layers = len(cfg.hidden) + 1
         for key in ("weight_noise", "learn_layers"):
             if len(cfg[key]) != n_layers:
                 raise ConfigError(f"{where}.{key}: needs {n_layers} values, one per layer, "
                                   f"got {len(cfg[key])}")
 
-    def __init__(self, cfg: Any, modulation: Modulation, env: EnvSpec, batch_size: int,
+    def __init__(self, cfg: Any, modulation: Modulation, env: EnvDeclaration, batch_size: int,
                  rng: BatchRNG) -> None:
         B = self.batch_size = int(batch_size)
         self.rng = rng
@@ -196,7 +203,7 @@ class SignNetLearner(Learner):
         if feedback.reward is not None:
             self.episode_return += feedback.reward
 
-    def reset(self, mask: np.ndarray | None = None) -> None:
+    def end_episode(self, mask: np.ndarray | None = None) -> None:
         """Episode end of the masked seeds: R = return / 200 (eq. 5-7), the episodic
         modulation m (eq. 5-9 m = 1 - R, or a baseline form, see
         :mod:`hebbrun.modulation.episodic`), every recorded sample learned by the sign rule

@@ -1,6 +1,6 @@
 # hebbrun: compose env x agent x modulation x protocol; an experiment preset overrides them
 # and may declare several arms. The top-level keys (experiment_name, seed, repeats, arms)
-# and their defaults are the schema hebbrun.experiment.TopLevelConfig (hebbrun_schema).
+# and their defaults are the schema hebbrun.engine.experiment.TopLevelConfig (hebbrun_schema).
 # See README.md and ../shared/DESIGN.md.
 defaults:
   - hebbrun_schema
@@ -29,4 +29,4 @@ hydra:
     subdir: ${hydra.job.num}
   callbacks:
     sweep_summary:
-      _target_: hebbrun.sweep.SweepSummary
+      _target_: hebbrun.engine.multirun.SweepSummary

@@ -107,7 +107,9 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from hebbrun.config import ConfigError, bounded, register_schema
+from hebbrun.core.config import ConfigError, bounded, register_schema
+from hebbrun.core.declarations import EnvDeclaration, config_value, register_env_declaration
+from hebbrun.core.rng import uniform01_scalar
 from hebbrun.envs.geometry import feeler_wall_angle, segment_hit_t
 from hebbrun.envs.tracks import (
     BUILTIN_TRACKS,
@@ -116,7 +118,6 @@ from hebbrun.envs.tracks import (
     load_track,
     load_track_file,
 )
-from hebbrun.rng import uniform01_scalar
 
 ACTION_LOW = -0.1
 ACTION_HIGH = 1.1
@@ -185,7 +186,7 @@ class CarTrackConfig:
 
     @staticmethod
     def prepare(node: Any, cwd: Any, where: str) -> dict[str, dict[str, str]]:
-        """Load and check the track before anything runs (hebbrun.config.prepare_inputs):
+        """Load and check the track before anything runs (hebbrun.core.config.prepare_inputs):
         a relative path becomes absolute (against ``cwd``); the loaded track is cached by
         content, so the run uses this very object. Also checks ``dead_sensors`` against
         ``n_sensors``. Returns the track file's record (resolved path and sha256 of its
@@ -212,6 +213,21 @@ SIM_KEYS = PHYSICS_KEYS + DEGRADATION_KEYS
 #: the noise never reuses a number the learners draw, and depends only on the car's own
 #: history (seed key, how many observations it has made).
 SENSOR_NOISE_STREAM = np.uint64(1 << 62)
+
+
+@register_env_declaration("car_track")
+def car_track_declaration(cfg: Any) -> EnvDeclaration:
+    """What the car track offers a learner: the rangefinders (``n_sensors``), ``controls``
+    continuous controls in [0, 1] (clipped to [ACTION_LOW, ACTION_HIGH]); per-tick signals
+    speed, heading and the modulation feeler's wall; the walls as static data; particular
+    rewards eq. 5-1 (first: ``auto``) and eq. 3-5. The car protocols decide episode ends
+    themselves and pass their own per-step reward to learners that read one."""
+    return EnvDeclaration(name=str(config_value(cfg, "name", "car_track")),
+                   observation_dim=int(config_value(cfg, "n_sensors", 11)), action="continuous",
+                   action_dim=int(config_value(cfg, "controls", 1)),
+                   signals=frozenset({"speed", "heading", "feeler_wall"}),
+                   statics=frozenset({"walls"}), rewards=("distance_speed", "front_distance"),
+                   episode_reward=True, action_bounds=(ACTION_LOW, ACTION_HIGH))
 
 
 def check_dead_sensors(dead: Any, n_sensors: int, where: str = "env.dead_sensors") -> list[int]:

@@ -2,14 +2,19 @@
 
 The thesis uses ``CartPole-v0``: episodes end when the pole leaves +-12 degrees (the thesis
 footnote says 15, gym's code says 12) or the cart leaves +-2.4, or after 200 steps; reward 1
-per step. Preprocessing (eq. 5-3) belongs to the agent, not the env.
+per step. The eq. 5-3 preprocessing is declared here (the car structure applies it).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
+from typing import Any
 
-from hebbrun.config import register_schema
+import numpy as np
+
+from hebbrun.core.config import register_schema
+from hebbrun.core.declarations import EnvDeclaration, config_value, register_env_declaration
 
 
 @register_schema("env", "cartpole")
@@ -20,3 +25,58 @@ class CartPoleConfig:
     name: str = "cartpole"
     #: gymnasium id (CartPole-v1: 500 steps)
     gym_id: str = "CartPole-v0"
+
+
+#: eq. 5-3 preprocessing of the cart-pole state (scale, offset)
+CARTPOLE_SCALE = np.array([1.0, 1.0 / 4.0, 2.0, 1.0 / 6.0])
+CARTPOLE_OFFSET = np.array([0.5, 0.5, 0.25, 0.5])
+
+
+def preprocess_cartpole(state: np.ndarray) -> np.ndarray:
+    """Eq. 5-3: x_p = (1, 1/4, 2, 1/6) (.) x + (0.5, 0.5, 0.25, 0.5), shape (B, 4)."""
+    return state * CARTPOLE_SCALE[None, :] + CARTPOLE_OFFSET[None, :]
+
+
+def _gym_make(gym_id: str):
+    import gymnasium as gym
+
+    return gym.make(gym_id)
+
+
+def cartpole_linear_model(gym_id: str = "CartPole-v0") -> tuple[np.ndarray, np.ndarray, float]:
+    """(A, B, tau) of gymnasium's CartPole linearised about the upright rest state.
+
+    gymnasium's equations (Florian 2007, as in ``CartPoleEnv.step``), with M = cart + pole
+    mass, m the pole mass, l the half-length, F the force: theta'' = (g sin(theta) -
+    cos(theta) (F + m l theta'^2 sin(theta)) / M) / (l (4/3 - m cos^2(theta) / M)) and
+    x'' = (F + m l theta'^2 sin(theta)) / M - m l theta'' cos(theta) / M. At theta = theta' = 0,
+    with d = l (4/3 - m / M): theta'' = (g theta - F / M) / d, x'' = F / M - (m l / M) theta''.
+    State (x, x', theta, theta'); the constants are read from the env itself.
+    """
+    env = _gym_make(gym_id).unwrapped
+    big_m, m, half_length = float(env.total_mass), float(env.masspole), float(env.length)
+    d = half_length * (4.0 / 3.0 - m / big_m)
+    theta_theta, theta_force = float(env.gravity) / d, -1.0 / (big_m * d)
+    ratio = m * half_length / big_m
+    a = np.array([[0.0, 1.0, 0.0, 0.0],
+                  [0.0, 0.0, -ratio * theta_theta, 0.0],
+                  [0.0, 0.0, 0.0, 1.0],
+                  [0.0, 0.0, theta_theta, 0.0]])
+    b = np.array([[0.0], [1.0 / big_m - ratio * theta_force], [0.0], [theta_force]])
+    tau = float(env.tau)
+    env.close()
+    return a, b, tau
+
+
+@register_env_declaration("cartpole")
+def cartpole_declaration(cfg: Any) -> EnvDeclaration:
+    """What cart-pole offers a learner: 4 state variables, 2 discrete actions, reward 1 per
+    step (an episode's return exists), particular reward eqs. 5-5/5-6, the eq. 5-3
+    preprocessing of the car structure, its linearised model (LQR: a ceiling), a gymnasium
+    factory."""
+    gym_id = str(config_value(cfg, "gym_id", "CartPole-v0"))
+    return EnvDeclaration(name=str(config_value(cfg, "name", "cartpole")), observation_dim=4,
+                   action="discrete", action_dim=2, rewards=("state_norm",),
+                   episode_reward=True, preprocessing=(CARTPOLE_SCALE, CARTPOLE_OFFSET),
+                   linear_model=partial(cartpole_linear_model, gym_id),
+                   make_env=partial(_gym_make, gym_id))

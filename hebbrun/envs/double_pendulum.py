@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hebbrun.config import bounded, register_schema
+from hebbrun.core.config import bounded, register_schema
+from hebbrun.core.declarations import EnvDeclaration, config_value, register_env_declaration
 
 ENV_ID = "hebbrun/DoublePendulumCart-v0"
 
@@ -550,3 +552,61 @@ class DoublePendulumBatch:
             | (np.abs(s[:, 4]) > env.angle_threshold)
         truncated = (self.steps >= env.horizon) & ~terminated
         return self.observations(), np.ones(self.batch_size), terminated, truncated
+
+
+def double_pendulum_kwargs(cfg: Any) -> dict[str, Any]:
+    """The DoublePendulumCartEnv / DoublePendulumBatch keyword arguments of an env config."""
+    from omegaconf import OmegaConf
+
+    kwargs = (OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg)
+              else dict(cfg))
+    kwargs.pop("name", None)
+    kwargs.pop("id", None)
+    return kwargs
+
+
+def _pendulum_env(kwargs: dict[str, Any]) -> DoublePendulumCartEnv:
+    return DoublePendulumCartEnv(**kwargs)
+
+
+def _pendulum_linear_model(kwargs: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, float]:
+    env = _pendulum_env(kwargs)
+    a, b = env.model.linear_model()
+    return a, b, float(env.tau)
+
+
+#: half-ranges of the velocities (x', theta', phi') in the pendulum's preprocessing: the 99th
+#: percentile of |v| over the states visited before termination, random actions, 2,000
+#: episodes from each of the start pairs (0, 0), (0.05, 0.05), (0.15, 0.15), (0.15, 0)
+#: (1.04-1.27 m/s, 2.42-3.23 rad/s, 1.28-2.70 rad/s; docs/versus.md)
+PENDULUM_VELOCITY_RANGES = (1.25, 3.2, 2.5)
+
+
+def pendulum_preprocessing(x_threshold: float = 2.4,
+                           angle_threshold_deg: float = 12.0) -> tuple[np.ndarray, np.ndarray]:
+    """(scale, offset) of the eq. 5-3-style map x_p = scale (.) x + offset of the pendulum
+    state (x, x', theta, theta', phi, phi') into about [0, 1]: each variable v with half-range
+    h maps to v / (2h) + 1/2, so -h -> 0 and +h -> 1. The positions' half-ranges are the
+    termination limits (|x| <= x_threshold, |theta|, |phi| <= angle_threshold): inside an
+    episode they stay in [0, 1] exactly; the velocities, which no limit bounds, use
+    :data:`PENDULUM_VELOCITY_RANGES` (about 99 % of the visited states inside [0, 1]).
+    """
+    angle = np.radians(float(angle_threshold_deg))
+    v_x, v_theta, v_phi = PENDULUM_VELOCITY_RANGES
+    half = np.array([float(x_threshold), v_x, angle, v_theta, angle, v_phi])
+    return 1.0 / (2.0 * half), np.full(6, 0.5)
+
+
+@register_env_declaration("double_pendulum")
+def double_pendulum_declaration(cfg: Any) -> EnvDeclaration:
+    """What the double pendulum offers a learner: 6 state variables, 2 discrete actions,
+    reward 1 per balanced step, its linearised model (LQR), a gymnasium factory, the
+    particular reward eqs. 5-5/5-6 (6 weights) and an eq. 5-3-style preprocessing."""
+    kwargs = double_pendulum_kwargs(cfg)
+    preprocessing = pendulum_preprocessing(float(kwargs.get("x_threshold", 2.4)),
+                                           float(kwargs.get("angle_threshold_deg", 12.0)))
+    return EnvDeclaration(name=str(config_value(cfg, "name", "double_pendulum")), observation_dim=6,
+                   action="discrete", action_dim=2, rewards=("state_norm",),
+                   episode_reward=True, preprocessing=preprocessing,
+                   linear_model=partial(_pendulum_linear_model, kwargs),
+                   make_env=partial(_pendulum_env, kwargs))

@@ -1,6 +1,6 @@
 """Does a map make sense as a track? The driveable region of the start, and the lap centre.
 
-Rules (each refusal is one :class:`~hebbrun.config.ConfigError` line naming the file):
+Rules (each refusal is one :class:`~hebbrun.core.config.ConfigError` line naming the file):
 
 1. **The start lies in the driveable region.** The walls, split where they cross or touch,
    form a planar graph (:class:`WallGraph`); the region the car can reach from the start is
@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from hebbrun.config import ConfigError
+from hebbrun.core.config import ConfigError
 from hebbrun.envs.geometry import hit_fraction_np, ray_distance
 
 #: Directions of the soup rule's rays (every 22.5 degrees).

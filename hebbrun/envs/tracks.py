@@ -34,7 +34,7 @@ Three sources, one :class:`Track` model:
 Coordinates are "units" with y growing downwards, as in the RAAHN simulation. Zero-length
 walls (the original map has three) are dropped with a warning (logged once per track on the
 ``hebbrun`` logger, a plain line on stderr); any other defect raises
-:class:`hebbrun.config.ConfigError` with one line naming the file: no walls, no centre, an
+:class:`hebbrun.core.config.ConfigError` with one line naming the file: no walls, no centre, an
 unreadable file, non-finite numbers, a start pose on or within ``START_CLEARANCE`` of a
 wall, or a map that does not make sense as a track (:mod:`hebbrun.envs.track_shape`: the
 start must lie in a closed lane, inside the outer wall loop and outside every inner one,
@@ -60,7 +60,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from hebbrun.config import ConfigError
+from hebbrun.core.config import ConfigError
 from hebbrun.envs.geometry import point_segment_distance
 from hebbrun.envs.track_shape import check_track_shape
 

@@ -20,7 +20,6 @@ from hebbrun.modulation.global_reward import (
     GlobalRewardConfig,
     GlobalRewardModulation,
     ImmediateCredit,
-    eq_5_1_weights,
     global_reward,
     global_reward_modulation,
 )
@@ -28,6 +27,7 @@ from hebbrun.modulation.none import NoModulation, NoModulationConfig
 from hebbrun.modulation.rewards import (
     PARTICULAR_REWARDS,
     distance_speed_reward,
+    eq_5_1_weights,
     front_distance_reward,
     state_norm_reward,
 )

@@ -32,17 +32,13 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from hebbrun.config import Registry
+from hebbrun.core.declarations import REAL_TIME
+from hebbrun.core.registry import Registry
 
 if TYPE_CHECKING:  # pragma: no cover
-    from hebbrun.agents.base import EnvSpec, Feedback
+    from hebbrun.core.declarations import EnvDeclaration, Feedback
 
 Credit = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-
-#: kinds of modulation (``Modulation.kind``; learners declare the kinds they accept)
-REAL_TIME = "real_time"
-EPISODIC = "episodic"
-UNMODULATED = "unmodulated"
 
 
 @dataclass(frozen=True)
@@ -51,7 +47,7 @@ class ModulationContext:
     and the sample shape of the learner's modulated layer."""
 
     batch_size: int
-    env: EnvSpec
+    env: EnvDeclaration
     n_pre: int = 0
     n_post: int = 0
 
@@ -65,11 +61,11 @@ class Modulation(ABC):
     config_class: ClassVar[type | None] = None
     #: REAL_TIME | EPISODIC | UNMODULATED
     kind: ClassVar[str] = REAL_TIME
-    #: Signals entries it reads (``EnvSpec.signals``)
+    #: Signals entries it reads (``EnvDeclaration.signals``)
     requires_signals: ClassVar[tuple[str, ...]] = ()
-    #: static env data it is built with (``EnvSpec.statics``)
+    #: static env data it is built with (``EnvDeclaration.statics``)
     requires_statics: ClassVar[tuple[str, ...]] = ()
-    #: it needs the env's per-step reward (``EnvSpec.episode_reward``)
+    #: it needs the env's per-step reward (``EnvDeclaration.episode_reward``)
     requires_episode_reward: ClassVar[bool] = False
 
     def __init__(self, cfg: Any, context: ModulationContext) -> None:
@@ -81,14 +77,14 @@ class Modulation(ABC):
         self._no_one = np.zeros(B, dtype=bool)
 
     @classmethod
-    def fits(cls, env: EnvSpec) -> bool:
+    def fits(cls, env: EnvDeclaration) -> bool:
         """Whether the env provides what this scheme reads."""
         return (set(cls.requires_signals) <= env.signals
                 and set(cls.requires_statics) <= env.statics
                 and (env.episode_reward or not cls.requires_episode_reward))
 
     @classmethod  # noqa: B027 (an optional hook: accepts by default)
-    def check(cls, cfg: Any, env: EnvSpec, where: str) -> None:
+    def check(cls, cfg: Any, env: EnvDeclaration, where: str) -> None:
         """Raise ConfigError (``<where>.<key>: ...``) if an option does not apply to ``env``."""
 
     @abstractmethod
@@ -122,7 +118,7 @@ def modulation_class(cfg: Any, where: str = "modulation") -> type[Modulation]:
     return MODULATIONS.lookup(str(cfg if isinstance(cfg, str) else cfg["name"]), where)
 
 
-def usable_modulations(kinds: Iterable[str], env: EnvSpec) -> list[str]:
+def usable_modulations(kinds: Iterable[str], env: EnvDeclaration) -> list[str]:
     """Names of the registered schemes of the given kinds that apply to ``env``."""
     kinds = tuple(kinds)
     return [name for name, cls in MODULATIONS.items() if cls.kind in kinds and cls.fits(env)]

@@ -3,7 +3,7 @@
 The particular reward is the env's reward, 1 per tick alive on cart-pole, so the episode's
 global reward is R = (1/200) sum_i r_i = steps_alive / 200 (eq. 5-7; 200 = a perfect
 CartPole-v0 episode): the episode's return over ``perfect_steps``. It needs the env's
-per-step reward (``EnvSpec.episode_reward``). After the episode
+per-step reward (``EnvDeclaration.episode_reward``). After the episode
 every sample of it is learned with one modulation m (docs/cartpole.md):
 
 - ``baseline: none`` (the thesis, eq. 5-9): m = 1 - R. Much learning after a bad episode,
@@ -24,14 +24,9 @@ from typing import Literal
 
 import numpy as np
 
-from hebbrun.config import bounded
-from hebbrun.modulation.base import (
-    EPISODIC,
-    Credit,
-    Modulation,
-    ModulationContext,
-    register_modulation,
-)
+from hebbrun.core.config import bounded
+from hebbrun.core.declarations import EPISODIC
+from hebbrun.modulation.base import Credit, Modulation, ModulationContext, register_modulation
 
 
 @dataclass

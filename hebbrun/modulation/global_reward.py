@@ -16,7 +16,7 @@ Choices (documented, tested):
   credited with r_j - r_{j-N}, in the modulation step of tick j (after the env step).
 - Pending samples at an episode end (car reset) are **discarded**: r_{k+N} would belong to
   another episode. The first N ticks of an episode therefore learn nothing.
-- ``reward: auto`` picks the env's first particular reward (``EnvSpec.rewards``): eq. 5-1
+- ``reward: auto`` picks the env's first particular reward (``EnvDeclaration.rewards``): eq. 5-1
   on the car, eqs. 5-5/5-6 on cart-pole. Both credits work on every env (on cart-pole,
   ``immediate`` takes r_{k+1} of the state after the step).
 - Eq. 5-5 prints r_k = -sqrt(w_r^T x_k), which is undefined for negative w_r^T x_k; the
@@ -35,21 +35,19 @@ Choices (documented, tested):
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
-from hebbrun.config import ConfigError, bounded
-from hebbrun.modulation.base import (
-    REAL_TIME,
-    Credit,
-    Modulation,
-    ModulationContext,
-    register_modulation,
+from hebbrun.core.config import ConfigError, bounded
+from hebbrun.core.declarations import REAL_TIME
+from hebbrun.modulation.base import Credit, Modulation, ModulationContext, register_modulation
+from hebbrun.modulation.rewards import (
+    EQ_5_1_DISTANCE_WEIGHT,
+    EQ_5_1_SPEED_WEIGHT,
+    PARTICULAR_REWARDS,
 )
-from hebbrun.modulation.rewards import PARTICULAR_REWARDS
 
 
 @dataclass
@@ -69,9 +67,9 @@ class GlobalRewardConfig:
     #: the trailing mean, r_{k+1} - r_{k+1-N}, r measured after the move)
     credit: Literal["delayed", "immediate"] = "delayed"
     #: eq. 5-1 weight of the front distance d_k = 1 - y_k[5]
-    distance_weight: float = 1.3
+    distance_weight: float = EQ_5_1_DISTANCE_WEIGHT
     #: eq. 5-1 weight of the speed s_k = |(speed_x, speed_y)|
-    speed_weight: float = 0.3
+    speed_weight: float = EQ_5_1_SPEED_WEIGHT
     #: eq. 5-6 weights w_r of the cart-pole state (x, x_dot, theta, theta_dot)
     state_weights: list[float] = field(default_factory=lambda: [0.1, 0.1, 1.3, 0.1])
 
@@ -87,22 +85,8 @@ def global_reward_modulation(r_later: np.ndarray, r_now: np.ndarray, horizon: in
     return np.tanh(gain * (r_later - r_now) / horizon)
 
 
-def eq_5_1_weights(modulation_cfg: Any = None) -> tuple[float, float]:
-    """(w_d, w_s) of eq. 5-1: the modulation config's ``distance_weight`` / ``speed_weight``
-    when it has them (global_reward), else the global_reward schema's defaults (1.3, 0.3).
-    The car protocols' ``mean_reward`` and the convergence optimum use these too."""
-    defaults = {f.name: f.default for f in dataclasses.fields(GlobalRewardConfig)}
-
-    def weight(key: str) -> float:
-        if modulation_cfg is not None and key in modulation_cfg:
-            return float(modulation_cfg[key])
-        return float(defaults[key])
-
-    return weight("distance_weight"), weight("speed_weight")
-
-
 def resolve_reward(cfg: Any, env) -> str:
-    """The particular reward of ``cfg.reward`` on ``env`` (an EnvSpec): ``auto`` is the env's
+    """The particular reward of ``cfg.reward`` on ``env`` (an EnvDeclaration): ``auto`` is the env's
     first reward (eq. 5-1 on the car, eq. 5-5 on cart-pole)."""
     reward = str(cfg.reward)
     return env.rewards[0] if reward == "auto" else reward

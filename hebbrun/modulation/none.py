@@ -9,7 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hebbrun.modulation.base import UNMODULATED, Credit, Modulation, register_modulation
+from hebbrun.core.declarations import UNMODULATED
+from hebbrun.modulation.base import Credit, Modulation, register_modulation
 
 
 @dataclass

@@ -2,9 +2,10 @@
 
 Batched: each takes (B, ...) arrays and returns (B,) rewards. :data:`PARTICULAR_REWARDS`
 maps a ``modulation.reward`` name to a builder ``(modulation_cfg) -> fn(signals)`` and the
-Signals entries it reads; an env lists the rewards defined on it (``EnvSpec.rewards``).
-The eq. 5-1 weights always come from a modulation config
-(:func:`hebbrun.modulation.global_reward.eq_5_1_weights`).
+Signals entries it reads; an env lists the rewards defined on it (``EnvDeclaration.rewards``).
+The eq. 5-1 weights are owned here (:data:`EQ_5_1_DISTANCE_WEIGHT`, :data:`EQ_5_1_SPEED_WEIGHT`,
+:func:`eq_5_1_weights`): the global-reward modulation exposes them as options, and the car
+protocols measure ``mean_reward`` and the convergence optimum with the same weights.
 """
 
 from __future__ import annotations
@@ -14,6 +15,24 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+#: eq. 5-1 weight w_d of the front distance d_k = 1 - y_k[5] (MSc thesis, sec. 5-1)
+EQ_5_1_DISTANCE_WEIGHT = 1.3
+#: eq. 5-1 weight w_s of the speed s_k = |(speed_x, speed_y)|
+EQ_5_1_SPEED_WEIGHT = 0.3
+
+
+def eq_5_1_weights(modulation_cfg: Any = None) -> tuple[float, float]:
+    """(w_d, w_s) of eq. 5-1: the modulation config's ``distance_weight`` / ``speed_weight``
+    when it has them (global_reward), else :data:`EQ_5_1_DISTANCE_WEIGHT` and
+    :data:`EQ_5_1_SPEED_WEIGHT` (1.3, 0.3)."""
+    def weight(key: str, default: float) -> float:
+        if modulation_cfg is not None and key in modulation_cfg:
+            return float(modulation_cfg[key])
+        return default
+
+    return (weight("distance_weight", EQ_5_1_DISTANCE_WEIGHT),
+            weight("speed_weight", EQ_5_1_SPEED_WEIGHT))
 
 
 def distance_speed_reward(activations: np.ndarray, speed: np.ndarray, distance_weight: float,
@@ -52,8 +71,6 @@ class ParticularReward:
 
 
 def _distance_speed(cfg: Any) -> RewardFn:
-    from hebbrun.modulation.global_reward import eq_5_1_weights
-
     w_d, w_s = eq_5_1_weights(cfg)
     return lambda signals: distance_speed_reward(signals.observation, signals.speed, w_d, w_s)
 

@@ -39,15 +39,10 @@ from typing import Literal
 import numba
 import numpy as np
 
-from hebbrun.config import bounded
+from hebbrun.core.config import bounded
+from hebbrun.core.declarations import REAL_TIME
 from hebbrun.envs.geometry import feeler_wall_angle
-from hebbrun.modulation.base import (
-    REAL_TIME,
-    Credit,
-    Modulation,
-    ModulationContext,
-    register_modulation,
-)
+from hebbrun.modulation.base import Credit, Modulation, ModulationContext, register_modulation
 
 
 @dataclass

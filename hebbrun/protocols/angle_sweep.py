@@ -36,14 +36,15 @@ from typing import Any
 
 import numpy as np
 
-from hebbrun.agents.base import Feedback, Signals, build_learner, check_pairing, env_spec
-from hebbrun.agents.env_specs import double_pendulum_kwargs
-from hebbrun.config import ConfigError, bounded
+from hebbrun.core.config import ConfigError, bounded
+from hebbrun.core.declarations import Feedback, Signals, env_declaration
+from hebbrun.engine.assembly import build_learner, check_pairing
+from hebbrun.engine.results import RepeatResult
+from hebbrun.envs.double_pendulum import double_pendulum_kwargs
 from hebbrun.protocols.base import Arm, Job, ProgressFactory, Protocol, register_protocol
 from hebbrun.protocols.evaluation import evaluate_batched
-from hebbrun.results import RepeatResult
 
-#: learning modes (LearnerSpec.learns) this protocol drives: trained in their own loop,
+#: learning modes (LearnerDeclaration.learns) this protocol drives: trained in their own loop,
 #: online step by step, or evaluated only
 LEARNING_MODES = ("trainer", "online", "never")
 
@@ -103,12 +104,13 @@ class AngleSweepProtocol(Protocol):
             raise ConfigError("protocol.arm_max_steps: every budget must be >= 1")
 
     def _spec(self, arm: Arm):
-        return check_pairing(arm.agent, arm.modulation, env_spec(arm.env, f"arms.{arm.name}.env"),
+        env = env_declaration(arm.env, f"arms.{arm.name}.env")
+        return check_pairing(arm.agent, arm.modulation, env,
                              learns=LEARNING_MODES, protocol=self.name,
                              where=f"arms.{arm.name}.")
 
     def _learner(self, arm: Arm, jobs: list[Job]):
-        return build_learner(arm.agent, arm.modulation, env_spec(arm.env), len(jobs),
+        return build_learner(arm.agent, arm.modulation, env_declaration(arm.env), len(jobs),
                              self.batch_rng(jobs))
 
     def max_steps_of(self, arm: Arm) -> int:
@@ -255,7 +257,7 @@ class AngleSweepProtocol(Protocol):
                 bar.update(int(256 * running.sum()))
             if ended.any():
                 if done.any():
-                    learner.reset(done)
+                    learner.end_episode(done)
                     learner.reset_diagnostics(done)
                     for b in np.flatnonzero(done):
                         episodes[b].append({**start, "return": float(length[b]),
@@ -335,7 +337,7 @@ class AngleSweepProtocol(Protocol):
                 return 100.0 * float(np.mean(balanced[-window:])) >= float(stop_accuracy)
             return False
 
-        learner.train(index, env_spec(arm.env).make_env, train_seed, max_steps, on_episode,
+        learner.train(index, env_declaration(arm.env).make_env, train_seed, max_steps, on_episode,
                       progress, desc=f"{arm.name} r{job.repeat}", schedule_steps=max_steps)
         steps = learner.trained_steps(index)
         if not rows or rows[-1]["episodes"] != len(lengths):

@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
-from hebbrun.config import Registry
-from hebbrun.results import RepeatResult  # noqa: F401  (re-exported for plugins)
-from hebbrun.rng import BatchRNG, keys_from_seeds
+from hebbrun.core.registry import Registry
+from hebbrun.core.rng import BatchRNG, keys_from_seeds
+from hebbrun.engine.results import RepeatResult  # noqa: F401  (re-exported for plugins)
 
 
 @dataclass
@@ -95,7 +95,7 @@ class Protocol(ABC):
         """Run the repeats in ``jobs`` (all of ``arm``) batched; yield each as it finishes."""
 
     def check_arm(self, arm: Arm) -> None:  # noqa: B027 (optional hook, default accepts)
-        """Raise :class:`hebbrun.config.ConfigError` if this protocol cannot run ``arm``."""
+        """Raise :class:`hebbrun.core.config.ConfigError` if this protocol cannot run ``arm``."""
 
     def check_arms(self, arms: list[Arm]) -> None:  # noqa: B027 (optional hook)
         """Raise ConfigError for a problem that involves the whole list of arms."""

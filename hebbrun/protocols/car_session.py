@@ -9,10 +9,11 @@ accumulates the episode's metrics (ticks, laps, crashes, blocked ticks, mean par
 reward eq. 5-1 with the weights of the arm's modulation config, learner diagnostics) and
 turns them into CSV rows.
 
-The protocol's reward (:class:`CarRewardConfig`, part of every car protocol's config) is what
-the driver passes in ``Feedback.reward`` to a learner that reads one (``LearnerSpec.uses_reward``:
-PPO learning online); the Hebbian agents learn from their modulation and never see it, so it is
-computed only for learners that read it. Per move from tick k to k+1:
+The protocol's reward (:class:`CarRewardConfig`, part of every car protocol's config) is
+what the driver passes in ``Feedback.reward`` to a learner that reads one
+(``LearnerDeclaration.uses_reward``: PPO learning online); the Hebbian agents learn from
+their modulation and never see it, so it is computed only for learners that read it. Per
+move from tick k to k+1:
 
 - ``distance_speed`` (crash_count, convergence): eq. 5-1, r = w_d (1 - y_{k+1}[5]) + w_s |s_{k+1}|
   of the state after the move, with the weights of the arm's modulation config (the
@@ -32,25 +33,18 @@ from typing import Any, Literal
 
 import numpy as np
 
-from hebbrun.agents.base import (
-    Feedback,
-    Learner,
-    Signals,
-    build_learner,
-    check_pairing,
-    env_spec,
-    learner_class,
-)
-from hebbrun.config import ConfigError
+from hebbrun.agents.base import Learner, learner_class
+from hebbrun.core.config import ConfigError
+from hebbrun.core.declarations import Feedback, Signals, env_declaration
+from hebbrun.engine.assembly import build_learner, check_pairing
+from hebbrun.engine.results import RepeatResult
 from hebbrun.envs.car_track import make_car_sim
-from hebbrun.modulation.global_reward import eq_5_1_weights
-from hebbrun.modulation.rewards import distance_speed_reward
+from hebbrun.modulation.rewards import distance_speed_reward, eq_5_1_weights
 from hebbrun.protocols.base import Arm, Job
-from hebbrun.results import RepeatResult
 
 #: env configs the car protocols drive
 CAR_ENVS = ("car_track",)
-#: learning modes (LearnerSpec.learns) the car protocols can drive: tick by tick
+#: learning modes (LearnerDeclaration.learns) the car protocols can drive: tick by tick
 CAR_LEARNING = ("online", "never")
 
 CAR_EPISODE_COLUMNS = ("ticks", "laps", "crashes", "blocked_ticks", "mean_reward", "mean_speed")
@@ -63,7 +57,7 @@ def check_car_arm(arm: Arm, protocol: str) -> None:
     if arm.env.name not in CAR_ENVS:
         raise ConfigError(f"arms.{arm.name}.env.name: this protocol drives the car track; "
                           f"env '{arm.env.name}' is not a car track")
-    check_pairing(arm.agent, arm.modulation, env_spec(arm.env, f"arms.{arm.name}.env"),
+    check_pairing(arm.agent, arm.modulation, env_declaration(arm.env, f"arms.{arm.name}.env"),
                   learns=CAR_LEARNING, protocol=protocol, where=f"arms.{arm.name}.")
 
 
@@ -121,7 +115,7 @@ class CarDriver:
     ``speed``, ``heading``, ``feeler_wall``) are the sim's own arrays. ``feedback.reward``
     is the protocol's reward of the move (a :class:`CarReward`) when one is given, else None
     (the Hebbian agents' particular rewards belong to their modulation); ``feedback.done`` is
-    None: the car protocols decide episode ends (``Learner.reset``).
+    None: the car protocols decide episode ends (``Learner.end_episode``).
     """
 
     def __init__(self, sim, learner: Learner, reward: CarReward | None = None) -> None:
@@ -175,9 +169,9 @@ class CarSession:
         self.arm = arm
         self.batch_size = len(jobs)
         self.sim = make_car_sim(arm.env, self.batch_size, keys=rng.keys)
-        env = env_spec(arm.env).with_data(walls=self.sim.track.walls)
+        env = env_declaration(arm.env).with_data(walls=self.sim.track.walls)
         self.learner = build_learner(arm.agent, arm.modulation, env, self.batch_size, rng)
-        reads_reward = learner_class(arm.agent).spec(arm.agent, env).uses_reward
+        reads_reward = learner_class(arm.agent).declaration(arm.agent, env).uses_reward
         reward = (CarReward(reward_cfg or CarRewardConfig(), arm.modulation, self.batch_size)
                   if reads_reward else None)
         self.driver = CarDriver(self.sim, self.learner, reward)
@@ -241,7 +235,7 @@ class CarSession:
         if not mask.any():
             return
         self.sim.reset(mask=mask)
-        self.learner.reset(mask)
+        self.learner.end_episode(mask)
         self.learner.reset_diagnostics(mask)
         self._reset_stats(mask)
         if self.recording is not None:  # a recording keeps the latest episode of each car

@@ -24,12 +24,13 @@ from typing import Literal
 import gymnasium as gym
 import numpy as np
 
-from hebbrun.agents.base import Feedback, Signals, build_learner, check_pairing, env_spec
-from hebbrun.config import ConfigError, bounded
+from hebbrun.core.config import ConfigError, bounded
+from hebbrun.core.declarations import Feedback, Signals, env_declaration
+from hebbrun.engine.assembly import build_learner, check_pairing
+from hebbrun.engine.results import RepeatResult
 from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
-from hebbrun.results import RepeatResult
 
-#: learning modes (LearnerSpec.learns) this protocol drives
+#: learning modes (LearnerDeclaration.learns) this protocol drives
 STEPWISE = ("online", "never")
 
 
@@ -75,7 +76,8 @@ class CartPoleSolveProtocol(Protocol):
         self._spec(arm)
 
     def _spec(self, arm: Arm):
-        return check_pairing(arm.agent, arm.modulation, env_spec(arm.env, f"arms.{arm.name}.env"),
+        env = env_declaration(arm.env, f"arms.{arm.name}.env")
+        return check_pairing(arm.agent, arm.modulation, env,
                              learns=(*STEPWISE, "trainer"), protocol=self.name,
                              where=f"arms.{arm.name}.")
 
@@ -86,7 +88,7 @@ class CartPoleSolveProtocol(Protocol):
         if self._spec(arm).learns in STEPWISE:
             yield from self._run_stepwise(arm, jobs, progress)
         else:
-            learner = build_learner(arm.agent, arm.modulation, env_spec(arm.env), len(jobs),
+            learner = build_learner(arm.agent, arm.modulation, env_declaration(arm.env), len(jobs),
                                     self.batch_rng(jobs))
             for index, job in enumerate(jobs):
                 yield self._run_trainer(arm, learner, index, job, progress)
@@ -109,7 +111,7 @@ class CartPoleSolveProtocol(Protocol):
     def _run_stepwise(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()
         n = len(jobs)
-        learner = build_learner(arm.agent, arm.modulation, env_spec(arm.env), n,
+        learner = build_learner(arm.agent, arm.modulation, env_declaration(arm.env), n,
                                 self.batch_rng(jobs))
         envs = [gym.make(str(arm.env.gym_id)) for _ in jobs]
         observations = np.stack([env.reset(seed=job_int_seed(job))[0]
@@ -138,7 +140,7 @@ class CartPoleSolveProtocol(Protocol):
             learner.observe(feedback, running)
             if not done.any():
                 continue
-            learner.reset(done)
+            learner.end_episode(done)
             diagnostics = learner.diagnostics()
             for car in np.flatnonzero(done):
                 returns[car].append(float(steps[car]))  # reward 1 per step alive
@@ -177,7 +179,7 @@ class CartPoleSolveProtocol(Protocol):
                 solved_at.append(len(returns))
             return bool(solved_at) or len(returns) >= int(self.cfg.max_episodes)
 
-        learner.train(index, env_spec(arm.env).make_env, job_int_seed(job), self.budget(arm),
+        learner.train(index, env_declaration(arm.env).make_env, job_int_seed(job), self.budget(arm),
                       on_episode, progress)
         # SB3 may finish a few episodes of other envs in the same step: keep what counted
         cut = solved_at[0] if solved_at else min(len(returns), int(self.cfg.max_episodes))

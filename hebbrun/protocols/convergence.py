@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hebbrun.config import bounded
-from hebbrun.modulation.global_reward import eq_5_1_weights
+from hebbrun.core.config import bounded
+from hebbrun.engine.results import RepeatResult
+from hebbrun.modulation.rewards import eq_5_1_weights
 from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
@@ -28,7 +29,6 @@ from hebbrun.protocols.car_session import (
     check_car_arm,
     finish_car_run,
 )
-from hebbrun.results import RepeatResult
 
 
 @dataclass

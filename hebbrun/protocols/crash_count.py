@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hebbrun.config import bounded
+from hebbrun.core.config import bounded
+from hebbrun.engine.results import RepeatResult
 from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
@@ -33,7 +34,6 @@ from hebbrun.protocols.car_session import (
     finish_car_run,
     recorded_cars,
 )
-from hebbrun.results import RepeatResult
 
 
 @dataclass
@@ -79,7 +79,7 @@ class CrashCountProtocol(Protocol):
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm, self.name)
         if self.cfg.min_ticks > self.cfg.success_ticks:
-            from hebbrun.config import ConfigError
+            from hebbrun.core.config import ConfigError
 
             raise ConfigError("protocol.min_ticks: must not exceed protocol.success_ticks")
 

@@ -44,11 +44,13 @@ from typing import Any
 import numpy as np
 from omegaconf import OmegaConf, open_dict
 
-from hebbrun.agents.base import build_learner, check_pairing, env_spec, learner_class
-from hebbrun.config import ConfigError, bounded
+from hebbrun.agents.base import learner_class
+from hebbrun.core.config import ConfigError, bounded
+from hebbrun.core.declarations import env_declaration
+from hebbrun.core.rng import BatchRNG, keys_from_seeds
+from hebbrun.engine.assembly import build_learner, check_pairing
+from hebbrun.engine.results import RepeatResult
 from hebbrun.protocols.base import Arm, Job, ProgressFactory, Protocol, register_protocol
-from hebbrun.results import RepeatResult
-from hebbrun.rng import BatchRNG, keys_from_seeds
 
 
 @dataclass
@@ -195,11 +197,10 @@ def _run_car(cfg: Any, arm: Arm, saved: list[tuple[int, Path]], seeds: list,
 
 def _run_pendulum(cfg: Any, arm: Arm, saved: list[tuple[int, Path]], seeds: list,
                   progress: ProgressFactory) -> list[dict[str, Any]]:
-    from hebbrun.agents.env_specs import double_pendulum_kwargs
-    from hebbrun.envs.double_pendulum import DoublePendulumBatch
+    from hebbrun.envs.double_pendulum import DoublePendulumBatch, double_pendulum_kwargs
     from hebbrun.protocols.evaluation import evaluate_batched
 
-    learner = build_learner(arm.agent, arm.modulation, env_spec(arm.env), len(saved),
+    learner = build_learner(arm.agent, arm.modulation, env_declaration(arm.env), len(saved),
                             BatchRNG(keys_from_seeds(seeds)))
     rows = []
     for index, ((_, path), seed) in enumerate(zip(saved, seeds)):
@@ -269,7 +270,7 @@ class EvaluateProtocol(Protocol):
             arm.inputs.update(records)
         saved = self.saved_arms()
         for arm in arms:
-            env_spec(arm.env, f"arms.{arm.name}.env")
+            env_declaration(arm.env, f"arms.{arm.name}.env")
             for trained in saved:
                 _check_fit(trained, arm, driven_env(self.cfg, trained.env, arm.env))
 
@@ -277,7 +278,7 @@ class EvaluateProtocol(Protocol):
         """The trained run's arms with saved agents (``protocol.arms`` only, when given)."""
         if self._saved is not None:
             return self._saved
-        from hebbrun.experiment import build_arms
+        from hebbrun.engine.experiment import build_arms
 
         run_dir = Path(str(self.cfg.agents))
         manifest = _manifest(run_dir, "protocol.agents")
@@ -367,8 +368,8 @@ def _check_fit(trained: SavedArm, arm: Arm, env: Any) -> None:
     of the env it was trained on, so the target env must have the same; sizes it declares
     and the modulation are checked by the pairing check on the target env.
     """
-    source, target = env_spec(trained.env), env_spec(env)
-    spec = learner_class(trained.agent).spec(trained.agent, source)
+    source, target = env_declaration(trained.env), env_declaration(env)
+    spec = learner_class(trained.agent).declaration(trained.agent, source)
     where = f"protocol.agents: saved arm '{trained.name}'"
     trained_on = f"was trained on env '{source.name}' with"
     problem = None

@@ -14,7 +14,8 @@ from typing import Literal
 
 import numpy as np
 
-from hebbrun.config import bounded
+from hebbrun.core.config import bounded
+from hebbrun.engine.results import RepeatResult
 from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
 from hebbrun.protocols.car_session import (
     CAR_EPISODE_COLUMNS,
@@ -25,7 +26,6 @@ from hebbrun.protocols.car_session import (
     finish_car_run,
     recorded_cars,
 )
-from hebbrun.results import RepeatResult
 
 
 @dataclass

@@ -3,7 +3,7 @@
 The report compares runs by their resolved configs: runs whose configs agree in every key
 except the ones in :data:`POOLING_IGNORED` are one sample (a ``-m seed=0,1,2`` sweep), and
 the keys that differ label the groups. Per arm, the ``agent``, ``modulation`` and ``env``
-nodes are resolved exactly as the runner built the arm (:func:`hebbrun.experiment.
+nodes are resolved exactly as the runner built the arm (:func:`hebbrun.engine.experiment.
 build_arms`: an arm's node is merged over the top-level one when it names the same
 component, and replaces it when it names another).
 """
@@ -16,7 +16,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-from hebbrun.experiment import ARM_KEYS, _merge_component
+from hebbrun.engine.experiment import ARM_KEYS, _merge_component
 
 #: Keys that do not change what a run measures: the root seed (one draw of the sample),
 #: the number of repeats (the sample size), and where and how the runner ran.

@@ -19,11 +19,11 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from hebbrun.core.stats import MEAN_CI_METHOD, SHARE_CI_METHOD, share_of, summarize
 from hebbrun.report import configs
 from hebbrun.report.figures import arm_colour, arm_label, new_figure
 from hebbrun.report.metrics import Context, completed_runs, share_text, values_text
 from hebbrun.report.pool import Sample
-from hebbrun.report.stats import MEAN_CI_METHOD, SHARE_CI_METHOD, share_of, summarize
 from hebbrun.report.tables import Column, Table
 
 

@@ -19,7 +19,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import MaxNLocator, StrMethodFormatter  # noqa: E402
 
-from hebbrun.report.stats import per_group  # noqa: E402
+from hebbrun.core.stats import per_group  # noqa: E402
 
 #: Fixed colours so an arm looks the same in every figure of a report.
 ARM_COLOURS = {"hebbian": "tab:blue", "raahn": "tab:orange", "global_reward": "tab:green",

@@ -18,7 +18,7 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from hebbrun.lock import run_status
+from hebbrun.engine.lock import run_status
 
 #: Folders under ``results/`` that hold no runs (reports, Hydra's own output).
 NON_EXPERIMENT_DIRS = {"reports", ".hydra", "multirun", "outputs"}

@@ -18,10 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from hebbrun.report.pool import Sample, pooled_line
-from hebbrun.report.published import ExperimentSpec
-from hebbrun.report.scale import ScaleCheck
-from hebbrun.report.stats import (
+from hebbrun.core.stats import (
     MEAN_CI_METHOD,
     SHARE_CI_METHOD,
     Share,
@@ -29,6 +26,9 @@ from hebbrun.report.stats import (
     statistic,
     summarize,
 )
+from hebbrun.report.pool import Sample, pooled_line
+from hebbrun.report.published import ExperimentSpec
+from hebbrun.report.scale import ScaleCheck
 from hebbrun.report.tables import Column, Table
 
 

@@ -1,5 +1,5 @@
 """Render a report suite from existing results (``make reports`` runs the missing ones first:
-:mod:`hebbrun.make_reports`).
+:mod:`hebbrun.report.make_reports`).
 
 Experiment ``<name>`` of a suite at scale ``<scale>`` lives in ``results/<name>_<scale>/``;
 every complete run there is pooled (per config up to the seed). The report goes to

@@ -17,12 +17,12 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from hebbrun.objective import AGGREGATES, Objective
+from hebbrun.core.stats import statistic
+from hebbrun.engine.objective import AGGREGATES, Objective
 from hebbrun.report import configs
 from hebbrun.report.figures import new_figure
 from hebbrun.report.metrics import completed_runs
 from hebbrun.report.pool import Sample
-from hebbrun.report.stats import statistic
 from hebbrun.report.tables import Column, Table
 
 
@@ -30,8 +30,8 @@ def objective_of(sample: Sample) -> Objective | None:
     """The sample's objective: config.yaml ``objective``, else its protocol's default."""
     text = sample.config.get("objective")
     if not text and sample.protocol:
+        from hebbrun.core.registry import load_all
         from hebbrun.protocols.base import PROTOCOLS
-        from hebbrun.registry import load_all
 
         load_all()
         protocol = PROTOCOLS.get(sample.protocol)

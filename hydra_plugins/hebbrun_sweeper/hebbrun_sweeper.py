@@ -5,7 +5,7 @@ instantiates sweepers only from there; Hydra imports it when it scans its plugin
 Hydra's basic sweeper composes every point of a batch before it launches any and stops the
 whole sweep at the first that fails (``hebbrun -m agent=raahn,rahn`` would run nothing). This
 sweeper composes each point on its own: a point that fails records its one-line error like
-any failed point (:mod:`hebbrun.sweep`: ``<sweep dir>/<job number>/hebbrun-failed.json``,
+any failed point (:mod:`hebbrun.engine.multirun`: ``<sweep dir>/<job number>/hebbrun-failed.json``,
 listed in the end-of-sweep summary, non-zero exit) and the others are launched, with the job
 numbers they would have had. It is the default (``hydra/sweeper: hebbrun`` in
 hebbrun/conf/config.yaml); ``hydra/sweeper=basic`` restores Hydra's, ``hydra/sweeper=optuna`` tunes.
@@ -25,7 +25,7 @@ from hydra.errors import HydraException
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from hebbrun import sweep
+from hebbrun.engine import multirun
 
 
 @dataclass
@@ -56,7 +56,7 @@ class HebbrunSweeper(BasicSweeper):
     """Hydra's basic sweeper with per-point composition (see the module docstring)."""
 
     def sweep(self, arguments: list[str]) -> Any:
-        from hebbrun.cli import composition_error
+        from hebbrun.engine.cli import composition_error
 
         assert self.config is not None and self.launcher is not None
         assert self.hydra_context is not None
@@ -78,7 +78,7 @@ class HebbrunSweeper(BasicSweeper):
                 except (HydraException, OmegaConfBaseException) as err:
                     message = composition_error(err)
                     print(f"hebbrun: error: {message}", file=sys.stderr)
-                    sweep.record_failure(sweep_dir / str(number), number, list(point), message,
+                    multirun.record_failure(sweep_dir / str(number), number, list(point), message,
                                          bad_input=True)
                     continue
                 composable.append((number, point))

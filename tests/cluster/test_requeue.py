@@ -1,4 +1,4 @@
-"""hebbrun.requeue without a cluster: a job that starts again under its Slurm job id (as a
+"""hebbrun.engine.requeue without a cluster: a job that starts again under its Slurm job id (as a
 requeued job does) continues its own run folder. Part of the fast suite; the real requeue
 through Slurm is tests/cluster/test_slurm.py."""
 
@@ -29,7 +29,7 @@ def job_env(tmp_path: Path, job_id: str | None) -> dict[str, str]:
 
 
 def hebbrun(*args: str, cwd: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "hebbrun.cli", *args], cwd=cwd, env=env,
+    return subprocess.run([sys.executable, "-m", "hebbrun.engine.cli", *args], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=300)
 
 
@@ -40,7 +40,7 @@ def run_dirs(root: Path) -> list[Path]:
 
 def killed_after_three_repeats(tmp_path: Path, env: dict[str, str]) -> Path:
     """Start the run as job ``env`` and kill -9 it once three repeats are stored."""
-    proc = subprocess.Popen([sys.executable, "-m", "hebbrun.cli", *COUNTING,
+    proc = subprocess.Popen([sys.executable, "-m", "hebbrun.engine.cli", *COUNTING,
                              "protocol.sleep_s=0.4"], cwd=tmp_path, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120

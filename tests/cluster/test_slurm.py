@@ -59,7 +59,7 @@ def slurm_launcher(name: str, *extra: str) -> list[str]:
 
 def hebbrun(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     cwd.mkdir(parents=True, exist_ok=True)
-    return subprocess.run([sys.executable, "-m", "hebbrun.cli", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "hebbrun.engine.cli", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=HANG_GUARD_S)
 
 
@@ -183,7 +183,7 @@ def sweep_until_its_jobs_end(args: list[str], name: str, cwd: Path) -> int:
     writing its result, and would wait for it forever.
     """
     with open(cwd / "sweep.out", "w") as out, open(cwd / "sweep.err", "w") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "hebbrun.cli", *args], cwd=cwd,
+        proc = subprocess.Popen([sys.executable, "-m", "hebbrun.engine.cli", *args], cwd=cwd,
                                 stdout=out, stderr=err)
         deadline, seen, gone_since = time.monotonic() + HANG_GUARD_S, False, None
         while proc.poll() is None:
@@ -225,7 +225,7 @@ def test_job_requeued_at_its_time_limit_resumes_its_own_run_folder(tmp_path):
     run = [*COUNTING, "repeats=40", "runner.batch_size=1", "runner.workers=2",
            "protocol.sleep_s=4"]
     (tmp_path / "reference").mkdir()
-    reference = subprocess.Popen([sys.executable, "-m", "hebbrun.cli", *run],
+    reference = subprocess.Popen([sys.executable, "-m", "hebbrun.engine.cli", *run],
                                  cwd=tmp_path / "reference", stdout=subprocess.DEVNULL,
                                  stderr=subprocess.PIPE, text=True)
     with released_requeues(name):
@@ -267,11 +267,11 @@ def test_job_requeued_by_the_cluster_resumes_its_own_run_folder(tmp_path):
     run = [*COUNTING, "repeats=24", "runner.batch_size=1", "protocol.sleep_s=1"]
     for folder in ("reference", "slurm"):
         (tmp_path / folder).mkdir()
-    reference = subprocess.Popen([sys.executable, "-m", "hebbrun.cli", *run],
+    reference = subprocess.Popen([sys.executable, "-m", "hebbrun.engine.cli", *run],
                                  cwd=tmp_path / "reference", stdout=subprocess.DEVNULL,
                                  stderr=subprocess.PIPE, text=True)
     with released_requeues(name), open(tmp_path / "sweep.err", "w") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "hebbrun.cli", "-m", *run,
+        proc = subprocess.Popen([sys.executable, "-m", "hebbrun.engine.cli", "-m", *run,
                                  *slurm_launcher(name)], cwd=tmp_path / "slurm",
                                 stdout=subprocess.DEVNULL, stderr=err)
         deadline = time.monotonic() + HANG_GUARD_S

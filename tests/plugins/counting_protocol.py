@@ -9,8 +9,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+from hebbrun.engine.results import RepeatResult
 from hebbrun.protocols.base import Protocol, register_protocol
-from hebbrun.results import RepeatResult
 
 
 @dataclass
@@ -63,7 +63,7 @@ class CountingModulationConfig:
     name: str = "counting_modulation"
 
 
-from hebbrun.config import register_schema  # noqa: E402
+from hebbrun.core.config import register_schema  # noqa: E402
 
 register_schema("env", "counting_env")(CountingEnvConfig)
 register_schema("agent", "counting_agent")(CountingAgentConfig)

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hebbrun.agents.base import Learner, LearnerSpec, register_agent
-from hebbrun.config import bounded
-from hebbrun.modulation.base import REAL_TIME, UNMODULATED
+from hebbrun.agents.base import Learner, register_agent
+from hebbrun.core.config import bounded
+from hebbrun.core.declarations import REAL_TIME, UNMODULATED, LearnerDeclaration
 
 
 @dataclass
@@ -36,8 +36,8 @@ class WallFollowerLearner(Learner):
     config_class = WallFollowerConfig
 
     @classmethod
-    def spec(cls, cfg, env):
-        return LearnerSpec(observation_dims=None, action="continuous", action_dims=(1, 2),
+    def declaration(cls, cfg, env):
+        return LearnerDeclaration(observation_dims=None, action="continuous", action_dims=(1, 2),
                            learns="online", modulations=(REAL_TIME, UNMODULATED),
                            role="steers (1 output)")
 
@@ -73,7 +73,7 @@ class WallFollowerLearner(Learner):
         self.m_sum += np.where(has, m, 0.0)
         self.m_count += has
 
-    def reset(self, mask=None):
+    def end_episode(self, mask=None):
         self.modulation.reset(mask)
 
     def diagnostics(self):

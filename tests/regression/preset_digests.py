@@ -30,7 +30,7 @@ from pathlib import Path
 from hydra import compose, initialize_config_dir
 
 ROOT = Path(__file__).resolve().parents[2]
-from hebbrun.cli import CONFIG_DIR, run_config  # noqa: E402
+from hebbrun.engine.cli import CONFIG_DIR, run_config  # noqa: E402
 
 #: reduced scales per protocol (large enough to exercise learning, small enough for minutes)
 SCALE = {

@@ -40,7 +40,7 @@ hydra:
     # trials one after another: each informs the next (raise it with a parallel launcher)
     n_jobs: 1
     # a failed trial (a job error) is marked failed and the study goes on; the failed trials
-    # are listed when it ends (hebbrun.sweep)
+    # are listed when it ends (hebbrun.engine.multirun)
     max_failure_rate: 1.0
     sampler:
       seed: 0

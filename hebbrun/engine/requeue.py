@@ -23,7 +23,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from hebbrun import results
+from hebbrun.engine import results
 
 
 def record_path() -> Path | None:

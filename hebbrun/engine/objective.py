@@ -2,7 +2,7 @@
 
 The top-level config key ``objective`` names ``<runs.csv column>:<aggregate>``, e.g.
 ``final_laps:mean``; the aggregate is one of :data:`AGGREGATES` (``mean``, ``median``,
-``min``, ``max``: the report's statistics, :data:`hebbrun.report.stats.STATISTICS`, so the
+``min``, ``max``: the report's statistics, :data:`hebbrun.core.stats.STATISTICS`, so the
 sweep optimises exactly what the report's tune figure shows) and may be left out
 (``final_laps`` means ``final_laps:mean``). Unset, it is the protocol's default
 (:attr:`hebbrun.protocols.base.Protocol.objective`, e.g. ``final_mean_reward:mean`` for
@@ -23,7 +23,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from hebbrun.config import ConfigError, did_you_mean
+from hebbrun.core.config import ConfigError, did_you_mean
 
 #: the aggregates an objective may use (the report's statistics; a test keeps them equal)
 AGGREGATES = ("mean", "median", "min", "max")
@@ -41,7 +41,7 @@ class Objective:
 
     def value(self, rows: Iterable[dict[str, Any]]) -> float:
         """The aggregate of ``column`` over the ``complete`` rows (NaN when none is finite)."""
-        from hebbrun.report.stats import statistic
+        from hebbrun.core.stats import statistic
 
         values = []
         for row in rows:

@@ -56,33 +56,6 @@ def register_schema(group: str, name: str):
     return decorate
 
 
-class Registry(dict):
-    """The components of one config group by name (agents, modulations, protocols): a class
-    registers itself with its ``name`` and its ``config_class`` schema (register_schema)."""
-
-    def __init__(self, group: str, kind: str, missing: str) -> None:
-        super().__init__()
-        self.group, self.kind, self.missing = group, kind, missing
-
-    def register(self, cls: type) -> type:
-        """Class decorator: make ``cls`` (and its config schema) available as ``cls.name``."""
-        if not getattr(cls, "name", None) or getattr(cls, "config_class", None) is None:
-            raise TypeError(f"{self.kind} {cls.__name__} needs a name and a config_class")
-        register_schema(self.group, cls.name)(cls.config_class)
-        self[cls.name] = cls
-        return cls
-
-    def lookup(self, name: str, where: str) -> type:
-        """The registered class of ``name``.
-
-        Raises:
-            ConfigError: ``name`` has a config schema but no registered class.
-        """
-        if name not in self:
-            raise ConfigError(f"{where}.name: {self.kind} '{name}' {self.missing}")
-        return self[name]
-
-
 def _store_defaults(group: str, name: str, schema: type) -> None:
     from hydra.core.config_store import ConfigStore
 

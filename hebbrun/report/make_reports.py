@@ -1,8 +1,8 @@
 """``make reports``: run the experiments a report suite needs (if missing), then render it.
 
-    python -m hebbrun.make_reports --scale smoke            # every suite in hebbrun/suites/
-    python -m hebbrun.make_reports --scale full --suite msc
-    python -m hebbrun.make_reports --scale smoke --no-run   # render only what exists
+    python -m hebbrun.report.make_reports --scale smoke            # every suite in hebbrun/suites/
+    python -m hebbrun.report.make_reports --scale full --suite msc
+    python -m hebbrun.report.make_reports --scale smoke --no-run   # render only what exists
 
 Experiment ``<name>`` at scale ``<scale>`` lives in ``results/<name>_<scale>/``; it is run
 as ``hebbrun experiment=<name> <overrides of the scale> experiment_name=<name>_<scale>
@@ -28,7 +28,7 @@ from hebbrun.report.suites import experiment_dir, has_complete_run, render_suite
 def run_command(spec: ExperimentSpec, scale: str, results: Path, seed: int = 0) -> list[str]:
     """The hebbrun command that produces ``spec`` at ``scale`` and root ``seed``."""
     return [
-        sys.executable, "-m", "hebbrun.cli", f"experiment={spec.name}",
+        sys.executable, "-m", "hebbrun.engine.cli", f"experiment={spec.name}",
         *spec.overrides(scale),
         f"experiment_name={spec.name}_{scale}",
         f"seed={seed}",
@@ -59,7 +59,7 @@ def ensure_results(spec: ExperimentSpec, scale: str, results: Path, run: bool) -
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``make reports``; returns 0 unless no suite matched."""
-    parser = argparse.ArgumentParser(prog="python -m hebbrun.make_reports",
+    parser = argparse.ArgumentParser(prog="python -m hebbrun.report.make_reports",
                                      description=__doc__.split("\n\n")[0])
     parser.add_argument("--scale", default="full", help="scale of the suites (full, smoke)")
     parser.add_argument("--suite", action="append", default=None,

@@ -33,11 +33,11 @@ def run(experiment: str | None, overrides: Sequence[str] = (), *,
         (``runner.dry_run=true``). The end-of-run summary is printed, as by the command.
 
     Raises:
-        hebbrun.config.ConfigError: bad input (an unknown key or option, a wrong value, an
+        hebbrun.core.config.ConfigError: bad input (an unknown key or option, a wrong value, an
             unparsable override...), with the command's one-line message; nothing is created.
-        hebbrun.runner.RunError: a job failed (the run folder says ``failed``).
-        hebbrun.results.StorageError: a file of the run could not be written.
-        hebbrun.runner.RunInterrupted: Ctrl-C (the run is resumable:
+        hebbrun.engine.runner.RunError: a job failed (the run folder says ``failed``).
+        hebbrun.engine.results.StorageError: a file of the run could not be written.
+        hebbrun.engine.runner.RunInterrupted: Ctrl-C (the run is resumable:
             ``hebbrun.run(None, ["runner.resume=<run dir>"])``).
     """
     from hydra import compose, initialize_config_dir
@@ -46,9 +46,9 @@ def run(experiment: str | None, overrides: Sequence[str] = (), *,
     from hydra.initialize import get_gh_backup, restore_gh_from_backup
     from omegaconf.errors import OmegaConfBaseException
 
-    from hebbrun.cli import CONFIG_DIR, composition_error
-    from hebbrun.config import ConfigError
-    from hebbrun.runner import start_or_resume
+    from hebbrun.core.config import ConfigError
+    from hebbrun.engine.cli import CONFIG_DIR, composition_error
+    from hebbrun.engine.runner import start_or_resume
 
     if isinstance(overrides, str):
         raise ConfigError(f"overrides: a list of overrides, not the string {overrides!r}")

@@ -11,10 +11,10 @@ that cannot be written, a resume that would mix inputs) is reported as one line
 created; that includes Hydra's own composition errors (an unknown key or option on the
 command line, an unparsable override), translated with a did-you-mean. A failed job or a
 disk error exits with 1, Ctrl-C with 130, SIGTERM with 143 (the run is then resumable). A
-multirun goes on past failing points and exits non-zero at the end (hebbrun.sweep).
+multirun goes on past failing points and exits non-zero at the end (hebbrun.engine.multirun).
 
-A run ends with its summary table on stdout (hebbrun.summary). Each point returns its
-objective (hebbrun.objective) to the sweeper, so ``hydra/sweeper=optuna`` works::
+A run ends with its summary table on stdout (hebbrun.engine.summary). Each point returns its
+objective (hebbrun.engine.objective) to the sweeper, so ``hydra/sweeper=optuna`` works::
 
     hebbrun -m experiment=tune_global_reward
 """
@@ -39,16 +39,17 @@ from hydra.utils import get_original_cwd
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigAttributeError, ConfigKeyError, OmegaConfBaseException
 
-from hebbrun import experiment, registry, sweep
-from hebbrun.config import SCHEMAS, ConfigError, did_you_mean, unknown_key
+from hebbrun.core import registry
+from hebbrun.core.config import SCHEMAS, ConfigError, did_you_mean, unknown_key
+from hebbrun.engine import experiment, multirun
 
 #: the config tree ships inside the package (``conf/`` at the top of the checkout links here),
 #: so an installed wheel finds it from any working directory
-CONFIG_DIR = str(Path(__file__).resolve().parent / "conf")
+CONFIG_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 
 # Every component registers its schema (and its Hydra defaults, <group>/<name>_schema) on
 # import; the group YAML files build on those defaults, so they must exist before Hydra
-# composes anything. (hebbrun.experiment stores the top-level and runner schemas.)
+# composes anything. (hebbrun.engine.experiment stores the top-level and runner schemas.)
 registry.load_all()
 
 #: Hydra's job logging for hebbrun (``hydra/job_logging: hebbrun`` in conf/config.yaml): log
@@ -92,7 +93,7 @@ def run_config(cfg: DictConfig, overrides: list[str] | None = None,
                sweep: dict | None = None, echo: bool = False) -> Path | None:
     """Run a composed config; returns the run folder (None for a dry run). ``echo`` prints
     the end-of-run summary (the command does; scripts calling this need not)."""
-    from hebbrun.runner import start_or_resume
+    from hebbrun.engine.runner import start_or_resume
 
     return start_or_resume(cfg, _original_cwd(), overrides, sweep, echo)
 
@@ -163,25 +164,25 @@ def _fail_point(message: str, bad_input: bool) -> float:
     """In a multirun: report and record a failed point, and let the sweep go on.
 
     Returns NaN (a sweeper without a direction, as the basic one, ignores return values);
-    to a sweeper that optimises them (Optuna) it raises :class:`hebbrun.sweep.PointFailed`
-    instead, so that the trial is marked failed (see hebbrun.sweep).
+    to a sweeper that optimises them (Optuna) it raises :class:`hebbrun.engine.multirun.PointFailed`
+    instead, so that the trial is marked failed (see hebbrun.engine.multirun).
     """
     hydra_cfg = HydraConfig.get()
     overrides = _task_overrides(hydra_cfg)
     print(f"hebbrun: error: {message}", file=sys.stderr)
-    sweep.record_failure(Path(hydra_cfg.runtime.output_dir), int(hydra_cfg.job.num),
+    multirun.record_failure(Path(hydra_cfg.runtime.output_dir), int(hydra_cfg.job.num),
                          overrides, message, bad_input)
-    if sweep.optimising(hydra_cfg):
-        raise sweep.PointFailed(message)
+    if multirun.optimising(hydra_cfg):
+        raise multirun.PointFailed(message)
     return math.nan
 
 
 def objective_value(run_dir: Path | None) -> float:
-    """The run's objective (manifest ``objective``, hebbrun.objective); NaN for a dry run,
+    """The run's objective (manifest ``objective``, hebbrun.engine.objective); NaN for a dry run,
     a run without an objective or one whose objective has no finite value."""
     if run_dir is None:
         return math.nan
-    from hebbrun.results import read_manifest
+    from hebbrun.engine.results import read_manifest
 
     value = (read_manifest(run_dir).get("objective") or {}).get("value")
     return math.nan if value is None else float(value)
@@ -198,37 +199,37 @@ def _app(cfg: DictConfig) -> float:
 
 
 def _task(cfg: DictConfig) -> float:
-    """One point: run it and return its objective to the sweeper (hebbrun.objective); see
-    hebbrun.sweep for a point that fails."""
-    from hebbrun import requeue
-    from hebbrun.results import StorageError
-    from hebbrun.runner import RunError, RunInterrupted
+    """One point: run it and return its objective to the sweeper (hebbrun.engine.objective); see
+    hebbrun.engine.multirun for a point that fails."""
+    from hebbrun.engine import requeue
+    from hebbrun.engine.results import StorageError
+    from hebbrun.engine.runner import RunError, RunInterrupted
 
     hydra_cfg = HydraConfig.get()
-    multirun = hydra_cfg.mode == RunMode.MULTIRUN
+    in_sweep = hydra_cfg.mode == RunMode.MULTIRUN
     overrides = _task_overrides(hydra_cfg)
     try:
-        # a requeued cluster job continues its own run folder (hebbrun.requeue)
+        # a requeued cluster job continues its own run folder (hebbrun.engine.requeue)
         finished = requeue.resume_own_run(cfg)
         run_dir = finished or run_config(
-            cfg, overrides, sweep_record(hydra_cfg) if multirun else None, echo=True)
+            cfg, overrides, sweep_record(hydra_cfg) if in_sweep else None, echo=True)
     except RunInterrupted as err:
         where = f"; finished repeats are kept: hebbrun runner.resume={err.run_dir}" \
             if err.run_dir else ""
         print(f"hebbrun: interrupted by {err.signal_name}{where}", file=sys.stderr)
         sys.exit(143 if err.signal_name == "SIGTERM" else 130)
     except ConfigError as err:
-        if multirun:
+        if in_sweep:
             return _fail_point(str(err), bad_input=True)
         print(f"hebbrun: error: {err}", file=sys.stderr)
         sys.exit(2)
     except (RunError, StorageError) as err:
-        if multirun:
+        if in_sweep:
             return _fail_point(str(err), bad_input=False)
         print(f"hebbrun: error: {err}", file=sys.stderr)
         sys.exit(1)
     except Exception as err:  # a bug: show where, and in a sweep go on with the others
-        if not multirun:
+        if not in_sweep:
             raise
         traceback.print_exc()
         return _fail_point(f"{type(err).__name__}: {err}".splitlines()[0], bad_input=False)
@@ -236,9 +237,9 @@ def _task(cfg: DictConfig) -> float:
         # the summary's last two lines, so a log reads the same either way
         print(f"results: {run_dir}\nnext: hebbrun-report {run_dir}")
     value = objective_value(run_dir)
-    if multirun and math.isnan(value) and sweep.optimising(hydra_cfg):
+    if in_sweep and math.isnan(value) and multirun.optimising(hydra_cfg):
         spec = cfg.get("objective") or "the protocol's default"
-        raise sweep.PointFailed(f"{run_dir}: objective {spec} has no finite value (no "
+        raise multirun.PointFailed(f"{run_dir}: objective {spec} has no finite value (no "
                                 "complete run has one, or the run is a dry run)")
     return value
 
@@ -283,17 +284,17 @@ def main() -> None:
     except Exception as err:
         # the sweeper stopped the sweep: its own error, or a failed point it re-raised
         # (Optuna, when the share of failed trials exceeds its max_failure_rate)
-        stopped = isinstance(err, sweep.PointFailed) or err is not _task_error
-        if user_full_error or sweep.SWEEP_DIR is None or not stopped:
+        stopped = isinstance(err, multirun.PointFailed) or err is not _task_error
+        if user_full_error or multirun.SWEEP_DIR is None or not stopped:
             raise
-        sys.exit(sweep.sweeper_stopped(err))
+        sys.exit(multirun.sweeper_stopped(err))
     finally:
         if user_full_error is None:
             os.environ.pop("HYDRA_FULL_ERROR", None)
         else:
             os.environ["HYDRA_FULL_ERROR"] = user_full_error
-    if sweep.FAILED:
-        sys.exit(sweep.exit_code(sweep.FAILED))
+    if multirun.FAILED:
+        sys.exit(multirun.exit_code(multirun.FAILED))
 
 
 if __name__ == "__main__":

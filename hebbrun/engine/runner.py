@@ -2,16 +2,16 @@
 
 Work unit: a *batch* = contiguous pending repeats of one arm (``runner.batch_size``, 0 = all
 pending repeats of the arm). Batches run in this process (``runner.workers=1``) or in a pool
-of worker processes that die with this one (hebbrun.workers). A protocol yields each repeat
+of worker processes that die with this one (hebbrun.engine.workers). A protocol yields each repeat
 as it finishes and the process that ran it stores the part at once (results.write_part),
 so ``kill -9`` loses only repeats in progress. Because every repeat draws from its own
-counter-based stream (hebbrun.rng), how repeats are batched or distributed over workers
+counter-based stream (hebbrun.core.rng), how repeats are batched or distributed over workers
 does not change any number.
 
 Order of a run (:func:`start_or_resume`): every check first (config, input files, results
 folder; for a resume also the recorded inputs, the code and whether another process runs
-it), then the run folder, the lock (hebbrun.lock), the jobs, the CSVs. Bad input is a
-:class:`~hebbrun.config.ConfigError` raised before anything is created.
+it), then the run folder, the lock (hebbrun.engine.lock), the jobs, the CSVs. Bad input is a
+:class:`~hebbrun.core.config.ConfigError` raised before anything is created.
 """
 
 from __future__ import annotations
@@ -36,12 +36,12 @@ import numba
 from omegaconf import DictConfig, OmegaConf
 from tqdm.auto import tqdm
 
-from hebbrun import requeue, results
-from hebbrun.config import ConfigError
-from hebbrun.experiment import Experiment, build_experiment
-from hebbrun.lock import RunLock, check_not_live
+from hebbrun.core.config import ConfigError
+from hebbrun.engine import requeue, results
+from hebbrun.engine.experiment import Experiment, build_experiment
+from hebbrun.engine.lock import RunLock, check_not_live
+from hebbrun.engine.workers import WorkerDied, WorkerPool
 from hebbrun.protocols.base import Arm, Job
-from hebbrun.workers import WorkerDied, WorkerPool
 
 log = logging.getLogger("hebbrun")
 
@@ -117,7 +117,7 @@ def run_batch(run_dir: str, protocol_cfg: dict, batch: Batch, show_progress: boo
     ``notify(1)`` is called after each stored repeat. Raises RunError naming the arm and
     seeds when the protocol fails, StorageError (unwrapped) when a part cannot be written.
     """
-    from hebbrun import registry
+    from hebbrun.core import registry
     from hebbrun.protocols.base import PROTOCOLS
 
     registry.load_all()
@@ -409,8 +409,8 @@ def start_or_resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str] | None 
         cwd: the directory hebbrun was started in (relative paths resolve there).
         overrides: the command-line overrides (checked for a resume).
         sweep: for a point of a multirun, ``{"sweeper", "direction", "job", "dir"}``,
-            recorded in the manifest of a new run (hebbrun.objective).
-        echo: also print the end-of-run summary (hebbrun.summary) on stdout, as the
+            recorded in the manifest of a new run (hebbrun.engine.objective).
+        echo: also print the end-of-run summary (hebbrun.engine.summary) on stdout, as the
             ``hebbrun`` command and ``hebbrun.run`` do; it always ends run.log.
 
     Raises:
@@ -536,7 +536,7 @@ def _run_holding(experiment: Experiment, run_dir: Path, lock: RunLock,
             lock.set(agents=results.saved_agents(parts))
     except BaseException as err:
         # SystemExit: e.g. submitit ending a cluster job at its time limit or on preemption
-        # after requeueing it; the run is resumable, not failed (hebbrun.requeue resumes it)
+        # after requeueing it; the run is resumable, not failed (hebbrun.engine.requeue resumes it)
         status = "interrupted" if isinstance(err, (KeyboardInterrupt, SystemExit)) \
             else "failed"
         message = str(err).splitlines()[0] if str(err) else type(err).__name__
@@ -588,8 +588,8 @@ def binary_columns(columns: Sequence[str], parts: Sequence[dict[str, Any]]) -> l
 
 def _end_summary(experiment: Experiment, run_dir: Path, parts: Sequence[dict[str, Any]],
                  wall_time: float, resumed: bool, handler: logging.Handler, echo: bool) -> None:
-    """The end-of-run table (hebbrun.summary) into run.log, and on stdout with ``echo``."""
-    from hebbrun.summary import run_summary
+    """The end-of-run table (hebbrun.engine.summary) into run.log, and on stdout with ``echo``."""
+    from hebbrun.engine.summary import run_summary
 
     headline = experiment.protocol.headline
     try:

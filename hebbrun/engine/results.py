@@ -44,6 +44,8 @@ EPISODE_KEYS = ("arm", "repeat", "episode")
 RUN_KEYS = ("arm", "repeat", "seed", "status")
 TIMING_COLUMNS = ("arm", "repeat", "stage", "wall_time_s", "steps")
 TABLE_KEYS = ("arm", "repeat")
+#: the installed (or checked-out) hebbrun package
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
 PACKAGES = ("hebbrun", "numpy", "numba", "gymnasium", "hydra-core", "omegaconf", "pandas",
             "matplotlib", "stable-baselines3", "torch")
 
@@ -106,7 +108,7 @@ def create_run_dir(root: Path, experiment_name: str) -> Path:
 
 def git_state(cwd: Path) -> dict[str, Any]:
     """Commit and dirty flag of the checkout hebbrun runs from (None outside git)."""
-    package_dir = Path(__file__).resolve().parent
+    package_dir = PACKAGE_DIR
 
     def git(*args: str) -> str | None:
         try:
@@ -133,11 +135,11 @@ def package_versions() -> dict[str, str | None]:
 
 
 def source_files() -> list[Path]:
-    """The code a run executes: hebbrun's modules (without the report package, which never
-    runs inside a run) and the modules named in ``HEBBRUN_PLUGINS``."""
-    package_dir = Path(__file__).resolve().parent
-    files = [path for path in package_dir.rglob("*.py")
-             if "report" not in path.relative_to(package_dir).parts[:1]]
+    """The code a run may execute: every module of hebbrun (the report's statistics compute
+    the objective a run stores and returns to a sweeper, so nothing is left out), hebbrun's
+    Hydra sweeper plugin, and the modules named in ``HEBBRUN_PLUGINS``."""
+    files = list(PACKAGE_DIR.rglob("*.py"))
+    files.extend((PACKAGE_DIR.parent / "hydra_plugins" / "hebbrun_sweeper").glob("*.py"))
     for plugin in filter(None, os.environ.get("HEBBRUN_PLUGINS", "").split(",")):
         module = sys.modules.get(plugin.strip())
         origin = getattr(module, "__file__", None)
@@ -154,10 +156,10 @@ def source_files() -> list[Path]:
 def code_sha256() -> str:
     """sha256 over the source files (:func:`source_files`): changes whenever code that runs
     changes, committed or not, installed from git or not."""
-    package_dir = Path(__file__).resolve().parent
     digest = hashlib.sha256()
     for path in source_files():
-        name = path.relative_to(package_dir) if path.is_relative_to(package_dir) else path.name
+        name = (path.relative_to(PACKAGE_DIR.parent) if path.is_relative_to(PACKAGE_DIR.parent)
+                else path.name)
         digest.update(str(name).encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
 

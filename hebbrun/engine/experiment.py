@@ -21,8 +21,8 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf, open_dict
 from omegaconf.errors import OmegaConfBaseException
 
-from hebbrun import registry
-from hebbrun.config import (
+from hebbrun.core import registry
+from hebbrun.core.config import (
     ConfigError,
     bounded,
     merge_into_schema,
@@ -30,7 +30,7 @@ from hebbrun.config import (
     register_schema,
     validate_node,
 )
-from hebbrun.objective import Objective, resolve_objective
+from hebbrun.engine.objective import Objective, resolve_objective
 from hebbrun.protocols.base import PROTOCOLS, Arm, Job, Protocol
 
 ARM_KEYS = ("agent", "modulation", "env")
@@ -83,7 +83,7 @@ class TopLevelConfig:
         objective: what the run returns to a sweeper (Optuna): ``<runs.csv column>:<aggregate>``
             with the aggregate one of mean, median, min, max over the complete runs of all
             arms (``final_laps:mean``); null: the protocol's default (``Protocol.objective``).
-            config.yaml records the resolved spec (hebbrun.objective).
+            config.yaml records the resolved spec (hebbrun.engine.objective).
         arms: arms compared by the experiment: name -> {agent, modulation, env overrides}.
             Empty: one arm from the top-level agent/modulation/env, named after the agent.
     """

@@ -9,7 +9,7 @@ each point writes its own record wherever it ran. :class:`SweepSummary`, a Hydra
 ends, prints the summary and sets :data:`FAILED`; ``hebbrun``'s entry point then exits
 with code 2 when every failure was bad input, else 1.
 
-What a failed point gives the sweeper (hebbrun.cli): a sweeper that only launches points
+What a failed point gives the sweeper (hebbrun.engine.cli): a sweeper that only launches points
 (basic: it has no ``direction``) gets NaN, which it ignores. A sweeper that optimises the
 returned value (it has a ``direction``: Optuna) gets :class:`PointFailed` raised, so the
 trial is marked failed and never enters the study as a number (optuna 2.x refuses NaN); a

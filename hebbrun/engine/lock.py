@@ -31,8 +31,8 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from hebbrun import results
-from hebbrun.config import ConfigError
+from hebbrun.core.config import ConfigError
+from hebbrun.engine import results
 
 log = logging.getLogger("hebbrun")
 

@@ -10,7 +10,7 @@ status is ``complete``:
   an empty field, e.g. never succeeded, is left out of n).
 
 The statistics, the published values and the rule "compare only at the published scale" are
-the report's (:mod:`hebbrun.report.stats`, :func:`hebbrun.report.metrics.summary_rows`,
+the report's (:mod:`hebbrun.core.stats`, :func:`hebbrun.report.metrics.summary_rows`,
 :func:`hebbrun.report.scale.check_scale`): at the published scale the published value stands
 beside ours (a published minimum over several arms gets a row of its own with our minimum);
 otherwise the table says "reduced scale: no published comparison" and why. Then the wall
@@ -26,13 +26,13 @@ from typing import Any
 
 import yaml
 
-from hebbrun import results
+from hebbrun.core.stats import share_of
+from hebbrun.engine import results
 from hebbrun.report.load import RunData, read_csv
 from hebbrun.report.metrics import Context, completed_runs, incomplete_runs, summary_rows
 from hebbrun.report.pool import Sample, group_runs
 from hebbrun.report.published import DEFAULT_SUITES_DIR, References, load_suites
 from hebbrun.report.scale import ScaleCheck, check_scale
-from hebbrun.report.stats import share_of
 
 HEADERS = ("arm", "metric", "value", "95 % CI", "n")
 METHOD = ("value: mean [95 % Student t interval] or k of n [95 % Clopper-Pearson interval]; "
