@@ -261,6 +261,29 @@ def validate_node(group: str, node: DictConfig, where: str | None = None) -> Dic
     return merge_into_schema(schema, node, where, what=f"{group} '{name}'")
 
 
+def schema_instance(schema: type, node: Any) -> Any:
+    """The schema dataclass filled from a validated node (nested schema fields included):
+    what components are built from, so that types and defaults live only in the schema
+    and no component re-casts or re-defaults a value."""
+    values = OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else node
+    hints = typing.get_type_hints(schema)
+    kwargs = {}
+    for item in dataclasses.fields(schema):
+        if item.name not in values:
+            continue
+        value, kind = values[item.name], hints.get(item.name)
+        if dataclasses.is_dataclass(kind) and isinstance(value, dict):
+            value = schema_instance(kind, value)
+        kwargs[item.name] = value
+    return schema(**kwargs)
+
+
+def typed(group: str, node: DictConfig) -> Any:
+    """The registered schema instance of a validated ``group`` node (see
+    :func:`schema_instance`); ``node.name`` selects the schema."""
+    return schema_instance(SCHEMAS[(group, str(node.name))], node)
+
+
 def prepare_inputs(group: str, node: DictConfig, cwd: Any, where: str) -> dict[str, dict]:
     """Run the schema's optional ``prepare`` hook on a validated node; returns its inputs.
 

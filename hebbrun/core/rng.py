@@ -12,6 +12,12 @@ index), hashed with splitmix64. Consequences a researcher relies on:
 Convention: every draw is made for the whole batch in lockstep (mask results instead of
 skipping draws), so a seed's counter sequence is the same however the batch is composed.
 The same hash is available to numba kernels as :func:`uniform01_scalar`.
+
+One source per formula: :func:`splitmix64` and :func:`box_muller` are plain numpy functions,
+and their kernel forms (:func:`splitmix64_kernel`, :func:`box_muller_kernel`) are the same
+source compiled by numba, so an array draw and a kernel draw cannot drift apart. (Each form
+keeps its own math library: numpy's vectorised ``cos`` and ``log1p`` differ from libm's in the
+last bit for a few per cent of inputs, so the two are not merged into one compiled function.)
 """
 
 from __future__ import annotations
@@ -26,12 +32,24 @@ _STREAM = np.uint64(0xD1B54A32D192ED03)
 _TO_UNIT = 1.0 / float(1 << 53)
 
 
-def _splitmix64(x: np.ndarray) -> np.ndarray:
-    """splitmix64 finaliser on a uint64 array (wrapping arithmetic)."""
+def splitmix64(x: np.ndarray) -> np.ndarray:
+    """splitmix64 finaliser (Steele, Lea and Flood 2014) on uint64 values, wrapping arithmetic
+    (callers silence numpy's overflow warning)."""
     x = x + _GOLDEN
     x = (x ^ (x >> np.uint64(30))) * _MIX1
     x = (x ^ (x >> np.uint64(27))) * _MIX2
     return x ^ (x >> np.uint64(31))
+
+
+def box_muller(u1: np.ndarray, u2: np.ndarray) -> np.ndarray:
+    """Standard normal z = sqrt(-2 ln(1 - u1)) cos(2 pi u2) of two uniform [0, 1) draws
+    (Box-Muller; 1 - u1 > 0, so the logarithm is finite)."""
+    return np.sqrt(-2.0 * np.log1p(-u1)) * np.cos(2.0 * np.pi * u2)
+
+
+#: the same formulas compiled for numba kernels (scalars)
+splitmix64_kernel = numba.njit(cache=True, inline="always")(splitmix64)
+box_muller_kernel = numba.njit(cache=True, inline="always")(box_muller)
 
 
 def keys_from_seeds(seeds: list[np.random.SeedSequence]) -> np.ndarray:
@@ -57,9 +75,9 @@ class BatchRNG:
     def _bits(self, shape: tuple[int, ...]) -> np.ndarray:
         n = int(np.prod(shape, dtype=np.int64))
         with np.errstate(over="ignore"):
-            call = _splitmix64(self.keys ^ (self.counter * _STREAM))  # (B,)
+            call = splitmix64(self.keys ^ (self.counter * _STREAM))  # (B,)
             index = np.arange(n, dtype=np.uint64)
-            bits = _splitmix64(call[:, None] + index[None, :] * _GOLDEN)
+            bits = splitmix64(call[:, None] + index[None, :] * _GOLDEN)
         self.counter += np.uint64(1)
         return bits.reshape((self.batch_size, *shape))
 
@@ -75,7 +93,7 @@ class BatchRNG:
         """Standard normal floats of shape (B, *shape) (Box-Muller on two uniform draws)."""
         u1 = self.random(shape)
         u2 = self.random(shape)
-        return np.sqrt(-2.0 * np.log1p(-u1)) * np.cos(2.0 * np.pi * u2)
+        return box_muller(u1, u2)
 
     def next_counters(self) -> tuple[np.ndarray, np.uint64]:
         """Keys and a fresh counter for a numba kernel that draws with uniform01_scalar."""
@@ -84,17 +102,9 @@ class BatchRNG:
         return self.keys, counter
 
 
-@numba.njit(cache=True, inline="always")
-def _splitmix64_scalar(x: np.uint64) -> np.uint64:
-    x = x + np.uint64(0x9E3779B97F4A7C15)
-    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return x ^ (x >> np.uint64(31))
-
-
 @numba.njit(cache=True)
 def uniform01_scalar(key: np.uint64, counter: np.uint64, index: np.uint64) -> float:
     """The same stream as :meth:`BatchRNG.random` element ``index`` of call ``counter``."""
-    call = _splitmix64_scalar(key ^ (counter * np.uint64(0xD1B54A32D192ED03)))
-    bits = _splitmix64_scalar(call + index * np.uint64(0x9E3779B97F4A7C15))
-    return float(bits >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    call = splitmix64_kernel(key ^ (counter * _STREAM))
+    bits = splitmix64_kernel(call + index * _GOLDEN)
+    return float(bits >> np.uint64(11)) * _TO_UNIT

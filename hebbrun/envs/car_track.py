@@ -109,7 +109,7 @@ from gymnasium.vector.utils import batch_space
 
 from hebbrun.core.config import ConfigError, bounded, register_schema
 from hebbrun.core.declarations import EnvDeclaration, config_value, register_env_declaration
-from hebbrun.core.rng import uniform01_scalar
+from hebbrun.core.rng import box_muller_kernel, uniform01_scalar
 from hebbrun.envs.geometry import feeler_wall_angle, segment_hit_t
 from hebbrun.envs.tracks import (
     BUILTIN_TRACKS,
@@ -418,7 +418,7 @@ def _degrade_sensors(mask, activations, keys, observations, noise_sd, dead):
             for i in range(n_sensors):
                 u1 = uniform01_scalar(keys[b], c1, np.uint64(i))
                 u2 = uniform01_scalar(keys[b], c2, np.uint64(i))
-                z = math.sqrt(-2.0 * math.log1p(-u1)) * math.cos(2.0 * math.pi * u2)
+                z = box_muller_kernel(u1, u2)
                 activations[b, i] = min(max(activations[b, i] + noise_sd * z, 0.0), 1.0)
         for i in dead:
             activations[b, i] = 0.0
