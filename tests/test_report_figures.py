@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hebbrun.core.published import DEFAULT_SUITES_DIR, References, load_suites
 from hebbrun.report.build import (
     FIGURE_BUILDERS,
     context_for,
@@ -15,7 +16,6 @@ from hebbrun.report.build import (
 )
 from hebbrun.report.load import collect
 from hebbrun.report.pool import group_runs
-from hebbrun.report.published import DEFAULT_SUITES_DIR, References, load_suites
 
 FIXTURES = Path(__file__).parent / "fixtures" / "report"
 RESULTS = FIXTURES / "results"

@@ -152,7 +152,8 @@ def test_load_checkpoints_and_bad_arguments(tmp_path):
 
 def test_the_report_shows_the_status_hebbrun_lock_decides(tmp_path):
     """A manifest that says running is shown running only while a process holds the run;
-    once that process is gone (killed) the report says interrupted (hebbrun.engine.lock.run_status)."""
+    once that process is gone (killed) the report says interrupted
+    (hebbrun.engine.lock.run_status)."""
     import fcntl
     import os
 

@@ -16,11 +16,11 @@ import pytest
 import yaml
 from test_report_stats import T_INTERVALS
 
+from hebbrun.core.published import DEFAULT_SUITES_DIR, References, load_suites, thesis_minutes
 from hebbrun.report.build import context_for
 from hebbrun.report.load import collect
 from hebbrun.report.metrics import TABLE_BUILDERS
 from hebbrun.report.pool import group_runs
-from hebbrun.report.published import DEFAULT_SUITES_DIR, References, load_suites, thesis_minutes
 from hebbrun.report.tables import Column, Table, to_latex, to_markdown, write_table
 
 RESULTS = Path(__file__).parent / "fixtures" / "report" / "results"

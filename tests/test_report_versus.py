@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hebbrun.core.published import References
 from hebbrun.report import versus
 from hebbrun.report.build import Section, build_sections
 from hebbrun.report.load import RunData
 from hebbrun.report.pool import Sample
-from hebbrun.report.published import References
 
 
 def sample(experiment: str, protocol: str, tables: dict[str, pd.DataFrame],

@@ -1,6 +1,7 @@
 """Hyperparameter search: the app returns the run's objective to the sweeper, so
 ``hydra/sweeper=optuna`` works; the tune_global_reward preset runs through the real command;
-a failed point is a failed Optuna trial and the sweep goes on (hebbrun.engine.objective, cli, sweep).
+a failed point is a failed Optuna trial and the sweep goes on (hebbrun.engine.objective, cli,
+sweep).
 
 The sweeps keep their Optuna study in an SQLite file, so the tests read what Optuna itself
 recorded for each trial (state and value)."""

@@ -157,7 +157,9 @@ def job_seed(root_seed: int, arm_name: str, repeat: int) -> np.random.SeedSequen
     return np.random.SeedSequence(root_seed, spawn_key=(zlib.crc32(arm_name.encode()), repeat))
 
 
-def _merge_component(group: str, top: DictConfig, override: DictConfig | None) -> DictConfig:
+def merge_component(group: str, top: DictConfig, override: DictConfig | None) -> DictConfig:
+    """An arm's ``group`` node: ``override`` merged over the top-level node when it names the
+    same component (or none), ``override`` alone when it names another one."""
     if override is None:
         return top
     if "name" in override and override.name != top.get("name"):
@@ -182,7 +184,7 @@ def build_arms(cfg: DictConfig, cwd: Path | None = None) -> list[Arm]:
                                   f"(an arm may set {', '.join(ARM_KEYS)})")
         nodes, inputs = {}, {}
         for group in ARM_KEYS:
-            node = _merge_component(group, cfg[group], spec.get(group))
+            node = merge_component(group, cfg[group], spec.get(group))
             where = f"arms.{name}.{group}" if group in spec else group
             nodes[group] = validate_node(group, node, where=where)
             inputs.update(prepare_inputs(group, nodes[group], cwd, where))

@@ -1,20 +1,21 @@
 """What a run says when it ends: one short table per arm, printed and written to run.log.
 
-For every arm, each of the protocol's headline columns (``Protocol.headline``, runs.csv
+For every arm, each of the protocol's headline columns (``ReportContract.headline``, runs.csv
 columns, e.g. crash_count: success, episodes_to_success, final_laps) over the runs whose
 status is ``complete``:
 
-- a 0/1 column (the protocol writes booleans): ``k of n`` with the 95 % Clopper-Pearson
+- a 0/1 column (``bool`` in the contract): ``k of n`` with the 95 % Clopper-Pearson
   interval of the share;
 - any other column: the mean with the 95 % Student t interval and n (the finite values;
   an empty field, e.g. never succeeded, is left out of n).
 
-The statistics, the published values and the rule "compare only at the published scale" are
-the report's (:mod:`hebbrun.core.stats`, :func:`hebbrun.report.metrics.summary_rows`,
-:func:`hebbrun.report.scale.check_scale`): at the published scale the published value stands
-beside ours (a published minimum over several arms gets a row of its own with our minimum);
-otherwise the table says "reduced scale: no published comparison" and why. Then the wall
-time, the results folder and the next command (``hebbrun-report <run dir>``).
+The statistics (:mod:`hebbrun.core.stats`), the published values
+(:mod:`hebbrun.core.published`) and the rule "compare only at the published scale"
+(:mod:`hebbrun.core.scale`) are the ones the report uses: at the published scale the
+published value stands beside ours (a published minimum over several arms gets a row of its
+own with our minimum); otherwise the table says "reduced scale: no published comparison"
+and why. Then the wall time, the results folder and the next command
+(``hebbrun-report <run dir>``).
 """
 
 from __future__ import annotations
@@ -24,31 +25,54 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 import yaml
 
-from hebbrun.core.stats import share_of
+from hebbrun.core.flat import flatten
+from hebbrun.core.published import (
+    DEFAULT_SUITES_DIR,
+    PublishedValue,
+    References,
+    arm_mean,
+    load_suites,
+    references_of,
+)
+from hebbrun.core.scale import ScaleCheck, check_scale
+from hebbrun.core.stats import share_of, statistic, summarize
 from hebbrun.engine import results
-from hebbrun.report.load import RunData, read_csv
-from hebbrun.report.metrics import Context, completed_runs, incomplete_runs, summary_rows
-from hebbrun.report.pool import Sample, group_runs
-from hebbrun.report.published import DEFAULT_SUITES_DIR, References, load_suites
-from hebbrun.report.scale import ScaleCheck, check_scale
+from hebbrun.engine.run_configs import flat_arm_configs
 
 HEADERS = ("arm", "metric", "value", "95 % CI", "n")
 METHOD = ("value: mean [95 % Student t interval] or k of n [95 % Clopper-Pearson interval]; "
           "n: complete runs with a value")
 
 
-def read_sample(run_dir: Path) -> Sample:
-    """The run folder as a one-run report sample (its runs.csv, config and manifest)."""
-    run_dir = Path(run_dir)
-    config = yaml.safe_load((run_dir / "config.yaml").read_text()) or {}
-    manifest = results.read_manifest(run_dir)
-    run = RunData(path=run_dir, experiment=str(manifest.get("experiment") or run_dir.parent.name),
-                  run_id=run_dir.name, protocol=(config.get("protocol") or {}).get("name"),
-                  status=str(manifest.get("status")), config=config, manifest=manifest,
-                  tables={"runs": read_csv(run_dir / "runs.csv")})
-    return group_runs([run])[0]
+class RunTable:
+    """The runs.csv of one run folder with its config and manifest."""
+
+    def __init__(self, run_dir: Path) -> None:
+        self.run_dir = Path(run_dir)
+        self.config: dict[str, Any] = yaml.safe_load(
+            (self.run_dir / "config.yaml").read_text()) or {}
+        self.manifest = results.read_manifest(self.run_dir)
+        self.runs = pd.read_csv(self.run_dir / "runs.csv", dtype={"arm": str})
+        self.experiment = str(self.manifest.get("experiment") or self.run_dir.parent.name)
+        self.protocol = (self.config.get("protocol") or {}).get("name")
+        self.arms = list(dict.fromkeys(self.runs["arm"]))
+        status = self.runs["status"].astype(str)
+        self.complete = self.runs[status == "complete"]
+        self.incomplete = self.runs[status != "complete"]
+
+    def runs_per_arm(self) -> dict[str, int]:
+        """Rows of runs.csv per arm (every status: the scale that was run)."""
+        counts = self.runs.groupby("arm", sort=False).size()
+        return {arm: int(counts.get(arm, 0)) for arm in self.arms}
+
+    def scale(self, references: References) -> tuple[ScaleCheck, Any]:
+        """The published-scale check of this run and its suite entry."""
+        spec = references.spec_for(self.experiment, self.protocol)
+        return check_scale(spec, flatten(self.config), flat_arm_configs(self.config),
+                           self.runs_per_arm()), spec
 
 
 def _number(value: float) -> str:
@@ -70,36 +94,64 @@ def _published(row: dict[str, Any]) -> str:
     return f"{row['published']:g}" + ("" if statistic == "mean" else f" ({statistic})")
 
 
-def headline_rows(sample: Sample, headline: Sequence[str], binary: Sequence[str],
-                  ctx: Context) -> list[dict[str, str]]:
+def _values(frame: pd.DataFrame, metric: str) -> pd.Series:
+    return pd.to_numeric(frame[metric], errors="coerce")
+
+
+def _cells(frame: pd.DataFrame, metric: str, binary: bool) -> dict[str, str]:
+    """value, interval and n of one arm's metric."""
+    values = _values(frame, metric).dropna()
+    if binary:
+        share = share_of(values > 0)
+        return {"value": share.text(), "ci": _interval(share.low, share.high, percent=True),
+                "n": str(share.n)}
+    summary = summarize(values)
+    return {"value": _number(summary.mean), "ci": _interval(summary.ci_low, summary.ci_high),
+            "n": str(summary.n)}
+
+
+def _pooled(table: RunTable, metric: str, reference: PublishedValue) -> dict[str, str]:
+    """A published statistic over several arms (or of an arm that was not run) and ours
+    over the same pooled runs."""
+    ran = set(reference.arms) & set(table.arms)
+    arms = " + ".join(reference.arms) + ("" if ran else " (not run)")
+    values = _values(table.complete[table.complete["arm"].isin(reference.arms)], metric)
+    ours = statistic(values, reference.statistic) if ran else math.nan
+    return {"arm": arms, "metric": f"{metric} ({reference.statistic})", "value": _number(ours),
+            "ci": "", "n": str(int(values.notna().sum()) if ran else 0),
+            "published": _published(reference)}
+
+
+def _published(reference: PublishedValue | None) -> str:
+    if reference is None:
+        return ""
+    return f"{reference.value:g}" + ("" if reference.statistic == "mean"
+                                     else f" ({reference.statistic})")
+
+
+def headline_rows(table: RunTable, headline: Sequence[str], binary: Sequence[str],
+                  references: Sequence[PublishedValue]) -> list[dict[str, str]]:
     """The table's rows (printed cells): per arm each headline column, then the published
-    values that are not one arm's mean (e.g. a minimum over two arms)."""
-    runs = completed_runs(sample)
-    arms = sample.arms
+    values that are not one arm's mean (e.g. a minimum over two arms).
+
+    Args:
+        references: the published values to show (none below the published scale).
+    """
+    runs = table.complete
     rows: list[tuple[int, int, dict[str, str]]] = []
     for order, metric in enumerate(headline):
         if metric not in runs:
             continue
-        for stat in summary_rows(runs, metric, arms, ctx):
-            arm = str(stat["arm"])
-            cells = {"arm": arm, "metric": metric, "published": _published(stat)}
-            if arm in arms and stat.get("statistic") == "mean":
-                if metric in binary:
-                    values = runs.loc[runs["arm"].astype(str) == arm, metric].dropna()
-                    share = share_of(values.astype(float) > 0)
-                    cells.update(value=f"{share.text()}",
-                                 ci=_interval(share.low, share.high, percent=True),
-                                 n=str(share.n))
-                else:
-                    cells.update(value=_number(stat["value"]),
-                                 ci=_interval(stat["ci_low"], stat["ci_high"]),
-                                 n=str(stat["n"]))
-                rows.append((arms.index(arm), order, cells))
-            else:  # a published statistic over several arms (or of an arm we did not run)
-                cells.update(metric=f"{metric} ({stat.get('statistic')})",
-                             value=_number(stat.get("value", math.nan)), ci="",
-                             n=str(stat.get("n", 0)))
-                rows.append((len(arms), order, cells))
+        mine = [r for r in references if r.metric == metric]
+        for index, arm in enumerate(table.arms):
+            reference = next((r for r in mine if arm_mean(r, arm)), None)
+            cells = {"arm": arm, "metric": metric, "published": _published(reference),
+                     **_cells(runs[runs["arm"] == arm], metric, metric in binary)}
+            rows.append((index, order, cells))
+        for reference in mine:
+            if not (len(reference.arms) == 1 and arm_mean(reference, reference.arms[0])
+                    and reference.arms[0] in table.arms):
+                rows.append((len(table.arms), order, _pooled(table, metric, reference)))
     return [cells for *_, cells in sorted(rows, key=lambda item: item[:2])]
 
 
@@ -138,8 +190,10 @@ def _layout(rows: list[dict[str, str]], with_published: bool) -> list[str]:
     return [line(headers), *(line([r.get(k, "") for k in keys]) for r in rows)]
 
 
-def _excluded_line(sample: Sample) -> list[str]:
-    parts = [f"{arm} {count} {status}" for arm, status, count in incomplete_runs(sample)]
+def _excluded_line(table: RunTable) -> list[str]:
+    other = table.incomplete
+    counts = other.groupby([other["arm"], other["status"].astype(str)], sort=False).size()
+    parts = [f"{arm} {int(count)} {status}" for (arm, status), count in counts.items()]
     return ["not in the figures (see run.log): " + ", ".join(parts)] if parts else []
 
 
@@ -151,34 +205,33 @@ def run_summary(run_dir: Path, headline: Sequence[str], binary: Sequence[str] = 
     Args:
         run_dir: the run folder (manifest, config.yaml and runs.csv written).
         headline: the protocol's headline runs.csv columns, in order.
-        binary: those of them that are 0/1 (the protocol wrote booleans).
+        binary: those of them that are 0/1 (``bool`` in the protocol's contract).
         wall_time_s: this process's wall time (None: the manifest's).
         resumed: the run was resumed (the wall time is this resume's).
         references: published values (default: the suites in ``hebbrun/suites``).
     """
-    sample = read_sample(run_dir)
+    table = RunTable(run_dir)
     if references is None:
         references = References(load_suites(DEFAULT_SUITES_DIR))
-    spec = references.spec_for(sample.experiment, sample.protocol)
-    scale = check_scale(sample, spec)
-    ctx = Context(spec=spec, scale=scale, definitions=references.definitions)
-    rows = headline_rows(sample, headline, binary, ctx)
-    per_arm = sample.runs_per_arm()
+    scale, spec = table.scale(references)
+    shown = [r for m in headline for r in references_of(spec, m)] if scale.comparable else []
+    rows = headline_rows(table, headline, binary, shown)
+    per_arm = table.runs_per_arm()
     repeats = sorted(set(per_arm.values()))
     counts = (f"{len(per_arm)} arm(s) x {repeats[0]} repeat(s)" if len(repeats) == 1 else
               ", ".join(f"{arm} {n}" for arm, n in per_arm.items()) + " repeats")
-    manifest = sample.members[0].manifest
+    manifest = table.manifest
     wall = wall_time_s if wall_time_s is not None else manifest.get("wall_time_s")
     took = f", wall time {wall_time_text(float(wall))}" if wall is not None else ""
-    lines = [f"{sample.experiment} {Path(run_dir).name}: {counts}, "
+    lines = [f"{table.experiment} {Path(run_dir).name}: {counts}, "
              f"{manifest.get('status', '?')}{took}{' (this resume)' if resumed and took else ''}"]
     if rows:
         lines += _layout(rows, with_published=any(r["published"] for r in rows))
         lines.append(METHOD)
         lines += scale_lines(scale)
     else:
-        lines.append(f"protocol {sample.protocol} declares no headline figures")
-    lines += _excluded_line(sample)
+        lines.append(f"protocol {table.protocol} declares no headline figures")
+    lines += _excluded_line(table)
     objective = manifest.get("objective") or {}
     if objective.get("spec"):
         value = objective.get("value")

@@ -21,6 +21,8 @@ import matplotlib
 import pandas as pd
 from matplotlib.figure import Figure
 
+from hebbrun.core.published import ExperimentSpec, References
+from hebbrun.core.scale import check_scale
 from hebbrun.report import degradation, figures, tune, versus
 from hebbrun.report.index import write_index
 from hebbrun.report.load import Inventory, RunData
@@ -36,8 +38,6 @@ from hebbrun.report.metrics import (
     with_flags,
 )
 from hebbrun.report.pool import Sample, group_runs, pooled_line
-from hebbrun.report.published import ExperimentSpec, References
-from hebbrun.report.scale import check_scale
 from hebbrun.report.sweep_tables import published_sweep, sweep_checkpoints
 from hebbrun.report.tables import Table, write_table
 
@@ -72,7 +72,8 @@ def context_for(sample: Sample, references: References) -> Context:
     """The suite entry, the scale check and the definitions for one sample."""
     spec = references.spec_for(sample.experiment, sample.protocol)
     definitions = {**references.definitions, **(spec.definitions if spec else {})}
-    return Context(spec=spec, scale=check_scale(sample, spec), definitions=definitions)
+    scale = check_scale(spec, sample.flat_config, sample.arm_configs(), sample.runs_per_arm())
+    return Context(spec=spec, scale=scale, definitions=definitions)
 
 
 def _published_means(ctx: Context, metric: str) -> dict[str, float]:

@@ -19,10 +19,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from hebbrun.core.published import DEFAULT_SUITES_DIR, References, SuiteError, load_suites
 from hebbrun.report.build import build_report
 from hebbrun.report.listing import format_listing
 from hebbrun.report.load import ReportInputError, collect, is_run_dir
-from hebbrun.report.published import DEFAULT_SUITES_DIR, References, load_suites
 from hebbrun.report.replay import replay
 
 EXIT_INPUT = 2
@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         inventory = collect(paths, tables=not args.list)
         references = References(load_suites(args.suites_dir))
-    except ReportInputError as problem:
+    except (ReportInputError, SuiteError) as problem:
         return error(str(problem))
     if args.list:
         sys.stdout.write(format_listing(inventory))

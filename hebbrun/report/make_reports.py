@@ -20,8 +20,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-from hebbrun.report.load import ReportInputError
-from hebbrun.report.published import DEFAULT_SUITES_DIR, ExperimentSpec, References, load_suites
+from hebbrun.core.published import (
+    DEFAULT_SUITES_DIR,
+    ExperimentSpec,
+    References,
+    SuiteError,
+    load_suites,
+)
 from hebbrun.report.suites import experiment_dir, has_complete_run, render_suite
 
 
@@ -72,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         suites = load_suites(args.suites_dir)
-    except ReportInputError as error:
+    except SuiteError as error:
         print(f"make_reports: error: {error}", file=sys.stderr)
         return 2
     references = References(suites)

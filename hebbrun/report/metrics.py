@@ -5,7 +5,7 @@ is one arm and one root seed (or all pooled): n, mean, SD, the t interval of the
 the median and, for the car protocols, the share of stuck (and failed) runs with its
 Clopper-Pearson interval. The published values (from the suite entry) and our difference
 stand beside the pooled row only when the sample is at the published scale
-(:mod:`hebbrun.report.scale`). Titles are made from the data: ticks, episodes and n as run.
+(:mod:`hebbrun.core.scale`). Titles are made from the data: ticks, episodes and n as run.
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from hebbrun.core.published import ExperimentSpec
+from hebbrun.core.scale import ScaleCheck
 from hebbrun.core.stats import (
     MEAN_CI_METHOD,
     SHARE_CI_METHOD,
@@ -27,8 +29,6 @@ from hebbrun.core.stats import (
     summarize,
 )
 from hebbrun.report.pool import Sample, pooled_line
-from hebbrun.report.published import ExperimentSpec
-from hebbrun.report.scale import ScaleCheck
 from hebbrun.report.tables import Column, Table
 
 

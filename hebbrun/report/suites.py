@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from hebbrun.core.published import ExperimentSpec, References, Suite
 from hebbrun.report.build import build_report
 from hebbrun.report.load import Inventory, ReportInputError, collect, find_run_dirs, read_run
-from hebbrun.report.published import ExperimentSpec, References, Suite
 
 
 def experiment_dir(results: Path, spec: ExperimentSpec, scale: str) -> Path:

@@ -1,7 +1,7 @@
 """The PPO angle sweep in the layouts of BSc Tables 5 and 6, ours beside the thesis's.
 
 The thesis's columns and our differences are shown only when the sample is at the published
-scale (the five checkpoints, 100 evaluation episodes; :mod:`hebbrun.report.scale`).
+scale (the five checkpoints, 100 evaluation episodes; :mod:`hebbrun.core.scale`).
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from hebbrun.core.published import ExperimentSpec, thesis_minutes
 from hebbrun.report.metrics import Context, context_notes
 from hebbrun.report.pool import Sample
-from hebbrun.report.published import ExperimentSpec, thesis_minutes
 from hebbrun.report.tables import Column, Table
 
 SWEEP_ROUND = 3

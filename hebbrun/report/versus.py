@@ -23,11 +23,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from hebbrun.core.published import preset_name
 from hebbrun.report import load
 from hebbrun.report.figures import arm_colour, arm_label, new_figure
 from hebbrun.report.metrics import TABLE_BUILDERS, Context, completed_episodes, completed_runs
 from hebbrun.report.pool import Sample, pooled_line
-from hebbrun.report.published import preset_name
 from hebbrun.report.tables import Column, Table
 
 #: the car run is crash-free over this many ticks: the protocol's success (MSc 5-2)

@@ -2,7 +2,9 @@
 
 The numbers live once, in the suite files, each with the thesis section, table or figure it
 comes from. This module only reads them and answers "what did the thesis report for this
-experiment, metric and arm?".
+experiment, metric and arm?"; the end-of-run summary (:mod:`hebbrun.engine.summary`) and
+the report (:mod:`hebbrun.report`) both ask it, and both put a published value beside ours
+only at the published scale (:mod:`hebbrun.core.scale`).
 """
 
 from __future__ import annotations
@@ -13,10 +15,17 @@ from typing import Any
 
 import yaml
 
-from hebbrun.report.load import ReportInputError
-
 #: the suites ship inside the package (``experiments/`` at the top of the checkout links here).
 DEFAULT_SUITES_DIR = Path(__file__).resolve().parents[1] / "suites"
+
+class SuiteError(ValueError):
+    """A suite file that cannot be read; ``str()`` is ``<path>: <problem>``."""
+
+    def __init__(self, path: Path | str, problem: str):
+        super().__init__(f"{path}: {problem}")
+        self.path = Path(path)
+        self.problem = problem
+
 
 #: Scale suffixes that suites append to experiment names (``crash_count_smoke``).
 SCALE_SUFFIXES = ("_full", "_smoke")
@@ -87,15 +96,27 @@ _SPEC_KEYS = {"name", "protocol", "description", "scales", "published", "publish
               "seeds"}
 
 
+def references_of(spec: ExperimentSpec | None, metric: str) -> list[PublishedValue]:
+    """The published values of ``metric`` in ``spec`` (none without a spec)."""
+    return [p for p in (spec.published if spec else []) if p.metric == metric]
+
+
+def arm_mean(reference: PublishedValue, arm: str) -> bool:
+    """The reference is the mean of one arm, ``arm``: it stands on that arm's own row; any
+    other reference (a minimum over pooled arms, say) gets a row of its own with our same
+    statistic over the same pooled runs."""
+    return reference.statistic == "mean" and reference.arms == (arm,)
+
+
 def load_suite(path: Path) -> Suite:
-    """Read one suite file (``hebbrun/suites/msc.yaml``); ReportInputError naming it when it
-    is not a suite."""
+    """Read one suite file (``hebbrun/suites/msc.yaml``); :class:`SuiteError` naming it when
+    it is not a suite."""
     try:
         return _load_suite(path)
     except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, ValueError,
             AttributeError) as error:
         reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise ReportInputError(path, f"not a report suite ({reason})") from None
+        raise SuiteError(path, f"not a report suite ({reason})") from None
 
 
 def _load_suite(path: Path) -> Suite:

@@ -9,18 +9,19 @@ The suite entry of an experiment says how the thesis measured its numbers::
 A sample is comparable when every listed config key has the published value (for
 ``agent.*``, ``modulation.*`` and ``env.*`` keys: in every arm's resolved config) and each
 arm the thesis reports has at least ``runs`` runs. Otherwise the report marks it "reduced
-scale, not comparable", shows no published values beside it and no difference column.
+scale, not comparable", shows no published values beside it and no difference column. The
+end-of-run summary applies the same check to the one run it describes.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from hebbrun.report import configs
-from hebbrun.report.pool import Sample
-from hebbrun.report.published import ExperimentSpec
+from hebbrun.core.flat import format_value, freeze
+from hebbrun.core.published import ExperimentSpec
 
 ARM_PREFIXES = ("agent.", "modulation.", "env.")
 
@@ -45,7 +46,7 @@ class ScaleCheck:
 
 
 def _same(ours: Any, published: Any) -> bool:
-    published = configs.freeze(published)
+    published = freeze(published)
     if isinstance(ours, bool) or isinstance(published, bool):
         return ours == published
     if isinstance(ours, int | float) and isinstance(published, int | float):
@@ -56,11 +57,21 @@ def _same(ours: Any, published: Any) -> bool:
 def _number(value: Any) -> str:
     if isinstance(value, int | float) and not isinstance(value, bool) and float(value).is_integer():
         return f"{int(value):,}"
-    return configs.format_value(configs.freeze(value))
+    return format_value(freeze(value))
 
 
-def check_scale(sample: Sample, spec: ExperimentSpec | None) -> ScaleCheck:
-    """Compare ``sample`` with the published scale of ``spec``."""
+def check_scale(spec: ExperimentSpec | None, config: Mapping[str, Any],
+                per_arm: Mapping[str, Mapping[str, Any]],
+                runs_per_arm: Mapping[str, int]) -> ScaleCheck:
+    """Compare a sample with the published scale of ``spec``.
+
+    Args:
+        spec: the suite entry (None: nothing to compare with).
+        config: the sample's flattened config (:func:`hebbrun.core.flat.flatten`).
+        per_arm: per arm, its resolved flattened config (``agent.*``, ``modulation.*`` and
+            ``env.*`` keys are checked in every arm).
+        runs_per_arm: runs.csv rows per arm (the scale that was run).
+    """
     scale = spec.published_scale if spec is not None else None
     if not scale:
         return ScaleCheck(False, "")
@@ -69,8 +80,7 @@ def check_scale(sample: Sample, spec: ExperimentSpec | None) -> ScaleCheck:
     described = [f"{runs} runs per arm"] if runs else []
     described += [f"{key} = {_number(value)}" for key, value in wanted.items()]
     differences = []
-    top = sample.flat_config
-    per_arm = sample.arm_configs()
+    top = config
     for key, value in wanted.items():
         if key.startswith(ARM_PREFIXES):
             values = {arm: flat.get(key, "not recorded") for arm, flat in per_arm.items()}
@@ -82,7 +92,7 @@ def check_scale(sample: Sample, spec: ExperimentSpec | None) -> ScaleCheck:
             differences.append(f"{key} = {_number(top.get(key, 'not recorded'))}")
     if runs:
         reported = {arm for p in spec.published for arm in p.arms}
-        counts = sample.runs_per_arm()
+        counts = dict(runs_per_arm)
         considered = {a: n for a, n in counts.items() if a in reported} or counts
         fewest = min(considered.values(), default=0)
         if fewest < int(runs):
