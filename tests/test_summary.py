@@ -13,7 +13,6 @@ import pytest
 from scipy import stats as scipy_stats
 
 import hebbrun
-from hebbrun.engine.runner import binary_columns
 from hebbrun.engine.summary import METHOD, run_summary, wall_time_text
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -122,10 +121,15 @@ def test_a_real_run_prints_the_table_and_writes_it_to_run_log(tmp_path, capsys):
     assert log.rstrip().endswith("summary\n" + printed.strip())
 
 
-def test_binary_columns_are_the_ones_written_as_booleans():
-    parts = [{"run": {"success": True, "final_laps": 9.7, "n": 1}},
-             {"run": {"success": False, "final_laps": None, "n": 0}}]
-    assert binary_columns(["success", "final_laps", "n", "absent"], parts) == ["success"]
+def test_binary_columns_are_the_contracts_bool_columns():
+    """A 0/1 headline column is summarised as k of n because the contract types it bool."""
+    from hebbrun.core.registry import load_all
+    from hebbrun.protocols.base import PROTOCOLS
+
+    load_all()
+    assert PROTOCOLS["crash_count"].contract.binary == ("success",)
+    assert PROTOCOLS["cartpole_solve"].contract.binary == ("solved",)
+    assert PROTOCOLS["laps"].contract.binary == ()
 
 
 @pytest.mark.parametrize("seconds, text", [(8.44, "8.4 s"), (185, "3 min 05 s"),

@@ -220,7 +220,8 @@ def read_manifest(run_dir: Path) -> dict[str, Any]:
 
 
 def new_manifest(experiment: str, root_seed: int, seeds: dict[str, str], cwd: Path,
-                 inputs: dict[str, dict[str, dict[str, str]]], code: dict[str, Any]) -> dict:
+                 inputs: dict[str, dict[str, dict[str, str]]], code: dict[str, Any],
+                 protocol: dict[str, Any] | None = None) -> dict:
     """Initial manifest of a run (status ``running``).
 
     Args:
@@ -230,6 +231,8 @@ def new_manifest(experiment: str, root_seed: int, seeds: dict[str, str], cwd: Pa
         cwd: the directory hebbrun was started in (relative inputs resolve there).
         inputs: per arm, the input files by content (``Arm.inputs``).
         code: :func:`code_state`.
+        protocol: ``{"protocol": <name>, "contract": <ReportContract.to_manifest()>}``: what
+            the CSVs hold, for the report.
     """
     return {
         "experiment": experiment,
@@ -248,6 +251,7 @@ def new_manifest(experiment: str, root_seed: int, seeds: dict[str, str], cwd: Pa
         "jobs_total": len(seeds),
         "jobs_done": 0,
         "resumed": [],
+        **(protocol or {}),
     }
 
 

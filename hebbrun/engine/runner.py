@@ -294,9 +294,9 @@ def execute(experiment: Experiment, run_dir: Path, done: dict[str, set[int]],
     finally:
         overall.close()
     parts = results.read_parts(run_dir, arm_seeds(experiment))
-    protocol = experiment.protocol
-    results.write_csvs(run_dir, parts, protocol.episode_columns, protocol.run_columns,
-                       protocol.extra_tables)
+    contract = experiment.protocol.contract
+    results.write_csvs(run_dir, parts, tuple(contract.episodes), tuple(contract.runs),
+                       {name: tuple(table) for name, table in contract.tables.items()})
     return parts
 
 
@@ -399,6 +399,13 @@ def code_changes(manifest: dict[str, Any], code: dict[str, Any]) -> list[str]:
 # --------------------------------------------------------------------------- run
 
 
+def _contract(experiment: Experiment) -> dict[str, Any]:
+    """What the manifest records of the protocol: its name and its contract (the columns and
+    types of the CSVs, headline, binary columns, rules; data only), which the report reads."""
+    protocol = experiment.protocol
+    return {"protocol": protocol.name, "contract": protocol.contract.to_manifest()}
+
+
 def start_or_resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str] | None = None,
                     sweep: dict[str, Any] | None = None, echo: bool = False) -> Path | None:
     """Validate ``cfg``, then run it (fresh folder, or the resumed one). Returns the run dir
@@ -434,7 +441,7 @@ def start_or_resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str] | None 
              for repeat, seed in by_repeat.items()}
     inputs = {arm.name: arm.inputs for arm in experiment.arms}
     manifest = results.new_manifest(experiment.name, experiment.root_seed, seeds, cwd, inputs,
-                                    code)
+                                    code, _contract(experiment))
     if sweep is not None:
         manifest["sweep"] = dict(sweep)
     try:
@@ -494,12 +501,13 @@ def _resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str], echo: bool) ->
         print(dry_run_text(experiment, done, run_dir))
         return None
     lock = RunLock.acquire(run_dir, manifest)
+    recorded = {} if "contract" in manifest else _contract(experiment)  # run before contracts
     entry = {"at": results.utc_now(), "host": lock.manifest["lock"]["host"],
              "pid": os.getpid(), "cwd": str(cwd), "git": code["git"],
              "code_sha256": code["code_sha256"], "code_changes": changes}
     try:
         lock.update(status="running", error=None, finished=None,
-                    resumed=[*manifest.get("resumed", []), entry])
+                    resumed=[*manifest.get("resumed", []), entry], **recorded)
     except BaseException:
         lock.release()
         raise
@@ -514,87 +522,105 @@ def _run_holding(experiment: Experiment, run_dir: Path, lock: RunLock,
     handler = _configure_log(run_dir)
     print(f"hebbrun: run folder {run_dir}", file=sys.stderr)
     started = time.perf_counter()
-    jobs_done = sum(len(v) for v in done.values())
-
-    def stored(n: int) -> None:
-        nonlocal jobs_done
-        jobs_done += n
-        lock.set(jobs_done=jobs_done)
-
+    counter = _JobCounter(lock, sum(len(v) for v in done.values()))
     try:
         with _sigterm_as_interrupt():
-            requeue.record_run_dir(run_dir)  # a requeued cluster job resumes this folder
-            if changes:
-                log.warning("resuming with changed code (runner.allow_changed_code=true): %s",
-                            "; ".join(changes))
-            for path, problem in bad:
-                log.warning("%s: %s; its repeat is re-run (the file is kept as %s)", path,
-                            problem, results.set_aside(path).name)
-            for tmp in results.remove_temporary_files(run_dir):
-                log.info("removed %s (left by an interrupted write)", tmp)
-            parts = execute(experiment, run_dir, done, stored)
+            _prepare_folder(run_dir, bad, changes)
+            parts = execute(experiment, run_dir, done, counter.stored)
             lock.set(agents=results.saved_agents(parts))
     except BaseException as err:
-        # SystemExit: e.g. submitit ending a cluster job at its time limit or on preemption
-        # after requeueing it; the run is resumable, not failed (hebbrun.engine.requeue resumes it)
-        status = "interrupted" if isinstance(err, (KeyboardInterrupt, SystemExit)) \
-            else "failed"
-        message = str(err).splitlines()[0] if str(err) else type(err).__name__
-        if isinstance(err, KeyboardInterrupt):
-            err = RunInterrupted(getattr(err, "signal_name", "SIGINT"), run_dir)
-            message = f"interrupted by {err.signal_name}"
-        elif isinstance(err, SystemExit):
-            message = (f"interrupted: the process exited (code {err.code}), e.g. a cluster job "
-                       "stopped at its time limit or preempted")
-        try:
-            lock.release(status=status, error=message, jobs_done=jobs_done)
-        except results.StorageError as write_error:  # e.g. the disk is still full
-            log.error("manifest not updated: %s", write_error)
-        log.error("run %s: %s", status, message)
-        if getattr(err, "details", ""):  # the traceback into run.log only
-            handler.handle(log.makeRecord(log.name, logging.ERROR, __file__, 0, "%s",
-                                          (err.details.rstrip(),), None))
-        logging.getLogger("hebbrun").removeHandler(handler)
-        handler.close()
-        if isinstance(err, RunInterrupted):
-            raise err from None
+        stopped = _record_stop(err, run_dir, lock, counter.jobs_done, handler)
+        if stopped is not err:
+            raise stopped from None
         raise
     wall_time = round(time.perf_counter() - started, 3)
+    try:
+        lock.release(**_completion(experiment, parts, lock, wall_time))
+        _end_summary(experiment, run_dir, wall_time, resumed, handler, echo)
+    finally:
+        _close_log(handler)
+    return run_dir
+
+
+class _JobCounter:
+    """Counts the stored repeats into the manifest's ``jobs_done`` as they are stored."""
+
+    def __init__(self, lock: RunLock, jobs_done: int) -> None:
+        self.lock = lock
+        self.jobs_done = jobs_done
+
+    def stored(self, n: int) -> None:
+        self.jobs_done += n
+        self.lock.set(jobs_done=self.jobs_done)
+
+
+def _prepare_folder(run_dir: Path, bad: Sequence[tuple[Path, str]],
+                    changes: Sequence[str]) -> None:
+    """Before any job: note the run for a requeue, log a changed code, set damaged parts
+    aside and remove what interrupted writes left."""
+    requeue.record_run_dir(run_dir)  # a requeued cluster job resumes this folder
+    if changes:
+        log.warning("resuming with changed code (runner.allow_changed_code=true): %s",
+                    "; ".join(changes))
+    for path, problem in bad:
+        log.warning("%s: %s; its repeat is re-run (the file is kept as %s)", path,
+                    problem, results.set_aside(path).name)
+    for tmp in results.remove_temporary_files(run_dir):
+        log.info("removed %s (left by an interrupted write)", tmp)
+
+
+def _record_stop(err: BaseException, run_dir: Path, lock: RunLock, jobs_done: int,
+                 handler: logging.Handler) -> BaseException:
+    """Record in the manifest and run.log why the run stopped before the end (``failed``,
+    or ``interrupted``: resumable); returns the exception to raise (a KeyboardInterrupt
+    becomes :class:`RunInterrupted` naming the run folder)."""
+    # SystemExit: e.g. submitit ending a cluster job at its time limit or on preemption
+    # after requeueing it; the run is resumable, not failed (hebbrun.engine.requeue resumes it)
+    status = "interrupted" if isinstance(err, (KeyboardInterrupt, SystemExit)) else "failed"
+    message = str(err).splitlines()[0] if str(err) else type(err).__name__
+    if isinstance(err, KeyboardInterrupt):
+        err = RunInterrupted(getattr(err, "signal_name", "SIGINT"), run_dir)
+        message = f"interrupted by {err.signal_name}"
+    elif isinstance(err, SystemExit):
+        message = (f"interrupted: the process exited (code {err.code}), e.g. a cluster job "
+                   "stopped at its time limit or preempted")
+    try:
+        lock.release(status=status, error=message, jobs_done=jobs_done)
+    except results.StorageError as write_error:  # e.g. the disk is still full
+        log.error("manifest not updated: %s", write_error)
+    log.error("run %s: %s", status, message)
+    if getattr(err, "details", ""):  # the traceback into run.log only
+        handler.handle(log.makeRecord(log.name, logging.ERROR, __file__, 0, "%s",
+                                      (err.details.rstrip(),), None))
+    _close_log(handler)
+    return err
+
+
+def _completion(experiment: Experiment, parts: Sequence[dict[str, Any]], lock: RunLock,
+                wall_time: float) -> dict[str, Any]:
+    """The manifest fields of a complete run: status, end, wall time, the objective."""
     end: dict[str, Any] = {"status": "complete", "finished": results.utc_now(),
                            "jobs_done": lock.manifest["jobs_total"], "wall_time_s": wall_time}
     if experiment.objective is not None:
         value = experiment.objective.value({"arm": p["arm"], **p["run"]} for p in parts)
         end["objective"] = {"spec": str(experiment.objective),
                             "value": value if math.isfinite(value) else None}
-    try:
-        lock.release(**end)
-        _end_summary(experiment, run_dir, parts, wall_time, resumed, handler, echo)
-    finally:
-        logging.getLogger("hebbrun").removeHandler(handler)
-        handler.close()
-    return run_dir
+    return end
 
 
-def binary_columns(columns: Sequence[str], parts: Sequence[dict[str, Any]]) -> list[str]:
-    """The runs.csv ``columns`` the protocol wrote as booleans (0/1 in the CSV)."""
-    binary = []
-    for column in columns:
-        values = [part["run"].get(column) for part in parts]
-        present = [v for v in values if v is not None]
-        if present and all(isinstance(v, bool) for v in present):
-            binary.append(column)
-    return binary
+def _close_log(handler: logging.Handler) -> None:
+    logging.getLogger("hebbrun").removeHandler(handler)
+    handler.close()
 
 
-def _end_summary(experiment: Experiment, run_dir: Path, parts: Sequence[dict[str, Any]],
-                 wall_time: float, resumed: bool, handler: logging.Handler, echo: bool) -> None:
+def _end_summary(experiment: Experiment, run_dir: Path, wall_time: float, resumed: bool,
+                 handler: logging.Handler, echo: bool) -> None:
     """The end-of-run table (hebbrun.engine.summary) into run.log, and on stdout with ``echo``."""
     from hebbrun.engine.summary import run_summary
 
-    headline = experiment.protocol.headline
+    contract = experiment.protocol.contract
     try:
-        text = run_summary(run_dir, headline, binary_columns(headline, parts), wall_time,
-                           resumed)
+        text = run_summary(run_dir, contract.headline, contract.binary, wall_time, resumed)
     except Exception as err:  # the run is complete; a summary it cannot make is no failure
         log.warning("no end-of-run summary: %s: %s", type(err).__name__,
                     (str(err).splitlines() or [""])[0])

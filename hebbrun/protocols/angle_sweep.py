@@ -41,7 +41,15 @@ from hebbrun.core.declarations import Feedback, Signals, env_declaration
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
 from hebbrun.envs.double_pendulum import double_pendulum_kwargs
-from hebbrun.protocols.base import Arm, Job, ProgressFactory, Protocol, register_protocol
+from hebbrun.protocols.base import (
+    Arm,
+    Job,
+    ProgressFactory,
+    Protocol,
+    ReportContract,
+    columns,
+    register_protocol,
+)
 from hebbrun.protocols.evaluation import evaluate_batched
 
 #: learning modes (LearnerDeclaration.learns) this protocol drives: trained in their own loop,
@@ -80,13 +88,18 @@ def _child_seed(seed: np.random.SeedSequence, index: int) -> np.random.SeedSeque
 class AngleSweepProtocol(Protocol):
     name = "angle_sweep"
     config_class = AngleSweepConfig
-    episode_columns = ("start_theta", "start_phi", "return", "length", "balanced")
-    run_columns = ("start_theta", "start_phi", "episodes", "steps", "final_eval_accuracy")
-    headline = ("final_eval_accuracy", "steps")
-    objective = "final_eval_accuracy:mean"
-    extra_tables = {"checkpoints": ("start_theta", "start_phi", "episodes", "steps",
-                                    "cumulative_reward", "mean_episode_length",
-                                    "train_accuracy", "eval_accuracy")}
+    contract = ReportContract(
+        episodes=columns("start_theta", "start_phi", "return", "length", "balanced",
+                         length=int, balanced=bool),
+        runs=columns("start_theta", "start_phi", "episodes", "steps", "final_eval_accuracy",
+                     episodes=int, steps=int),
+        tables={"checkpoints": columns("start_theta", "start_phi", "episodes", "steps",
+                                       "cumulative_reward", "mean_episode_length",
+                                       "train_accuracy", "eval_accuracy", episodes=int,
+                                       steps=int)},
+        headline=("final_eval_accuracy", "steps"),
+        objective="final_eval_accuracy:mean")
+    report = "hebbrun.protocols.angle_sweep_report:ANGLE_SWEEP"
 
     # ------------------------------------------------------------------ checks
     def check_arms(self, arms: list[Arm]) -> None:

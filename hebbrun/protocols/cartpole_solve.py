@@ -28,7 +28,15 @@ from hebbrun.core.config import ConfigError, bounded
 from hebbrun.core.declarations import Feedback, Signals, env_declaration
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
-from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
+from hebbrun.protocols.base import (
+    Arm,
+    Job,
+    Protocol,
+    ReportContract,
+    ShareRule,
+    columns,
+    register_protocol,
+)
 
 #: learning modes (LearnerDeclaration.learns) this protocol drives
 STEPWISE = ("online", "never")
@@ -64,10 +72,16 @@ def job_int_seed(job: Job) -> int:
 class CartPoleSolveProtocol(Protocol):
     name = "cartpole_solve"
     config_class = CartPoleSolveConfig
-    episode_columns = ("return", "steps", "mean_modulation", "weight_norm_output")
-    run_columns = ("solved", "episodes_to_solve", "best_mean_return_100", "episodes")
-    headline = ("solved", "episodes_to_solve")
-    objective = "best_mean_return_100:mean"
+    contract = ReportContract(
+        episodes=columns("return", "steps", "mean_modulation", "weight_norm_output", steps=int),
+        runs=columns("solved", "episodes_to_solve", "best_mean_return_100", "episodes",
+                     solved=bool, episodes_to_solve=int, episodes=int),
+        headline=("solved", "episodes_to_solve"),
+        objective="best_mean_return_100:mean",
+        rules=(ShareRule.failed_unless(
+            "solved", "episodes_to_solve", "not solved within the episode budget "
+            "(episodes_to_solve is averaged over the solved runs only)"),))
+    report = "hebbrun.protocols.cartpole_report:CARTPOLE_SOLVE"
 
     def check_arm(self, arm: Arm) -> None:
         if arm.env.name != "cartpole":

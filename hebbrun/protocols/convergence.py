@@ -20,10 +20,17 @@ import numpy as np
 from hebbrun.core.config import bounded
 from hebbrun.engine.results import RepeatResult
 from hebbrun.modulation.rewards import eq_5_1_weights
-from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
+from hebbrun.protocols.base import (
+    Arm,
+    Job,
+    Protocol,
+    ReportContract,
+    ShareRule,
+    columns,
+    register_protocol,
+)
+from hebbrun.protocols.car_contract import CAR_EPISODES, DIAGNOSTICS
 from hebbrun.protocols.car_session import (
-    CAR_EPISODE_COLUMNS,
-    DIAGNOSTIC_COLUMNS,
     CarRewardConfig,
     CarSession,
     check_car_arm,
@@ -54,10 +61,16 @@ def optimum_car_reward(env, modulation=None) -> float:
 class ConvergenceProtocol(Protocol):
     name = "convergence"
     config_class = ConvergenceConfig
-    episode_columns = (*CAR_EPISODE_COLUMNS, *DIAGNOSTIC_COLUMNS)
-    run_columns = ("episodes", "final_mean_reward", "optimum_reward")
-    headline = ("final_mean_reward",)
-    objective = "final_mean_reward:mean"
+    contract = ReportContract(
+        episodes={**CAR_EPISODES, **DIAGNOSTICS},
+        runs=columns("episodes", "final_mean_reward", "optimum_reward", episodes=int),
+        headline=("final_mean_reward",),
+        objective="final_mean_reward:mean",
+        rules=(ShareRule.stuck_last_episode(
+            "final_mean_reward", "blocked_ticks", "ticks", "stuck_blocked_share",
+            "in the last episode at least {threshold:.0%} of its ticks blocked (blocked_ticks "
+            "/ ticks of episodes.csv: touching a wall without moving)"),))
+    report = "hebbrun.protocols.car_report:CONVERGENCE"
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm, self.name)

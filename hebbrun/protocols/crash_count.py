@@ -24,10 +24,17 @@ import numpy as np
 
 from hebbrun.core.config import bounded
 from hebbrun.engine.results import RepeatResult
-from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
+from hebbrun.protocols.base import (
+    Arm,
+    Job,
+    Protocol,
+    ReportContract,
+    ShareRule,
+    columns,
+    register_protocol,
+)
+from hebbrun.protocols.car_contract import CAR_EPISODES, DIAGNOSTICS, stuck_laps
 from hebbrun.protocols.car_session import (
-    CAR_EPISODE_COLUMNS,
-    DIAGNOSTIC_COLUMNS,
     CarRewardConfig,
     CarSession,
     check_car_arm,
@@ -71,10 +78,17 @@ def episode_ends(ticks: np.ndarray, crashes: np.ndarray, min_ticks: int,
 class CrashCountProtocol(Protocol):
     name = "crash_count"
     config_class = CrashCountConfig
-    episode_columns = (*CAR_EPISODE_COLUMNS, "success", *DIAGNOSTIC_COLUMNS)
-    run_columns = ("episodes_to_success", "success", "final_laps", "total_crashes")
-    headline = ("success", "episodes_to_success", "final_laps")
-    objective = "final_laps:mean"
+    contract = ReportContract(
+        episodes={**CAR_EPISODES, "success": bool, **DIAGNOSTICS},
+        runs=columns("episodes_to_success", "success", "final_laps", "total_crashes",
+                     episodes_to_success=int, success=bool, total_crashes=int),
+        headline=("success", "episodes_to_success", "final_laps"),
+        objective="final_laps:mean",
+        rules=(ShareRule.failed_unless(
+                   "success", "final_laps", "no crash-free episode within the episode budget "
+                   "(final_laps empty; the mean and median are over the runs that succeeded)"),
+               stuck_laps("final_laps", "in the crash-free final episode")))
+    report = "hebbrun.protocols.car_report:CRASH_COUNT"
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm, self.name)

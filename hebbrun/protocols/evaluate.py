@@ -50,7 +50,15 @@ from hebbrun.core.declarations import env_declaration
 from hebbrun.core.rng import BatchRNG, keys_from_seeds
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
-from hebbrun.protocols.base import Arm, Job, ProgressFactory, Protocol, register_protocol
+from hebbrun.protocols.base import (
+    Arm,
+    Job,
+    ProgressFactory,
+    Protocol,
+    ReportContract,
+    columns,
+    register_protocol,
+)
 
 
 @dataclass
@@ -240,12 +248,16 @@ class SavedArm:
 class EvaluateProtocol(Protocol):
     name = "evaluate"
     config_class = EvaluateConfig
-    episode_columns = ("trained_arm", "trained_repeat", "agent", "trained_env", "env", "steps",
-                       "laps", "crashes", "blocked_ticks", "episodes", "balanced_share",
-                       "mean_return")
-    run_columns = ("agents", "mean_laps", "mean_crashes", "mean_balanced_share")
-    headline = ("mean_laps", "mean_crashes", "mean_balanced_share")
-    objective = "mean_laps:mean"
+    contract = ReportContract(
+        episodes=columns("trained_arm", "trained_repeat", "agent", "trained_env", "env",
+                         "steps", "laps", "crashes", "blocked_ticks", "episodes",
+                         "balanced_share", "mean_return", trained_arm=str, trained_repeat=int,
+                         agent=str, trained_env=str, env=str, steps=int, crashes=int,
+                         blocked_ticks=int, episodes=int),
+        runs=columns("agents", "mean_laps", "mean_crashes", "mean_balanced_share", agents=int),
+        headline=("mean_laps", "mean_crashes", "mean_balanced_share"),
+        objective="mean_laps:mean")
+    report = "hebbrun.protocols.evaluate_report:EVALUATE"
 
     def __init__(self, cfg) -> None:
         super().__init__(cfg)

@@ -16,10 +16,16 @@ import numpy as np
 
 from hebbrun.core.config import bounded
 from hebbrun.engine.results import RepeatResult
-from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
+from hebbrun.protocols.base import (
+    Arm,
+    Job,
+    Protocol,
+    ReportContract,
+    columns,
+    register_protocol,
+)
+from hebbrun.protocols.car_contract import CAR_EPISODES, DIAGNOSTICS, stuck_laps
 from hebbrun.protocols.car_session import (
-    CAR_EPISODE_COLUMNS,
-    DIAGNOSTIC_COLUMNS,
     CarRewardConfig,
     CarSession,
     check_car_arm,
@@ -51,10 +57,14 @@ class LapsConfig(CarRewardConfig):
 class LapsProtocol(Protocol):
     name = "laps"
     config_class = LapsConfig
-    episode_columns = (*CAR_EPISODE_COLUMNS, *DIAGNOSTIC_COLUMNS)
-    run_columns = ("ticks", "laps", "crashes", "blocked_ticks")
-    headline = ("laps", "crashes")
-    objective = "laps:mean"
+    contract = ReportContract(
+        episodes={**CAR_EPISODES, **DIAGNOSTICS},
+        runs=columns("ticks", "laps", "crashes", "blocked_ticks", ticks=int, crashes=int,
+                     blocked_ticks=int),
+        headline=("laps", "crashes"),
+        objective="laps:mean",
+        rules=(stuck_laps("laps", "in the run"),))
+    report = "hebbrun.protocols.car_report:LAPS"
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm, self.name)

@@ -16,10 +16,16 @@ import numpy as np
 
 from hebbrun.core.config import bounded
 from hebbrun.engine.results import RepeatResult
-from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
+from hebbrun.protocols.base import (
+    Arm,
+    Job,
+    Protocol,
+    ReportContract,
+    columns,
+    register_protocol,
+)
+from hebbrun.protocols.car_contract import CAR_EPISODES, DIAGNOSTICS, stuck_laps
 from hebbrun.protocols.car_session import (
-    CAR_EPISODE_COLUMNS,
-    DIAGNOSTIC_COLUMNS,
     CarRewardConfig,
     CarSession,
     check_car_arm,
@@ -47,10 +53,14 @@ class TrainEvalConfig(CarRewardConfig):
 class TrainEvalProtocol(Protocol):
     name = "train_eval"
     config_class = TrainEvalConfig
-    episode_columns = ("phase", *CAR_EPISODE_COLUMNS, *DIAGNOSTIC_COLUMNS)
-    run_columns = ("train_laps", "train_crashes", "eval_laps", "eval_crashes")
-    headline = ("train_laps", "eval_laps", "eval_crashes")
-    objective = "eval_laps:mean"
+    contract = ReportContract(
+        episodes={"phase": str, **CAR_EPISODES, **DIAGNOSTICS},
+        runs=columns("train_laps", "train_crashes", "eval_laps", "eval_crashes",
+                     train_crashes=int, eval_crashes=int),
+        headline=("train_laps", "eval_laps", "eval_crashes"),
+        objective="eval_laps:mean",
+        rules=(stuck_laps("eval_laps", "in the evaluation phase"),))
+    report = "hebbrun.protocols.car_report:TRAIN_EVAL"
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm, self.name)

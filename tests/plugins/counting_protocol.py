@@ -10,7 +10,7 @@ import time
 from dataclasses import dataclass
 
 from hebbrun.engine.results import RepeatResult
-from hebbrun.protocols.base import Protocol, register_protocol
+from hebbrun.protocols.base import Protocol, ReportContract, columns, register_protocol
 
 
 @dataclass
@@ -25,10 +25,9 @@ class CountingConfig:
 class CountingProtocol(Protocol):
     name = "counting"
     config_class = CountingConfig
-    episode_columns = ("value", "flag")
-    run_columns = ("total",)
-    headline = ("total",)
-    objective = "total:mean"
+    contract = ReportContract(episodes=columns("value", "flag", flag=bool),
+                              runs=columns("total"), headline=("total",),
+                              objective="total:mean")
 
     def budget(self, arm):
         return int(self.cfg.episodes)
