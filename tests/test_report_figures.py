@@ -8,14 +8,11 @@ import numpy as np
 import pytest
 
 from hebbrun.core.published import DEFAULT_SUITES_DIR, References, load_suites
-from hebbrun.report.build import (
-    FIGURE_BUILDERS,
-    context_for,
-    degradation_section,
-    tune_section,
-)
+from hebbrun.report.build import degradation_section, protocol_report
+from hebbrun.report.context import context_for
 from hebbrun.report.load import collect
 from hebbrun.report.pool import group_runs
+from hebbrun.report.tuning import tuning_section
 
 FIXTURES = Path(__file__).parent / "fixtures" / "report"
 RESULTS = FIXTURES / "results"
@@ -34,7 +31,7 @@ def figures_by_experiment(references) -> dict[str, dict]:
         (sample,) = group_runs(collect([RESULTS / experiment]).runs)
         ctx = context_for(sample, references)
         out[experiment] = {e.name: e.figure
-                           for e in FIGURE_BUILDERS[sample.protocol](sample, ctx)}
+                           for e in protocol_report(sample.protocol).figures(sample, ctx)}
     return out
 
 
@@ -42,7 +39,7 @@ def figures_by_experiment(references) -> dict[str, dict]:
 def sweep_sections(references) -> dict[str, object]:
     degradation = degradation_section(
         group_runs(collect([FIXTURES / "sweeps" / "sensor_degradation"]).runs), references)
-    tune = tune_section(
+    tune = tuning_section(
         group_runs(collect([FIXTURES / "sweeps" / "tune_global_reward"]).runs), references)
     return {"degradation": degradation, "tune": tune}
 
@@ -83,7 +80,7 @@ def test_fig_5_1_convergence(figures_by_experiment):
     assert "Fig. 5-1" in ax.get_title() and "4 episodes x 1,200 ticks" in ax.get_title()
     assert "episode" in ax.get_xlabel() and "eq. 5-1" in ax.get_ylabel()
     labels = line_labels(ax)
-    assert labels[:2] == ["global reward: median of 5 runs", "global reward: mean"]
+    assert labels[:2] == ["global_reward: median of 5 runs", "global_reward: mean"]
     optimum = next(line for line in ax.get_lines() if line.get_label().startswith("optimum"))
     assert optimum.get_ydata()[0] == pytest.approx(7.062)
     # reduced scale (4 episodes, not 15): no published 6.9 line
@@ -106,8 +103,11 @@ def test_fig_5_2_crashes(figures_by_experiment):
     top, bottom = figure.axes
     assert "Fig. 5-2" in top.get_title() and "crashes" in top.get_ylabel()
     # two root seeds pooled; the diverged raahn run left out
-    assert line_labels(top) == ["Hebbian (mean of 5 runs)", "novelty-RAAHN (mean of 5 runs)",
-                                "global reward (mean of 5 runs)"]
+    # arm labels from the arms' configs (agent + modulation), colours by arm order
+    assert line_labels(top) == ["hebbian + wall_avoidance (mean of 5 runs)", "raahn + wall_avoidance (mean of 5 runs)",
+                                "global_reward (mean of 5 runs)"]
+    assert [line.get_color() for line in top.get_lines()[:3]] == ["tab:blue", "tab:orange",
+                                                                  "tab:green"]
     hebbian = top.get_lines()[0]
     # crashes [4,1,0], [3,0], [5,2,1,0] (seed 0) and [2,0], [3,1,0] (seed 1); finished
     # runs count 0: 17/5, 4/5, 1/5, 0, 0
@@ -124,7 +124,7 @@ def test_fig_5_3_final_laps(figures_by_experiment):
     threshold = next(line for line in ax.get_lines() if "threshold" in line.get_label())
     assert threshold.get_ydata()[0] == pytest.approx(9.64)
     assert [t.get_text().split("\n")[0] for t in ax.get_xticklabels()] == [
-        "Hebbian", "novelty-RAAHN", "global reward"]
+        "hebbian + wall_avoidance", "raahn + wall_avoidance", "global_reward"]
     assert len(ax.patches) == 3  # one box per arm
     # at the published scale the published mean is marked
     marker = next(c for c in ax.collections if c.get_label() == "published mean")
@@ -152,7 +152,7 @@ def test_cartpole_and_diagnostics(figures_by_experiment):
     ylabels = [ax.get_ylabel() for ax in diagnostics.axes]
     assert len(ylabels) == 4 and "Hebbian layer" in ylabels[0] and "modulation" in ylabels[2]
     # the encoder panel has no Hebbian line: its column is empty for pure Hebbian
-    assert line_labels(diagnostics.axes[1]) == ["novelty-RAAHN", "global reward"]
+    assert line_labels(diagnostics.axes[1]) == ["raahn + wall_avoidance", "global_reward"]
 
 
 def test_single_episode_diagnostics_are_distributions_over_runs(figures_by_experiment):
@@ -160,7 +160,7 @@ def test_single_episode_diagnostics_are_distributions_over_runs(figures_by_exper
     assert "end of each run" in figure.get_suptitle()
     first = figure.axes[0]
     assert "Hebbian layer" in first.get_ylabel()
-    assert [t.get_text() for t in first.get_xticklabels()][:2] == ["Hebbian", "novelty-RAAHN"]
+    assert [t.get_text() for t in first.get_xticklabels()][:2] == ["hebbian + wall_avoidance", "raahn + wall_avoidance"]
 
 
 def test_bsc_figures(figures_by_experiment):
@@ -193,13 +193,13 @@ def test_degradation_figures(sweep_sections):
     assert "Clopper-Pearson" in top.get_ylabel() and "t CI" in bottom.get_ylabel()
     lines = {**errorbar_lines(top), **{line.get_label(): line for line in top.get_lines()}}
     # Hebbian at 350: 8.8 < 9 (1 of 5 failed); at 450: 7.5, 8.1, 0.5, 6.0 (4 of 5)
-    assert lines["Hebbian: failed (< 9 laps)"].get_ydata() == pytest.approx([20, 80])
-    assert lines["novelty-RAAHN: failed (< 9 laps)"].get_ydata() == pytest.approx([20, 20])
-    assert lines["Hebbian: stuck (< 1 lap)"].get_ydata() == pytest.approx([0, 20])
+    assert lines["hebbian: failed (< 9 laps)"].get_ydata() == pytest.approx([20, 80])
+    assert lines["raahn: failed (< 9 laps)"].get_ydata() == pytest.approx([20, 20])
+    assert lines["hebbian: stuck (< 1 lap)"].get_ydata() == pytest.approx([0, 20])
     thesis = lines["thesis protocol: 350"]
     assert thesis.get_xdata()[0] == pytest.approx(350)
     means = errorbar_lines(bottom)
-    assert means["Hebbian: mean laps"].get_ydata() == pytest.approx([9.32, 6.24])
+    assert means["hebbian: mean laps"].get_ydata() == pytest.approx([9.32, 6.24])
     dead = section.figures[2].figure.axes[1]
     assert [t.get_text() for t in dead.get_xticklabels()] == ["none", "5"]
     assert not any(line.get_label().startswith("thesis") for line in dead.get_lines())
@@ -211,8 +211,8 @@ def test_degradation_figures(sweep_sections):
 def test_degradation_tables(sweep_sections):
     length, noise, dead = sweep_sections["degradation"].tables
     assert [(r["series"], r["value"]) for r in length.rows] == [
-        ("Hebbian", "350"), ("Hebbian", "450"), ("novelty-RAAHN", "350"),
-        ("novelty-RAAHN", "450")]
+        ("hebbian", "350"), ("hebbian", "450"), ("raahn", "350"),
+        ("raahn", "450")]
     hebbian = length.rows[1]
     assert hebbian["n"] == 5 and hebbian["mean"] == pytest.approx(6.24)
     assert hebbian["median"] == pytest.approx(7.5)
@@ -250,7 +250,7 @@ def test_tune_figure(sweep_sections):
 def test_tune_best_trial_follows_the_recorded_direction():
     import numpy as np
 
-    from hebbrun.report.tune import best_trial
+    from hebbrun.report.tuning import best_trial
 
     values = np.array([6.1, np.nan, 6.9, 5.2])
     assert best_trial(values, "maximize") == 2 and best_trial(values, None) == 2

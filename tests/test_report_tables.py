@@ -16,10 +16,11 @@ import pytest
 import yaml
 from test_report_stats import T_INTERVALS
 
-from hebbrun.core.published import DEFAULT_SUITES_DIR, References, load_suites, thesis_minutes
-from hebbrun.report.build import context_for
+from hebbrun.core.published import DEFAULT_SUITES_DIR, References, load_suites
+from hebbrun.protocols.reports.angle_sweep import thesis_minutes
+from hebbrun.report.build import protocol_report
+from hebbrun.report.context import context_for
 from hebbrun.report.load import collect
-from hebbrun.report.metrics import TABLE_BUILDERS
 from hebbrun.report.pool import group_runs
 from hebbrun.report.tables import Column, Table, to_latex, to_markdown, write_table
 
@@ -34,7 +35,7 @@ def references() -> References:
 
 def tables_of(folder: Path, references: References) -> list[Table]:
     (sample,) = group_runs(collect([folder]).runs)
-    return TABLE_BUILDERS[sample.protocol](sample, context_for(sample, references))
+    return protocol_report(sample.protocol).tables(sample, context_for(sample, references))
 
 
 def row(table: Table, **keys) -> dict:
@@ -137,7 +138,20 @@ def test_convergence_median_and_stuck_runs(references):
     # protocol.episodes = 4 is not the published 15
     assert "published" not in final
     assert any("protocol.episodes = 4" in n for n in table.notes)
-    assert any("7.062" in note for note in table.notes)
+    # the optimum of eq. 5-1 from the run's own weights and speed limits
+    assert any("1.3 * 1 + 0.3 * |(15, 12)| = 7.063" in note for note in table.notes)
+
+
+def test_the_eq_5_1_optimum_follows_the_runs_weights_and_speed_limits(tmp_path, references):
+    """A run with other eq. 5-1 weights and another top speed gets its own optimum."""
+    shutil.copytree(RESULTS / "convergence", tmp_path / "convergence")
+    (config_file,) = (tmp_path / "convergence").glob("*/config.yaml")
+    config = yaml.safe_load(config_file.read_text())
+    config["arms"]["global_reward"]["modulation"].update(distance_weight=2.0, speed_weight=0.5)
+    config["env"]["max_speed"] = 10.0
+    config_file.write_text(yaml.safe_dump(config))
+    (table,) = tables_of(tmp_path / "convergence", references)
+    assert any("2 * 1 + 0.5 * |(10, 8)| = 8.403" in note for note in table.notes)
 
 
 def test_cartpole_failures(references):

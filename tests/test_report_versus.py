@@ -1,5 +1,6 @@
-"""The versus report parts (hebbrun/report/versus.py) on hand-made tables: ticks to the first
-crash-free episode, the laps arm, the generalisation matrix, and the sections build_report adds."""
+"""The comparison report parts (hebbrun/protocols/reports: car, evaluate) on hand-made tables:
+ticks to the first crash-free episode, the laps arm, the generalisation matrix, and the
+section a suite's ``sections`` combines from two experiments."""
 
 from __future__ import annotations
 
@@ -8,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hebbrun.core.published import References
-from hebbrun.report import versus
-from hebbrun.report.build import Section, build_sections
-from hebbrun.report.load import RunData
+from hebbrun.core.published import DEFAULT_SUITES_DIR, References, load_suites
+from hebbrun.protocols.reports import car, evaluate
+from hebbrun.report.build import build_sections
+from hebbrun.report.load import RunData, registered_contract
 from hebbrun.report.pool import Sample
 
 
@@ -22,7 +23,8 @@ def sample(experiment: str, protocol: str, tables: dict[str, pd.DataFrame],
               "env": {"name": "car_track"}, **(config or {})}
     run = RunData(path=Path("/nowhere") / experiment / "r1", experiment=experiment,
                   run_id="r1", protocol=protocol, status="complete", config=config,
-                  manifest={"root_seed": 0}, tables=tables)
+                  manifest={"root_seed": 0}, tables=tables,
+                  contract=registered_contract(protocol))
     return Sample(experiment=experiment, protocol=protocol, members=[run], tables=tables)
 
 
@@ -46,20 +48,20 @@ LAPS_EPISODES = pd.DataFrame({
 def test_ticks_to_the_first_crash_free_episode_and_final_laps():
     crash = sample("versus_car", "crash_count", {"episodes": CRASH_EPISODES, "runs": CRASH_RUNS,
                                                  "timings": TIMINGS})
-    success = versus.ticks_to_success(crash)
+    success = car.ticks_to_success(crash)
     assert success.ticks.tolist()[:2] == [15500.0, 10000.0] and np.isnan(success.ticks[2])
     assert success.final_laps.tolist()[:2] == [9.5, 9.0]
     laps_runs = pd.DataFrame({"arm": ["ppo", "ppo"], "repeat": [0, 1],
                               "status": ["complete"] * 2})
     laps = sample("versus_car_laps", "laps", {"episodes": LAPS_EPISODES, "runs": laps_runs})
-    table = versus.car_table(crash, laps)
+    table = car.car_table(crash, laps)
     rows = {row["arm"]: row for row in table.rows}
-    assert rows["Hebbian"]["succeeded"] == "2/2" and rows["Hebbian"]["ticks_median"] == 12750
-    assert rows["Hebbian"]["final_laps"] == 9.25 and rows["Hebbian"]["wall_crash"] == 3.0
+    assert rows["hebbian"]["succeeded"] == "2/2" and rows["hebbian"]["ticks_median"] == 12750
+    assert rows["hebbian"]["final_laps"] == 9.25 and rows["hebbian"]["wall_crash"] == 3.0
     assert rows["ppo"]["succeeded"] == "0/1" and rows["ppo"]["ticks_median"] is None
     assert rows["ppo"]["laps_last"] == 5.0  # laps per 10,000 ticks in the last segment
     assert rows["ppo"]["laps_clean"] == 20000.0  # repeat 0 at 20,000; repeat 1 never
-    curves = versus.tick_curves(crash)
+    curves = car.tick_curves(crash)
     assert curves.ticks_end.tolist() == [2500, 5500, 15500, 10000, 2600, 5300]
     np.testing.assert_allclose(curves.laps_per[:3], [4.0, 20.0 / 3.0, 9.5])
 
@@ -74,9 +76,9 @@ def test_the_generalisation_matrix_is_the_mean_over_saved_agents():
         "crashes": [0, 2, 5, 7, 1, 1, 3, 3], "balanced_share": [np.nan] * 8})
     runs = pd.DataFrame({"arm": ["oval", "cross"], "repeat": [0, 0], "status": ["complete"] * 2})
     evaluation = sample("versus_generalise", "evaluate", {"episodes": episodes, "runs": runs})
-    [table] = versus.evaluate_tables(evaluation, None)
+    [table] = evaluate.evaluate_tables(evaluation, None)
     rows = {row["trained_arm"]: row for row in table.rows}
-    assert rows["Hebbian"]["laps_oval"] == 2.0 and rows["Hebbian"]["crashes_oval"] == 1.0
+    assert rows["hebbian"]["laps_oval"] == 2.0 and rows["hebbian"]["crashes_oval"] == 1.0
     assert rows["ppo"]["laps_cross"] == 0.2 and rows["ppo"]["trained_env"] == "raahn"
     assert [c.key for c in table.columns][3:] == ["laps_oval", "crashes_oval", "laps_cross",
                                                   "crashes_cross"]
@@ -85,8 +87,10 @@ def test_the_generalisation_matrix_is_the_mean_over_saved_agents():
 def test_build_report_adds_the_comparison_sections():
     crash = sample("versus_car_smoke", "crash_count", {"episodes": CRASH_EPISODES,
                                                        "runs": CRASH_RUNS, "timings": TIMINGS})
-    found = versus.versus_sections([crash], Section, lambda *a: a)
-    assert [s.heading for s in found] == ["Hebbian learning vs PPO: the car"]
-    assert found[0].tables[0].name == "versus_car"
-    headings = [s.heading for s in build_sections([crash], References([]))]
-    assert headings[-1] == "Hebbian learning vs PPO: the car"
+    sections = build_sections([crash], References(load_suites(DEFAULT_SUITES_DIR)))
+    assert [s.heading for s in sections] == ["versus_car_smoke",
+                                             "Hebbian learning vs PPO: the car"]
+    assert sections[-1].tables[0].name == "versus_car"
+    assert [f.name for f in sections[-1].figures] == ["versus_car_curves"]
+    # the grouping is the suite's data: without it the two experiments stay apart
+    assert [s.heading for s in build_sections([crash], References([]))] == ["versus_car_smoke"]

@@ -80,6 +80,17 @@ class ExperimentSpec:
         return list(self.scales[scale] or [])
 
 
+@dataclass(frozen=True)
+class CombinedSection:
+    """A report section that shows several experiments together (a suite's ``sections``):
+    the first sample of each listed experiment found, built by the ``combined`` part of the
+    named protocol's report (``hebbrun.protocols.base.ProtocolReport``)."""
+
+    heading: str
+    experiments: tuple[str, ...]
+    protocol: str
+
+
 @dataclass
 class Suite:
     """A report suite: which experiments a thesis's report needs."""
@@ -90,6 +101,7 @@ class Suite:
     experiments: list[ExperimentSpec]
     path: Path | None = None
     definitions: dict[str, Any] = field(default_factory=dict)
+    sections: list[CombinedSection] = field(default_factory=list)
 
 
 _SPEC_KEYS = {"name", "protocol", "description", "scales", "published", "published_scale",
@@ -148,6 +160,10 @@ def _load_suite(path: Path) -> Suite:
             )
         )
     _share_published(experiments, path)
+    sections = [CombinedSection(heading=str(entry["heading"]),
+                                experiments=tuple(str(e) for e in entry["experiments"]),
+                                protocol=str(entry["protocol"]))
+                for entry in data.get("sections") or []]
     return Suite(
         name=str(data.get("suite", Path(path).stem)),
         title=str(data.get("title", "")),
@@ -155,6 +171,7 @@ def _load_suite(path: Path) -> Suite:
         experiments=experiments,
         path=Path(path),
         definitions=definitions,
+        sections=sections,
     )
 
 
@@ -216,17 +233,3 @@ class References:
         if spec is None and protocol is not None:
             spec = self._by_protocol.get(protocol)
         return spec
-
-
-def thesis_minutes(printed: str | float) -> float:
-    """Convert a BSc "Time taken (min)" entry, printed as minutes.seconds, to minutes.
-
-    ``"29.14"`` is 29 min 14 s = 29.233 min; ``"23.4"`` is 23 min 40 s (Appendix B.5 prints
-    the same run as 00:23:40), so a one-digit fraction is tens of seconds.
-    """
-    text = str(printed).strip()
-    minutes, _, seconds = text.partition(".")
-    seconds = (seconds + "00")[:2] if seconds else "00"
-    if int(seconds) >= 60:
-        raise ValueError(f"not a minutes.seconds time: {printed!r}")
-    return int(minutes) + int(seconds) / 60.0

@@ -99,7 +99,7 @@ class AngleSweepProtocol(Protocol):
                                        steps=int)},
         headline=("final_eval_accuracy", "steps"),
         objective="final_eval_accuracy:mean")
-    report = "hebbrun.protocols.angle_sweep_report:ANGLE_SWEEP"
+    report = "hebbrun.protocols.reports.angle_sweep:ANGLE_SWEEP"
 
     # ------------------------------------------------------------------ checks
     def check_arms(self, arms: list[Arm]) -> None:

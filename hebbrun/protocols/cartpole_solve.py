@@ -81,7 +81,7 @@ class CartPoleSolveProtocol(Protocol):
         rules=(ShareRule.failed_unless(
             "solved", "episodes_to_solve", "not solved within the episode budget "
             "(episodes_to_solve is averaged over the solved runs only)"),))
-    report = "hebbrun.protocols.cartpole_report:CARTPOLE_SOLVE"
+    report = "hebbrun.protocols.reports.cartpole:CARTPOLE_SOLVE"
 
     def check_arm(self, arm: Arm) -> None:
         if arm.env.name != "cartpole":

@@ -70,7 +70,7 @@ class ConvergenceProtocol(Protocol):
             "final_mean_reward", "blocked_ticks", "ticks", "stuck_blocked_share",
             "in the last episode at least {threshold:.0%} of its ticks blocked (blocked_ticks "
             "/ ticks of episodes.csv: touching a wall without moving)"),))
-    report = "hebbrun.protocols.car_report:CONVERGENCE"
+    report = "hebbrun.protocols.reports.car:CONVERGENCE"
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm, self.name)

@@ -88,7 +88,7 @@ class CrashCountProtocol(Protocol):
                    "success", "final_laps", "no crash-free episode within the episode budget "
                    "(final_laps empty; the mean and median are over the runs that succeeded)"),
                stuck_laps("final_laps", "in the crash-free final episode")))
-    report = "hebbrun.protocols.car_report:CRASH_COUNT"
+    report = "hebbrun.protocols.reports.car:CRASH_COUNT"
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm, self.name)

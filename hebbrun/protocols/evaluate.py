@@ -257,7 +257,7 @@ class EvaluateProtocol(Protocol):
         runs=columns("agents", "mean_laps", "mean_crashes", "mean_balanced_share", agents=int),
         headline=("mean_laps", "mean_crashes", "mean_balanced_share"),
         objective="mean_laps:mean")
-    report = "hebbrun.protocols.evaluate_report:EVALUATE"
+    report = "hebbrun.protocols.reports.evaluate:EVALUATE"
 
     def __init__(self, cfg) -> None:
         super().__init__(cfg)

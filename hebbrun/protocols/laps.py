@@ -64,7 +64,7 @@ class LapsProtocol(Protocol):
         headline=("laps", "crashes"),
         objective="laps:mean",
         rules=(stuck_laps("laps", "in the run"),))
-    report = "hebbrun.protocols.car_report:LAPS"
+    report = "hebbrun.protocols.reports.car:LAPS"
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm, self.name)

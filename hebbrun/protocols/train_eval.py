@@ -60,7 +60,7 @@ class TrainEvalProtocol(Protocol):
         headline=("train_laps", "eval_laps", "eval_crashes"),
         objective="eval_laps:mean",
         rules=(stuck_laps("eval_laps", "in the evaluation phase"),))
-    report = "hebbrun.protocols.car_report:TRAIN_EVAL"
+    report = "hebbrun.protocols.reports.car:TRAIN_EVAL"
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm, self.name)

@@ -1,5 +1,5 @@
-"""Sensor degradation (issue 14): failure share and laps per agent against the degraded
-sensor parameter, from the arms' resolved env configs.
+"""Sensor degradation (MSc sec. 2-2-4, about [1]): failure share and laps per agent against
+the degraded sensor parameter, from the arms' resolved env configs.
 
 The parameters, their thesis-protocol baselines and the claim tested are in the suite file
 (``definitions.degradation`` of hebbrun/suites/msc.yaml), and so are the thresholds:
@@ -21,9 +21,10 @@ from matplotlib.figure import Figure
 
 from hebbrun.core.stats import MEAN_CI_METHOD, SHARE_CI_METHOD, share_of, summarize
 from hebbrun.report import configs
-from hebbrun.report.figures import arm_colour, arm_label, new_figure
-from hebbrun.report.metrics import Context, completed_runs, share_text, values_text
-from hebbrun.report.pool import Sample
+from hebbrun.report.context import Context
+from hebbrun.report.figures import PALETTE, new_figure
+from hebbrun.report.pool import Sample, completed_runs
+from hebbrun.report.summary_tables import share_text, values_text
 from hebbrun.report.tables import Column, Table
 
 
@@ -71,7 +72,7 @@ def _series_labels(units: list[dict[str, Any]]) -> dict[tuple, str]:
     agents = [k[0][0] for k in keys]
     labels = {}
     for (agent, modulation), extra in keys:
-        text = arm_label(agent)
+        text = agent
         if agents.count(agent) > 1 and len({k[0] for k in keys if k[0][0] == agent}) > 1:
             text += f" + {modulation}"
         if extra:
@@ -196,7 +197,7 @@ def degradation_figure(sweep: Sweep, title: str, failure: float, stuck: float | 
     slots = 2 * len(series)
     for index, name in enumerate(series):
         mine = cells[cells["series"] == name]
-        colour = arm_colour(str(mine["agent"].iloc[0]), index)
+        colour = PALETTE[index % len(PALETTE)]
         x0 = np.array([xs[p] for p in mine["position"]])
         x = x0 + (2 * index - (slots - 1) / 2) * width
         failed = mine["failed"].tolist()

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from hebbrun.report.document import (
     Block,
@@ -22,9 +21,7 @@ from hebbrun.report.document import (
     to_html,
     to_markdown,
 )
-
-if TYPE_CHECKING:  # build imports this module; the types are only for annotations
-    from hebbrun.report.build import Section
+from hebbrun.report.section import Section
 
 
 def missing_lines(problems: list[str], expected_missing: list[str]) -> list[str]:

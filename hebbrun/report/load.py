@@ -1,10 +1,13 @@
-"""Find run folders, read their CSVs, check the columns against results/README.md.
+"""Find run folders, read their CSVs, check them against the protocol's contract.
 
 A report reads nothing but the files a run wrote: ``config.yaml``, ``manifest.json`` and the
-CSVs. A run is used only when its manifest says ``complete``; other runs (running, failed,
-interrupted, no manifest) are listed as not used. A complete run whose files cannot be read
-(binary or truncated CSVs, missing columns, unreadable YAML/JSON) is an error naming the file:
-:class:`ReportInputError`, printed by the CLI as one line.
+CSVs. What the CSVs hold is the protocol's :class:`~hebbrun.protocols.base.ReportContract`,
+which the runner records in the manifest (``contract``); for a run folder written before
+that, the contract of the registered protocol of that name is used. A run is used only when
+its manifest says ``complete``; other runs (running, failed, interrupted, no manifest) are
+listed as not used. A complete run whose files cannot be read (binary or truncated CSVs,
+missing columns, values that are not of the contract's type, unreadable YAML/JSON) is an
+error naming the file: :class:`ReportInputError`, printed by the CLI as one line.
 """
 
 from __future__ import annotations
@@ -19,61 +22,15 @@ import pandas as pd
 import yaml
 
 from hebbrun.engine.lock import run_status
+from hebbrun.engine.results import TIMING_COLUMNS
+from hebbrun.protocols.base import PROTOCOLS, ReportContract
 
 #: Folders under ``results/`` that hold no runs (reports, Hydra's own output).
 NON_EXPERIMENT_DIRS = {"reports", ".hydra", "multirun", "outputs"}
 #: How deep below a given folder run folders are looked for (results/<experiment>/<run>).
 SEARCH_DEPTH = 3
 
-DIAGNOSTICS = [
-    "mean_modulation",
-    "sd_modulation",
-    "weight_norm_output",
-    "weight_norm_encoder",
-    "reconstruction_error",
-    "buffer_fill",
-]
-_CAR = ["ticks", "laps", "crashes", "blocked_ticks"]
-
-#: Required columns per protocol and CSV (results/README.md, "Protocol columns").
-SCHEMA: dict[str, dict[str, list[str]]] = {
-    "laps": {
-        "episodes": ["arm", "repeat", "episode", *_CAR, "mean_reward", *DIAGNOSTICS],
-        "runs": ["arm", "repeat", "seed", "status", *_CAR],
-    },
-    "train_eval": {
-        "episodes": ["arm", "repeat", "episode", "phase", *_CAR, "mean_reward", *DIAGNOSTICS],
-        "runs": ["arm", "repeat", "seed", "status", "train_laps", "train_crashes", "eval_laps",
-                 "eval_crashes"],
-    },
-    "convergence": {
-        "episodes": ["arm", "repeat", "episode", *_CAR, "mean_reward", "mean_speed",
-                     *DIAGNOSTICS],
-        "runs": ["arm", "repeat", "seed", "status", "episodes", "final_mean_reward",
-                 "optimum_reward"],
-    },
-    "crash_count": {
-        "episodes": ["arm", "repeat", "episode", *_CAR, "success", "mean_reward", *DIAGNOSTICS],
-        "runs": ["arm", "repeat", "seed", "status", "episodes_to_success", "success",
-                 "final_laps", "total_crashes"],
-    },
-    "cartpole_solve": {
-        "episodes": ["arm", "repeat", "episode", "return", "steps"],
-        "runs": ["arm", "repeat", "seed", "status", "solved", "episodes_to_solve",
-                 "best_mean_return_100", "episodes"],
-    },
-    "angle_sweep": {
-        "episodes": ["arm", "repeat", "episode", "start_theta", "start_phi", "return", "length",
-                     "balanced"],
-        "runs": ["arm", "repeat", "seed", "status", "start_theta", "start_phi", "episodes",
-                 "steps", "final_eval_accuracy"],
-        "checkpoints": ["arm", "repeat", "start_theta", "start_phi", "episodes", "steps",
-                        "cumulative_reward", "mean_episode_length", "train_accuracy",
-                        "eval_accuracy"],
-        "timings": ["arm", "repeat", "stage", "wall_time_s", "steps"],
-    },
-}
-TIMINGS_COLUMNS = ["arm", "repeat", "stage", "wall_time_s", "steps"]
+TIMINGS_COLUMNS = list(TIMING_COLUMNS)
 
 
 class ReportInputError(ValueError):
@@ -100,6 +57,8 @@ class RunData:
     config: dict[str, Any]
     manifest: dict[str, Any]
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+    #: what the CSVs hold (the manifest's, else the registered protocol's; None: unknown)
+    contract: ReportContract | None = None
 
     def table(self, name: str) -> pd.DataFrame | None:
         """A CSV of the run (``episodes``, ``runs``, ``timings``, ``checkpoints``) or None."""
@@ -244,15 +203,40 @@ def read_csv(file: Path) -> pd.DataFrame:
         raise ReportInputError(file, f"unreadable ({_reason(error)})") from None
 
 
+def registered_contract(protocol: str | None) -> ReportContract | None:
+    """The contract of the registered protocol ``protocol`` (hebbrun's and HEBBRUN_PLUGINS'),
+    for run folders whose manifest records none; None when there is no such protocol."""
+    if protocol is None:
+        return None
+    from hebbrun.core.registry import load_all  # the components, only for such old runs
+
+    load_all()
+    cls = PROTOCOLS.get(protocol)
+    return cls.contract if cls is not None else None
+
+
 def _guess_protocol(columns: dict[str, set[str]]) -> str | None:
-    """The protocol whose required columns the CSVs satisfy best (config.yaml absent)."""
+    """The registered protocol whose contract the CSVs satisfy best (config.yaml absent)."""
+    from hebbrun.core.registry import load_all
+
+    load_all()
     best, best_score = None, 0
-    for protocol, files in SCHEMA.items():
-        score = sum(len(set(cols) & columns.get(name, set())) for name, cols in files.items())
-        missing = sum(len(set(cols) - columns.get(name, set())) for name, cols in files.items())
+    for name, cls in PROTOCOLS.items():
+        files = {t: set(cls.contract.columns(t)) for t in cls.contract.metric_tables()}
+        score = sum(len(cols & columns.get(t, set())) for t, cols in files.items())
+        missing = sum(len(cols - columns.get(t, set())) for t, cols in files.items())
         if missing == 0 and score > best_score:
-            best, best_score = protocol, score
+            best, best_score = name, score
     return best
+
+
+def _contract(path: Path, manifest: dict[str, Any], protocol: str | None) -> ReportContract | None:
+    if "contract" not in manifest:
+        return registered_contract(protocol)
+    try:
+        return ReportContract.from_manifest(manifest["contract"])
+    except ValueError as error:
+        raise ReportInputError(path / "manifest.json", str(error)) from None
 
 
 def experiment_name(path: Path, manifest: dict[str, Any], config: dict[str, Any]) -> str:
@@ -272,37 +256,58 @@ def read_run(path: Path, tables: bool = True) -> RunData:
     config = _read_config(path)
     # one place decides the status: a "running" manifest whose process died is "interrupted"
     status = run_status(path, manifest) if manifest else "unknown (no manifest.json)"
+    protocol = manifest.get("protocol") or (config.get("protocol") or {}).get("name")
     run = RunData(path=path, experiment=experiment_name(path, manifest, config),
-                  run_id=path.name, protocol=(config.get("protocol") or {}).get("name"),
-                  status=status, config=config, manifest=manifest)
+                  run_id=path.name, protocol=protocol, status=status, config=config,
+                  manifest=manifest)
     if run.complete and tables:
         for csv in sorted(path.glob("*.csv")):
             run.tables[csv.stem] = read_csv(csv)
-        if run.protocol is None:
+        if run.protocol is None and "contract" not in manifest:
             run.protocol = _guess_protocol({k: set(v.columns) for k, v in run.tables.items()})
+        run.contract = _contract(path, manifest, run.protocol)
         validate(run)
     return run
 
 
 def validate(run: RunData) -> None:
-    """Check the CSVs of a complete run against the schema of its protocol."""
-    if run.protocol not in SCHEMA:
-        where = run.path / "config.yaml"
-        raise ReportInputError(where, f"protocol {run.protocol!r} has no report (known: "
-                                      f"{', '.join(SCHEMA)})")
-    for name, columns in SCHEMA[run.protocol].items():
+    """Check the CSVs of a complete run against its contract: every file, every column, and
+    every value of a numeric (``int``, ``float``) or ``bool`` column."""
+    if run.contract is None:
+        raise ReportInputError(run.path / "manifest.json", f"protocol {run.protocol!r} has no "
+                               "contract: the manifest records none and no registered protocol "
+                               "has that name (a plugin's protocol: set HEBBRUN_PLUGINS)")
+    for name, types in run.contract.metric_tables().items():
         frame = run.tables.get(name)
         file = run.path / f"{name}.csv"
         if frame is None:
             raise ReportInputError(file, "missing (the run says it is complete)")
-        absent = [c for c in columns if c not in frame.columns]
+        absent = [c for c in run.contract.columns(name) if c not in frame.columns]
         if absent:
             raise ReportInputError(file, f"missing columns {', '.join(absent)}")
+        for column, kind in types.items():
+            _check_type(file, frame[column], column, kind)
     timings = run.tables.get("timings")
     if timings is not None:
         absent = [c for c in TIMINGS_COLUMNS if c not in timings.columns]
         if absent:
             raise ReportInputError(run.path / "timings.csv", f"missing columns {', '.join(absent)}")
+
+
+def _check_type(file: Path, values: pd.Series, column: str, kind: type) -> None:
+    """ReportInputError naming the first value of ``column`` that is not of type ``kind``
+    (empty fields are allowed: e.g. never solved)."""
+    if kind is str:
+        return
+    numbers = pd.to_numeric(values, errors="coerce")
+    wrong = numbers.isna() & values.notna()
+    if kind is bool:
+        wrong |= numbers.notna() & ~numbers.isin([0, 1])
+    if wrong.any():
+        row = int(wrong.to_numpy().argmax())
+        expected = "0 or 1" if kind is bool else "a number"
+        raise ReportInputError(file, f"column {column}, row {row + 1}: {values.iloc[row]!r} is "
+                                     f"not {expected} (the contract's type {kind.__name__})")
 
 
 def collect(paths: Iterable[Path], tables: bool = True) -> Inventory:

@@ -20,6 +20,7 @@ from typing import Any
 
 import pandas as pd
 
+from hebbrun.protocols.base import ReportContract
 from hebbrun.report import configs
 from hebbrun.report.load import RunData
 
@@ -43,6 +44,11 @@ class Sample:
     def config(self) -> dict[str, Any]:
         """The config of the newest member (all members agree up to the ignored keys)."""
         return self.members[-1].config
+
+    @property
+    def contract(self) -> ReportContract:
+        """What the pooled CSVs hold: the newest member's contract."""
+        return self.members[-1].contract or ReportContract()
 
     @property
     def flat_config(self) -> dict[str, Any]:
@@ -98,6 +104,10 @@ class Sample:
             names.extend(a for a in run.arms if a not in names)
         return names
 
+    def arm_nodes(self) -> dict[str, dict[str, Any]]:
+        """Per arm, its resolved ``agent``, ``modulation`` and ``env`` nodes (nested)."""
+        return configs.arm_configs(self.config)
+
     def arm_configs(self) -> dict[str, dict[str, Any]]:
         """Per arm, the resolved flat config (see :func:`configs.flat_arm_configs`)."""
         return configs.flat_arm_configs(self.config)
@@ -109,6 +119,40 @@ class Sample:
             return {}
         counts = runs.groupby(runs["arm"].astype(str), sort=False).size()
         return {arm: int(counts.get(arm, 0)) for arm in self.arms}
+
+
+def completed_runs(sample: Sample) -> pd.DataFrame:
+    """runs.csv rows whose status is ``complete`` (diverged seeds have no final metrics)."""
+    runs = sample.table("runs")
+    if runs is None:
+        return pd.DataFrame(columns=["arm", "repeat", "root_seed"])
+    if "status" in runs:
+        return runs[runs["status"].astype(str) == "complete"]
+    return runs
+
+
+def completed_episodes(sample: Sample, table: str = "episodes") -> pd.DataFrame:
+    """episodes.csv (or another per-repeat table) rows of completed (arm, repeat) pairs (all
+    rows if runs.csv is absent)."""
+    episodes = sample.table(table)
+    if episodes is None:
+        return pd.DataFrame(columns=["arm", "repeat", "episode"])
+    runs = sample.table("runs")
+    if runs is None or "status" not in runs:
+        return episodes
+    done = runs.loc[runs["status"].astype(str) == "complete", ["arm", "repeat"]]
+    return episodes.merge(done.drop_duplicates(), on=["arm", "repeat"], how="inner")
+
+
+def incomplete_runs(sample: Sample) -> list[tuple[str, str, int]]:
+    """(arm, status, count) of the runs of ``sample`` that did not complete, in run order."""
+    runs = sample.table("runs")
+    if runs is None or "status" not in runs:
+        return []
+    other = runs[runs["status"].astype(str) != "complete"]
+    counts = other.groupby([other["arm"].astype(str), other["status"].astype(str)],
+                           sort=False).size()
+    return [(arm, status, int(count)) for (arm, status), count in counts.items()]
 
 
 def _renumber(members: list[RunData]) -> dict[tuple[str, str, int], int]:

@@ -1,8 +1,8 @@
 # Report suite: Hebbian learning vs PPO on the same tasks (issue 11 section 4; docs/versus.md).
 # No thesis compares them, so there are no published values: the report shows the learning
 # curves of every agent on one axis, the ticks to the first crash-free 10,000-tick episode,
-# final laps, wall time, the pendulum accuracy and the generalisation matrix
-# (hebbrun/report/versus.py). versus_generalise drives the agents of the newest complete
+# final laps, wall time, the pendulum accuracy and the generalisation matrix (the
+# `sections` below and the evaluate protocol's report). versus_generalise drives the agents of the newest complete
 # versus_car run of the same scale, so it comes after versus_car.
 suite: versus
 title: "Hebbian learning vs PPO"
@@ -32,3 +32,12 @@ experiments:
     scales:
       full: []
       smoke: ["repeats=1", "protocol.checkpoints=[2,4]", "protocol.max_episodes=4", "protocol.max_steps=2000", "protocol.eval_episodes=2", "protocol.accuracy_window=2"]
+# Sections that show several experiments together: the first sample of each listed experiment
+# in the report, built by the `combined` report part of `protocol` (hebbrun/protocols/reports).
+sections:
+  - heading: "Hebbian learning vs PPO: the car"
+    experiments: [versus_car, versus_car_laps]
+    protocol: crash_count
+  - heading: "Hebbian learning vs PPO: the double pendulum"
+    experiments: [versus_pendulum]
+    protocol: angle_sweep

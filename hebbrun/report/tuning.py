@@ -1,4 +1,5 @@
-"""A hyperparameter sweep (Optuna or any multirun): the objective against each parameter.
+"""The tuning section: a hyperparameter search (Optuna or any multirun), the objective
+against each searched parameter.
 
 Each trial is a run folder; trials with the same config (up to the seed) pool into one
 sample, so every point is one configuration. The searched parameters are the config keys
@@ -17,25 +18,20 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from hebbrun.core.published import References
 from hebbrun.core.stats import statistic
 from hebbrun.engine.objective import AGGREGATES, Objective
-from hebbrun.report import configs
+from hebbrun.report import configs, degradation
+from hebbrun.report.context import context_for
 from hebbrun.report.figures import new_figure
-from hebbrun.report.metrics import completed_runs
-from hebbrun.report.pool import Sample
+from hebbrun.report.pool import Sample, completed_runs
+from hebbrun.report.section import FigureEntry, Section
 from hebbrun.report.tables import Column, Table
 
 
 def objective_of(sample: Sample) -> Objective | None:
     """The sample's objective: config.yaml ``objective``, else its protocol's default."""
-    text = sample.config.get("objective")
-    if not text and sample.protocol:
-        from hebbrun.core.registry import load_all
-        from hebbrun.protocols.base import PROTOCOLS
-
-        load_all()
-        protocol = PROTOCOLS.get(sample.protocol)
-        text = getattr(protocol, "objective", "") if protocol else ""
+    text = sample.config.get("objective") or sample.contract.objective
     if not text:
         return None
     column, _, aggregate = str(text).strip().partition(":")
@@ -68,7 +64,7 @@ def trials(samples: list[Sample], objective: Objective) -> pd.DataFrame:
 
 
 def searched_parameters(samples: list[Sample]) -> list[str]:
-    """Config keys that differ between the samples (the parameters the sweep searched)."""
+    """Config keys that differ between the samples (the parameters searched)."""
     return [k for k in (samples[0].label_keys if samples else []) if k != "protocol.name"]
 
 
@@ -137,3 +133,46 @@ def tune_table(frame: pd.DataFrame, parameters: list[str], objective: Objective,
                Column("n", "n", 0), Column("objective", str(objective), 4),
                Column("runs", "run ids")]
     return Table(name=name, title=title, columns=columns, rows=rows, notes=notes)
+
+
+def tuning_section(samples: list[Sample], references: References) -> Section | None:
+    """The objective of every sample of a search against each parameter that differs
+    (the configurations of one experiment; none when they differ only in a degraded
+    sensor parameter, which the degradation section shows)."""
+    if len(samples) < 2:
+        return None
+    protocols = {s.protocol for s in samples}
+    parameters = searched_parameters(samples)
+    block = degradation.settings(context_for(samples[0], references))
+    if block:
+        degraded = list(block["parameters"])
+        parameters = [p for p in parameters
+                      if not any(p == d or p.endswith("." + d) for d in degraded)]
+    objective = objective_of(samples[0])
+    if len(protocols) != 1 or not parameters or objective is None:
+        return None
+    experiment = samples[0].experiment
+    frame = trials(samples, objective)
+    direction = direction_of(samples)
+    title = (f"{experiment}: objective {objective} of {len(samples)} configurations\n"
+             f"against the {len(parameters)} parameter(s) that differ between them")
+    notes = [f"Objective {objective}: the {objective.aggregate} of runs.csv column "
+             f"'{objective.column}' over the complete runs of all arms of a configuration "
+             "(config.yaml 'objective', else the protocol's default).",
+             "Searched parameters: the config keys that differ between the configurations; "
+             "runs that differ only in the seed are pooled into one configuration.",
+             (f"Circled: the best configuration ({direction}, as the sweeper recorded in "
+              "the manifests)." if direction else
+              "Circled: the highest objective (the trials' manifests record no sweep "
+              "direction).")]
+    members = [r for s in samples for r in s.members]
+    section = Section(heading=f"{experiment}: tuning", protocol=samples[0].protocol,
+                      members=members,
+                      about=[f"{len(samples)} configurations, {len(members)} complete runs."])
+    section.tables.append(tune_table(frame, parameters, objective, f"{experiment}_tune",
+                                          title.replace("\n", " "), notes, direction))
+    section.figures.append(FigureEntry(
+        f"{experiment}_tune", f"Objective {objective} of each configuration against each "
+                              "searched parameter; circled: the best.",
+        tune_figure(frame, parameters, objective, title, direction)))
+    return section

@@ -1,0 +1,579 @@
+"""Report parts of the car protocols (laps, train_eval, convergence, crash_count: MSc
+sec. 2-2-4 and chapter 5) and of their comparison with PPO on the car.
+
+- laps / train_eval: the summary table of laps and crashes (sec. 2-2-4), a box plot of the
+  laps per run and the diagnostics traces;
+- convergence: mean particular reward r_k of the last episode, MSc Fig. 5-1 with the
+  optimum of eq. 5-1 computed from each arm's own weights (``eq_5_1_weights`` of its
+  modulation config) and speed limits (``env.max_speed``, ``env.speed_y_ratio``);
+- crash_count: MSc Figs. 5-2 and 5-3 and the episodes to success;
+- :data:`VERSUS_CAR`: a suite section combining a crash_count and a laps experiment of the
+  same agents (learning curves against ticks driven; ticks to the first crash-free episode).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from omegaconf import OmegaConf
+
+from hebbrun.core.config import ConfigError, validate_node
+from hebbrun.core.stats import per_group
+from hebbrun.modulation.rewards import eq_5_1_weights
+from hebbrun.protocols.base import ProtocolReport
+from hebbrun.protocols.convergence import optimum_car_reward
+from hebbrun.report.context import Context
+from hebbrun.report.figures import (
+    ArmStyle,
+    arm_styles,
+    arms_of,
+    diagnostics_traces,
+    integer_episodes,
+    new_figure,
+    no_data,
+    per_episode,
+    run_box_plot,
+    styles_for,
+)
+from hebbrun.report.pool import Sample, completed_episodes, completed_runs
+from hebbrun.report.section import FigureEntry
+from hebbrun.report.summary_tables import (
+    STUCK,
+    runs_with_note,
+    summary_table,
+    values_text,
+    with_flags,
+)
+from hebbrun.report.tables import Column, Table
+
+#: crash_count's success: this many crash-free ticks (MSc 5-2); the comparison's unit
+PER_TICKS = 10_000
+
+
+def _config(sample: Sample, key: str) -> Any:
+    return sample.flat_config.get(key)
+
+
+def _learning(sample: Sample) -> str:
+    return "learning off" if _config(sample, "protocol.learning") is False else "learning on"
+
+
+def _runs(sample: Sample) -> pd.DataFrame:
+    frame = completed_runs(sample)
+    return frame if not frame.empty else pd.DataFrame(columns=["arm", "repeat"])
+
+
+def _per_arm(sample: Sample) -> str:
+    counts = sorted(set(sample.runs_per_arm().values()))
+    return values_text(counts) + " runs per arm"
+
+
+def _diagnostics(sample: Sample, ctx: Context) -> FigureEntry:
+    return FigureEntry("diagnostics", "Weight norms and modulation per episode (diagnostics "
+                       "columns of episodes.csv).",
+                       diagnostics_traces(completed_episodes(sample), sample.heading,
+                                          ctx.styles))
+
+
+# --------------------------------------------------------------------------- laps, train_eval
+
+def laps_tables(sample: Sample, ctx: Context) -> list[Table]:
+    """laps protocol: laps and crashes per run in one run of ``ticks`` ticks."""
+    runs = completed_runs(sample)
+    ticks = values_text(runs.get("ticks", pd.Series(dtype=float)), "ticks")
+    return [summary_table(
+        sample, ctx, ["laps", "crashes"],
+        f"{sample.heading}: laps and crashes per run in {ticks} with {_learning(sample)}")]
+
+
+def train_eval_tables(sample: Sample, ctx: Context) -> list[Table]:
+    """train_eval: laps in the evaluation phase (learning off) after training."""
+    episodes = completed_episodes(sample)
+    ticks = {}
+    if "phase" in episodes:
+        for phase in ("train", "eval"):
+            ticks[phase] = values_text(episodes.loc[episodes["phase"] == phase, "ticks"])
+    notes = (["Published min/max of eval_laps: the range novelty-RAAHN 'performed in'."]
+             if ctx.comparable else [])
+    return [summary_table(
+        sample, ctx, ["eval_laps", "train_laps", "eval_crashes"],
+        f"{sample.heading}: laps in {ticks.get('eval', '?')} ticks with learning off after "
+        f"{ticks.get('train', '?')} ticks of training", notes=notes)]
+
+
+def laps_figures(sample: Sample, ctx: Context) -> list[FigureEntry]:
+    """laps: laps per run per arm (sec. 2-2-4 values marked at the published scale)."""
+    ticks = values_text(_runs(sample).get("ticks", []), "ticks")
+    return [
+        FigureEntry("laps_box", f"Laps per run in {ticks} with {_learning(sample)} "
+                                f"({_per_arm(sample)}).",
+                    run_box_plot(
+                        _runs(sample), "laps",
+                        f"Laps per run, {ticks}, {_learning(sample)} (MSc sec. 2-2-4)",
+                        "laps completed per run (laps)",
+                        published=ctx.published_means("laps"), styles=ctx.styles)),
+        _diagnostics(sample, ctx),
+    ]
+
+
+def train_eval_figures(sample: Sample, ctx: Context) -> list[FigureEntry]:
+    """train_eval: evaluation laps per arm and the diagnostics traces."""
+    episodes = completed_episodes(sample)
+    evaluation = values_text(episodes.loc[episodes.get("phase", pd.Series(dtype=str))
+                                          == "eval", "ticks"] if "phase" in episodes else [],
+                             "ticks")
+    return [
+        FigureEntry("eval_laps_box", f"Laps in the evaluation phase ({evaluation}, learning "
+                                     f"off; {_per_arm(sample)}).",
+                    run_box_plot(
+                        _runs(sample), "eval_laps",
+                        f"Laps in {evaluation} after training, learning off (MSc sec. 2-2-4)",
+                        "laps in the evaluation phase (laps)",
+                        published=ctx.published_means("eval_laps"), styles=ctx.styles)),
+        _diagnostics(sample, ctx),
+    ]
+
+
+
+# --------------------------------------------------------------------------- convergence
+
+
+def optimum_reward(sample: Sample) -> float:
+    """The optimum of eq. 5-1 as the protocol computed it (runs.csv ``optimum_reward``), else
+    from the first arm's config (:func:`optimum_terms`)."""
+    runs = sample.table("runs")
+    if runs is not None and "optimum_reward" in runs and runs["optimum_reward"].notna().any():
+        return float(runs["optimum_reward"].dropna().iloc[0])
+    terms = optimum_terms(sample)
+    return terms[0][1] if terms else math.nan
+
+
+def optimum_terms(sample: Sample) -> list[tuple[str, float]]:
+    """Per distinct arm config: ``w_d * 1 + w_s * |(v_x, v_y)|`` with the arm's eq. 5-1
+    weights and speed limits, and its value (the largest r_k the dynamics allow)."""
+    terms: list[tuple[str, float]] = []
+    for nodes in sample.arm_nodes().values():
+        try:  # the env's schema fills the speed limits a config leaves at their defaults
+            env = validate_node("env", OmegaConf.create(nodes.get("env") or {}))
+        except ConfigError:
+            continue
+        modulation = nodes.get("modulation") or {}
+        distance, speed = eq_5_1_weights(modulation)
+        top = (float(env.max_speed), float(env.max_speed) * float(env.speed_y_ratio))
+        text = f"{distance:g} * 1 + {speed:g} * |({top[0]:g}, {top[1]:g})|"
+        entry = (text, optimum_car_reward(env, modulation))
+        if entry not in terms:
+            terms.append(entry)
+    return terms
+
+
+def convergence_tables(sample: Sample, ctx: Context) -> list[Table]:
+    """convergence: mean global reward of the last episode (MSc Fig. 5-1)."""
+    runs = completed_runs(sample)
+    episodes = completed_episodes(sample)
+    count = values_text(runs.get("episodes", pd.Series(dtype=float)))
+    ticks = values_text(episodes.get("ticks", pd.Series(dtype=float)))
+    terms = "; ".join(f"{text} = {value:.3f}" for text, value in optimum_terms(sample))
+    return [summary_table(
+        sample, ctx, ["final_mean_reward"],
+        f"{sample.heading}: mean particular reward r_k of the last episode "
+        f"({count} episodes of {ticks} ticks, agent kept)",
+        notes=[f"Optimum of eq. 5-1 (w_d * 1 + w_s * the top speed, with the arms' weights and "
+               f"speed limits): {terms or '?'} (for the thesis's 1.3 and 0.3 and speeds 15 "
+               "and 12 it is 7.063; the thesis prints 6.96, an arithmetic slip)."],
+    )]
+
+
+def convergence_figures(sample: Sample, ctx: Context) -> list[FigureEntry]:
+    """convergence: MSc Fig. 5-1 (median + IQR, mean + t CI, last-episode strip plot)."""
+    optimum = optimum_reward(sample)
+    runs, rules, notes = with_flags(sample, ctx)
+    column = f"{STUCK}_final_mean_reward"
+    stuck = (runs[["arm", "repeat", column]].rename(columns={column: "stuck"})
+             if column in runs else None)
+    episodes = completed_episodes(sample)
+    count = values_text(runs.get("episodes", []))
+    ticks = values_text(episodes.get("ticks", []), "ticks")
+    stuck_text = notes[0] if notes else "no stuck definition (definitions.stuck_blocked_share)"
+    return [
+        FigureEntry("fig5-1_convergence",
+                    f"Mean particular reward r_k per episode, {count} episodes of {ticks} "
+                    f"({_per_arm(sample)}; mirrors MSc Fig. 5-1). Left: median with the "
+                    "interquartile band (solid), mean with its 95% t interval (dashed); the "
+                    "black line is the optimum of eq. 5-1. Right: each run's last episode, "
+                    f"stuck runs as red crosses. {stuck_text}",
+                    global_reward_convergence(
+                        episodes, optimum=optimum,
+                        published=ctx.published_value("final_mean_reward"), stuck=stuck,
+                        title=f"Global-reward convergence, {count} episodes x {ticks} "
+                              "(mirrors MSc Fig. 5-1)", styles=ctx.styles)),
+        _diagnostics(sample, ctx),
+    ]
+
+
+
+# --------------------------------------------------------------------------- crash_count
+
+def crash_count_tables(sample: Sample, ctx: Context) -> list[Table]:
+    """crash_count: final laps of the crash-free episode (Fig. 5-3), episodes to success."""
+    episodes = completed_episodes(sample)
+    success_ticks = values_text(
+        episodes.loc[pd.to_numeric(episodes.get("success", pd.Series(dtype=float)),
+                                   errors="coerce") > 0, "ticks"]
+        if "success" in episodes else pd.Series(dtype=float))
+    if success_ticks == "?":
+        success_ticks = values_text([_config(sample, "protocol.success_ticks")])
+    budget = values_text([_config(sample, "protocol.max_episodes")])
+    return [summary_table(
+        sample, ctx, ["final_laps", "episodes_to_success", "total_crashes"],
+        f"{sample.heading}: laps of the first {success_ticks}-tick crash-free episode "
+        f"(at most {budget} episodes)",
+        notes=runs_with_note(sample, "success", f"reached {success_ticks} crash-free ticks"),
+    )]
+
+
+def crash_count_figures(sample: Sample, ctx: Context) -> list[FigureEntry]:
+    """crash_count: MSc Figs. 5-2 and 5-3 and the diagnostics traces."""
+    threshold = ctx.setting("threshold_laps")
+    min_ticks = values_text([sample.flat_config.get("protocol.min_ticks")], "ticks")
+    per_arm = _per_arm(sample)
+    published_threshold = float(threshold) if threshold is not None and ctx.comparable else None
+    return [
+        FigureEntry("fig5-2_crashes",
+                    f"Mean crashes per episode with the 95% t interval ({per_arm}; runs that "
+                    "succeeded count 0), and the share of runs still training (MSc Fig. 5-2).",
+                    crashes_per_episode(
+                        completed_episodes(sample),
+                        title=f"Mean crashes per episode during training, {per_arm} "
+                              "(mirrors MSc Fig. 5-2)",
+                        episode_label=f"episode (>= {min_ticks}; ends at the first later "
+                                      "crash)", styles=ctx.styles)),
+        FigureEntry("fig5-3_final_laps",
+                    f"Laps of the first crash-free episode per run ({per_arm}; MSc Fig. 5-3).",
+                    run_box_plot(
+                        _runs(sample), "final_laps",
+                        "Final laps after learning not to crash (mirrors MSc Fig. 5-3)",
+                        "laps in the crash-free final episode (laps)",
+                        threshold=published_threshold,
+                        threshold_label=f"satisfactory threshold {published_threshold:g} "
+                                        "(MSc 5-1-2)" if published_threshold else "",
+                        published=ctx.published_means("final_laps"), styles=ctx.styles)),
+        _diagnostics(sample, ctx),
+    ]
+
+
+
+# --------------------------------------------------------------------------- figures
+
+def global_reward_convergence(
+    episodes: pd.DataFrame, optimum: float, published: float | None = None,
+    stuck: pd.DataFrame | None = None, title: str = "",
+    styles: Mapping[str, ArmStyle] | None = None,
+) -> Figure:
+    """MSc Fig. 5-1: mean particular reward r_k per episode, and the last episode per run.
+
+    Left: per arm the median over runs with the interquartile band, and the mean with its
+    95 % t interval. Right: every run's last-episode value (a strip plot), stuck runs as
+    crosses. The outcome per run is bimodal (a run either converges or ends pinned against a
+    wall), so the mean alone says little.
+
+    Args:
+        episodes: episodes.csv of a convergence sample (``arm, repeat, episode, mean_reward``).
+        optimum: the attainable maximum of eq. 5-1, drawn as a line.
+        published: the value Fig. 5-1 converges to (drawn dashed), None to omit.
+        stuck: ``arm, repeat, stuck`` (bool) per run, for the strip plot's markers.
+        title: figure title (made from the data by the caller).
+    """
+    figure, axes = new_figure(1, 2, size=(11.5, 4.8), sharey=True,
+                           gridspec_kw={"width_ratios": [3, 1.2]})
+    ax, strip = axes[0, 0], axes[0, 1]
+    arms = arms_of(episodes)
+    styles = styles_for(episodes, styles)
+    for index, arm in enumerate(arms):
+        curve = per_group(per_episode(episodes, arm, "mean_reward"))
+        colour = styles[arm].colour
+        x = curve["keys"] + 1
+        ax.plot(x, curve["median"], marker="o", color=colour,
+                label=f"{styles[arm].label}: median of {int(curve['n'].max())} runs")
+        ax.fill_between(x, curve["q25"], curve["q75"], color=colour, alpha=0.18,
+                        label="interquartile range" if index == 0 else None)
+        ax.plot(x, curve["mean"], linestyle="--", color=colour, linewidth=1.2,
+                label=f"{styles[arm].label}: mean")
+        ax.errorbar(x, curve["mean"], yerr=[curve["mean"] - curve["ci_low"],
+                                            curve["ci_high"] - curve["mean"]],
+                    fmt="none", ecolor=colour, elinewidth=0.9, capsize=2,
+                    label="mean: 95% t interval" if index == 0 else None)
+    for target in (ax, strip):
+        target.axhline(optimum, color="black", linewidth=1.2,
+                       label=f"optimum of eq. 5-1 ({optimum:.3f})" if target is ax else None)
+        if published is not None:
+            target.axhline(published, color="0.4", linestyle=":",
+                           label=(f"MSc Fig. 5-1: converges to about {published:g}"
+                                  if target is ax else None))
+    ax.set_xlabel("episode (car reset each episode, agent kept)")
+    integer_episodes(ax)
+    ax.set_ylabel("mean particular reward $r_k$ per episode (eq. 5-1, reward units)")
+    ax.set_title(title or "Global-reward convergence per episode (mirrors MSc Fig. 5-1)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    rng = np.random.default_rng(0)  # jitter only; fixed so the figure is reproducible
+    labelled = set()
+    for index, arm in enumerate(arms):
+        sub = episodes[episodes["arm"].astype(str) == arm]
+        if sub.empty:
+            continue
+        last = sub.loc[sub.groupby("repeat")["episode"].idxmax()]
+        values = pd.to_numeric(last["mean_reward"], errors="coerce").to_numpy(float)
+        flags = np.zeros(values.size, dtype=bool)
+        if stuck is not None and not stuck.empty:
+            mine = stuck[stuck["arm"].astype(str) == arm].set_index("repeat")["stuck"]
+            flags = np.array([bool(mine.get(r, False)) for r in last["repeat"]], dtype=bool)
+        x = index + rng.uniform(-0.15, 0.15, values.size)
+        colour = styles[arm].colour
+        strip.scatter(x[~flags], values[~flags], s=16, color=colour, alpha=0.8,
+                      label="run" if "run" not in labelled else None)
+        labelled.add("run")
+        if flags.any():
+            strip.scatter(x[flags], values[flags], s=28, marker="x", color="crimson",
+                          label="stuck run" if "stuck" not in labelled else None)
+            labelled.add("stuck")
+        strip.hlines(np.nanmedian(values), index - 0.3, index + 0.3, color="black",
+                     label="median" if "median" not in labelled else None)
+        labelled.add("median")
+    strip.set_xticks(range(len(arms)), [styles[a].label for a in arms], rotation=20, fontsize=8)
+    strip.set_xlim(-0.6, max(len(arms), 1) - 0.4)
+    strip.set_xlabel("arm")
+    strip.set_ylabel("last episode's $r_k$ (reward units)")
+    strip.set_title("last episode, per run", fontsize=10)
+    strip.grid(alpha=0.3, axis="y")
+    strip.legend(loc="lower right", fontsize=7)
+    if episodes.empty:
+        no_data(ax, "no episodes in episodes.csv")
+    return figure
+
+
+def crashes_per_episode(episodes: pd.DataFrame, title: str = "",
+                        episode_label: str = "episode",
+                        styles: Mapping[str, ArmStyle] | None = None) -> Figure:
+    """MSc Fig. 5-2: mean crashes per episode with 95 % CI bands, and runs still training.
+
+    A run that reached success has stopped learning: it counts 0 crashes in the later
+    episodes (as the thesis averages "along the 5 runs"), and the lower panel shows the share
+    of runs still training at each episode.
+    """
+    figure, axes = new_figure(2, 1, size=(8.0, 6.4), sharex=True,
+                           gridspec_kw={"height_ratios": [2.2, 1]})
+    top, bottom = axes[0, 0], axes[1, 0]
+    styles = styles_for(episodes, styles)
+    last_episode = int(episodes["episode"].max()) if not episodes.empty else 0
+    for arm in arms_of(episodes):
+        sub = episodes[episodes["arm"].astype(str) == arm]
+        repeats = sorted(sub["repeat"].unique())
+        table = sub.pivot_table(index="repeat", columns="episode", values="crashes",
+                                aggfunc="first").reindex(columns=range(last_episode + 1))
+        still_training = table.notna().mean(axis=0).to_numpy() * 100.0
+        filled = table.fillna(0.0)
+        groups = {e: filled[e].to_numpy(float) for e in filled.columns}
+        curve = per_group(groups)
+        keys, mean, low, high = curve["keys"], curve["mean"], curve["ci_low"], curve["ci_high"]
+        colour = styles[arm].colour
+        top.plot(keys + 1, mean, marker="o", markersize=3, color=colour,
+                 label=f"{styles[arm].label} (mean of {len(repeats)} runs)")
+        top.fill_between(keys + 1, low, high, color=colour, alpha=0.2)
+        bottom.plot(keys + 1, still_training, marker="o", markersize=3, color=colour,
+                    label=styles[arm].label)
+    top.fill_between([], [], [], color="0.5", alpha=0.2, label="95% t interval of the mean")
+    top.set_ylabel("crashes per episode (count)")
+    top.set_title(title or "Mean crashes per episode during training (mirrors MSc Fig. 5-2)")
+    top.grid(alpha=0.3)
+    top.legend(loc="upper right", fontsize=9)
+    bottom.set_xlabel(episode_label)
+    bottom.set_ylabel("runs still\ntraining (%)")
+    bottom.set_ylim(-5, 105)
+    integer_episodes(bottom)
+    bottom.grid(alpha=0.3)
+    bottom.legend(loc="upper right", fontsize=8)
+    if episodes.empty:
+        no_data(top, "no episodes in episodes.csv")
+    return figure
+
+
+
+# --------------------------------------------------------------------------- vs PPO on the car
+
+def _wall(sample: Sample) -> pd.DataFrame:
+    """Per (arm, repeat) the wall time of the stage ``total`` (s)."""
+    timings = sample.table("timings")
+    if timings is None or timings.empty:
+        return pd.DataFrame(columns=["arm", "repeat", "wall_time_s"])
+    total = timings[timings["stage"].astype(str) == "total"]
+    return total[["arm", "repeat", "wall_time_s"]]
+
+
+def _arm_wall(sample: Sample, arm: str) -> float | None:
+    """The wall time of an arm: the longest repeat (the repeats of an arm run batched, so a
+    repeat's total is the time from the batch's start to its end)."""
+    wall = _wall(sample)
+    values = wall.loc[wall["arm"].astype(str) == arm, "wall_time_s"]
+    return float(values.max()) if len(values) else None
+
+
+def tick_curves(sample: Sample) -> pd.DataFrame:
+    """Per (arm, repeat, episode) of a crash_count sample, or segment of a laps sample with
+    segments: ``ticks_end`` (ticks driven up to the episode's end) and ``laps_per`` (laps
+    per 10,000 ticks in the episode)."""
+    episodes = completed_episodes(sample).sort_values(["arm", "repeat", "episode"], kind="stable")
+    if episodes.empty:
+        return pd.DataFrame(columns=["arm", "repeat", "episode", "ticks_end", "laps_per"])
+    episodes = episodes.copy()
+    episodes["ticks_end"] = episodes.groupby(["arm", "repeat"], sort=False)["ticks"].cumsum()
+    episodes["laps_per"] = episodes["laps"] / episodes["ticks"] * PER_TICKS
+    return episodes
+
+
+def ticks_to_success(sample: Sample) -> pd.DataFrame:
+    """Per (arm, repeat): ticks driven until the end of the first crash-free 10,000-tick
+    episode (NaN when the run never had one), the episodes it took and its laps."""
+    curves = tick_curves(sample)
+    rows = []
+    for (arm, repeat), run in curves.groupby(["arm", "repeat"], sort=False):
+        hit = run[run["success"].astype(bool)] if "success" in run else run.iloc[0:0]
+        rows.append({"arm": str(arm), "repeat": int(repeat),
+                     "ticks": float(hit["ticks_end"].iloc[0]) if len(hit) else np.nan,
+                     "ticks_run": float(run["ticks"].sum()),
+                     "final_laps": float(hit["laps"].iloc[0]) if len(hit) else np.nan})
+    return pd.DataFrame(rows, columns=["arm", "repeat", "ticks", "ticks_run", "final_laps"])
+
+
+def car_styles(crash: Sample | None, laps: Sample | None) -> dict[str, ArmStyle]:
+    """One label and colour per arm over both samples (arms in the order they list them)."""
+    arms: list[str] = []
+    configs: dict[str, Mapping[str, Any]] = {}
+    for sample in (crash, laps):
+        if sample is not None:
+            arms.extend(a for a in sample.arms if a not in arms)
+            configs = {**sample.arm_configs(), **configs}
+    return arm_styles(arms, configs)
+
+
+def car_curves_figure(crash: Sample | None, laps: Sample | None) -> Figure:
+    """Laps per 10,000 ticks against ticks driven, every agent on one axis."""
+    figure, axes = new_figure(size=(9.0, 5.2))
+    ax = axes[0][0]
+    styles = car_styles(crash, laps)
+    if crash is not None:
+        curves = tick_curves(crash)
+        for arm, frame in curves.groupby("arm", sort=False):
+            colour = styles[str(arm)].colour
+            for index, (_, run) in enumerate(frame.groupby("repeat", sort=True)):
+                ax.plot(run["ticks_end"], run["laps_per"], marker="o", markersize=3,
+                        linewidth=0.8, alpha=0.6, color=colour,
+                        label=f"{styles[str(arm)].label}, crash_count (each run)"
+                        if index == 0 else None)
+    if laps is not None:
+        curves = tick_curves(laps)
+        for arm, frame in curves.groupby("arm", sort=False):
+            mean = frame.groupby("episode", sort=True).agg(
+                ticks_end=("ticks_end", "mean"), laps_per=("laps_per", "mean"))
+            ax.plot(mean["ticks_end"], mean["laps_per"], linewidth=2.2, linestyle="--",
+                    color=styles[str(arm)].colour,
+                    label=f"{styles[str(arm)].label}, laps run (mean of "
+                          f"{frame['repeat'].nunique()})")
+    ax.set_xscale("log")
+    ax.set_xlabel("ticks driven, learning on (log scale)")
+    ax.set_ylabel("laps per 10,000 ticks")
+    ax.set_title("Learning curves on the car: crash_count episodes and the laps arm")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    return figure
+
+
+def _spread(values: pd.Series) -> dict[str, float | None]:
+    values = values.dropna()
+    if values.empty:
+        return {"mean": None, "median": None, "min": None, "max": None}
+    return {"mean": float(values.mean()), "median": float(values.median()),
+            "min": float(values.min()), "max": float(values.max())}
+
+
+def car_table(crash: Sample | None, laps: Sample | None) -> Table:
+    """Ticks to the first crash-free 10,000-tick episode, final laps and wall time per agent."""
+    rows = []
+    styles = car_styles(crash, laps)
+    arms = list(styles)
+    success = ticks_to_success(crash) if crash is not None else pd.DataFrame(
+        columns=["arm", "repeat", "ticks", "ticks_run", "final_laps"])
+    segments = tick_curves(laps) if laps is not None else pd.DataFrame(
+        columns=["arm", "repeat", "episode", "ticks_end", "laps_per"])
+    for arm in arms:
+        mine = success[success["arm"] == arm]
+        spread = _spread(mine["ticks"])
+        row: dict[str, Any] = {
+            "arm": styles[arm].label, "runs": len(mine),
+            "succeeded": f"{int(mine['ticks'].notna().sum())}/{len(mine)}" if len(mine) else "",
+            "ticks_median": spread["median"], "ticks_min": spread["min"],
+            "ticks_max": spread["max"], "final_laps": _spread(mine["final_laps"])["mean"],
+            "wall_crash": _arm_wall(crash, arm) if crash is not None else None}
+        seg = segments[segments["arm"] == arm]
+        if len(seg):
+            last = seg[seg["episode"] == seg["episode"].max()]
+            row["laps_last"] = float(last["laps_per"].mean())
+            row["laps_ticks"] = float(seg.groupby("repeat")["ticks"].sum().mean())
+            first_clean = []
+            for _, run in seg.groupby("repeat"):
+                clean = run[run["crashes"] == 0]
+                first_clean.append(float(clean["ticks_end"].iloc[0]) if len(clean) else np.nan)
+            row["laps_clean"] = _spread(pd.Series(first_clean))["median"]
+            row["wall_laps"] = _arm_wall(laps, arm)
+        rows.append(row)
+    columns = [Column("arm", "agent"), Column("runs", "runs", 0),
+               Column("succeeded", "crash-free 10k episode"),
+               Column("ticks_median", "ticks to it, median", 0),
+               Column("ticks_min", "min", 0), Column("ticks_max", "max", 0),
+               Column("final_laps", "final laps (mean)", 2),
+               Column("wall_crash", "wall time crash_count (s)", 0)]
+    if laps is not None:
+        columns += [Column("laps_ticks", "laps arm ticks", 0),
+                    Column("laps_clean", "laps arm: ticks to a crash-free 10k segment, median",
+                           0),
+                    Column("laps_last", "laps arm: laps in the last 10k ticks (mean)", 2),
+                    Column("wall_laps", "wall time laps arm (s)", 0)]
+    notes = ["Ticks to the first crash-free 10,000-tick episode: ticks driven (learning on) up "
+             "to the end of that episode of crash_count (the protocol's success; learning stops "
+             "there); the median, min and max are over the runs that had one "
+             "(crash-free 10k episode: how many).",
+             "Final laps: laps of that episode (MSc Fig. 5-3).",
+             "Wall time: the longest repeat of the arm (its repeats run batched)."]
+    if laps is not None:
+        notes.append("Laps arm (versus_car_laps): the same agents learning for the whole tick "
+                     "budget in one laps run (no stopping rule, no resets), one row per 10,000 "
+                     "ticks; a crash-free segment: 10,000 ticks without a crash.")
+    return Table(name="versus_car", title="Hebbian agents vs PPO on the car", columns=columns,
+                 rows=rows, notes=notes)
+
+
+
+
+def versus_car(samples: list[Sample]) -> tuple[list[Table], list[FigureEntry]]:
+    """The car comparison of a crash_count and a laps experiment of the same agents (each
+    may be absent): its table and the learning curves."""
+    crash = next((s for s in samples if "success" in s.contract.runs), None)
+    laps = next((s for s in samples if "laps" in s.contract.runs), None)
+    table = car_table(crash, laps)
+    figure = FigureEntry("versus_car_curves", "Laps per 10,000 ticks against the ticks driven "
+                         "with learning on: each crash_count run's episodes end to end (thin, "
+                         "markers), the laps arm's 10,000-tick segments (mean over its runs, "
+                         "dashed).", car_curves_figure(crash, laps))
+    return [table], [figure]
+
+
+LAPS = ProtocolReport(tables=laps_tables, figures=laps_figures)
+TRAIN_EVAL = ProtocolReport(tables=train_eval_tables, figures=train_eval_figures)
+CONVERGENCE = ProtocolReport(tables=convergence_tables, figures=convergence_figures)
+CRASH_COUNT = ProtocolReport(tables=crash_count_tables, figures=crash_count_figures,
+                             combined=versus_car)
