@@ -104,7 +104,8 @@ def test_fig_5_2_crashes(figures_by_experiment):
     assert "Fig. 5-2" in top.get_title() and "crashes" in top.get_ylabel()
     # two root seeds pooled; the diverged raahn run left out
     # arm labels from the arms' configs (agent + modulation), colours by arm order
-    assert line_labels(top) == ["hebbian + wall_avoidance (mean of 5 runs)", "raahn + wall_avoidance (mean of 5 runs)",
+    assert line_labels(top) == ["hebbian + wall_avoidance (mean of 5 runs)",
+                                "raahn + wall_avoidance (mean of 5 runs)",
                                 "global_reward (mean of 5 runs)"]
     assert [line.get_color() for line in top.get_lines()[:3]] == ["tab:blue", "tab:orange",
                                                                   "tab:green"]
@@ -160,7 +161,8 @@ def test_single_episode_diagnostics_are_distributions_over_runs(figures_by_exper
     assert "end of each run" in figure.get_suptitle()
     first = figure.axes[0]
     assert "Hebbian layer" in first.get_ylabel()
-    assert [t.get_text() for t in first.get_xticklabels()][:2] == ["hebbian + wall_avoidance", "raahn + wall_avoidance"]
+    assert [t.get_text() for t in first.get_xticklabels()][:2] == [
+        "hebbian + wall_avoidance", "raahn + wall_avoidance"]
 
 
 def test_bsc_figures(figures_by_experiment):

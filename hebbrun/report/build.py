@@ -74,7 +74,7 @@ def degradation_section(samples: list[Sample], references: References) -> Sectio
     block = degradation.settings(context_for(samples[0], references))
     if block is None:
         return None
-    metric = str(block.get("metric", "laps"))
+    metric = str(block["metric"])
     measured = [s for s in samples if metric in s.contract.runs]
     if not measured:
         return None

@@ -43,7 +43,8 @@ class Sweep:
 def settings(ctx: Context) -> dict[str, Any] | None:
     """``definitions.degradation`` of the suites (None when no suite defines it)."""
     block = ctx.setting("degradation")
-    return block if isinstance(block, dict) and block.get("parameters") else None
+    return (block if isinstance(block, dict) and block.get("parameters") and block.get("metric")
+            else None)
 
 
 def _matches(key: str, parameter: str) -> bool:
@@ -94,7 +95,7 @@ def sweeps(samples: list[Sample], ctx: Context) -> list[Sweep]:
     if block is None:
         return []
     parameters: dict[str, dict] = block["parameters"]
-    metric = str(block.get("metric", "laps"))
+    metric = str(block["metric"])
     failure = float(ctx.setting("failure_laps", 9))
     stuck = ctx.setting("stuck_laps")
     units = [u for u in _units(samples, parameters) if metric in u["runs"]]
@@ -117,7 +118,7 @@ def sweeps(samples: list[Sample], ctx: Context) -> list[Sweep]:
             rows.append({"series": labels[(unit["agent"], unit["extra"])],
                          "agent": unit["agent"][0],
                          "value": configs.freeze(unit["values"][parameter]),
-                         "arm": unit["arm"], "laps": laps.to_numpy(float)})
+                         "arm": unit["arm"], "values": laps.to_numpy(float)})
         cells = _cells(rows, failure, stuck)
         categorical = any(isinstance(v, tuple | str) for v in cells["value"])
         cells = _order(cells, baseline, categorical)
@@ -132,13 +133,13 @@ def _cells(rows: list[dict[str, Any]], failure: float, stuck: float | None) -> p
     for row in rows:
         key = (row["series"], row["value"])
         if key in merged:
-            merged[key]["laps"] = np.concatenate([merged[key]["laps"], row["laps"]])
+            merged[key]["values"] = np.concatenate([merged[key]["values"], row["values"]])
             merged[key]["arms"].append(row["arm"])
         else:
             merged[key] = {**row, "arms": [row["arm"]]}
     out = []
     for (series, value), cell in merged.items():
-        laps = cell["laps"]
+        laps = cell["values"]
         summary = summarize(laps)
         failed = share_of(laps < failure)
         entry = {"series": series, "agent": cell["agent"], "value": value,

@@ -306,7 +306,7 @@ def _check_type(file: Path, values: pd.Series, column: str, kind: type) -> None:
     if wrong.any():
         row = int(wrong.to_numpy().argmax())
         expected = "0 or 1" if kind is bool else "a number"
-        raise ReportInputError(file, f"column {column}, row {row + 1}: {values.iloc[row]!r} is "
+        raise ReportInputError(file, f"column {column}, row {row + 1}: '{values.iloc[row]}' is "
                                      f"not {expected} (the contract's type {kind.__name__})")
 
 

@@ -1,0 +1,3 @@
+name: tally
+episodes: 4
+flips: 10
