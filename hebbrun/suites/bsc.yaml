@@ -8,7 +8,7 @@
 #   0.19 / 1.28 / 3.26 / 13.50 / 28.11 for (0.15, 0.00) are Appendix B.7's 00:00:19,
 #   00:01:28, 00:03:26, 00:13:50, 00:28:11. Table 5's "23.4" for (0.10, 0.05) is 23:40
 #   (Appendix B.5 "00:23:40", Table 6 "23.40"). Times are kept here exactly as printed and
-#   converted by hebbrun.report.published.thesis_minutes().
+#   converted by hebbrun.protocols.reports.angle_sweep.thesis_minutes().
 # - One "episode" of the thesis is 10 games, reward 1 per balanced game, so Table 6's
 #   accuracy is reward / (10 * episodes) in %; Table 5's "averaged accuracy" is the mean of
 #   the five Table 6 checkpoint accuracies of that start pair (e.g. (72.00 + 71.90 + 72.13 +
