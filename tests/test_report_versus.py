@@ -56,8 +56,9 @@ def test_ticks_to_the_first_crash_free_episode_and_final_laps():
     laps = sample("versus_car_laps", "laps", {"episodes": LAPS_EPISODES, "runs": laps_runs})
     table = car.car_table(crash, laps)
     rows = {row["arm"]: row for row in table.rows}
-    assert rows["hebbian"]["succeeded"] == "2/2" and rows["hebbian"]["ticks_median"] == 12750
-    assert rows["hebbian"]["final_laps"] == 9.25 and rows["hebbian"]["wall_crash"] == 3.0
+    hebbian = rows["hebbian + none"]  # the label: agent + modulation of the arm's config
+    assert hebbian["succeeded"] == "2/2" and hebbian["ticks_median"] == 12750
+    assert hebbian["final_laps"] == 9.25 and hebbian["wall_crash"] == 3.0
     assert rows["ppo"]["succeeded"] == "0/1" and rows["ppo"]["ticks_median"] is None
     assert rows["ppo"]["laps_last"] == 5.0  # laps per 10,000 ticks in the last segment
     assert rows["ppo"]["laps_clean"] == 20000.0  # repeat 0 at 20,000; repeat 1 never

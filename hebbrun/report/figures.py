@@ -35,16 +35,23 @@ class ArmStyle:
     colour: str
 
 
-def arm_label(arm: str, flat: Mapping[str, Any] | None = None) -> str:
-    """An arm's legend label from its resolved config: its agent and modulation
-    (``raahn + wall_avoidance``; ``ppo`` alone when it has no modulation), after the arm's
-    own name when the run gave it another one (``length_450 (raahn + wall_avoidance)``)."""
+def agent_label(flat: Mapping[str, Any] | None) -> str | None:
+    """What an arm runs, from its resolved config: ``raahn + wall_avoidance`` (the agent
+    alone when the modulation has its name); None without an agent."""
     flat = flat or {}
     agent, modulation = flat.get("agent.name"), flat.get("modulation.name")
     if agent is None:
+        return None
+    return str(agent) if modulation in (None, agent) else f"{agent} + {modulation}"
+
+
+def arm_label(arm: str, flat: Mapping[str, Any] | None = None) -> str:
+    """An arm's legend label: :func:`agent_label`, after the arm's own name when the run gave
+    it another one (``length_450 (raahn + wall_avoidance)``)."""
+    what = agent_label(flat)
+    if what is None:
         return arm
-    what = str(agent) if modulation in (None, "none", agent) else f"{agent} + {modulation}"
-    return what if arm in (str(agent), what) else f"{arm} ({what})"
+    return what if arm in (str((flat or {}).get("agent.name")), what) else f"{arm} ({what})"
 
 
 def arm_styles(arms: Sequence[str],

@@ -22,7 +22,7 @@ from matplotlib.ticker import StrMethodFormatter
 from hebbrun.core.published import ExperimentSpec
 from hebbrun.protocols.base import ProtocolReport
 from hebbrun.report.context import Context
-from hebbrun.report.figures import PALETTE, new_figure, no_data
+from hebbrun.report.figures import PALETTE, agent_label, new_figure, no_data
 from hebbrun.report.pool import Sample, completed_runs
 from hebbrun.report.section import FigureEntry
 from hebbrun.report.summary_tables import context_notes
@@ -464,12 +464,9 @@ def _arm_wall(sample: Sample, arm: str) -> float | None:
 
 
 def _agent_labels(sample: Sample) -> dict[str, str]:
-    """Arm -> agent label (agent + modulation) from the resolved arm configs."""
-    labels = {}
-    for arm, flat in sample.arm_configs().items():
-        agent, modulation = flat.get("agent.name"), flat.get("modulation.name")
-        labels[arm] = str(agent) if modulation in (None, "none") else f"{agent}+{modulation}"
-    return labels
+    """Arm -> what it runs (agent + modulation, :func:`agent_label`): the series of the
+    comparison, one per agent over the start pairs."""
+    return {arm: agent_label(flat) or arm for arm, flat in sample.arm_configs().items()}
 
 
 def pendulum_figure(sample: Sample):
