@@ -67,6 +67,13 @@ class Learner(ABC):
         presynaptic and postsynaptic sizes of its modulated layer; (0, 0): none)."""
         return 0, 0
 
+    @classmethod
+    def planned_bytes(cls, cfg: Any, env: EnvDeclaration, batch_size: int) -> int:
+        """Bytes this learner will allocate for ``batch_size`` seeds (the large arrays only:
+        what grows with the batch), so the runner can split a batch that would not fit the
+        machine's memory before allocating anything. 0: the learner does not say."""
+        return 0
+
     @abstractmethod
     def act(self, observation: np.ndarray, learning: np.ndarray) -> np.ndarray:
         """Actions of the B seeds for observations (B, n). ``learning`` (B,) bool."""

@@ -10,11 +10,13 @@ modulation. The loop is :class:`hebbrun.agents.car_learner.CarStructureLearner`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from hebbrun.agents.base import register_agent
 from hebbrun.agents.car_learner import CarStructureLearner
 from hebbrun.agents.hebbian import HebbianConfig
 from hebbrun.core.config import bounded
+from hebbrun.core.declarations import EnvDeclaration
 
 
 @dataclass
@@ -41,3 +43,13 @@ class RaahnLearner(CarStructureLearner):
     name = "raahn"
     config_class = RaahnConfig
     feature_layer = True
+
+    @classmethod
+    def planned_bytes(cls, cfg: Any, env: EnvDeclaration, batch_size: int) -> int:
+        """The novelty buffer's arrays (hebbrun.agents.novelty_buffer.BatchNoveltyBuffer:
+        experiences, scores, the k + k nearest-neighbour distances and indices, their
+        counts; 8 bytes each) and the autoencoder weights, per seed times the batch."""
+        capacity, k = int(cfg.buffer_capacity), int(cfg.novelty_neighbours)
+        dim, features = env.observation_dim, int(cfg.features)
+        per_seed = capacity * (dim + 1 + 2 * (2 * k) + 1) + features * dim
+        return 8 * per_seed * int(batch_size)

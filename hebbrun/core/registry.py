@@ -60,6 +60,12 @@ def load_all() -> None:
         package = importlib.import_module(package_name)
         for module in pkgutil.iter_modules(package.__path__):
             importlib.import_module(f"{package_name}.{module.name}")
-    for plugin in filter(None, os.environ.get("HEBBRUN_PLUGINS", "").split(",")):
-        importlib.import_module(plugin.strip())
+    for plugin in filter(None, (p.strip() for p in os.environ.get("HEBBRUN_PLUGINS",
+                                                                   "").split(","))):
+        try:
+            importlib.import_module(plugin)
+        except ImportError as err:  # a typo in the variable, or the plugin's own import
+            raise ConfigError(f"HEBBRUN_PLUGINS: cannot import {plugin!r} "
+                              f"({str(err).splitlines()[0] if str(err) else type(err).__name__})"
+                              ) from None
     _loaded = True

@@ -42,6 +42,7 @@ from omegaconf.errors import ConfigAttributeError, ConfigKeyError, OmegaConfBase
 from hebbrun.core import registry
 from hebbrun.core.config import SCHEMAS, ConfigError, did_you_mean, unknown_key
 from hebbrun.engine import experiment, multirun
+from hebbrun.engine.messages import one_line
 
 #: the config tree ships inside the package (``conf/`` at the top of the checkout links here),
 #: so an installed wheel finds it from any working directory
@@ -50,7 +51,12 @@ CONFIG_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 # Every component registers its schema (and its Hydra defaults, <group>/<name>_schema) on
 # import; the group YAML files build on those defaults, so they must exist before Hydra
 # composes anything. (hebbrun.engine.experiment stores the top-level and runner schemas.)
-registry.load_all()
+# A plugin of HEBBRUN_PLUGINS that cannot be imported is bad input, reported by main().
+_plugin_error: ConfigError | None = None
+try:
+    registry.load_all()
+except ConfigError as _err:
+    _plugin_error = _err
 
 #: Hydra's job logging for hebbrun (``hydra/job_logging: hebbrun`` in conf/config.yaml): log
 #: lines go to stderr (and to the run folder's run.log, added by the runner); Hydra writes
@@ -169,6 +175,7 @@ def _fail_point(message: str, bad_input: bool) -> float:
     """
     hydra_cfg = HydraConfig.get()
     overrides = _task_overrides(hydra_cfg)
+    message = one_line(message)
     print(f"hebbrun: error: {message}", file=sys.stderr)
     multirun.record_failure(Path(hydra_cfg.runtime.output_dir), int(hydra_cfg.job.num),
                          overrides, message, bad_input)
@@ -221,12 +228,12 @@ def _task(cfg: DictConfig) -> float:
     except ConfigError as err:
         if in_sweep:
             return _fail_point(str(err), bad_input=True)
-        print(f"hebbrun: error: {err}", file=sys.stderr)
+        print(f"hebbrun: error: {one_line(str(err))}", file=sys.stderr)
         sys.exit(2)
     except (RunError, StorageError) as err:
         if in_sweep:
             return _fail_point(str(err), bad_input=False)
-        print(f"hebbrun: error: {err}", file=sys.stderr)
+        print(f"hebbrun: error: {one_line(str(err))}", file=sys.stderr)
         sys.exit(1)
     except Exception as err:  # a bug: show where, and in a sweep go on with the others
         if not in_sweep:
@@ -263,19 +270,24 @@ def main() -> None:
     # One BLAS thread per process: batching and worker processes provide the parallelism.
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
+    if _plugin_error is not None:
+        print(f"hebbrun: error: {one_line(str(_plugin_error))}", file=sys.stderr)
+        sys.exit(2)
     # Hydra re-raises its errors (instead of printing several lines and exiting with 1), so
-    # that composition errors become the promised one line; a user's own setting wins.
+    # that composition errors become the promised one line. The user's own HYDRA_FULL_ERROR
+    # changes nothing of that contract: bad input is one line with exit code 2 whatever it
+    # says, and a bug prints its full traceback (exit code 1) whatever it says.
     user_full_error = os.environ.get("HYDRA_FULL_ERROR")
     os.environ["HYDRA_FULL_ERROR"] = "1"
     try:
         _app()
     except (HydraException, OmegaConfBaseException) as err:
-        if err is _task_error or user_full_error:
+        if err is _task_error:
             raise
-        print(f"hebbrun: error: {composition_error(err)}", file=sys.stderr)
+        print(f"hebbrun: error: {one_line(composition_error(err))}", file=sys.stderr)
         sys.exit(2)
     except OSError as err:
-        if err is _task_error or user_full_error:
+        if err is _task_error:
             raise
         # e.g. the multirun sweep folder cannot be created under runner.results_dir
         print(f"hebbrun: error: {err.filename or 'hydra'}: cannot create "
@@ -285,7 +297,7 @@ def main() -> None:
         # the sweeper stopped the sweep: its own error, or a failed point it re-raised
         # (Optuna, when the share of failed trials exceeds its max_failure_rate)
         stopped = isinstance(err, multirun.PointFailed) or err is not _task_error
-        if user_full_error or multirun.SWEEP_DIR is None or not stopped:
+        if multirun.SWEEP_DIR is None or not stopped:
             raise
         sys.exit(multirun.sweeper_stopped(err))
     finally:

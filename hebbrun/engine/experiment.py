@@ -13,6 +13,7 @@ independent of batching and worker count.
 from __future__ import annotations
 
 import dataclasses
+import unicodedata
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -118,10 +119,32 @@ def _store_primary_schema() -> None:
 _store_primary_schema()
 
 
+#: most (arm, repeat) jobs in one run: each has its own part file and its seed in the
+#: manifest, which every heartbeat rewrites, so a run folder of more jobs is unusable
+MAX_JOBS = 1_000_000
+
+
+def control_characters(text: str) -> list[str]:
+    """The control characters in ``text`` as escapes (``['\\t']``): a name with one prints
+    as something else on a terminal, in a log line or a CSV cell."""
+    found = [ch for ch in dict.fromkeys(text)
+             if unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp")]
+    return [repr(ch)[1:-1] for ch in found]
+
+
+def check_plain_text(name: str, where: str) -> None:
+    """Raise ConfigError when ``name`` holds control characters (tab, newline, escape...)."""
+    bad = control_characters(name)
+    if bad:
+        raise ConfigError(f"{where}: {name!r} has a control character ({', '.join(bad)}); "
+                          "use letters, digits, '_', '-' or '.'")
+
+
 def check_folder_name(name: str, where: str = "experiment_name") -> None:
     """Raise ConfigError unless ``name`` is one plain, visible folder name."""
     if not name:
         raise ConfigError(f"{where}: empty (it names the folder results/<{where}>)")
+    check_plain_text(name, where)
     if "/" in name or "\\" in name or "\0" in name:
         raise ConfigError(f"{where}: '{name}' is not one plain folder name (no '/')")
     if name in (".", ".."):
@@ -177,6 +200,11 @@ def build_arms(cfg: DictConfig, cwd: Path | None = None) -> list[Arm]:
         specs = {str(cfg.agent.name): {}}
     arms = []
     for index, (name, spec) in enumerate(specs.items()):
+        # an arm name is a folder (.parts/<arm>), a file name prefix and a CSV cell
+        check_plain_text(str(name), "arms")
+        if not str(name) or "/" in str(name) or str(name).startswith("."):
+            raise ConfigError(f"arms.{name}: not a plain arm name (it names the folder "
+                              ".parts/<arm>: no '/', not empty, not starting with '.')")
         spec = spec or {}
         for key in spec:
             if key not in ARM_KEYS:
@@ -219,6 +247,11 @@ def build_experiment(cfg: DictConfig, cwd: Path | None = None) -> Experiment:
     protocol = PROTOCOLS[protocol_cfg.name](protocol_cfg)
     objective = resolve_objective(top.get("objective"), type(protocol))
     arms = build_arms(top, cwd)
+    jobs = len(arms) * int(top.repeats)
+    if jobs > MAX_JOBS:
+        raise ConfigError(f"repeats: {int(top.repeats):,} repeats x {len(arms)} arm(s) = "
+                          f"{jobs:,} jobs, more than the {MAX_JOBS:,} a run holds (one part "
+                          "file and one manifest seed per job); split it into several runs")
     for arm in arms:
         protocol.check_arm(arm)
     protocol.check_arms(arms)

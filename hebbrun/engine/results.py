@@ -184,7 +184,7 @@ def write_atomic(path: Path, write: Callable[[IO], None], binary: bool = False) 
     """
     tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
     try:
-        with open(tmp, "wb" if binary else "w") as handle:
+        with (open(tmp, "wb") if binary else open(tmp, "w", encoding="utf-8")) as handle:
             write(handle)
             _sync(handle)
         os.replace(tmp, path)
@@ -443,14 +443,22 @@ def csv_text(columns: Sequence[str], rows: Iterable[dict[str, Any]]) -> str:
     return buffer.getvalue()
 
 
+def sha256_text(text: str) -> str:
+    """sha256 of ``text`` as the UTF-8 bytes :func:`write_text_atomic` writes."""
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def write_text_atomic(path: Path, text: str) -> None:
     """Write text atomically (:func:`write_atomic`)."""
     write_atomic(path, lambda handle: handle.write(text))
 
 
-def write_csvs(run_dir: Path, parts: list[dict[str, Any]], episode_columns: Sequence[str],
-               run_columns: Sequence[str], extra_tables: dict[str, Sequence[str]]) -> None:
-    """Rebuild episodes.csv, runs.csv, timings.csv and extra tables from the parts."""
+def csv_texts(parts: list[dict[str, Any]], episode_columns: Sequence[str],
+              run_columns: Sequence[str], extra_tables: dict[str, Sequence[str]]
+              ) -> dict[str, str]:
+    """The text of every CSV of a run from its parts (:func:`read_parts`), by file name:
+    episodes.csv, runs.csv, timings.csv and the extra tables. What the runner writes, and
+    what the report rebuilds to check a CSV that is not the one the run wrote."""
     episodes, runs, timings = [], [], []
     tables: dict[str, list[dict[str, Any]]] = {name: [] for name in extra_tables}
     for part in parts:
@@ -463,9 +471,22 @@ def write_csvs(run_dir: Path, parts: list[dict[str, Any]], episode_columns: Sequ
         for name in extra_tables:
             for row in part["tables"].get(name, []):
                 tables[name].append({**keys, **row})
-    write_text_atomic(run_dir / "episodes.csv",
-                      csv_text((*EPISODE_KEYS, *episode_columns), episodes))
-    write_text_atomic(run_dir / "runs.csv", csv_text((*RUN_KEYS, *run_columns), runs))
-    write_text_atomic(run_dir / "timings.csv", csv_text(TIMING_COLUMNS, timings))
+    texts = {"episodes.csv": csv_text((*EPISODE_KEYS, *episode_columns), episodes),
+             "runs.csv": csv_text((*RUN_KEYS, *run_columns), runs),
+             "timings.csv": csv_text(TIMING_COLUMNS, timings)}
     for name, columns in extra_tables.items():
-        write_text_atomic(run_dir / f"{name}.csv", csv_text((*TABLE_KEYS, *columns), tables[name]))
+        texts[f"{name}.csv"] = csv_text((*TABLE_KEYS, *columns), tables[name])
+    return texts
+
+
+def write_csvs(run_dir: Path, parts: list[dict[str, Any]], episode_columns: Sequence[str],
+               run_columns: Sequence[str], extra_tables: dict[str, Sequence[str]]
+               ) -> dict[str, str]:
+    """Rebuild episodes.csv, runs.csv, timings.csv and extra tables from the parts; returns
+    each file's sha256 by name, which the manifest records (``csvs``) so that a reader can
+    tell the CSVs the run wrote from edited ones."""
+    digests = {}
+    for name, text in csv_texts(parts, episode_columns, run_columns, extra_tables).items():
+        write_text_atomic(run_dir / name, text)
+        digests[name] = sha256_text(text)
+    return digests

@@ -16,6 +16,7 @@ it), then the run folder, the lock (hebbrun.engine.lock), the jobs, the CSVs. Ba
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
 import os
@@ -34,12 +35,14 @@ from typing import Any
 
 import numba
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 from tqdm.auto import tqdm
 
 from hebbrun.core.config import ConfigError
 from hebbrun.engine import requeue, results
-from hebbrun.engine.experiment import Experiment, build_experiment
+from hebbrun.engine.experiment import Experiment, build_experiment, job_seed
 from hebbrun.engine.lock import RunLock, check_not_live
+from hebbrun.engine.messages import MAX_LINE, one_line, seed_list, spans
 from hebbrun.engine.workers import WorkerDied, WorkerPool
 from hebbrun.protocols.base import Arm, Job
 
@@ -81,33 +84,137 @@ class RunInterrupted(KeyboardInterrupt):
 
 @dataclass
 class Batch:
-    """Pending repeats of one arm that run together in one process."""
+    """Pending repeats of one arm that run together in one process.
+
+    Holds the repeat numbers only; the jobs (with their seed streams) are made where the
+    batch runs, so a plan never holds a seed stream per repeat of a huge run."""
 
     arm: Arm
-    jobs: list[Job]
+    repeats: Sequence[int]
+    root_seed: int
+
+    @property
+    def jobs(self) -> list[Job]:
+        """The batch's jobs with their seed streams (hebbrun.engine.experiment.job_seed)."""
+        return [Job(arm=self.arm, repeat=r, seed=job_seed(self.root_seed, self.arm.name, r))
+                for r in self.repeats]
 
     @property
     def label(self) -> str:
-        repeats = [job.repeat for job in self.jobs]
-        span = f"{repeats[0]}" if len(repeats) == 1 else f"{repeats[0]}-{repeats[-1]}"
+        first, last = self.repeats[0], self.repeats[-1]
+        span = f"{first}" if len(self.repeats) == 1 else f"{first}-{last}"
         return f"arm '{self.arm.name}' repeats {span}"
 
 
-def make_batches(experiment: Experiment, done: dict[str, set[int]]) -> list[Batch]:
-    """Split the pending jobs of each arm into batches of at most ``runner.batch_size``."""
-    batches = []
-    workers = experiment.runner.workers
+#: share of the machine's memory the batches running at once may plan to use (the rest is
+#: the interpreters, the envs, numba's caches and whatever else runs on the machine)
+MEMORY_SHARE = 0.5
+
+
+def machine_memory() -> int:
+    """The machine's physical memory in bytes (os.sysconf; 0 when it cannot say)."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return 0
+
+
+def gib(n_bytes: float) -> str:
+    """``7.45 GiB`` (two decimals)."""
+    return f"{n_bytes / 2**30:.2f} GiB"
+
+
+def planned_bytes(arm: Arm, batch_size: int) -> int:
+    """What the arm's learner plans to allocate for a batch of ``batch_size`` seeds
+    (``Learner.planned_bytes``; 0 for a learner that does not say)."""
+    from hebbrun.agents.base import learner_class
+    from hebbrun.core.declarations import env_declaration
+
+    cls = learner_class(arm.agent)
+    return int(cls.planned_bytes(arm.agent, env_declaration(arm.env), int(batch_size)))
+
+
+def pending_repeats(experiment: Experiment, arm: Arm, done: set[int]) -> Sequence[int]:
+    """The repeats of ``arm`` without an intact part, as a range when none is done."""
+    everything = range(experiment.repeats)
+    return everything if not done else [r for r in everything if r not in done]
+
+
+@dataclass
+class Plan:
+    """How the pending jobs run: the batches, the worker processes, and what the planning
+    changed (lines for the dry run and run.log)."""
+
+    batches: list[Batch]
+    workers: int
+    notes: list[str]
+
+
+def plan_run(experiment: Experiment, done: dict[str, set[int]] | None = None) -> Plan:
+    """Split the pending jobs of each arm into batches and choose the worker processes.
+
+    A batch holds at most ``runner.batch_size`` repeats (0: all pending repeats of the arm,
+    spread over the workers), and at most what fits the memory a worker may use (the
+    learner's ``planned_bytes`` against :data:`MEMORY_SHARE` of the machine's memory over
+    the workers): a batch that would not fit is made smaller, which changes no number.
+    There are never more workers than batches.
+
+    Raises:
+        ConfigError: even one seed of an arm plans more memory than a worker may use.
+    """
+    done = done or {arm.name: set() for arm in experiment.arms}
+    runner = experiment.runner
+    pending = {arm.name: pending_repeats(experiment, arm, done[arm.name])
+               for arm in experiment.arms}
+    n_pending = sum(len(v) for v in pending.values())
+    workers = max(1, min(runner.workers, n_pending))
+    memory = machine_memory()
+    budget = memory * MEMORY_SHARE / workers if memory else float("inf")
+    batches, notes = [], []
     for arm in experiment.arms:
-        pending = [job for job in experiment.jobs(arm) if job.repeat not in done[arm.name]]
-        if not pending:
+        repeats = pending[arm.name]
+        if not repeats:
             continue
-        size = experiment.runner.batch_size or len(pending)
-        if workers > 1 and not experiment.runner.batch_size:
+        size = runner.batch_size or len(repeats)
+        if workers > 1 and not runner.batch_size:
             # spread an arm over the workers rather than one huge batch on one core
-            size = max(1, -(-len(pending) // workers))
-        for start in range(0, len(pending), size):
-            batches.append(Batch(arm=arm, jobs=pending[start:start + size]))
-    return batches
+            size = max(1, -(-len(repeats) // workers))
+        size = min(size, len(repeats))
+        fitting = _fitting_batch(arm, size, budget, memory, workers)
+        if fitting < size:
+            notes.append(f"runner.batch_size: arm '{arm.name}': a batch of {size:,} seeds "
+                         f"plans {gib(planned_bytes(arm, size))}, more than the "
+                         f"{gib(budget)} a worker may use; lowered to {fitting:,}")
+            size = fitting
+        for start in range(0, len(repeats), size):
+            batches.append(Batch(arm=arm, repeats=repeats[start:start + size],
+                                 root_seed=experiment.root_seed))
+    workers = max(1, min(workers, len(batches)))
+    if workers < runner.workers:
+        notes.append(f"runner.workers: {runner.workers} capped at {workers} (one worker per "
+                     f"batch: {len(batches)} batch(es) of {n_pending:,} pending job(s))")
+    return Plan(batches=batches, workers=workers, notes=notes)
+
+
+def _fitting_batch(arm: Arm, size: int, budget: float, memory: int, workers: int) -> int:
+    """The largest batch of at most ``size`` seeds whose planned memory fits ``budget``
+    (planned memory grows with the batch); ConfigError when not even one seed fits."""
+    if planned_bytes(arm, size) <= budget:
+        return size
+    one = planned_bytes(arm, 1)
+    if one > budget:
+        raise ConfigError(
+            f"agent: arm '{arm.name}': one seed of agent '{arm.agent.name}' plans {gib(one)}, "
+            f"more than the {gib(budget)} a worker may use ({MEMORY_SHARE:.0%} of this "
+            f"machine's {gib(memory)} over {workers} worker(s))")
+    low, high = 1, size  # planned(low) fits, planned(high) does not
+    while high - low > 1:
+        middle = (low + high) // 2
+        if planned_bytes(arm, middle) <= budget:
+            low = middle
+        else:
+            high = middle
+    return low
 
 
 def run_batch(run_dir: str, protocol_cfg: dict, batch: Batch, show_progress: bool,
@@ -146,10 +253,9 @@ def run_batch(run_dir: str, protocol_cfg: dict, batch: Batch, show_progress: boo
     except results.StorageError:
         raise
     except Exception as err:  # report which arm/seeds failed, then let the caller stop
-        seed_list = ", ".join(seeds.values())
-        reason = (str(err).strip().splitlines() or [""])[0]
-        raise RunError(f"{batch.label} (seeds {seed_list}) failed: {type(err).__name__}: "
-                       f"{reason}", traceback.format_exc()) from err
+        reason = one_line((str(err).strip().splitlines() or [""])[0], MAX_LINE // 2)
+        raise RunError(f"{batch.label} ({seed_list(list(seeds.values()))}) failed: "
+                       f"{type(err).__name__}: {reason}", traceback.format_exc()) from err
     return stored
 
 
@@ -207,47 +313,55 @@ def show_progress(experiment: Experiment) -> bool:
 
 
 def dry_run_text(experiment: Experiment, done: dict[str, set[int]] | None = None,
-                 run_dir: Path | None = None) -> str:
+                 run_dir: Path | None = None, plan: Plan | None = None) -> str:
     """The jobs of an experiment and the ticks/steps they will simulate, as a table; for a
-    resume (``done``: the repeats with an intact part) only the missing jobs."""
+    resume (``done``: the repeats with an intact part) only the missing jobs; then what the
+    planning (:func:`plan_run`) changed. Counts and spans only: nothing per repeat."""
     done = done or {arm.name: set() for arm in experiment.arms}
-    missing = {arm.name: [r for r in range(experiment.repeats) if r not in done[arm.name]]
-               for arm in experiment.arms}
-    n_missing = sum(len(v) for v in missing.values())
+    plan = plan or plan_run(experiment, done)
+    missing = {arm.name: experiment.repeats - len(done[arm.name]) for arm in experiment.arms}
+    n_missing = sum(missing.values())
     total_jobs = len(experiment.arms) * experiment.repeats
-    head = (f"resume {run_dir}: {n_missing} of {total_jobs} jobs missing; "
+    head = (f"resume {run_dir}: {n_missing:,} of {total_jobs:,} jobs missing; "
             if run_dir is not None else "")
     lines = [f"{head}experiment {experiment.name}: protocol {experiment.protocol.name}, "
-             f"{len(experiment.arms)} arm(s) x {experiment.repeats} repeat(s), "
+             f"{len(experiment.arms)} arm(s) x {experiment.repeats:,} repeat(s), "
              f"root seed {experiment.root_seed}",
              f"{'arm':<24} {'agent':<14} {'modulation':<16} {'env':<28} {'repeats':>7} "
              f"{'ticks/repeat':>13} {'ticks':>14}"]
     total = 0
     for arm in experiment.arms:
         budget = experiment.protocol.budget(arm)
-        ticks = budget * len(missing[arm.name])
+        ticks = budget * missing[arm.name]
         total += ticks
         env = str(arm.env.name) + (f"({arm.env.track})" if "track" in arm.env else "")
         lines.append(f"{arm.name:<24} {arm.agent.name:<14} {arm.modulation.name:<16} {env:<28} "
-                     f"{len(missing[arm.name]):>7} {budget:>13,} {ticks:>14,}")
+                     f"{missing[arm.name]:>7,} {budget:>13,} {ticks:>14,}")
     if run_dir is not None:
-        for arm_name, repeats in missing.items():
-            if repeats:
-                lines.append(f"missing: arm '{arm_name}' repeats {_spans(repeats)}")
-    lines.append(f"total: {n_missing} jobs, at most {total:,} ticks")
+        for arm in experiment.arms:
+            if missing[arm.name]:
+                repeats = pending_repeats(experiment, arm, done[arm.name])
+                lines.append(f"missing: arm '{arm.name}' repeats {_spans(repeats)}")
+    lines.extend(plan.notes)
+    lines.append(f"total: {n_missing:,} jobs in {len(plan.batches):,} batch(es) on "
+                 f"{plan.workers} worker(s), at most {total:,} ticks")
     return "\n".join(lines)
 
 
+#: spans named one by one in the dry run; more are summarised
+MAX_SPANS = 12
+
+
 def _spans(values: Sequence[int]) -> str:
-    """``0-2, 5, 7-8`` for [0, 1, 2, 5, 7, 8]."""
-    spans, start = [], None
-    for i, value in enumerate(values):
-        if start is None:
-            start = value
-        if i + 1 == len(values) or values[i + 1] != value + 1:
-            spans.append(f"{start}" if start == value else f"{start}-{value}")
-            start = None
-    return ", ".join(spans)
+    """``0-2, 5, 7-8`` for [0, 1, 2, 5, 7, 8]; a range in one span; at most
+    :data:`MAX_SPANS` spans (then how many more)."""
+    if isinstance(values, range):
+        return "" if not values else (f"{values[0]}" if len(values) == 1
+                                      else f"{values[0]}-{values[-1]}")
+    text = spans(values).split(", ")
+    if len(text) <= MAX_SPANS:
+        return ", ".join(text)
+    return f"{', '.join(text[:MAX_SPANS])}, ... ({len(text) - MAX_SPANS:,} spans more)"
 
 
 def arm_seeds(experiment: Experiment) -> dict[str, dict[int, str]]:
@@ -257,17 +371,23 @@ def arm_seeds(experiment: Experiment) -> dict[str, dict[int, str]]:
 
 
 def execute(experiment: Experiment, run_dir: Path, done: dict[str, set[int]],
-            on_stored: Callable[[int], None] = lambda n: None) -> list[dict[str, Any]]:
+            on_stored: Callable[[int], None] = lambda n: None,
+            on_csvs: Callable[[dict[str, str]], None] = lambda digests: None
+            ) -> list[dict[str, Any]]:
     """Run every (arm, repeat) of ``experiment`` not in ``done`` into ``run_dir``, then
-    write the CSVs from all parts; returns the parts (results.read_parts)."""
+    write the CSVs from all parts (``on_csvs`` gets their sha256 by file name); returns the
+    parts (results.read_parts)."""
     runner = experiment.runner
-    batches = make_batches(experiment, done)
+    plan = plan_run(experiment, done)
+    batches, workers = plan.batches, plan.workers
+    for note in plan.notes:
+        log.info("%s", note)
     total_jobs = len(experiment.arms) * experiment.repeats
     already = sum(len(v) for v in done.values())
     protocol_cfg = OmegaConf.to_container(experiment.protocol.cfg, resolve=True)
     show = show_progress(experiment)
     log.info("run %s: %d of %d jobs pending in %d batch(es), %d worker(s)", run_dir,
-             total_jobs - already, total_jobs, len(batches), runner.workers)
+             total_jobs - already, total_jobs, len(batches), workers)
     overall = tqdm(total=total_jobs, initial=already, desc=f"{experiment.name} jobs",
                    unit="job", disable=not show, dynamic_ncols=True)
 
@@ -276,17 +396,17 @@ def execute(experiment: Experiment, run_dir: Path, done: dict[str, set[int]],
         on_stored(n)
 
     try:
-        if runner.workers == 1:
+        if workers == 1:
             if runner.threads:
                 numba.set_num_threads(min(runner.threads, numba.config.NUMBA_NUM_THREADS))
             for batch in batches:
                 overall.set_postfix_str(batch.label)
                 run_batch(str(run_dir), protocol_cfg, batch, show, 1, notify=stored)
         elif batches:
-            threads = runner.threads or max(1, (os.cpu_count() or 1) // runner.workers)
+            threads = runner.threads or max(1, (os.cpu_count() or 1) // workers)
             tasks = [(run_batch, (str(run_dir), protocol_cfg, batch, show,
-                                  1 + i % runner.workers)) for i, batch in enumerate(batches)]
-            with _worker_environment(threads), WorkerPool(runner.workers) as pool:
+                                  1 + i % workers)) for i, batch in enumerate(batches)]
+            with _worker_environment(threads), WorkerPool(workers) as pool:
                 try:
                     pool.run(tasks, [batch.label for batch in batches], on_progress=stored)
                 except WorkerDied as err:
@@ -295,8 +415,10 @@ def execute(experiment: Experiment, run_dir: Path, done: dict[str, set[int]],
         overall.close()
     parts = results.read_parts(run_dir, arm_seeds(experiment))
     contract = experiment.protocol.contract
-    results.write_csvs(run_dir, parts, tuple(contract.episodes), tuple(contract.runs),
-                       {name: tuple(table) for name, table in contract.tables.items()})
+    digests = results.write_csvs(run_dir, parts, tuple(contract.episodes),
+                                 tuple(contract.runs),
+                                 {name: tuple(table) for name, table in contract.tables.items()})
+    on_csvs(digests)
     return parts
 
 
@@ -378,6 +500,22 @@ def check_inputs(manifest: dict[str, Any], experiment: Experiment, cwd: Path) ->
                                   f"(sha256 {old['sha256'][:12]} -> {new['sha256'][:12]})")
 
 
+def check_config_unchanged(manifest: dict[str, Any], run_dir: Path, config: bytes) -> None:
+    """Raise ConfigError unless ``config`` (the bytes of the run's config.yaml) is what the
+    run started with (the manifest's ``config_sha256``): a resume never runs the missing
+    repeats with another config than the finished ones."""
+    recorded = manifest.get("config_sha256")
+    if recorded is None:
+        raise ConfigError("runner.resume: the run's manifest records no config_sha256 (made "
+                          "by an older hebbrun), so a resume cannot check config.yaml; start "
+                          "a new run")
+    actual = hashlib.sha256(config).hexdigest()
+    if actual != recorded:
+        raise ConfigError(f"config.yaml: {run_dir / 'config.yaml'} changed since the run "
+                          f"started (sha256 {str(recorded)[:12]} -> {actual[:12]}); a resume "
+                          "never mixes configs: restore it, or start a new run")
+
+
 def code_changes(manifest: dict[str, Any], code: dict[str, Any]) -> list[str]:
     """What differs between the code a run recorded and ``code`` (results.code_state):
     the source sha256 (with the commits), package versions."""
@@ -433,8 +571,9 @@ def start_or_resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str] | None 
     experiment = build_experiment(cfg, cwd)
     root = results_root(experiment, cwd)
     check_results_dir(root, experiment.name)
+    plan = plan_run(experiment)  # ConfigError: a batch cannot fit this machine's memory
     if experiment.runner.dry_run:
-        print(dry_run_text(experiment))
+        print(dry_run_text(experiment, plan=plan))
         return None
     code = results.code_state(cwd)
     seeds = {f"{arm}/{repeat}": seed for arm, by_repeat in arm_seeds(experiment).items()
@@ -449,9 +588,11 @@ def start_or_resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str] | None 
     except OSError as err:
         raise results.StorageError(f"{root / experiment.name}: cannot create a run folder "
                                    f"({err.strerror or err})") from err
+    config_text = OmegaConf.to_yaml(experiment.config, resolve=True)
+    # what a resume compares config.yaml with: it resumes this config or nothing
+    manifest["config_sha256"] = results.sha256_text(config_text)
     try:
-        results.write_text_atomic(run_dir / "config.yaml",
-                                  OmegaConf.to_yaml(experiment.config, resolve=True))
+        results.write_text_atomic(run_dir / "config.yaml", config_text)
         lock = RunLock.acquire(run_dir, manifest)
     except BaseException:  # nothing of the run exists yet: leave no half-made folder
         shutil.rmtree(run_dir, ignore_errors=True)
@@ -468,13 +609,21 @@ def _resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str], echo: bool) ->
                           "(no manifest.json and config.yaml)")
     try:
         manifest = results.read_manifest(run_dir)
-        saved = OmegaConf.load(run_dir / "config.yaml")
+        config_bytes = (run_dir / "config.yaml").read_bytes()
     except (OSError, ValueError) as err:
         raise ConfigError(f"runner.resume: {run_dir}: unreadable manifest.json or "
                           f"config.yaml ({str(err).splitlines()[0]})") from None
+    if not isinstance(manifest, dict):
+        raise ConfigError(f"runner.resume: {run_dir / 'manifest.json'}: not a JSON object")
     if manifest.get("status") == "complete":
         raise ConfigError(f"runner.resume: {run_dir} is complete; a finished run is never "
                           "re-run (start a new run instead)")
+    check_config_unchanged(manifest, run_dir, config_bytes)
+    try:
+        saved = OmegaConf.create(config_bytes.decode())
+    except (UnicodeDecodeError, ValueError, OmegaConfBaseException) as err:
+        raise ConfigError(f"runner.resume: {run_dir / 'config.yaml'}: unreadable "
+                          f"({one_line(str(err).splitlines()[0])})") from None
     problem = resume_override_problem(overrides)
     if problem:
         raise ConfigError(problem)
@@ -495,10 +644,11 @@ def _resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str], echo: bool) ->
     for arm in experiment.arms:
         done[arm.name], damaged = results.scan_parts(run_dir, arm.name, seeds[arm.name])
         bad.extend(damaged)
+    plan = plan_run(experiment, done)  # ConfigError: a batch cannot fit the memory
     if experiment.runner.dry_run:
         for path, problem in bad:
             print(f"hebbrun: {path}: {problem}; its repeat would be re-run", file=sys.stderr)
-        print(dry_run_text(experiment, done, run_dir))
+        print(dry_run_text(experiment, done, run_dir, plan))
         return None
     lock = RunLock.acquire(run_dir, manifest)
     recorded = {} if "contract" in manifest else _contract(experiment)  # run before contracts
@@ -526,7 +676,8 @@ def _run_holding(experiment: Experiment, run_dir: Path, lock: RunLock,
     try:
         with _sigterm_as_interrupt():
             _prepare_folder(run_dir, bad, changes)
-            parts = execute(experiment, run_dir, done, counter.stored)
+            parts = execute(experiment, run_dir, done, counter.stored,
+                            lambda digests: lock.set(csvs=digests))
             lock.set(agents=results.saved_agents(parts))
     except BaseException as err:
         stopped = _record_stop(err, run_dir, lock, counter.jobs_done, handler)
@@ -577,7 +728,7 @@ def _record_stop(err: BaseException, run_dir: Path, lock: RunLock, jobs_done: in
     # SystemExit: e.g. submitit ending a cluster job at its time limit or on preemption
     # after requeueing it; the run is resumable, not failed (hebbrun.engine.requeue resumes it)
     status = "interrupted" if isinstance(err, (KeyboardInterrupt, SystemExit)) else "failed"
-    message = str(err).splitlines()[0] if str(err) else type(err).__name__
+    message = one_line(str(err).splitlines()[0]) if str(err) else type(err).__name__
     if isinstance(err, KeyboardInterrupt):
         err = RunInterrupted(getattr(err, "signal_name", "SIGINT"), run_dir)
         message = f"interrupted by {err.signal_name}"

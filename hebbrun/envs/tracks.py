@@ -47,6 +47,7 @@ changed file is loaded and checked afresh.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import logging
@@ -310,6 +311,18 @@ def track_file(spec: str, cwd: Path | None = None) -> Path | None:
     return path if path.is_absolute() else (Path.cwd() if cwd is None else Path(cwd)) / path
 
 
+def _not_a_file(path: Path) -> str:
+    """What a track path that is not a regular file is (a folder, a symlink loop, ...)."""
+    try:
+        path.stat()
+    except FileNotFoundError:
+        return ("a symlink to a missing file" if path.is_symlink() else "track file not found")
+    except OSError as err:  # ELOOP: a symlink loop; EACCES, ENOTDIR, ...
+        what = "a symlink loop" if err.errno == errno.ELOOP else "not readable as a track file"
+        return f"{what} ({err.strerror or err})"
+    return "a folder, not a track file" if path.is_dir() else "not a regular file"
+
+
 def load_track_file(spec: str, cwd: Path | None = None) -> tuple[Track, Path, str]:
     """The track a spec names, its file and the sha256 of the content it was built from.
 
@@ -331,7 +344,7 @@ def load_track_file(spec: str, cwd: Path | None = None) -> tuple[Track, Path, st
     builtin = spec in BUILTIN_TRACKS
     source = f"builtin:{spec}" if builtin else str(path)
     if not builtin and not path.is_file():
-        raise ConfigError(f"{path}: track file not found")
+        raise ConfigError(f"{path}: {_not_a_file(path)}")
     data = _read(path, source)
     digest = hashlib.sha256(data).hexdigest()
     track = _CACHE.get((digest, source))
