@@ -34,7 +34,7 @@ def seed_list(seeds: Sequence[str]) -> str:
     """``seeds a, b`` for a few, ``50,000 seeds a ... z`` for many (first and last)."""
     seeds = list(seeds)
     if len(seeds) <= MAX_SEEDS:
-        return f"seeds {', '.join(seeds)}" if len(seeds) != 1 else f"seed {seeds[0]}"
+        return f"seeds {', '.join(seeds)}"
     return f"{len(seeds):,} seeds {seeds[0]} ... {seeds[-1]}"
 
 

@@ -415,7 +415,8 @@ def saved_agents(parts: list[dict[str, Any]]) -> dict[str, dict]:
 
 
 def format_value(value: Any) -> str:
-    """Deterministic CSV text of one value: shortest round-trip floats, 0/1 booleans."""
+    """Deterministic CSV text of one value: shortest round-trip floats, 0/1 booleans, an
+    empty field for a non-finite float (the report refuses 'inf' as an edit)."""
     if value is None:
         return ""
     if isinstance(value, (bool, np.bool_)):
@@ -424,7 +425,7 @@ def format_value(value: Any) -> str:
         return str(int(value))
     if isinstance(value, (float, np.floating)):
         value = float(value)
-        if math.isnan(value):
+        if not math.isfinite(value):  # no value (NaN), or none a reader can use (inf)
             return ""
         return repr(value)
     return str(value)

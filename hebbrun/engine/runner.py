@@ -126,11 +126,14 @@ def gib(n_bytes: float) -> str:
 
 def planned_bytes(arm: Arm, batch_size: int) -> int:
     """What the arm's learner plans to allocate for a batch of ``batch_size`` seeds
-    (``Learner.planned_bytes``; 0 for a learner that does not say)."""
-    from hebbrun.agents.base import learner_class
+    (``Learner.planned_bytes``; 0 for a learner that does not say, and for an agent without
+    a registered learner, which a protocol drives in its own way)."""
+    from hebbrun.agents.base import AGENTS, Learner
     from hebbrun.core.declarations import env_declaration
 
-    cls = learner_class(arm.agent)
+    cls = AGENTS.get(str(arm.agent.name))
+    if cls is None or cls.planned_bytes.__func__ is Learner.planned_bytes.__func__:
+        return 0
     return int(cls.planned_bytes(arm.agent, env_declaration(arm.env), int(batch_size)))
 
 
@@ -343,8 +346,8 @@ def dry_run_text(experiment: Experiment, done: dict[str, set[int]] | None = None
                 repeats = pending_repeats(experiment, arm, done[arm.name])
                 lines.append(f"missing: arm '{arm.name}' repeats {_spans(repeats)}")
     lines.extend(plan.notes)
-    lines.append(f"total: {n_missing:,} jobs in {len(plan.batches):,} batch(es) on "
-                 f"{plan.workers} worker(s), at most {total:,} ticks")
+    lines.append(f"plan: {len(plan.batches):,} batch(es) on {plan.workers} worker(s)")
+    lines.append(f"total: {n_missing} jobs, at most {total:,} ticks")
     return "\n".join(lines)
 
 

@@ -27,6 +27,7 @@ from hebbrun.report.context import Context, context_for
 from hebbrun.report.generic import generic_figures, generic_tables
 from hebbrun.report.index import write_index
 from hebbrun.report.load import Inventory
+from hebbrun.report.output import check_target, report_folder
 from hebbrun.report.pool import Sample, group_runs, pooled_line
 from hebbrun.report.section import FigureEntry, Section
 from hebbrun.report.summary_tables import context_notes
@@ -163,7 +164,22 @@ def build_sections(samples: list[Sample], references: References) -> list[Sectio
             combined = combined_section(entry, samples)
             if combined is not None:
                 sections.append(combined)
+    for section in sections:
+        mark_edited(section)
     return sections
+
+
+def mark_edited(section: Section) -> None:
+    """Say in the section and under each of its tables which of its runs have CSVs that are
+    not the ones the run wrote (read with --allow-edited; hebbrun.report.verify)."""
+    edited = [f"{run.run_id}: {line}" for run in section.members for line in run.edited]
+    if not edited:
+        return
+    note = "EDITED: built from CSVs that are not the ones the runs wrote: " + "; ".join(edited)
+    section.notes.insert(0, note)
+    for table in section.tables:
+        table.title = f"{table.title} (edited)"
+        table.notes.insert(0, note)
 
 
 def save_figure(entry: FigureEntry, out_dir: Path) -> dict[str, Path]:
@@ -190,19 +206,23 @@ def build_report(
 
     Args:
         inventory: the runs from :func:`hebbrun.report.load.collect`.
-        out_dir: the report folder (created).
+        out_dir: the report folder: created, or replaced whole (a previous report's).
         references: published values, definitions and the suites' combined sections.
         title: heading of the index.
         problems: lines for the "not used or missing" list (e.g. a suite's failed runs).
         expected_missing: experiments a suite wanted that have no results (listed first).
     """
-    out_dir = Path(out_dir)
+    out_dir = check_target(Path(out_dir))  # ReportInputError before anything is built
     sections = build_sections(group_runs(inventory.runs), references)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    for section in sections:
-        for table in section.tables:
-            write_table(table, out_dir / "tables")
-        for entry in section.figures:
-            save_figure(entry, out_dir / "figures")
     missing = [*(problems or []), *inventory.not_used_lines()]
-    return write_index(out_dir, title, sections, missing, expected_missing or [])
+    # written beside out_dir and swapped in whole (hebbrun.report.output); the index's
+    # links are relative, so they hold in the swapped-in folder
+    with report_folder(out_dir) as staging:
+        for section in sections:
+            for table in section.tables:
+                write_table(table, staging / "tables")
+            for entry in section.figures:
+                save_figure(entry, staging / "figures")
+        write_index(staging, title, sections, missing, expected_missing or [],
+                    links_from=out_dir)
+    return out_dir / "index.md"

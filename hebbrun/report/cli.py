@@ -8,9 +8,12 @@ Examples::
     hebbrun-report --list results/                  # an index of the runs found
     hebbrun-report --replay results/crash_count/<run id>
 
-A path that does not exist, a file, a folder without runs, or a complete run whose files are
-unreadable ends with one line ``hebbrun-report: error: <path>: <problem>`` and exit code 2,
-before anything is written.
+A path that does not exist, a file, a folder without runs, a complete run whose files are
+unreadable or whose CSVs are not the ones the run wrote (unless ``--allow-edited``), or an
+``--out`` that is a file, lies inside a run folder or is being written by another report
+ends with one line ``hebbrun-report: error: <path>: <problem>`` and exit code 2, before
+anything is written. A report is written beside ``--out`` and swapped in whole
+(hebbrun.report.output): a killed report leaves the previous one as it was.
 """
 
 from __future__ import annotations
@@ -19,10 +22,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from hebbrun.core.config import ConfigError
 from hebbrun.core.published import DEFAULT_SUITES_DIR, References, SuiteError, load_suites
+from hebbrun.engine.messages import one_line
 from hebbrun.report.build import build_report
 from hebbrun.report.listing import format_listing
 from hebbrun.report.load import ReportInputError, collect, is_run_dir
+from hebbrun.report.output import check_writable_folder
 from hebbrun.report.replay import replay
 
 EXIT_INPUT = 2
@@ -67,6 +73,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--list", action="store_true",
                         help="print an index of the runs found (experiment, run id, status, "
                              "root seed, jobs, config keys that differ) and write nothing")
+    parser.add_argument("--allow-edited", action="store_true",
+                        help="report complete runs whose CSVs are not the ones the run wrote "
+                             "(by default refused), marked 'edited' in every table and in "
+                             "the index")
     parser.add_argument("--replay", type=Path, default=None, metavar="RUN_DIR",
                         help="draw trajectory plots and GIF replays of RUN_DIR/artifacts/*.npz "
                              "(default out: <results>/reports/replay/<experiment>/<run id>/)")
@@ -89,6 +99,7 @@ def _replay(args: argparse.Namespace) -> int:
     resolved = run_dir.resolve()
     out = args.out or results_root(resolved) / "reports" / "replay" / resolved.parent.name \
         / resolved.name
+    check_writable_folder(out)
     result = replay(run_dir, out)
     for message in result.messages:
         print(f"hebbrun-report: {message}")
@@ -112,14 +123,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.replay is not None:
         try:
             return _replay(args)
-        except ReportInputError as problem:
-            return error(str(problem))
+        except (ReportInputError, ConfigError) as problem:
+            return error(one_line(str(problem)))
     paths = args.results or [Path("results")]
     try:
-        inventory = collect(paths, tables=not args.list)
+        inventory = collect(paths, tables=not args.list, allow_edited=args.allow_edited)
         references = References(load_suites(args.suites_dir))
-    except (ReportInputError, SuiteError) as problem:
-        return error(str(problem))
+    except (ReportInputError, SuiteError, ConfigError) as problem:
+        return error(one_line(str(problem)))
     if args.list:
         sys.stdout.write(format_listing(inventory))
         return 0
@@ -128,7 +139,10 @@ def main(argv: list[str] | None = None) -> int:
                                       [r.status for r in inventory.not_used]))
     name = args.name or default_name([run.experiment for run in inventory.runs])
     out = args.out or results_root(paths[0]) / "reports" / name
-    index = build_report(inventory, out, references, title=f"hebbrun report: {name}")
+    try:
+        index = build_report(inventory, out, references, title=f"hebbrun report: {name}")
+    except (ReportInputError, ConfigError) as problem:  # the --out folder is refused
+        return error(one_line(str(problem)))
     for line in inventory.not_used_lines():
         print(f"hebbrun-report: {line}", file=sys.stderr)
     print(index)

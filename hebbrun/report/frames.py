@@ -24,12 +24,16 @@ IDENTITY = ["run_id", "experiment", "arm", "repeat", "seed", "status", "root_see
             "run_status"]
 
 
-def load(path: str | Path = "results", table: str = "runs") -> pd.DataFrame:
+def load(path: str | Path = "results", table: str = "runs", *,
+         allow_edited: bool = False) -> pd.DataFrame:
     """One DataFrame of ``table`` over every complete run folder under ``path``.
 
     Args:
         path: a run folder, an experiment folder or a results folder.
         table: ``"episodes"``, ``"runs"``, ``"checkpoints"`` (angle_sweep) or ``"timings"``.
+        allow_edited: also load complete runs whose CSVs are not the ones the run wrote
+            (hebbrun.report.verify); the frame then has an ``edited`` column (True for the
+            rows of such runs). By default such a run is refused.
 
     Returns:
         The rows of every run that has the table, identity columns first (``run_id``,
@@ -42,7 +46,8 @@ def load(path: str | Path = "results", table: str = "runs") -> pd.DataFrame:
     Raises:
         ValueError: an unknown ``table``.
         hebbrun.report.load.ReportInputError: ``path`` is missing or holds no runs, or a
-            complete run's files are unreadable (the message names the file).
+            complete run's files are unreadable, or (without ``allow_edited``) a CSV is not
+            the one the run wrote (the message names the file and the difference).
     """
     import pandas as pd
 
@@ -52,7 +57,7 @@ def load(path: str | Path = "results", table: str = "runs") -> pd.DataFrame:
     if table not in TABLES:
         raise ValueError(f"table {table!r}: expected one of {', '.join(TABLES)}")
     frames = []
-    for run in collect([Path(path)]).runs:
+    for run in collect([Path(path)], allow_edited=allow_edited).runs:
         frame = run.table(table)
         if frame is None:
             continue
@@ -67,6 +72,8 @@ def load(path: str | Path = "results", table: str = "runs") -> pd.DataFrame:
         frame.insert(1, "experiment", run.experiment)
         frame["root_seed"] = run.root_seed
         frame["run_status"] = run.status
+        if allow_edited:
+            frame["edited"] = bool(run.edited)
         per_arm = flat_arm_configs(run.config)
         config = pd.DataFrame([{"arm": arm, **{k: v for k, v in flat.items()
                                                if k not in frame.columns}}
@@ -75,7 +82,7 @@ def load(path: str | Path = "results", table: str = "runs") -> pd.DataFrame:
             frame = frame.merge(config, on="arm", how="left")
         frames.append(frame)
     if not frames:
-        return pd.DataFrame(columns=IDENTITY)
+        return pd.DataFrame(columns=[*IDENTITY, *(["edited"] if allow_edited else [])])
     merged = pd.concat(frames, ignore_index=True, sort=False)
     first = [c for c in IDENTITY if c in merged.columns]
     return merged[first + [c for c in merged.columns if c not in first]]

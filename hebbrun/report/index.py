@@ -64,7 +64,8 @@ def index_blocks(out_dir: Path, title: str, sections: list[Section], problems: l
             seen.add(run.path)
             commit, dirty = manifest_commit(run.manifest)
             rows.append([section.heading, run.run_id, str(run.root_seed), str(run.protocol),
-                         run.status, commit[:10] + (" (dirty)" if dirty else ""),
+                         run.status + (" (edited)" if run.edited else ""),
+                         commit[:10] + (" (dirty)" if dirty else ""),
                          f"`{_relative(run.path, out_dir)}`"])
     if rows:
         blocks += [Heading(2, "Runs pooled"),
@@ -91,9 +92,12 @@ def write_index(
     sections: list[Section],
     problems: list[str],
     expected_missing: list[str],
+    links_from: Path | None = None,
 ) -> Path:
-    """Write ``out_dir/index.md`` and ``out_dir/index.html``; returns the Markdown path."""
-    blocks = index_blocks(out_dir, title, sections, problems, expected_missing)
+    """Write ``out_dir/index.md`` and ``out_dir/index.html``; returns the Markdown path.
+    ``links_from``: the folder the index will be read in (paths to runs are relative to
+    it; default ``out_dir``)."""
+    blocks = index_blocks(links_from or out_dir, title, sections, problems, expected_missing)
     path = Path(out_dir) / "index.md"
     path.write_text(to_markdown(blocks))
     (Path(out_dir) / "index.html").write_text(to_html(blocks, title))

@@ -12,7 +12,9 @@ error naming the file: :class:`ReportInputError`, printed by the CLI as one line
 
 from __future__ import annotations
 
+import io
 import json
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +26,7 @@ import yaml
 from hebbrun.engine.lock import run_status
 from hebbrun.engine.results import TIMING_COLUMNS
 from hebbrun.protocols.base import PROTOCOLS, ReportContract
+from hebbrun.report.verify import edited_problems
 
 #: Folders under ``results/`` that hold no runs (reports, Hydra's own output).
 NON_EXPERIMENT_DIRS = {"reports", ".hydra", "multirun", "outputs"}
@@ -59,6 +62,9 @@ class RunData:
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
     #: what the CSVs hold (the manifest's, else the registered protocol's; None: unknown)
     contract: ReportContract | None = None
+    #: CSVs that are not the ones the run wrote, as ``<file>: <difference>`` lines (read
+    #: with ``allow_edited`` only; otherwise such a run is refused; hebbrun.report.verify)
+    edited: list[str] = field(default_factory=list)
 
     def table(self, name: str) -> pd.DataFrame | None:
         """A CSV of the run (``episodes``, ``runs``, ``timings``, ``checkpoints``) or None."""
@@ -187,14 +193,15 @@ def _reason(error: BaseException) -> str:
     return text[0] if text else type(error).__name__
 
 
-def read_csv(file: Path) -> pd.DataFrame:
-    """One CSV; :class:`ReportInputError` naming it when it is binary, empty or malformed."""
+def read_csv(file: Path, data: bytes | None = None) -> pd.DataFrame:
+    """One CSV (``data``: its bytes, already read); :class:`ReportInputError` naming it when
+    it is binary, empty or malformed."""
     try:
-        with open(file, "rb") as handle:
-            head = handle.read(4096)
-        if b"\x00" in head:
+        if data is None:
+            data = file.read_bytes()
+        if b"\x00" in data[:4096]:
             raise ReportInputError(file, "unreadable (binary data, not a CSV)")
-        return pd.read_csv(file)
+        return pd.read_csv(io.BytesIO(data))
     except ReportInputError:
         raise
     except pd.errors.EmptyDataError:
@@ -248,9 +255,19 @@ def experiment_name(path: Path, manifest: dict[str, Any], config: dict[str, Any]
     return "unnamed"
 
 
-def read_run(path: Path, tables: bool = True) -> RunData:
+#: what a refused edited CSV's message says to do
+ALLOW_EDITED_HINT = ("to report it marked 'edited': hebbrun-report --allow-edited, "
+                     "hebbrun.load(..., allow_edited=True)")
+
+
+def read_run(path: Path, tables: bool = True, allow_edited: bool = False) -> RunData:
     """Read one run folder; the CSVs only when the run is complete (then checked) and
-    ``tables`` is true (``--list`` reads only the manifest and the config)."""
+    ``tables`` is true (``--list`` reads only the manifest and the config).
+
+    The CSVs of a complete run are checked against what the run wrote
+    (:mod:`hebbrun.report.verify`): a CSV that differs is a :class:`ReportInputError`
+    naming it and its first difference, unless ``allow_edited`` (then the run is read with
+    its differences in ``edited``)."""
     path = Path(path)
     manifest = _read_manifest(path)
     config = _read_config(path)
@@ -261,12 +278,23 @@ def read_run(path: Path, tables: bool = True) -> RunData:
                   run_id=path.name, protocol=protocol, status=status, config=config,
                   manifest=manifest)
     if run.complete and tables:
+        raw: dict[str, bytes] = {}
         for csv in sorted(path.glob("*.csv")):
-            run.tables[csv.stem] = read_csv(csv)
+            try:
+                raw[csv.name] = csv.read_bytes()
+            except OSError as error:
+                raise ReportInputError(csv, f"unreadable ({_reason(error)})") from None
+            run.tables[csv.stem] = read_csv(csv, raw[csv.name])
         if run.protocol is None and "contract" not in manifest:
             run.protocol = _guess_protocol({k: set(v.columns) for k, v in run.tables.items()})
         run.contract = _contract(path, manifest, run.protocol)
-        validate(run)
+        validate(run)  # what no report can use (a missing column, a value not of its type)
+        problems = edited_problems(path, manifest, run.contract, raw) if run.contract else []
+        if problems and not allow_edited:
+            file, problem = problems[0]
+            raise ReportInputError(file, f"not the CSV the run wrote: {problem} "
+                                         f"({ALLOW_EDITED_HINT})")
+        run.edited = [f"{file.name}: {problem}" for file, problem in problems]
     return run
 
 
@@ -303,6 +331,13 @@ def _check_type(file: Path, values: pd.Series, column: str, kind: type) -> None:
     wrong = numbers.isna() & values.notna()
     if kind is bool:
         wrong |= numbers.notna() & ~numbers.isin([0, 1])
+    # the runner writes no infinity (a value without one is an empty field): 'inf' is an
+    # edit, and would break every mean, interval and figure of the report
+    infinite = numbers.notna() & ~numbers.map(lambda v: math.isfinite(float(v)))
+    if infinite.any() and not wrong.any():
+        row = int(infinite.to_numpy().argmax())
+        raise ReportInputError(file, f"column {column}, row {row + 1}: '{values.iloc[row]}' "
+                                     "is not a finite number")
     if wrong.any():
         row = int(wrong.to_numpy().argmax())
         expected = "0 or 1" if kind is bool else "a number"
@@ -310,13 +345,16 @@ def _check_type(file: Path, values: pd.Series, column: str, kind: type) -> None:
                                      f"not {expected} (the contract's type {kind.__name__})")
 
 
-def collect(paths: Iterable[Path], tables: bool = True) -> Inventory:
+def collect(paths: Iterable[Path], tables: bool = True, allow_edited: bool = False
+            ) -> Inventory:
     """Every run folder at or below ``paths``, read (complete runs with their CSVs).
 
     Args:
         paths: any mix of run folders (that run), experiment folders (all its runs) and
             results folders (every run below).
         tables: read (and check) the CSVs of the complete runs.
+        allow_edited: read complete runs whose CSVs are not the ones the run wrote, with
+            their differences in ``RunData.edited`` (by default they are refused).
 
     Raises:
         ReportInputError: a path is missing or a file, holds no runs, or a complete run's
@@ -330,6 +368,6 @@ def collect(paths: Iterable[Path], tables: bool = True) -> Inventory:
             if key in seen:
                 continue
             seen.add(key)
-            run = read_run(folder, tables=tables)
+            run = read_run(folder, tables=tables, allow_edited=allow_edited)
             (inventory.runs if run.complete else inventory.not_used).append(run)
     return inventory

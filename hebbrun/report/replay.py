@@ -9,6 +9,7 @@ nothing.
 from __future__ import annotations
 
 import importlib
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from hebbrun.report import configs
-from hebbrun.report.load import read_run
+from hebbrun.report.load import ReportInputError, read_run
 
 RENDER_UNAVAILABLE = "render functions not available"
 TRAJECTORY_ARRAYS = ("position", "heading", "crashed")
@@ -60,10 +61,42 @@ def trajectory_files(run_dir: Path) -> list[Path]:
         return []
     files = []
     for path in sorted(folder.glob("*_r*.npz")):
-        with np.load(path) as arrays:
+        with load_arrays(path) as arrays:
             if all(name in arrays for name in TRAJECTORY_ARRAYS):
                 files.append(path)
     return files
+
+
+def load_arrays(path: Path) -> Any:
+    """``np.load`` of an artifact (arrays only: a file of a run folder is data, never code,
+    so no pickles); ReportInputError naming it when it is no .npz of arrays."""
+    try:
+        return np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
+        reason = (str(error).strip().splitlines() or [type(error).__name__])[0]
+        raise ReportInputError(path, f"unreadable (not an .npz of arrays: {reason})") from None
+
+
+def trajectory_arrays(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(position (T, 2), heading (T,), crashed (T,) bool) of a trajectory artifact;
+    ReportInputError naming the file when they are not arrays of those shapes."""
+    try:
+        with load_arrays(path) as arrays:
+            position, heading, crashed = (np.asarray(arrays[k]) for k in TRAJECTORY_ARRAYS)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:  # a bad member
+        reason = (str(error).strip().splitlines() or [type(error).__name__])[0]
+        raise ReportInputError(path, f"unreadable ({reason})") from None
+    steps = len(position) if position.ndim else -1
+    if (position.ndim != 2 or position.shape[1] != 2 or heading.shape != (steps,)
+            or crashed.shape != (steps,)):
+        raise ReportInputError(path, f"not a trajectory: position {position.shape}, heading "
+                                     f"{heading.shape}, crashed {crashed.shape} (expected "
+                                     "(T, 2), (T,), (T,))")
+    numeric = all(np.issubdtype(a.dtype, np.number) or a.dtype == bool
+                  for a in (position, heading, crashed))
+    if not numeric or not (np.isfinite(position).all() and np.isfinite(heading).all()):
+        raise ReportInputError(path, "not a trajectory: non-numeric or non-finite values")
+    return position.astype(float), heading.astype(float), crashed.astype(bool)
 
 
 def _close(figure: Any) -> None:
@@ -89,22 +122,23 @@ def replay(run_dir: Path, out_dir: Path) -> ReplayResult:
                                f"{len(files)} trajectory file(s), nothing drawn")
         return result
     load_track, plot_trajectory, write_gif = functions
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    # every file is read and checked before anything is drawn: bad input creates nothing
+    drawable = []
     for path in files:
         arm = path.stem.rsplit("_r", 1)[0]
         name = track_name(run.config, arm)
         if name is None:
             result.messages.append(f"{path}: no env.track in config.yaml for arm {arm}")
             continue
-        track = load_track(name)
-        with np.load(path) as arrays:
-            position, heading, crashed = (np.asarray(arrays[k]) for k in TRAJECTORY_ARRAYS)
+        drawable.append((path, name, trajectory_arrays(path), load_track(name)))
+    out_dir = Path(out_dir)
+    if drawable:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    for path, name, (position, heading, crashed), track in drawable:
         png = out_dir / f"{path.stem}_trajectory.png"
-        figure = plot_trajectory(track, position, crashed=crashed.astype(bool), path=png,
+        figure = plot_trajectory(track, position, crashed=crashed, path=png,
                                  title=f"{run.experiment} {path.stem}: trajectory on {name}")
         _close(figure)
-        gif = write_gif(out_dir / f"{path.stem}.gif", track, position, heading,
-                        crashed=crashed.astype(bool))
+        gif = write_gif(out_dir / f"{path.stem}.gif", track, position, heading, crashed=crashed)
         result.written += [png, Path(gif)]
     return result
