@@ -208,13 +208,23 @@ def _app(cfg: DictConfig) -> float:
 def _task(cfg: DictConfig) -> float:
     """One point: run it and return its objective to the sweeper (hebbrun.engine.objective); see
     hebbrun.engine.multirun for a point that fails."""
+    hydra_cfg = HydraConfig.get()
+    in_sweep = hydra_cfg.mode == RunMode.MULTIRUN
+    overrides = _task_overrides(hydra_cfg)
+    if in_sweep:  # the sweeper reads it should this point's worker process die
+        multirun.record_point(Path(hydra_cfg.runtime.output_dir), "started")
+    value = _run_point(cfg, hydra_cfg, in_sweep, overrides)
+    if in_sweep:
+        multirun.record_point(Path(hydra_cfg.runtime.output_dir), "done")
+    return value
+
+
+def _run_point(cfg: DictConfig, hydra_cfg, in_sweep: bool, overrides: list[str]) -> float:
+    """The body of :func:`_task`: run the point, report its failure, return its value."""
     from hebbrun.engine import requeue
     from hebbrun.engine.results import StorageError
     from hebbrun.engine.runner import RunError, RunInterrupted
 
-    hydra_cfg = HydraConfig.get()
-    in_sweep = hydra_cfg.mode == RunMode.MULTIRUN
-    overrides = _task_overrides(hydra_cfg)
     try:
         # a requeued cluster job continues its own run folder (hebbrun.engine.requeue)
         finished = requeue.resume_own_run(cfg)

@@ -34,6 +34,10 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 RECORD = "hebbrun-failed.json"
+#: a point's own record in its Hydra job folder: ``{"state": "started" | "done", "pid"}``,
+#: so that the sweeper can tell, after a worker process died, which points of the launch
+#: ended and which must run again (hydra_plugins/hebbrun_sweeper)
+POINT = "hebbrun-point.json"
 
 #: failed points of the sweep that ended last in this process (filled by SweepSummary)
 FAILED: list[dict[str, Any]] = []
@@ -60,6 +64,33 @@ def record_failure(job_dir: Path, number: int, overrides: list[str], message: st
     job_dir.mkdir(parents=True, exist_ok=True)
     (job_dir / RECORD).write_text(json.dumps({
         "job": number, "overrides": overrides, "error": message, "bad_input": bad_input}))
+
+
+def record_point(job_dir: Path, state: str) -> None:
+    """Record that the point of ``job_dir`` started or ended (:data:`POINT`)."""
+    import os
+
+    job_dir.mkdir(parents=True, exist_ok=True)
+    (job_dir / POINT).write_text(json.dumps({"state": state, "pid": os.getpid()}))
+
+
+def point_state(job_dir: Path) -> str:
+    """``failed`` (a failure record), ``done``, ``started`` or ``""`` (never started)."""
+    if (job_dir / RECORD).is_file():
+        return "failed"
+    try:
+        return str(json.loads((job_dir / POINT).read_text()).get("state", ""))
+    except (OSError, ValueError, AttributeError):
+        return ""
+
+
+def clear_point(job_dir: Path) -> None:
+    """Forget a point's records before it is launched (again)."""
+    for name in (POINT, RECORD):
+        try:
+            (job_dir / name).unlink()
+        except FileNotFoundError:
+            pass
 
 
 def read_failures(sweep_dir: Path) -> list[dict[str, Any]]:

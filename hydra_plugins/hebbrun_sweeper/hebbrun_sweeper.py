@@ -7,13 +7,18 @@ whole sweep at the first that fails (``hebbrun -m agent=raahn,rahn`` would run n
 sweeper composes each point on its own: a point that fails records its one-line error like
 any failed point (:mod:`hebbrun.engine.multirun`: ``<sweep dir>/<job number>/hebbrun-failed.json``,
 listed in the end-of-sweep summary, non-zero exit) and the others are launched, with the job
-numbers they would have had. It is the default (``hydra/sweeper: hebbrun`` in
+numbers they would have had. A worker process of the launcher that dies (killed, out of
+memory) fails only the point it was running: the sweep runs the others
+(:meth:`HebbrunSweeper.launch_surviving`). It is the default (``hydra/sweeper: hebbrun`` in
 hebbrun/conf/config.yaml); ``hydra/sweeper=basic`` restores Hydra's, ``hydra/sweeper=optuna`` tunes.
 """
 
 
+import re
 import sys
+from collections import deque
 from collections.abc import Sequence
+from concurrent.futures import BrokenExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,6 +31,7 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from hebbrun.engine import multirun
+from hebbrun.engine.messages import one_line
 
 
 @dataclass
@@ -82,10 +88,59 @@ class HebbrunSweeper(BasicSweeper):
                                          bad_input=True)
                     continue
                 composable.append((number, point))
-            for start, points in contiguous(composable):
-                results = self.launcher.launch(points, initial_job_idx=start)
-                for result in results:
-                    _ = result.return_value  # re-raises what a job did not handle itself
-                returns.append(results)
+            returns.extend(self.launch_surviving(composable, sweep_dir))
             first += len(batch)
         return returns
+
+    def launch_surviving(self, numbered: "list[tuple[int, Sequence[str]]]",
+                         sweep_dir: Path) -> list:
+        """Launch numbered points; a worker process that dies fails only its own point.
+
+        A launcher whose worker process dies (joblib's loky raises TerminatedWorkerError, a
+        BrokenExecutor, and kills the launch's other workers) returns nothing for the whole
+        launch. Each point records in its job folder that it started and that it ended
+        (:func:`hebbrun.engine.multirun.record_point`); after such a launch the points that
+        ended are kept, those that were running run again one at a time (so the one whose
+        process dies again is known: it alone is recorded as failed), and those that never
+        started are launched together again.
+        """
+        returns = []
+        groups = deque(contiguous(numbered))
+        while groups:
+            start, points = groups.popleft()
+            numbers = range(start, start + len(points))
+            for number in numbers:
+                multirun.clear_point(sweep_dir / str(number))
+            try:
+                results = self.launcher.launch(points, initial_job_idx=start)
+            except BrokenExecutor as err:
+                reason = " ".join(str(err).split()) or type(err).__name__
+                if len(points) == 1:
+                    message = multirun_died_message(type(err).__name__, reason)
+                    print(f"hebbrun: error: {message}", file=sys.stderr)
+                    multirun.record_failure(sweep_dir / str(start), start, list(points[0]),
+                                            message, bad_input=False)
+                    continue
+                states = {n: multirun.point_state(sweep_dir / str(n)) for n in numbers}
+                running = [(n, p) for n, p in zip(numbers, points) if states[n] == "started"]
+                waiting = [(n, p) for n, p in zip(numbers, points) if states[n] == ""]
+                if not running:  # nothing says which point it was: each runs alone
+                    running, waiting = waiting, []
+                print(f"hebbrun: a worker process died ({type(err).__name__}); running again "
+                      f"the {len(running)} point(s) it interrupted, one at a time, and the "
+                      f"{len(waiting)} not started", file=sys.stderr)
+                groups.extendleft(reversed([*((n, [p]) for n, p in running),
+                                            *contiguous(waiting)]))
+                continue
+            for result in results:
+                _ = result.return_value  # re-raises what a job did not handle itself
+            returns.append(results)
+        return returns
+
+
+def multirun_died_message(kind: str, reason: str) -> str:
+    """The one-line error of a point whose worker process died while running it alone:
+    the exception's kind and the exit codes loky names (else its first sentence)."""
+    codes = re.search(r"exit codes of the workers are (\{[^}]*\})", reason)
+    why = f"exit codes {codes.group(1)}" if codes else reason.split(". ")[0]
+    return one_line(f"the worker process running this point died ({kind}: {why})")

@@ -6,6 +6,8 @@ mechanics (seeding, parts, resume, workers, CSVs) are tested independently of an
 
 from __future__ import annotations
 
+import os
+import signal
 import time
 from dataclasses import dataclass
 
@@ -19,6 +21,8 @@ class CountingConfig:
     episodes: int = 3
     fail_repeat: int = -1
     sleep_s: float = 0.0
+    #: the process running this repeat kills itself (SIGKILL), as the OOM killer would
+    die_repeat: int = -1
 
 
 @register_protocol
@@ -38,6 +42,8 @@ class CountingProtocol(Protocol):
         for b, job in enumerate(jobs):
             if job.repeat == self.cfg.fail_repeat:
                 raise ValueError("scripted failure")
+            if job.repeat == self.cfg.die_repeat:
+                os.kill(os.getpid(), signal.SIGKILL)
             time.sleep(self.cfg.sleep_s)
             rows = [{"value": float(v), "flag": bool(v > 0.5)} for v in draws[b]]
             yield RepeatResult(repeat=job.repeat, episodes=rows,
