@@ -9,6 +9,7 @@ run folder, no ``results/<experiment>`` folder, no Hydra output folder or log fi
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -27,6 +28,20 @@ RUNNER_KEYS = ("results_dir, workers, batch_size, resume, dry_run, progress, thr
 
 def a_file(cwd: Path) -> None:
     (cwd / "afile").write_text("not a folder\n")
+
+
+def a_folder_track(cwd: Path) -> None:
+    (cwd / "maps" / "folder.xml").mkdir(parents=True)
+
+
+def a_symlink_loop(cwd: Path) -> None:
+    (cwd / "maps").mkdir()
+    os.symlink("loop.xml", cwd / "maps" / "loop.xml")
+
+
+HUGE = ("repeats: 1,000,000,000 repeats x 1 arm(s) = 1,000,000,000 jobs, more than the "
+        "1,000,000 a run holds (one part file and one manifest seed per job); split it into "
+        "several runs")
 
 
 # (id, arguments after COUNTING (None: the built-in config), setup, expected message after
@@ -113,6 +128,19 @@ CASES = [
     ("resume-nowhere", ["runner.resume=nowhere"], None,
      "runner.resume: {cwd}/nowhere is not a hebbrun run folder (no manifest.json and "
      "config.yaml)"),
+    ("repeats-huge", ["repeats=1000000000"], None, HUGE),
+    ("repeats-huge-dry-run", ["repeats=1000000000", "runner.dry_run=true"], None, HUGE),
+    ("repeats-huge-arms", ["repeats=600000", "+arms.a.agent.rate=1", "+arms.b.agent.rate=2"],
+     None, "repeats: 600,000 repeats x 2 arm(s) = 1,200,000 jobs, more than the 1,000,000 a "
+     "run holds (one part file and one manifest seed per job); split it into several runs"),
+    ("name-tab", ["experiment_name=a\tb"], None,
+     "experiment_name: 'a\\tb' has a control character (\\t); use letters, digits, '_', '-' "
+     "or '.'"),
+    ("name-escape", ["experiment_name='a\x1b[31mb'"], None,
+     "experiment_name: 'a\\x1b[31mb' has a control character (\\x1b); use letters, digits, "
+     "'_', '-' or '.'"),
+    ("override-tab-is-escaped", ["+arms.a\tb.agent.rate=1"], None,
+     "+arms.a\\tb.agent.rate=1: not an override of the form key=value ..."),
     # the built-in components (their own messages; prefixes where the key lists may grow)
     ("builtin-readme-example", None, None, "agent.etaa: unknown key for agent 'raahn' ..."),
     ("builtin-close-key", None, None,
@@ -121,6 +149,10 @@ CASES = [
      "modulation.variant: 'eqn' is not one of 'code', 'equation'"),
     ("builtin-bound", None, None, "protocol.ticks: must be >= 1, got 0"),
     ("builtin-missing-track", None, None, "..."),
+    ("builtin-track-folder", None, a_folder_track,
+     "{cwd}/maps/folder.xml: a folder, not a track file"),
+    ("builtin-track-symlink-loop", None, a_symlink_loop,
+     "{cwd}/maps/loop.xml: a symlink loop (Too many levels of symbolic links)"),
 ]
 BUILTIN_ARGS = {
     "builtin-readme-example": ["agent.etaa=0.1"],
@@ -128,6 +160,8 @@ BUILTIN_ARGS = {
     "builtin-choice": ["modulation.variant=eqn"],
     "builtin-bound": ["protocol=laps", "protocol.ticks=0"],
     "builtin-missing-track": ["env.track=maps/missing.xml"],
+    "builtin-track-folder": ["env.track=maps/folder.xml"],
+    "builtin-track-symlink-loop": ["env.track=maps/loop.xml"],
 }
 
 
@@ -216,3 +250,226 @@ def test_a_read_only_results_folder_is_refused(tmp_path, monkeypatch):
         f"hebbrun: error: runner.results_dir: {tmp_path}/ro is not writable (cannot create a "
         f"folder in {tmp_path}/ro: Permission denied)"]
     assert listing(tmp_path) == before
+
+
+# --------------------------------------------------------------------------- runs and resumes
+
+
+def in_process(monkeypatch, cwd: Path, args: list[str]) -> dict:
+    """One case through the entry point in this process (tests/cli_harness.py)."""
+    from cli_harness import run_case
+
+    monkeypatch.setattr(sys, "argv", list(sys.argv))
+    monkeypatch.chdir(cwd)
+    return run_case(args, str(cwd))
+
+
+def errors(outcome: dict) -> list[str]:
+    """The stderr lines that are not log lines or the run folder notice."""
+    return [line for line in outcome["stderr"].splitlines()
+            if not line.startswith(("[", "hebbrun: run folder "))]
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+def test_a_resume_refuses_an_edited_config_yaml(tmp_path, monkeypatch):
+    """config.yaml is an input of a resume like any file: the manifest records its sha256
+    when the run starts, and a resume with another config.yaml (ticks 200 -> 2000) is
+    refused before anything changes, instead of mixing repeats of two configs."""
+    import hashlib
+
+    done = in_process(monkeypatch, tmp_path, [*COUNTING, "repeats=2"])
+    assert done["code"] == 0, done
+    run_dir = next((tmp_path / "results" / "counting").iterdir())
+    (run_dir / ".parts" / "counting_agent" / "r00001.json").unlink()
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    manifest["status"] = "failed"
+    (run_dir / "manifest.json").write_text(json.dumps(manifest))
+    config = (run_dir / "config.yaml").read_text()
+    assert "episodes: 3" in config
+    (run_dir / "config.yaml").write_text(config.replace("episodes: 3", "episodes: 30"))
+    before = snapshot(run_dir)
+    outcome = in_process(monkeypatch, tmp_path, [f"runner.resume={run_dir}",
+                                                 "runner.progress=false"])
+    now = hashlib.sha256((run_dir / "config.yaml").read_bytes()).hexdigest()
+    assert outcome["code"] == 2, outcome
+    assert outcome["stderr"].splitlines() == [
+        f"hebbrun: error: config.yaml: {run_dir}/config.yaml changed since the run started "
+        f"(sha256 {manifest['config_sha256'][:12]} -> {now[:12]}); a resume never mixes "
+        "configs: restore it, or start a new run"]
+    assert snapshot(run_dir) == before
+
+
+def test_a_failing_batch_of_many_seeds_is_one_short_line(tmp_path, monkeypatch):
+    """The error of a batch of 5,000 repeats names its first and last seed and how many,
+    on stderr, in the manifest and in run.log (it listed every seed: ~100 kB a line)."""
+    from hebbrun.engine.experiment import job_seed
+
+    def seed(repeat: int) -> str:
+        stream = job_seed(0, "counting_agent", repeat)
+        return f"{stream.entropy}:{'-'.join(map(str, stream.spawn_key))}"
+
+    outcome = in_process(monkeypatch, tmp_path,
+                         [*COUNTING, "repeats=5000", "protocol.fail_repeat=0"])
+    expected = (f"arm 'counting_agent' repeats 0-4999 (5,000 seeds {seed(0)} ... {seed(4999)})"
+                " failed: ValueError: scripted failure")
+    assert outcome["code"] == 1, outcome
+    assert errors(outcome) == [f"hebbrun: error: {expected}"]
+    run_dir = next((tmp_path / "results" / "counting").iterdir())
+    assert json.loads((run_dir / "manifest.json").read_text())["error"] == expected
+    assert f"run failed: {expected}\n" in (run_dir / "run.log").read_text()
+
+
+def test_workers_are_capped_at_the_batches(tmp_path, monkeypatch):
+    """runner.workers=8 for 2 jobs starts 2 worker processes, and says so."""
+    from hebbrun.engine import workers
+
+    started = []
+    real_init = workers.WorkerPool.__init__
+
+    def counting_init(self, n: int) -> None:
+        started.append(n)
+        real_init(self, n)
+
+    monkeypatch.setattr(workers.WorkerPool, "__init__", counting_init)
+    outcome = in_process(monkeypatch, tmp_path, [*COUNTING, "repeats=2", "runner.workers=8"])
+    assert outcome["code"] == 0, outcome
+    assert started == [2]
+    log_text = next((tmp_path / "results" / "counting").iterdir()).joinpath("run.log").read_text()
+    assert ("runner.workers: 8 capped at 2 (one worker per batch: 2 batch(es) of 2 pending "
+            "job(s))") in log_text
+    dry = in_process(monkeypatch, tmp_path, [*COUNTING, "repeats=2", "runner.workers=8",
+                                             "runner.dry_run=true"])
+    assert "plan: 2 batch(es) on 2 worker(s)" in dry["stdout"]
+
+
+def test_the_planned_memory_splits_a_batch_or_refuses_one_seed(tmp_path, monkeypatch):
+    """The raahn learner plans its novelty buffers (Learner.planned_bytes): a batch that
+    does not fit half the machine's memory is split (said in the dry run; no number
+    changes), and a seed that alone does not fit is refused with the figures."""
+    from hebbrun.engine import runner
+
+    monkeypatch.setattr(runner, "machine_memory", lambda: 20 * 2**20)
+    dry = in_process(monkeypatch, tmp_path, ["runner.progress=false", "agent=raahn",
+                                             "repeats=50", "runner.dry_run=true"])
+    assert dry["code"] == 0, dry
+    assert ("runner.batch_size: arm 'raahn': a batch of 50 seeds plans 17.8 MiB, more than "
+            "the 10.0 MiB a worker may use; lowered to 28") in dry["stdout"].splitlines()
+    assert "plan: 2 batch(es) on 1 worker(s)" in dry["stdout"]
+    monkeypatch.setattr(runner, "machine_memory", lambda: 512 * 2**10)
+    before = listing(tmp_path)
+    refused = in_process(monkeypatch, tmp_path, ["runner.progress=false", "agent=raahn",
+                                                 "repeats=2"])
+    assert refused["code"] == 2, refused
+    assert refused["stderr"].splitlines() == [
+        "hebbrun: error: agent: arm 'raahn': one seed of agent 'raahn' plans 363.7 KiB, more "
+        "than the 256.0 KiB a worker may use (50% of this machine's 512.0 KiB over 1 "
+        "worker(s))"]
+    assert listing(tmp_path) == before
+
+
+def test_raahn_plans_what_its_novelty_buffer_allocates():
+    """planned_bytes is the buffer's real allocation (plus the autoencoder weights)."""
+    from hebbrun.agents.novelty_buffer import BatchNoveltyBuffer
+    from hebbrun.agents.raahn import RaahnConfig, RaahnLearner
+    from hebbrun.core.declarations import EnvDeclaration
+
+    cfg = RaahnConfig(buffer_capacity=60, novelty_neighbours=7, features=3)
+    env = EnvDeclaration(name="car_track", observation_dim=11, action="continuous",
+                         action_dim=1)
+    buffer = BatchNoveltyBuffer(4, 60, 7, 11)
+    arrays = (buffer.experiences, buffer.scores, buffer.fill, buffer.knn_dist,
+              buffer.knn_index, buffer.knn_count)
+    allocated = sum(a.nbytes for a in arrays) - buffer.fill.nbytes + 4 * 3 * 11 * 8
+    assert RaahnLearner.planned_bytes(cfg, env, 4) == allocated
+
+
+@pytest.mark.parametrize("arm, message", [
+    ("a\tb", "arms: 'a\\tb' has a control character (\\t); use letters, digits, '_', '-' or "
+             "'.'"),
+    ("a\nb", "arms: 'a\\nb' has a control character (\\n); use letters, digits, '_', '-' or "
+             "'.'"),
+    ("a/b", "arms.a/b: not a plain arm name (it names the folder .parts/<arm>: no '/', not "
+            "empty, not starting with '.')"),
+])
+def test_arm_names_with_control_characters_are_refused(tmp_path, arm, message):
+    from omegaconf import OmegaConf
+
+    from hebbrun.core.config import ConfigError
+    from hebbrun.engine.cli import run_config
+
+    cfg = OmegaConf.create({
+        "experiment_name": "counting", "repeats": 1, "arms": {arm: {}},
+        "env": {"name": "counting_env"}, "agent": {"name": "counting_agent"},
+        "modulation": {"name": "counting_modulation"}, "protocol": {"name": "counting"},
+        "runner": {"results_dir": str(tmp_path / "results"), "progress": False}})
+    with pytest.raises(ConfigError) as refused:
+        run_config(cfg)
+    assert str(refused.value) == message
+    assert listing(tmp_path) == []
+
+
+# --------------------------------------------------------------------------- the environment
+
+
+def command(args: list[str], cwd: Path, **env: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=300, env={**os.environ, **env})
+
+
+def test_a_plugin_module_that_cannot_be_imported_is_one_line(tmp_path):
+    """HEBBRUN_PLUGINS names modules to import; a typo is bad input naming the variable,
+    for hebbrun and hebbrun-report alike."""
+    done = command(["hebbrun.engine.cli", "runner.dry_run=true"], tmp_path,
+                   HEBBRUN_PLUGINS="nope")
+    assert (done.returncode, done.stderr) == (
+        2, "hebbrun: error: HEBBRUN_PLUGINS: cannot import 'nope' (No module named 'nope')\n")
+    fixtures = ROOT / "tests" / "fixtures" / "report" / "results"
+    report = command(["hebbrun.report.cli", str(fixtures), "--out", str(tmp_path / "out")],
+                     tmp_path, HEBBRUN_PLUGINS="plugins.counting_protocol,nope")
+    assert (report.returncode, report.stderr) == (
+        2, "hebbrun-report: error: HEBBRUN_PLUGINS: cannot import 'nope' (No module named "
+           "'nope')\n")
+    assert listing(tmp_path) == []
+
+
+@pytest.mark.parametrize("args, message", [
+    (["agent.etaa=0.1"], "agent.etaa: unknown key for agent 'raahn' "),
+    (["sed=3"], "sed: unknown key (did you mean 'seed'?) "),
+    (["repeats=0"], "repeats: must be >= 1, got 0"),
+])
+def test_hydra_full_error_in_the_environment_keeps_the_one_line_contract(tmp_path, args,
+                                                                         message):
+    """HYDRA_FULL_ERROR=1 (a user's Hydra habit) does not turn bad input into a traceback:
+    still one line and exit code 2 (a bug prints its traceback whatever it says)."""
+    done = command(["hebbrun.engine.cli", "runner.progress=false", *args], tmp_path,
+                   HYDRA_FULL_ERROR="1")
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"hebbrun: error: {message}"), lines
+    assert listing(tmp_path) == []
+
+
+# --------------------------------------------------------------------------- sweeps
+
+
+def test_a_dead_sweep_worker_fails_only_its_own_point(tmp_path):
+    """A joblib multirun whose worker process is killed (SIGKILL, as by the OOM killer)
+    runs the other points and lists the dead one as failed (loky's TerminatedWorkerError
+    used to stop the sweep, kill the sibling and never run the rest)."""
+    done = command(["hebbrun.engine.cli", "-m", *COUNTING, "repeats=1", "protocol.sleep_s=1",
+                    "protocol.die_repeat=-1,0,-1", "hydra/launcher=joblib",
+                    "hydra.launcher.n_jobs=2"], tmp_path)
+    assert done.returncode == 1, done.stderr[-2000:]
+    lines = done.stderr.splitlines()  # (and Python's note of the dead worker's semaphores)
+    summary = lines.index("hebbrun: 1 of 3 sweep point(s) failed:")
+    assert lines[summary:summary + 2] == [
+        "hebbrun: 1 of 3 sweep point(s) failed:",
+        "  #1 protocol.die_repeat=0: the worker process running this point died "
+        "(TerminatedWorkerError: exit codes {SIGKILL(-9)})"]
+    statuses = [json.loads((run / "manifest.json").read_text())["status"]
+                for run in (tmp_path / "results" / "counting").iterdir()]
+    assert statuses.count("complete") == 2

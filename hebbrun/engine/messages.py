@@ -19,9 +19,12 @@ MAX_SEEDS = 4
 
 
 def one_line(text: str, limit: int = MAX_LINE) -> str:
-    """``text`` as one line (its lines joined by one space) of at most ``limit`` characters
-    (cut in the middle, saying how many were left out)."""
+    """``text`` as one line (its lines joined by one space, control characters escaped) of
+    at most ``limit`` characters (cut in the middle, saying how many were left out)."""
     line = " ".join(part.strip() for part in str(text).splitlines() if part.strip())
+    # a control character typed on the command line or read from a file is shown as its
+    # escape: printed raw it would move the cursor, recolour or retitle the terminal
+    line = "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in line)
     if len(line) <= limit:
         return line
     note = f" [... {len(line) - limit:,} characters left out ...] "

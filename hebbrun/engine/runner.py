@@ -120,8 +120,11 @@ def machine_memory() -> int:
 
 
 def gib(n_bytes: float) -> str:
-    """``7.45 GiB`` (two decimals)."""
-    return f"{n_bytes / 2**30:.2f} GiB"
+    """A size for a message: ``17.34 GiB``, ``363.3 MiB``, ``12.0 KiB`` or ``512 bytes``."""
+    for unit, scale, digits in (("GiB", 2**30, 2), ("MiB", 2**20, 1), ("KiB", 2**10, 1)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.{digits}f} {unit}"
+    return f"{int(n_bytes)} bytes"
 
 
 def planned_bytes(arm: Arm, batch_size: int) -> int:
