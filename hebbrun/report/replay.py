@@ -71,7 +71,13 @@ def load_arrays(path: Path) -> Any:
     """``np.load`` of an artifact (arrays only: a file of a run folder is data, never code,
     so no pickles); ReportInputError naming it when it is no .npz of arrays."""
     try:
+        with open(path, "rb") as handle:
+            magic = handle.read(4)
+        if magic != b"PK\x03\x04":  # anything else np.load would take for a pickle
+            raise ReportInputError(path, "unreadable (not an .npz of arrays: no zip archive)")
         return np.load(path, allow_pickle=False)
+    except ReportInputError:
+        raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
         reason = (str(error).strip().splitlines() or [type(error).__name__])[0]
         raise ReportInputError(path, f"unreadable (not an .npz of arrays: {reason})") from None

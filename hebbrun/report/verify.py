@@ -160,9 +160,10 @@ def _against_manifest(run_dir: Path, manifest: dict[str, Any],
     have = Counter((row[0], row[1]) for row in body if len(row) >= 2)
     for (arm, repeat), count in have.items():
         if count > 1:
-            return [(file, f"{len(body):,} rows, the run has {len(body) - count + 1:,} or "
-                           f"fewer jobs (the row of arm {arm!r} repeat {repeat} appears "
-                           f"{count} times)")]
+            jobs_text = f"the run has {len(seeds):,} jobs" if seeds is not None else \
+                "one row per job"
+            return [(file, f"{len(body):,} rows, {jobs_text} (the row of arm {arm!r} repeat "
+                           f"{repeat} appears {count} times)")]
     if seeds is not None:
         jobs = {tuple(str(job).rsplit("/", 1)): str(seed) for job, seed in seeds.items()}
         arms = list(dict.fromkeys(arm for arm, _ in jobs))
