@@ -12,6 +12,14 @@ created; that includes Hydra's own composition errors (an unknown key or option 
 command line, an unparsable override), translated with a did-you-mean. A failed job or a
 disk error exits with 1, Ctrl-C with 130, SIGTERM with 143 (the run is then resumable). A
 multirun goes on past failing points and exits non-zero at the end (hebbrun.engine.multirun).
+Error lines are bounded and escape control characters (hebbrun.engine.messages).
+
+Hydra's ``HYDRA_FULL_ERROR`` in the user's environment does not change that contract: bad
+input is one line with exit code 2 whether it is set or not (hebbrun sets it for Hydra
+itself, to receive Hydra's errors as exceptions and translate them), and a bug (an
+unexpected exception) always prints its full traceback and exits with 1, so there is
+nothing left for the variable to reveal. A module of ``HEBBRUN_PLUGINS`` that cannot be
+imported is bad input naming the variable.
 
 A run ends with its summary table on stdout (hebbrun.engine.summary). Each point returns its
 objective (hebbrun.engine.objective) to the sweeper, so ``hydra/sweeper=optuna`` works::
