@@ -82,7 +82,7 @@ class HebbrunSweeper(BasicSweeper):
                 try:
                     self.hydra_context.config_loader.load_sweep_config(self.config, list(point))
                 except (HydraException, OmegaConfBaseException) as err:
-                    message = composition_error(err)
+                    message = one_line(composition_error(err))
                     print(f"hebbrun: error: {message}", file=sys.stderr)
                     multirun.record_failure(sweep_dir / str(number), number, list(point), message,
                                          bad_input=True)
