@@ -303,6 +303,25 @@ def test_a_resume_refuses_an_edited_config_yaml(tmp_path, monkeypatch):
     assert snapshot(run_dir) == before
 
 
+def test_a_resume_of_a_manifest_without_the_config_sha256_is_refused(tmp_path, monkeypatch):
+    """A run folder older than the config record cannot show that config.yaml is the one it
+    started with: refused, as one without an inputs record is."""
+    done = in_process(monkeypatch, tmp_path, [*COUNTING, "repeats=1"])
+    assert done["code"] == 0, done
+    run_dir = next((tmp_path / "results" / "counting").iterdir())
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    manifest["status"] = "interrupted"
+    del manifest["config_sha256"]
+    (run_dir / "manifest.json").write_text(json.dumps(manifest))
+    before = snapshot(run_dir)
+    outcome = in_process(monkeypatch, tmp_path, [f"runner.resume={run_dir}"])
+    assert outcome["code"] == 2, outcome
+    assert outcome["stderr"].splitlines() == [
+        "hebbrun: error: runner.resume: the run's manifest records no config_sha256 (made by an "
+        "older hebbrun), so a resume cannot check config.yaml; start a new run"]
+    assert snapshot(run_dir) == before
+
+
 def test_a_failing_batch_of_many_seeds_is_one_short_line(tmp_path, monkeypatch):
     """The error of a batch of 5,000 repeats names its first and last seed and how many,
     on stderr, in the manifest and in run.log (it listed every seed: ~100 kB a line)."""
