@@ -278,10 +278,23 @@ def schema_instance(schema: type, node: Any) -> Any:
     return schema(**kwargs)
 
 
-def typed(group: str, node: DictConfig) -> Any:
+def typed(group: str, node: Any) -> Any:
     """The registered schema instance of a validated ``group`` node (see
-    :func:`schema_instance`); ``node.name`` selects the schema."""
-    return schema_instance(SCHEMAS[(group, str(node.name))], node)
+    :func:`schema_instance`); ``node.name`` selects the schema.
+
+    A node that already is an instance of its registered schema (a component built directly,
+    ``WallAvoidance(WallAvoidanceConfig(variant="equation"), ...)``) is returned as it is.
+
+    Raises:
+        TypeError: ``node`` is a dataclass instance of another schema.
+    """
+    schema = SCHEMAS[(group, str(node.name))]
+    if dataclasses.is_dataclass(node) and not isinstance(node, type):
+        if not isinstance(node, schema):
+            raise TypeError(f"{group} '{node.name}': expected a {schema.__name__}, "
+                            f"got a {type(node).__name__}")
+        return node
+    return schema_instance(schema, node)
 
 
 def prepare_inputs(group: str, node: DictConfig, cwd: Any, where: str) -> dict[str, dict]:

@@ -13,11 +13,12 @@ Convention: every draw is made for the whole batch in lockstep (mask results ins
 skipping draws), so a seed's counter sequence is the same however the batch is composed.
 The same hash is available to numba kernels as :func:`uniform01_scalar`.
 
-One source per formula: :func:`splitmix64` and :func:`box_muller` are plain numpy functions,
-and their kernel forms (:func:`splitmix64_kernel`, :func:`box_muller_kernel`) are the same
-source compiled by numba, so an array draw and a kernel draw cannot drift apart. (Each form
-keeps its own math library: numpy's vectorised ``cos`` and ``log1p`` differ from libm's in the
-last bit for a few per cent of inputs, so the two are not merged into one compiled function.)
+One source per formula: :func:`splitmix64`, :func:`box_muller` and :func:`scaled_uniform`
+are plain numpy functions, and their kernel forms (:func:`splitmix64_kernel`,
+:func:`box_muller_kernel`, :func:`scaled_uniform_kernel`) are the same source compiled by
+numba, so an array draw and a kernel draw cannot drift apart. (Each form keeps its own math
+library: numpy's vectorised ``cos`` and ``log1p`` differ from libm's in the last bit for a
+few per cent of inputs, so the two are not merged into one compiled function.)
 """
 
 from __future__ import annotations
@@ -47,9 +48,15 @@ def box_muller(u1: np.ndarray, u2: np.ndarray) -> np.ndarray:
     return np.sqrt(-2.0 * np.log1p(-u1)) * np.cos(2.0 * np.pi * u2)
 
 
+def scaled_uniform(low, high, u):
+    """U(low, high) of a uniform [0, 1) draw u: low + (high - low) u (arrays or scalars)."""
+    return low + (high - low) * u
+
+
 #: the same formulas compiled for numba kernels (scalars)
 splitmix64_kernel = numba.njit(cache=True, inline="always")(splitmix64)
 box_muller_kernel = numba.njit(cache=True, inline="always")(box_muller)
+scaled_uniform_kernel = numba.njit(cache=True, inline="always")(scaled_uniform)
 
 
 def keys_from_seeds(seeds: list[np.random.SeedSequence]) -> np.ndarray:
@@ -87,7 +94,7 @@ class BatchRNG:
 
     def uniform(self, low: float, high: float, shape: tuple[int, ...] = ()) -> np.ndarray:
         """Uniform [low, high) floats of shape (B, *shape)."""
-        return low + (high - low) * self.random(shape)
+        return scaled_uniform(low, high, self.random(shape))
 
     def normal(self, shape: tuple[int, ...] = ()) -> np.ndarray:
         """Standard normal floats of shape (B, *shape) (Box-Muller on two uniform draws)."""
