@@ -4,53 +4,72 @@ from __future__ import annotations
 
 import numpy as np
 
-from hebbrun.agents.autoencoder import autoencoder_delta, sample_and_train
+from hebbrun.agents.autoencoder import distinct_sample_slots, sample_and_train
 from hebbrun.agents.novelty_buffer import BatchNoveltyBuffer
+from hebbrun.agents.rules import autoencoder_step, logistic, logistic_delta
 
 
-def s(z):
-    return 1.0 / (1.0 + np.exp(-z))
+def step(weights: np.ndarray, y: np.ndarray, alpha: float, cap: float = 10.0):
+    """autoencoder_step on a copy of W; returns (new W, error, x_hat, y_hat, d_y, d_x)."""
+    W = weights.copy()
+    h, n = W.shape
+    x_hat, y_hat, d_y, d_x = np.empty(h), np.empty(n), np.empty(n), np.empty(h)
+    error = autoencoder_step(W, y, alpha, cap, x_hat, y_hat, d_y, d_x)
+    return W, error, x_hat, y_hat, d_y, d_x
 
 
-def test_delta_hand_computed_one_feature():
-    """1 feature, 2 inputs, W = [[1, -1]], y = (1, 0)."""
+def test_step_hand_computed_one_feature():
+    """1 feature, 2 inputs, W = [[1, -1]], y = (1, 0), alpha = 0.1, each equation by hand."""
     W = np.array([[1.0, -1.0]])
     y = np.array([1.0, 0.0])
-    x_hat = s(1.0)  # eq. 2-6
-    y_hat = s(np.array([x_hat, -x_hat]))  # eq. 2-7
-    d_y = (y - y_hat) * y_hat * (1 - y_hat)  # eqs. 2-8, 2-9
-    d_x = (d_y[0] - d_y[1]) * x_hat * (1 - x_hat)  # eq. 2-10
-    expected = 0.1 * (x_hat * d_y + d_x * y)  # eq. 2-11
-    np.testing.assert_allclose(autoencoder_delta(W, y, 0.1), expected[None, :], rtol=1e-12)
+    x_hat = logistic(1.0 * 1.0 + -1.0 * 0.0)  # eq. 2-6
+    y_hat = np.array([logistic(x_hat), logistic(-x_hat)])  # eq. 2-7: W^T x_hat
+    e = y - y_hat  # eq. 2-8
+    d_y = np.array([logistic_delta(e[0], y_hat[0]), logistic_delta(e[1], y_hat[1])])  # 2-9
+    d_x = logistic_delta(1.0 * d_y[0] + -1.0 * d_y[1], x_hat)  # eq. 2-10: (W d_y) s'(x_hat)
+    expected = W + 0.1 * (x_hat * d_y + d_x * y)  # eq. 2-11
+    new, error, got_x, got_y, got_dy, got_dx = step(W, y, 0.1)
+    assert got_x[0] == x_hat and got_dx[0] == d_x
+    np.testing.assert_array_equal(got_y, y_hat)
+    np.testing.assert_array_equal(got_dy, d_y)
+    np.testing.assert_array_equal(new, expected)
+    assert error == (e[0] ** 2 + e[1] ** 2) / 2
+    # the numbers: s(1) = 0.7311, y_hat = (0.6750, 0.3250)
+    np.testing.assert_allclose(y_hat, [0.67503752, 0.32496248], rtol=1e-7)
 
 
-def test_kernel_matches_reference_and_caps():
+def test_step_caps_every_weight():
+    """A step that would take weights past +-10 leaves them at sign * 10 (sec. 2-2-2)."""
+    W = np.random.default_rng(2).uniform(-0.5, 0.5, (5, 11))
+    y = np.linspace(0, 1, 11)
+    free, *_ = step(W, y, 1e4, cap=np.inf)
+    new, *_ = step(W, y, 1e4)
+    assert np.abs(free).max() > 10.0
+    np.testing.assert_array_equal(new, np.clip(free, -10.0, 10.0))
+
+
+def test_kernel_is_the_step_on_the_drawn_slots():
+    """One learning tick = autoencoder_step on the distinct slots drawn for the seed, in
+    that order (bit for bit); fewer than 20 stored: every one once."""
     rng = np.random.default_rng(0)
     W = rng.normal(size=(1, 5, 11))
     buffer = BatchNoveltyBuffer(1, capacity=3, k=2, dim=11)
-    samples = rng.uniform(0, 1, (3, 11))
-    for x in samples:
+    for x in rng.uniform(0, 1, (3, 11)):
         buffer.add(x[None])
     keys = np.array([99], dtype=np.uint64)
     err_sum, err_count = np.zeros(1), np.zeros(1, dtype=np.int64)
     W_kernel = W.copy()
     sample_and_train(W_kernel, buffer.experiences, buffer.fill, np.array([True]), 20, 0.1,
                      10.0, keys, np.uint64(5), err_sum, err_count)
-    assert err_count[0] == 3  # fewer than 20 stored: all of them, each once
-    # the kernel visits the 3 samples in some order; reproduce it by trying all orders
-    from itertools import permutations
-
-    matches = []
-    for order in permutations(range(3)):
-        Wr = W[0].copy()
-        for i in order:
-            Wr = np.clip(Wr + autoencoder_delta(Wr, buffer.experiences[0, i], 0.1), -10, 10)
-        matches.append(np.allclose(Wr, W_kernel[0], rtol=1e-10, atol=1e-12))
-    assert sum(matches) == 1
-    big = np.full((1, 5, 11), 9.99)
-    sample_and_train(big, buffer.experiences, buffer.fill, np.array([True]), 20, 50.0, 10.0,
-                     keys, np.uint64(5), err_sum, err_count)
-    assert np.all(np.abs(big) <= 10.0)
+    assert err_count[0] == 3
+    slots = distinct_sample_slots(3, 20, keys[0], np.uint64(5))
+    assert sorted(slots.tolist()) == [0, 1, 2]
+    reference, errors = W[0], 0.0
+    for slot in slots:
+        reference, error, *_ = step(reference, buffer.experiences[0, slot], 0.1)
+        errors += error
+    np.testing.assert_array_equal(W_kernel[0], reference)
+    assert err_sum[0] == errors
 
 
 def test_twenty_distinct_samples_and_learning_reduces_error():
@@ -71,8 +90,6 @@ def test_twenty_distinct_samples_and_learning_reduces_error():
 
 
 def test_distinct_sampling():
-    from hebbrun.agents.autoencoder import distinct_sample_slots
-
     key = np.uint64(3)
     for counter in range(50):
         slots = distinct_sample_slots(500, 20, key, np.uint64(counter))

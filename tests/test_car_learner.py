@@ -3,18 +3,18 @@ divergence, batch invariance, pairing checks."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 from conftest import REFERENCE_MAP  # noqa: E402  (the built-in raahn map file)
 from omegaconf import OmegaConf
 
+from hebbrun.agents.rules import centred, hebbian_term, logistic, symmetric_noise
 from hebbrun.core.config import ConfigError, validate_node
 from hebbrun.core.declarations import env_declaration
-from hebbrun.core.rng import BatchRNG, uniform01_scalar
+from hebbrun.core.rng import BatchRNG
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.envs.tracks import load_track
+from hebbrun.modulation import distance_speed_reward, eq_5_1_weights, global_reward_modulation
 from hebbrun.protocols.car_session import CarDriver
 
 
@@ -79,8 +79,9 @@ class FakeSim:
         self._load(self.k)
 
 
-def s(z):
-    return 1.0 / (1.0 + math.exp(-z))
+def eq_2_12(w, m, u, x):
+    """The noise-free eq. 2-12 update of one output's weights, eta = 1 (the rules' terms)."""
+    return w + hebbian_term(1.0, m, centred(u), x)
 
 
 def test_hebbian_wall_avoidance_tick_hand_computed():
@@ -96,13 +97,13 @@ def test_hebbian_wall_avoidance_tick_hand_computed():
     sim = FakeSim([y0, y0, y0], [[[15, 12]]] * 3, [[100.0], [100.0], [103.0]], [[0], [0], [0]])
     # tick 0: the feeler at the new pose sees wall 0 for the first time: only records
     tick(learner, sim, np.array([True]))
-    u0 = s(float(w0[0, 0] @ y0[0]))
+    u0 = logistic(float(w0[0, 0] @ y0[0]))
     np.testing.assert_allclose(sim.actions[0][0, 0], u0)
     np.testing.assert_array_equal(learner.output, w0)
     # tick 1: same wall, beta 100 -> 103: m = 1.5
     tick(learner, sim, np.array([True]))
     assert learner.modulation[0] == pytest.approx(1.5)
-    np.testing.assert_allclose(learner.output[0, 0], w0[0, 0] + 1.5 * (2 * u0 - 1) * y0[0])
+    np.testing.assert_allclose(learner.output[0, 0], eq_2_12(w0[0, 0], 1.5, u0, y0[0]))
 
 
 def drive_global_reward(horizon: int, credit: str, seed: int, speeds: list):
@@ -115,7 +116,7 @@ def drive_global_reward(horizon: int, credit: str, seed: int, speeds: list):
     rng = np.random.default_rng(seed)
     ys = [rng.uniform(0, 1, (1, 11)) for _ in range(6)]
     sim = FakeSim(ys, speeds, [[0.0]] * 6, [[-1]] * 6)
-    reward = [1.3 * (1 - y[0, 5]) + 0.3 * math.hypot(*sp[0])
+    reward = [distance_speed_reward(y, np.array(sp, dtype=float), *eq_5_1_weights())[0]
               for y, sp in zip(ys, speeds, strict=True)]
     weights, outputs = [learner.output.copy()], []
     for _k in range(4):
@@ -133,14 +134,14 @@ def test_global_reward_delayed_credit_in_the_learner():
     learner, ys, reward, weights, outputs = drive_global_reward(N, "delayed", 0, speeds)
     np.testing.assert_array_equal(weights[1], weights[0])  # ticks 0, 1: nothing due
     np.testing.assert_array_equal(weights[2], weights[0])
-    m0 = math.tanh(2.0 * (reward[2] - reward[0]) / N)
+    m0 = global_reward_modulation(reward[2], reward[0], N, 2.0)
     np.testing.assert_allclose(weights[3][0, 0],
-                               weights[0][0, 0] + m0 * (2 * outputs[0] - 1) * ys[0][0])
-    m1 = math.tanh(2.0 * (reward[3] - reward[1]) / N)
+                               eq_2_12(weights[0][0, 0], m0, outputs[0], ys[0][0]))
+    m1 = global_reward_modulation(reward[3], reward[1], N, 2.0)
     np.testing.assert_allclose(weights[4][0, 0],
-                               weights[3][0, 0] + m1 * (2 * outputs[1] - 1) * ys[1][0])
+                               eq_2_12(weights[3][0, 0], m1, outputs[1], ys[1][0]))
     # the outputs were computed with the weights of their own tick
-    np.testing.assert_allclose(outputs[1], s(float(weights[1][0, 0] @ ys[1][0])))
+    np.testing.assert_allclose(outputs[1], logistic(float(weights[1][0, 0] @ ys[1][0])))
 
 
 def test_global_reward_immediate_credit_in_the_learner():
@@ -152,13 +153,13 @@ def test_global_reward_immediate_credit_in_the_learner():
     # ticks 0, 1: fewer than N earlier rewards (r_1, r_2 after the moves of ticks 0, 1)
     np.testing.assert_array_equal(weights[2], weights[0])
     # tick 2: the current sample (y_2, u_2) with r_3 (after its move) - r_1
-    m2 = math.tanh(2.0 * (reward[3] - reward[1]) / N)
+    m2 = global_reward_modulation(reward[3], reward[1], N, 2.0)
     np.testing.assert_allclose(weights[3][0, 0],
-                               weights[2][0, 0] + m2 * (2 * outputs[2] - 1) * ys[2][0])
-    m3 = math.tanh(2.0 * (reward[4] - reward[2]) / N)
+                               eq_2_12(weights[2][0, 0], m2, outputs[2], ys[2][0]))
+    m3 = global_reward_modulation(reward[4], reward[2], N, 2.0)
     assert learner.modulation[0] == pytest.approx(m3)
     np.testing.assert_allclose(weights[4][0, 0],
-                               weights[3][0, 0] + m3 * (2 * outputs[3] - 1) * ys[3][0])
+                               eq_2_12(weights[3][0, 0], m3, outputs[3], ys[3][0]))
 
 
 def test_reset_episode_discards_pending_samples():
@@ -367,8 +368,7 @@ def test_m_zero_learning_tick_changes_the_weights_by_exactly_the_noise():
     learner, weights, counters = _no_wall_ticks([True, False, True])
     key = learner.rng.keys[0]
     for k in (0, 2):
-        xi = np.array([-0.1 + 0.2 * uniform01_scalar(key, counters[k], np.uint64(j))
-                       for j in range(11)])
+        xi = np.array([symmetric_noise(key, counters[k], j, 0.1) for j in range(11)])
         np.testing.assert_array_equal(weights[k + 1][0, 0], weights[k][0, 0] + xi)
     np.testing.assert_array_equal(weights[2], weights[1])  # learning off: no noise either
 

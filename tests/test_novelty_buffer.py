@@ -1,22 +1,29 @@
-"""Novelty buffer: exact semantics against a brute-force reference (DESIGN 3)."""
+"""Novelty buffer (eq. 2-5): exact semantics against a brute-force reference."""
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pytest
 
 from hebbrun.agents.novelty_buffer import BatchNoveltyBuffer, NoveltyBuffer
+from hebbrun.agents.raahn import RaahnConfig
+from hebbrun.agents.rules import experience_distance, novelty_score
 
 
+@numba.njit
 def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Euclidean distances of rows of a to rows of b, sequential sum (same bits)."""
-    diff = a[:, None, :] - b[None, :, :]
-    return np.sqrt(np.cumsum(diff**2, axis=-1)[..., -1])
+    """Every eq. 2-5 distance of the rows of a to the rows of b (the named function)."""
+    out = np.empty((a.shape[0], b.shape[0]))
+    for i in range(a.shape[0]):
+        for j in range(b.shape[0]):
+            out[i, j] = experience_distance(a[i], b[j])
+    return out
 
 
 def _score_from_row(row: np.ndarray, k: int) -> float:
-    nearest = np.sort(row)[:k]
-    return float(np.cumsum(nearest)[-1]) if len(nearest) else 0.0
+    """Eq. 2-5 novelty from all of an experience's distances to the others."""
+    return novelty_score(np.sort(row), len(row), k)
 
 
 class BruteForceBuffer:
@@ -29,11 +36,9 @@ class BruteForceBuffer:
     def scores(self) -> np.ndarray:
         n = len(self.experiences)
         d = _distances(self.experiences, self.experiences)
-        np.fill_diagonal(d, np.inf)  # "other" experiences only
-        nearest = np.sort(d, axis=1)[:, : min(self.k, n - 1)]
-        if nearest.shape[1] == 0:
-            return np.zeros(n)
-        return np.cumsum(nearest, axis=1)[:, -1]
+        np.fill_diagonal(d, np.inf)  # "other" experiences only: the n - 1 finite ones
+        nearest = np.sort(d, axis=1)
+        return np.array([novelty_score(row, n - 1, self.k) for row in nearest])
 
     def add(self, x: np.ndarray) -> bool:
         n = len(self.experiences)
@@ -71,11 +76,15 @@ def test_matches_brute_force(capacity, k, n):
 
 @pytest.mark.slow
 def test_full_size_matches_brute_force_on_5000_inputs():
-    """capacity 500, k 20, dim 11, a random stream of 5,000 inputs: same contents and
-    scores after every 250 inputs (the reference recomputes all scores every step)."""
+    """The agent's sizes (capacity 500, k 20), dim 11, a random stream of 5,000 inputs: same
+    contents and scores after every 250 inputs (the reference recomputes all scores every
+    step)."""
     rng = np.random.default_rng(4)
     stream = _stream(rng, 5000, 11)
-    fast, reference = NoveltyBuffer(), BruteForceBuffer(500, 20, 11)
+    defaults = RaahnConfig()
+    assert (defaults.buffer_capacity, defaults.novelty_neighbours) == (500, 20)
+    fast = NoveltyBuffer(defaults.buffer_capacity, defaults.novelty_neighbours, 11)
+    reference = BruteForceBuffer(500, 20, 11)
     decisions = []
     for t, x in enumerate(stream):
         decision = fast.add(x)

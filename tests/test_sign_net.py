@@ -1,4 +1,5 @@
-"""Cart-pole learners: sign network (thesis 5-2) and the car structure with eq. 5-3."""
+"""Cart-pole learners: the sign network (MSc thesis, sec. 5-2) and the car structure with
+eq. 5-3."""
 
 from __future__ import annotations
 
@@ -10,13 +11,19 @@ from omegaconf import OmegaConf
 
 from hebbrun.agents.car_learner import output_to_action
 from hebbrun.agents.networks import episode_hebbian_update
+from hebbrun.agents.rules import centred, hebbian_term, sign, symmetric_noise
 from hebbrun.agents.sign_net import sequential_sign_update
 from hebbrun.core.config import ConfigError, validate_node
 from hebbrun.core.declarations import Feedback, Signals, env_declaration
-from hebbrun.core.rng import BatchRNG, uniform01_scalar
+from hebbrun.core.rng import BatchRNG
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.envs.cartpole import preprocess_cartpole
-from hebbrun.modulation import EpisodicModulation, ModulationContext
+from hebbrun.modulation import (
+    EpisodicModulation,
+    ModulationContext,
+    global_reward_modulation,
+    state_norm_reward,
+)
 
 CARTPOLE = env_declaration(OmegaConf.create({"name": "cartpole"}))
 
@@ -104,8 +111,7 @@ def test_sign_net_hand_computed_episode_update():
     h2 = learner.activations[2][0].copy()
     u = learner.activations[3][0, 0]
     end_episode(learner, [50.0])
-    sign_post = 1.0 if 2 * u - 1 >= 0 else -1.0
-    expected = np.clip(w_out[0, 0] + 0.75 * sign_post * h2, -10, 10)
+    expected = np.clip(w_out[0, 0] + hebbian_term(1.0, 0.75, sign(centred(u)), h2), -10, 10)
     np.testing.assert_allclose(learner.layers[-1][0, 0], expected)
 
 
@@ -170,8 +176,7 @@ def test_sequential_weight_noise_is_drawn_per_sample():
     """eta = 0 leaves the noise: U(-a, a) per sample at element index t (1 x 1 layer)."""
     a = 0.1
     got = one_weight_episode([1.0, 1.0], [1.0, 1.0], 0.0, 1.0, eta=0.0, noise=a)
-    draws = [-a + 2 * a * uniform01_scalar(np.uint64(7), np.uint64(3), np.uint64(t))
-             for t in range(2)]
+    draws = [symmetric_noise(np.uint64(7), np.uint64(3), t, a) for t in range(2)]
     assert got == pytest.approx(sum(draws))
 
 
@@ -226,11 +231,7 @@ def test_car_structure_on_cartpole_with_immediate_credit_hand_computed():
     mod = cfg("modulation", "global_reward", credit="immediate", horizon=1, gain=2.0)
     learner = make_cartpole_learner(agent, mod, 1, BatchRNG(np.array([3], dtype=np.uint64)))
     states = [np.array([[0.1 * k, -0.2, 0.05 * k, 0.3]]) for k in range(3)]
-    weights = mod.state_weights
-
-    def r(state):
-        return -np.sqrt(((state[0] * np.asarray(weights)) ** 2).sum())
-
+    r = [state_norm_reward(state, mod.state_weights)[0] for state in states]  # eqs. 5-5, 5-6
     w = [learner.output.copy()]
     outputs = []
     for k in range(2):
@@ -240,9 +241,10 @@ def test_car_structure_on_cartpole_with_immediate_credit_hand_computed():
                         np.array([True]))
         w.append(learner.output.copy())
     np.testing.assert_array_equal(w[1], w[0])  # step 0: no earlier reward
-    m1 = np.tanh(2.0 * (r(states[2]) - r(states[1])))
+    m1 = global_reward_modulation(r[2], r[1], 1, 2.0)
     x_p = preprocess_cartpole(states[1])[0]
-    np.testing.assert_allclose(w[2][0, 0], w[1][0, 0] + m1 * (2 * outputs[1] - 1) * x_p)
+    np.testing.assert_allclose(w[2][0, 0],
+                               w[1][0, 0] + hebbian_term(1.0, m1, centred(outputs[1]), x_p))
     assert learner.modulation[0] == pytest.approx(m1)
 
 
@@ -261,8 +263,7 @@ def test_car_structure_episodic_perfect_episode_gets_the_noise_alone():
             np.testing.assert_array_equal(learner.output, w)
             continue
         counter = np.uint64(2**63)  # event_counter(episodes=0, layer=0)
-        xi = np.array([-0.1 + 0.2 * uniform01_scalar(np.uint64(8), counter, np.uint64(j))
-                       for j in range(4)])
+        xi = np.array([symmetric_noise(np.uint64(8), counter, j, 0.1) for j in range(4)])
         np.testing.assert_array_equal(learner.output[0, 0], w[0, 0] + xi)
 
 

@@ -1,9 +1,11 @@
 """The car structure: B seeds of a Hebbian car agent (hebbian, raahn, global_reward) on any
 env it fits -- the car track (real time, continuous controls) or a discrete-action env such
-as cart-pole (eq. 5-3 preprocessing, the logistic output rounded to the action; thesis 5-2).
+as cart-pole (eq. 5-3 preprocessing, the logistic output rounded to the action; MSc thesis,
+sec. 5-2).
 
 :class:`CarStructureLearner` drives one :class:`~hebbrun.agents.hebbian_network.HebbianNetwork`
-with a built :class:`~hebbrun.modulation.base.Modulation`, in DESIGN.md's per-tick order:
+with a built :class:`~hebbrun.modulation.base.Modulation`, in this per-tick order
+(docs/model.md, "One tick, in order"):
 
 ``act`` (tick k):
 
@@ -28,7 +30,7 @@ with a built :class:`~hebbrun.modulation.base.Modulation`, in DESIGN.md's per-ti
    thesis code (``agent.noise_when_unmodulated: false``: m = 0 or no sample, no update);
 7. autoencoder update on 20 distinct buffer samples (eqs. 2-6 .. 2-11).
 
-``reset`` (episode ends): with an episodic modulation, every recorded sample of the episode
+``end_episode`` (episode ends): with an episodic modulation, every recorded sample of the episode
 is learned with its m (eq. 2-12 summed over the episode, eq. 5-9, one noise draw per weight
 and episode, also when m = 0; none without ``noise_when_unmodulated``); pending samples and
 the modulation memory are dropped; weights and the novelty buffer are kept.
@@ -57,6 +59,8 @@ import numpy as np
 from hebbrun.agents.base import Learner
 from hebbrun.agents.hebbian_network import EpisodeMemory, HebbianNetwork
 from hebbrun.agents.networks import LOGISTIC, event_counter, propagate_frozen
+from hebbrun.agents.rules import centred
+from hebbrun.core.config import typed
 from hebbrun.core.declarations import (
     EPISODIC,
     REAL_TIME,
@@ -68,7 +72,8 @@ from hebbrun.core.declarations import (
 from hebbrun.core.rng import BatchRNG
 from hebbrun.modulation.base import Modulation
 
-#: acceleration output used when a steering-only agent drives a controls=2 car (thesis 4-1:
+#: acceleration output used when a steering-only agent drives a controls=2 car (MSc thesis,
+#: sec. 4-1:
 #: "the acceleration control variable u_a is simply set to 0.5 (constant speed)")
 CONSTANT_ACCELERATION = 0.5
 #: the car network's rangefinders (the rewards read the front one, index 5)
@@ -110,8 +115,8 @@ class CarStructureLearner(Learner):
                 modulations=(REAL_TIME, UNMODULATED), role=cls.role)
         if cls.n_outputs != 1:
             return None
-        # the eq. 5-3 network of thesis 5-2 on whatever state the env preprocesses (cart-pole's
-        # 4 variables, the double pendulum's 6)
+        # the eq. 5-3 network of MSc sec. 5-2 on whatever state the env preprocesses
+        # (cart-pole's 4 variables, the double pendulum's 6)
         return LearnerDeclaration(
             observation_dims=None, action="discrete", action_dims=(2,),
             learns="online", modulations=(REAL_TIME, EPISODIC, UNMODULATED),
@@ -119,14 +124,17 @@ class CarStructureLearner(Learner):
 
     @classmethod
     def sample_shape(cls, cfg: Any, env: EnvDeclaration) -> tuple[int, int]:
-        n_in = int(cfg.features) if cls.feature_layer else env.observation_dim
+        n_in = cfg.features if cls.feature_layer else env.observation_dim
         return n_in, cls.n_outputs
 
     def __init__(self, cfg: Any, modulation: Modulation, env: EnvDeclaration, batch_size: int,
                  rng: BatchRNG) -> None:
+        """B seeds on ``env`` with the built ``modulation``; ``cfg`` is the validated agent
+        node (or its schema instance: :func:`hebbrun.core.config.typed`)."""
         B = self.batch_size = int(batch_size)
         self.rng = rng
-        self.network = HebbianNetwork(cfg, rng, B, env.observation_dim, self.n_outputs,
+        self.config = config = typed("agent", cfg)
+        self.network = HebbianNetwork(config, rng, B, env.observation_dim, self.n_outputs,
                                       self.feature_layer)
         self.scheme = modulation
         self.episodic = modulation.kind == EPISODIC
@@ -135,7 +143,7 @@ class CarStructureLearner(Learner):
                               tuple(np.asarray(v, dtype=np.float64) for v in env.preprocessing))
         # eq. 2-12 per tick: the noise on every learning tick (not for an episodic scheme,
         # whose update is the episode's), or only with a due sample and m != 0
-        self.noise_every_tick = bool(cfg.noise_when_unmodulated) and not self.episodic
+        self.noise_every_tick = config.noise_when_unmodulated and not self.episodic
         self.diverged = np.zeros(B, dtype=bool)
         self.episodes = np.zeros(B, dtype=np.int64)
         self.episode_return = np.zeros(B)
@@ -178,7 +186,7 @@ class CarStructureLearner(Learner):
         self._pre = network.propagate(x, learning, keys, noise_counter)
         network.offer(x, alive)
         if self.episodic:
-            self.memory.record([self._pre.copy(), 2.0 * network.outputs - 1.0], learning)
+            self.memory.record([self._pre.copy(), centred(network.outputs)], learning)
         self.diverged |= ~np.isfinite(network.outputs).all(axis=1)  # weights went bad
         if self.continuous:
             self._actions[:, : self.n_outputs] = network.outputs

@@ -1,7 +1,9 @@
-"""The global-reward car agent (thesis Algorithm 2, 5-1): raahn's structure with two outputs,
-steering and acceleration (env ``controls=2``), usually paired with the global-reward
+"""The global-reward car agent (MSc thesis, Algorithm 2, sec. 5-1): raahn's structure with two
+outputs, steering and acceleration (env ``controls=2``), usually paired with the global-reward
 modulation (:mod:`hebbrun.modulation.global_reward`, eqs. 3-1 .. 3-6, 5-1). Both outputs
-learn from the same scalar modulation. The loop is
+learn from the same scalar modulation. It is the learner of the convergence experiment
+(secs. 5-1 and 5-1-1, Fig. 5-1) and the global-reward arm of the crash experiment (sec. 5-1-2,
+Figs. 5-2 and 5-3). The loop is
 :class:`hebbrun.agents.car_learner.CarStructureLearner`.
 """
 
@@ -10,7 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from hebbrun.agents.base import register_agent
-from hebbrun.agents.raahn import RaahnConfig, RaahnLearner
+from hebbrun.agents.hebbian_network import RaahnConfig
+from hebbrun.agents.raahn import RaahnLearner
 
 
 @dataclass

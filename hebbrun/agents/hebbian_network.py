@@ -1,5 +1,6 @@
 """The Hebbian car network of B seeds: optional tied-weight autoencoder with its novelty
-buffer (novelty-RAAHN, eqs. 2-5 .. 2-11) and the Hebbian output layer (eqs. 2-3, 2-12).
+buffer (novelty-RAAHN, MSc thesis, sec. 2-2-2, eqs. 2-5 .. 2-11) and the Hebbian output
+layer (eqs. 2-3, 2-12).
 
 One :class:`HebbianNetwork` is what the car agents (hebbian, raahn, global_reward) learn
 with, on the car track and, with eq. 5-3 preprocessing, on cart-pole
@@ -11,11 +12,12 @@ the learner decides which sample is learned with which modulation.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
-from hebbrun.agents.autoencoder import make_feature_layer, sample_and_train
+from hebbrun.agents.autoencoder import sample_and_train
 from hebbrun.agents.networks import (
     LOGISTIC,
     episode_hebbian_update,
@@ -25,7 +27,52 @@ from hebbrun.agents.networks import (
     modulated_hebbian_update,
     propagate_layer,
 )
+from hebbrun.agents.novelty_buffer import BatchNoveltyBuffer
+from hebbrun.core.config import bounded
 from hebbrun.core.rng import BatchRNG
+
+
+@dataclass
+class HebbianConfig:
+    """Schema of ``conf/agent/hebbian.yaml`` (agent ``hebbian``, the base of every car agent's
+    schema; the thesis' defaults): the one place every default of the Hebbian layer is
+    written. :class:`HebbianNetwork` is built from an instance of it."""
+
+    name: str = "hebbian"
+    #: eta of eq. 2-12
+    learning_rate: float = bounded(1.0, min=0.0)
+    #: output noise U(-a, a) added to every output (after the logistic)
+    output_noise: float = bounded(0.1, min=0.0)
+    #: keep the output noise when learning is off (evaluation)
+    eval_output_noise: bool = True
+    #: weight noise xi ~ U(-a, a) per weight of each Hebbian step (eq. 2-12)
+    weight_noise: float = bounded(0.1, min=0.0)
+    #: add xi on every learning tick, also when m = 0 or no sample is due (eq. 2-12 and the
+    #: thesis code); false: no update at all when m = 0 or no sample is due
+    noise_when_unmodulated: bool = True
+    #: weights are capped at +-weight_cap
+    weight_cap: float = bounded(10.0, above=0.0)
+    #: initial weights: uniform = U(+-sqrt(6/(n_in+n_out))) (thesis code, net3.py),
+    #: normal = N(0,1) (MSc thesis, Algorithms 1 and 2)
+    init: Literal["uniform", "normal"] = "uniform"
+
+
+@dataclass
+class RaahnConfig(HebbianConfig):
+    """Schema of ``conf/agent/raahn.yaml`` (agent ``raahn``; ``global_reward`` adds only its
+    name): the Hebbian keys and the feature layer's."""
+
+    name: str = "raahn"
+    #: autoencoder features (hidden neurons)
+    features: int = bounded(5, min=1)
+    #: alpha of eq. 2-11
+    autoencoder_rate: float = bounded(0.1, min=0.0)
+    #: novelty buffer capacity (eq. 2-5)
+    buffer_capacity: int = bounded(500, min=1)
+    #: k of the novelty score (sum of distances to the k nearest other experiences)
+    novelty_neighbours: int = bounded(20, min=1)
+    #: distinct buffer samples the autoencoder trains on per tick
+    samples_per_tick: int = bounded(20, min=1)
 
 
 class LearnerDiagnostics:
@@ -95,15 +142,18 @@ class HebbianNetwork:
     """B seeds of the car network: [autoencoder ->] Hebbian output layer.
 
     Args:
-        cfg: a validated Hebbian agent config (hebbian / raahn keys).
+        config: the agent's schema instance (:class:`HebbianConfig`, or :class:`RaahnConfig`
+            with the feature layer); every parameter is read from it, so its defaults are the
+            only ones.
         rng: the batch's random streams (the initial weights are drawn here: the encoder's
             first, then the output layer's).
         batch_size: B.
         n_inputs: input size (11 rangefinders; 4 preprocessed cart-pole state variables).
         n_outputs: Hebbian outputs (1 steering; 2 steering + acceleration).
-        feature_layer: with the novelty-RAAHN autoencoder (``cfg.features`` hidden units).
+        feature_layer: with the novelty-RAAHN autoencoder (``config.features`` hidden units).
 
     Attributes:
+        config: the schema instance it was built from.
         encoder: (B, features, n_inputs) autoencoder weights W, or None.
         output: (B, n_outputs, n_in) Hebbian weights w (n_in = features or n_inputs).
         novelty_buffer: :class:`~hebbrun.agents.novelty_buffer.BatchNoveltyBuffer` or None.
@@ -111,25 +161,21 @@ class HebbianNetwork:
         stats: the per-episode :class:`LearnerDiagnostics`.
     """
 
-    def __init__(self, cfg: Any, rng: BatchRNG, batch_size: int, n_inputs: int,
-                 n_outputs: int, feature_layer: bool) -> None:
-        B = self.batch_size = int(batch_size)
-        self.learning_rate = float(cfg.learning_rate)
-        self.output_noise = float(cfg.output_noise)
-        self.eval_output_noise = bool(cfg.eval_output_noise)
-        self.weight_noise = float(cfg.weight_noise)
-        self.weight_cap = float(cfg.weight_cap)
-        self.noise_when_unmodulated = bool(cfg.noise_when_unmodulated)
-        n_features = int(cfg.features) if feature_layer else 0
-        if feature_layer:
-            (self.encoder, self.novelty_buffer, self.autoencoder_rate,
-             self.samples_per_tick) = make_feature_layer(cfg, rng, B, n_inputs)
+    def __init__(self, config: HebbianConfig | RaahnConfig, rng: BatchRNG, batch_size: int,
+                 n_inputs: int, n_outputs: int, feature_layer: bool) -> None:
+        B = self.batch_size = batch_size
+        self.config = config
+        if feature_layer:  # the novelty-RAAHN feature layer: W and its buffer (eq. 2-5)
+            n_features = config.features
+            self.encoder = init_weights(rng, n_features, n_inputs, config.init)
+            self.novelty_buffer = BatchNoveltyBuffer(B, config.buffer_capacity,
+                                                     config.novelty_neighbours, n_inputs)
         else:
-            self.encoder, self.novelty_buffer = None, None
-        self.n_in = n_features or int(n_inputs)
-        self.output = init_weights(rng, int(n_outputs), self.n_in, str(cfg.init))
+            self.encoder, self.novelty_buffer, n_features = None, None, 0
+        self.n_in = n_features or n_inputs
+        self.output = init_weights(rng, n_outputs, self.n_in, config.init)
         self.features = np.zeros((B, n_features))
-        self.outputs = np.zeros((B, int(n_outputs)))
+        self.outputs = np.zeros((B, n_outputs))
         self.stats = LearnerDiagnostics(B)
         self._no_noise = np.zeros(B)
 
@@ -144,7 +190,8 @@ class HebbianNetwork:
             pre = self.features
         else:
             pre = x
-        noise = np.where(learning | self.eval_output_noise, self.output_noise, 0.0)
+        config = self.config
+        noise = np.where(learning | config.eval_output_noise, config.output_noise, 0.0)
         propagate_layer(self.output, pre, self.outputs, LOGISTIC, noise, keys, counter)
         return pre
 
@@ -157,26 +204,29 @@ class HebbianNetwork:
                      active: np.ndarray, keys: np.ndarray, counter: np.uint64) -> None:
         """Eq. 2-12 on the output layer for one sample per seed, where ``active``
         (with m = 0: the weight noise alone, unless ``noise_when_unmodulated`` is off)."""
+        config = self.config
         modulated_hebbian_update(self.output, np.ascontiguousarray(pre),
                                  np.ascontiguousarray(post), modulation, active,
-                                 self.learning_rate, self.weight_noise, self.weight_cap, keys,
-                                 counter, self.noise_when_unmodulated)
+                                 config.learning_rate, config.weight_noise, config.weight_cap,
+                                 keys, counter, config.noise_when_unmodulated)
 
     def learn_episode(self, memory: EpisodeMemory, modulation: np.ndarray, active: np.ndarray,
                       keys: np.ndarray, counters: np.ndarray) -> None:
         """Eq. 2-12 summed over an episode's recorded samples (episodic modulation)."""
+        config = self.config
         episode_hebbian_update(self.output, memory.arrays[0], memory.arrays[1], memory.count,
-                               modulation, active, self.learning_rate, self.weight_noise,
-                               self.weight_cap, keys, counters, False,
-                               self.noise_when_unmodulated)
+                               modulation, active, config.learning_rate, config.weight_noise,
+                               config.weight_cap, keys, counters, False,
+                               config.noise_when_unmodulated)
 
     def train_features(self, learning: np.ndarray, keys: np.ndarray, counter: np.uint64) -> None:
         """The autoencoder update on buffer samples (eqs. 2-6 .. 2-11), where learning."""
         if self.encoder is not None:
-            buffer = self.novelty_buffer
+            buffer, config = self.novelty_buffer, self.config
             sample_and_train(self.encoder, buffer.experiences, buffer.fill, learning,
-                             self.samples_per_tick, self.autoencoder_rate, self.weight_cap,
-                             keys, counter, self.stats.error_sum, self.stats.error_count)
+                             config.samples_per_tick, config.autoencoder_rate,
+                             config.weight_cap, keys, counter, self.stats.error_sum,
+                             self.stats.error_count)
 
     def finite(self) -> np.ndarray:
         """(B,) bool: every weight of each seed is finite."""

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from hebbrun.agents.base import Learner, register_agent
-from hebbrun.core.config import ConfigError, bounded
+from hebbrun.core.config import ConfigError, bounded, typed
 from hebbrun.core.declarations import UNMODULATED, EnvDeclaration, LearnerDeclaration
 from hebbrun.core.rng import BatchRNG
 from hebbrun.modulation.base import Modulation
@@ -72,8 +72,13 @@ def discretise(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.
     return exp[:n, :n], exp[:n, n:]
 
 
+#: the schema's defaults, the one source of the iteration limits below
+_DEFAULTS = LQRConfig()
+
+
 def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray,
-               max_iterations: int = 100_000, tolerance: float = 1e-10) -> np.ndarray:
+               max_iterations: int = _DEFAULTS.max_iterations,
+               tolerance: float = _DEFAULTS.tolerance) -> np.ndarray:
     """P of the discrete algebraic Riccati equation by fixed-point (value) iteration.
 
     P = Q + A'PA - A'PB (R + B'PB)^-1 B'PA, iterated from P = Q until the relative change
@@ -95,7 +100,8 @@ def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray,
 
 
 def lqr_gain(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, dt: float,
-             max_iterations: int = 100_000, tolerance: float = 1e-10) -> np.ndarray:
+             max_iterations: int = _DEFAULTS.max_iterations,
+             tolerance: float = _DEFAULTS.tolerance) -> np.ndarray:
     """Discrete LQR gain K (u = -K s) of the continuous model (A, B) sampled every ``dt``."""
     ad, bd = discretise(a, b, dt)
     p = solve_dare(ad, bd, q, r, max_iterations, tolerance)
@@ -108,20 +114,18 @@ class LQRController:
     Args:
         a, b: continuous linearised model s' = A s + B F.
         dt: control interval of the env (s).
-        cfg: an :class:`LQRConfig` (or a DictConfig with its fields).
+        cfg: an :class:`LQRConfig` (its defaults when None).
     """
-
-    learns = False
 
     def __init__(self, a: np.ndarray, b: np.ndarray, dt: float,
                  cfg: LQRConfig | None = None) -> None:
         cfg = cfg or LQRConfig()
-        q = np.diag(np.asarray(list(cfg.q), dtype=np.float64))
+        q = np.diag(np.asarray(cfg.q, dtype=np.float64))
         if q.shape != a.shape:
             raise ValueError(f"agent.q: needs {a.shape[0]} entries (one per state), "
                              f"got {q.shape[0]}")
-        r = np.atleast_2d(float(cfg.r))
-        self.gain = lqr_gain(a, b, q, r, dt, int(cfg.max_iterations), float(cfg.tolerance))
+        r = np.array([[cfg.r]], dtype=np.float64)
+        self.gain = lqr_gain(a, b, q, r, dt, cfg.max_iterations, cfg.tolerance)
         self.closed_loop = discretise(a, b, dt)
         ad, bd = self.closed_loop
         self.closed_loop_eigenvalues = np.linalg.eigvals(ad - bd @ self.gain)
@@ -168,7 +172,8 @@ class LQRLearner(Learner):
         self.batch_size = int(batch_size)
         self.diverged = np.zeros(self.batch_size, dtype=bool)
         a, b, dt = env.linear_model()
-        self.controller = LQRController(a, b, dt, cfg)
+        self.config = typed("agent", cfg)
+        self.controller = LQRController(a, b, dt, self.config)
         #: (B, 1, n) the gain K of each seed
         self.gains = np.repeat(self.controller.gain[None], self.batch_size, axis=0)
 

@@ -1,9 +1,12 @@
-"""Batched layers of the Hebbian networks: activations, initialisation, propagation, the
-modulated Hebbian rule (eq. 2-12) and the sign-rule of the cart-pole network (thesis 5-2).
+"""Batched layers of the Hebbian networks: initialisation, propagation (eq. 2-3), the
+modulated Hebbian rule (eq. 2-12) per sample and summed over an episode (eq. 5-9), and the
+sign rule of the cart-pole sign network (MSc thesis, sec. 5-2).
 
 Every array has a leading batch axis B (one entry per seed). Weights of a layer are stored
-as ``(B, n_out, n_in)``; there is no bias (thesis, RAAHN). All arithmetic is explicit loops
-in numba kernels (no BLAS), so a seed's numbers do not depend on the batch it runs in.
+as ``(B, n_out, n_in)``; there is no bias (MSc thesis, sec. 2-2-1). All arithmetic is
+explicit loops in numba kernels (no BLAS), so a seed's numbers do not depend on the batch it
+runs in. The equations themselves (the logistic, 2u - 1, the Hebbian term, the noise, the
+cap) are the functions of :mod:`hebbrun.agents.rules`.
 
 Randomness: every kernel that draws takes the per-seed ``keys`` and one ``counter`` from
 :meth:`hebbrun.core.rng.BatchRNG.next_counters`; element ``i`` of seed ``b`` is
@@ -19,26 +22,32 @@ import numba
 import numpy as np
 from numba import prange
 
-from hebbrun.core.rng import BatchRNG, uniform01_scalar
+from hebbrun.agents.rules import (
+    capped,
+    centred,
+    coincidence,
+    hebbian_term,
+    logistic,
+    sign,
+    summed_hebbian_term,
+    symmetric_noise,
+)
+from hebbrun.core.rng import BatchRNG
 
-#: weights are capped at +-WEIGHT_CAP (thesis 2-2-2, net3.py ``weight_cap``)
-WEIGHT_CAP = 10.0
-
+#: layer activations of :func:`propagate_layer`
 LOGISTIC = 0
 SIGN = 1
-ACTIVATIONS = {"logistic": LOGISTIC, "sign": SIGN}
 
 
-def init_weights(
-    rng: BatchRNG, n_out: int, n_in: int, scheme: str = "uniform"
-) -> np.ndarray:
+def init_weights(rng: BatchRNG, n_out: int, n_in: int, scheme: str) -> np.ndarray:
     """Initial weights of one layer for the whole batch, shape (B, n_out, n_in).
 
     Args:
         rng: the batch's random streams (one draw call, lockstep).
         n_out, n_in: layer size.
-        scheme: ``"uniform"``: U(-r, r) with r = sqrt(6 / (n_in + n_out)) (net3.py
-            ``init_weights``, the RAAHN default); ``"normal"``: N(0, 1) (Algorithms 1 and 2).
+        scheme: the agent's ``init``: ``"uniform"``: U(-r, r) with r = sqrt(6 / (n_in +
+            n_out)) (the thesis code's net3.py ``init_weights``); ``"normal"``: N(0, 1)
+            (MSc thesis, Algorithms 1 and 2).
     """
     if scheme == "uniform":
         bound = math.sqrt(6.0 / (n_in + n_out))
@@ -48,24 +57,10 @@ def init_weights(
     raise ValueError(f"unknown weight init '{scheme}' (uniform | normal)")
 
 
-@numba.njit(cache=True, inline="always")
-def _uniform_noise(key, counter, index, magnitude):
-    """U(-magnitude, magnitude), the same number as BatchRNG.uniform(-mag, mag)."""
-    return -magnitude + 2.0 * magnitude * uniform01_scalar(key, counter, np.uint64(index))
-
-
-@numba.njit(cache=True, inline="always")
-def _capped(value, cap):
-    if value > cap:
-        return cap
-    if value < -cap:
-        return -cap
-    return value
-
-
 @numba.njit(cache=True)
 def propagate_layer(weights, inputs, outputs, activation, noise_magnitude, keys, counter):
-    """outputs[b] = f(W[b] @ inputs[b]) + U(-a_b, a_b) per output (eq. 2-3, output noise).
+    """outputs[b] = f(W[b] @ inputs[b]) + U(-a_b, a_b) per output (eq. 2-3, output noise);
+    f is the logistic or the sign of :mod:`hebbrun.agents.rules`.
 
     Args:
         weights: (B, n_out, n_in). inputs: (B, n_in). outputs: (B, n_out), written.
@@ -78,12 +73,9 @@ def propagate_layer(weights, inputs, outputs, activation, noise_magnitude, keys,
             z = 0.0
             for j in range(n_in):
                 z += weights[b, i, j] * inputs[b, j]
-            if activation == LOGISTIC:
-                value = 1.0 / (1.0 + math.exp(-z))
-            else:
-                value = 1.0 if z >= 0.0 else -1.0
+            value = logistic(z) if activation == LOGISTIC else sign(z)
             if noise_magnitude[b] > 0.0:
-                value += _uniform_noise(keys[b], counter, i, noise_magnitude[b])
+                value += symmetric_noise(keys[b], counter, i, noise_magnitude[b])
             outputs[b, i] = value
 
 
@@ -110,14 +102,6 @@ def propagate_frozen(layers: list[np.ndarray], activations: list[int],
     return x
 
 
-@numba.njit(cache=True, inline="always")
-def hebbian_delta(learning_rate, modulation, post, pre):
-    """The modulated Hebbian term of eq. 2-12 for one weight: eta * m * (2u - 1) * x, with u
-    the postsynaptic output and x the presynaptic input (scalars; numba, callable from
-    Python). The weight noise xi and the cap are added by the update kernels."""
-    return learning_rate * modulation * (2.0 * post - 1.0) * pre
-
-
 @numba.njit(cache=True)
 def modulated_hebbian_update(
     weights, presynaptic, postsynaptic, modulation, active, learning_rate, weight_noise, cap,
@@ -126,8 +110,9 @@ def modulated_hebbian_update(
     """The modulated Hebbian rule with postsynaptic normalisation, eq. 2-12, in place.
 
     For each seed b with ``active[b]`` (a learning tick):
-    dW = eta * m * (2u - 1) x^T + xi, xi ~ U(-weight_noise, weight_noise) per weight, then
-    the cap (a weight that would cross +-cap becomes sign*cap). With m = 0 only the noise
+    dW = eta * m * (2u - 1) x^T + xi (:func:`~hebbrun.agents.rules.hebbian_term` of
+    :func:`~hebbrun.agents.rules.centred` u), xi ~ U(-weight_noise, weight_noise) per weight,
+    then the cap (a weight that would cross +-cap becomes sign*cap). With m = 0 only the noise
     moves the weights (eq. 2-12 and the thesis code: the noise is part of every update);
     ``noise_when_unmodulated=False`` skips m = 0 entirely instead (no noise either).
 
@@ -143,12 +128,12 @@ def modulated_hebbian_update(
         if not active[b] or (m == 0.0 and not noise_when_unmodulated):
             continue
         for i in range(n_out):
-            u = postsynaptic[b, i]
+            post = centred(postsynaptic[b, i])
             for j in range(n_in):
-                dw = hebbian_delta(learning_rate, m, u, presynaptic[b, j])
+                dw = hebbian_term(learning_rate, m, post, presynaptic[b, j])
                 if weight_noise > 0.0:
-                    dw += _uniform_noise(keys[b], counter, i * n_in + j, weight_noise)
-                weights[b, i, j] = _capped(weights[b, i, j] + dw, cap)
+                    dw += symmetric_noise(keys[b], counter, i * n_in + j, weight_noise)
+                weights[b, i, j] = capped(weights[b, i, j] + dw, cap)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -159,12 +144,15 @@ def episode_hebbian_update(
     """Learn every recorded sample of an episode with the episode's modulation, in place
     (episodic modulation, eq. 5-9; cartpole.py adds the summed episode update at once).
 
-    dW = eta * m * sum_t post_t pre_t^T + xi, then the cap, where ``post`` is the centred
-    postsynaptic activity (2u - 1 for a logistic output, +-1 for a sign layer) and
+    dW = eta * m * sum_t post_t pre_t^T + xi
+    (:func:`~hebbrun.agents.rules.summed_hebbian_term` of the summed
+    :func:`~hebbrun.agents.rules.coincidence`), then the cap, where ``post`` is the centred
+    postsynaptic activity as recorded (2u - 1 for a logistic output, +-1 for a sign layer) and
 
     - ``sign_rule=False``: post_t pre_t^T as recorded (eq. 2-12 summed over the episode);
     - ``sign_rule=True``: sgn(post_t) sgn(pre_t)^T, i.e. +eta*m when the pre- and
-      postsynaptic signs agree and -eta*m when they differ (thesis 5-2, [12]; sgn(0) = +1).
+      postsynaptic signs agree and -eta*m when they differ (MSc thesis, sec. 5-2, after its
+      reference [12]; sgn(0) = +1).
 
     xi ~ U(-weight_noise, weight_noise) is drawn once per weight per episode. An episode with
     m = 0 changes the weights by the noise alone, or not at all with
@@ -190,13 +178,13 @@ def episode_hebbian_update(
                     post = postsynaptic[b, t, i]
                     pre = presynaptic[b, t, j]
                     if sign_rule:
-                        total += (1.0 if post >= 0.0 else -1.0) * (1.0 if pre >= 0.0 else -1.0)
+                        total += coincidence(sign(post), sign(pre))
                     else:
-                        total += post * pre
-                dw = learning_rate * m * total
+                        total += coincidence(post, pre)
+                dw = summed_hebbian_term(learning_rate, m, total)
                 if weight_noise > 0.0:
-                    dw += _uniform_noise(keys[b], counters[b], i * n_in + j, weight_noise)
-                weights[b, i, j] = _capped(weights[b, i, j] + dw, cap)
+                    dw += symmetric_noise(keys[b], counters[b], i * n_in + j, weight_noise)
+                weights[b, i, j] = capped(weights[b, i, j] + dw, cap)
 
 
 _EVENT_STREAM = np.uint64(0x8000000000000000)

@@ -1,9 +1,10 @@
-"""The novelty buffer of novelty-RAAHN (thesis 2-2-2, eq. 2-5), exact and incremental.
+"""The novelty buffer of novelty-RAAHN (MSc thesis, sec. 2-2-2, eq. 2-5), exact and incremental.
 
-Semantics (DESIGN 3):
+Semantics:
 
-- capacity 500 experiences; the **novelty score** of an experience in the buffer is the
-  sum of its Euclidean distances to its k = 20 nearest *other* experiences in the buffer;
+- ``capacity`` experiences (the agent's ``buffer_capacity``, 500); the **novelty score** of an
+  experience in the buffer is the sum of its Euclidean distances to its k nearest *other*
+  experiences in the buffer (``novelty_neighbours``, 20);
 - while the buffer is not full every offered experience is inserted;
 - when full, the offered experience's score *against the buffer* (its k nearest among all
   ``capacity`` stored experiences) is compared with the lowest stored score; it replaces
@@ -19,7 +20,10 @@ Choices where the thesis is silent (documented here, tested):
 - **Slots**: experiences fill slots 0, 1, ... in arrival order; a replacement takes the
   slot of the experience it removes, so ``experiences[i]`` and ``scores[i]`` line up.
 - Distances are sqrt of the sequential sum of squared differences, and a score is the sum
-  of the k smallest distances in ascending order: the same bits as a full recompute.
+  of the k smallest distances in ascending order (:func:`hebbrun.agents.rules.experience_distance`,
+  :func:`hebbrun.agents.rules.novelty_score`): the same bits as a full recompute.
+- Both sizes come from the agent's schema (:class:`hebbrun.agents.hebbian_network.RaahnConfig`), the
+  one place their defaults are written; the buffers here take them as required arguments.
 
 Incremental update (no full recompute per tick): each slot keeps a sorted list of its
 nearest others (distances and slot indices), between k and 2k of them. An offer costs one
@@ -35,21 +39,11 @@ agents use; :func:`sample_and_train` in :mod:`hebbrun.agents.autoencoder` reads 
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 from numba import prange
 
-
-@numba.njit(cache=True, inline="always")
-def _distance(a, b):
-    """Euclidean distance (eq. 2-5): sqrt of the sequential sum of squared differences."""
-    total = 0.0
-    for d in range(a.shape[0]):
-        diff = a[d] - b[d]
-        total += diff * diff
-    return math.sqrt(total)
+from hebbrun.agents.rules import experience_distance, novelty_score
 
 
 @numba.njit(cache=True, inline="always")
@@ -100,22 +94,13 @@ def _remove_index(dists, index, count, j):
     return count
 
 
-@numba.njit(cache=True, inline="always")
-def _score(dists, count, k):
-    """Novelty score: the sum, in ascending order, of the min(k, count) smallest distances."""
-    total = 0.0
-    for t in range(min(k, count)):
-        total += dists[t]
-    return total
-
-
 @numba.njit(cache=True)
 def _rebuild_neighbours(experiences, fill, i, knn_dist, knn_index, size):
     """Recompute slot i's ``size`` nearest others from scratch; returns the count."""
     count = 0
     for j in range(fill):
         if j != i:
-            d = _distance(experiences[i], experiences[j])
+            d = experience_distance(experiences[i], experiences[j])
             count = _insert_sorted(knn_dist[i], knn_index[i], count, size, d, j, True)
     return count
 
@@ -135,7 +120,7 @@ def _offer_one(x, experiences, fill, knn_dist, knn_index, knn_count, scores, k,
     # The offered experience's distances to every stored one and its score against them.
     count = 0
     for j in range(n):
-        d = _distance(x, experiences[j])
+        d = experience_distance(x, experiences[j])
         cand_dist[j] = d
         count = _insert_sorted(tmp_dist, tmp_index, count, k, d, j, True)
     if n < capacity:
@@ -143,7 +128,7 @@ def _offer_one(x, experiences, fill, knn_dist, knn_index, knn_count, scores, k,
         n += 1
         replacing = False
     else:
-        candidate_score = _score(tmp_dist, count, k)
+        candidate_score = novelty_score(tmp_dist, count, k)
         slot = 0
         for j in range(1, n):
             if scores[j] < scores[slot]:
@@ -153,7 +138,7 @@ def _offer_one(x, experiences, fill, knn_dist, knn_index, knn_count, scores, k,
         replacing = True
     if replacing:  # distances of the removed experience: which lists can hold it
         for i in range(n):
-            old_dist[i] = _distance(experiences[slot], experiences[i])
+            old_dist[i] = experience_distance(experiences[slot], experiences[i])
     experiences[slot, :] = x
     # The new experience's own neighbours: every other slot (not the one it replaces).
     count = 0
@@ -162,7 +147,7 @@ def _offer_one(x, experiences, fill, knn_dist, knn_index, knn_count, scores, k,
             count = _insert_sorted(knn_dist[slot], knn_index[slot], count, size, cand_dist[j],
                                    j, True)
     knn_count[slot] = count
-    scores[slot] = _score(knn_dist[slot], count, k)
+    scores[slot] = novelty_score(knn_dist[slot], count, k)
     # Every other slot: drop the removed experience, offer the new one, rebuild if short.
     # Only lists the removed or the new experience can enter are touched: a list holding
     # the removed one has its distance <= its last entry (the same bits, whichever order
@@ -186,7 +171,7 @@ def _offer_one(x, experiences, fill, knn_dist, knn_index, knn_count, scores, k,
             changed = True
         if changed:
             knn_count[i] = c
-            scores[i] = _score(knn_dist[i], c, k)
+            scores[i] = novelty_score(knn_dist[i], c, k)
     return True, n
 
 
@@ -223,11 +208,11 @@ class BatchNoveltyBuffer:
         fill: (B,) number of stored experiences.
     """
 
-    def __init__(self, batch_size: int, capacity: int = 500, k: int = 20, dim: int = 11,
+    def __init__(self, batch_size: int, capacity: int, k: int, dim: int,
                  spare_neighbours: int | None = None):
         if capacity < 1 or k < 1 or dim < 1:
             raise ValueError("novelty buffer: capacity, k and dim must be >= 1")
-        self.capacity, self.k, self.dim = int(capacity), int(k), int(dim)
+        self.capacity, self.k, self.dim = capacity, k, dim
         # each slot keeps up to k + spare nearest others, so removals rarely force a rebuild
         size = self.k + (self.k if spare_neighbours is None else int(spare_neighbours))
         self.experiences = np.zeros((batch_size, capacity, dim))
@@ -261,24 +246,16 @@ class BatchNoveltyBuffer:
                      self._inserted)
         return self._inserted.copy()
 
-    def reset(self, mask: np.ndarray | None = None) -> None:
-        """Empty the buffers of the masked seeds (all when mask is None)."""
-        mask = slice(None) if mask is None else np.asarray(mask, dtype=bool)
-        self.fill[mask] = 0
-        self.knn_count[mask] = 0
-        self.scores[mask] = 0.0
-        self.experiences[mask] = 0.0
-
 
 class NoveltyBuffer:
-    """One novelty buffer (single stream): ``NoveltyBuffer(capacity=500, k=20, dim=11)``.
+    """One novelty buffer (single stream): ``NoveltyBuffer(capacity, k, dim)``.
 
     ``add(x) -> bool`` offers one experience; ``experiences`` (fill, dim) and ``scores``
     (fill,) are the current contents in slot order. See the module docstring for the exact
     semantics, tie-breaking and the fewer-than-k case.
     """
 
-    def __init__(self, capacity: int = 500, k: int = 20, dim: int = 11):
+    def __init__(self, capacity: int, k: int, dim: int):
         self._batch = BatchNoveltyBuffer(1, capacity, k, dim)
         self._active = np.ones(1, dtype=np.bool_)
 

@@ -1,37 +1,20 @@
-"""novelty-RAAHN (thesis 2-2): 11 -> 5 tied-weight autoencoder -> 1 Hebbian output.
+"""novelty-RAAHN (MSc thesis, sec. 2-2): 11 -> 5 tied-weight autoencoder -> 1 Hebbian output
+(the novelty-RAAHN arm of the laps and train_eval runs of sec. 2-2-4 and of the crash
+experiment of sec. 5-1-2, Figs. 5-2 and 5-3).
 
 The autoencoder (:mod:`hebbrun.agents.autoencoder`, eqs. 2-6 .. 2-11) learns features
 x_hat = s(W y) from 20 distinct random samples of the novelty buffer
 (:mod:`hebbrun.agents.novelty_buffer`) per tick; the Hebbian output layer learns
 u = s(w x_hat) + noise from the features with eq. 2-12 and (by default) the wall-avoidance
-modulation. The loop is :class:`hebbrun.agents.car_learner.CarStructureLearner`.
+modulation. The loop is :class:`hebbrun.agents.car_learner.CarStructureLearner`; the schema,
+:class:`RaahnConfig`, lives with the network in :mod:`hebbrun.agents.hebbian_network`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from hebbrun.agents.base import register_agent
 from hebbrun.agents.car_learner import CarStructureLearner
-from hebbrun.agents.hebbian import HebbianConfig
-from hebbrun.core.config import bounded
-
-
-@dataclass
-class RaahnConfig(HebbianConfig):
-    """Schema of ``conf/agent/raahn.yaml``."""
-
-    name: str = "raahn"
-    #: autoencoder features (hidden neurons)
-    features: int = bounded(5, min=1)
-    #: alpha of eq. 2-11
-    autoencoder_rate: float = bounded(0.1, min=0.0)
-    #: novelty buffer capacity
-    buffer_capacity: int = bounded(500, min=1)
-    #: k of the novelty score (sum of distances to the k nearest other experiences)
-    novelty_neighbours: int = bounded(20, min=1)
-    #: distinct buffer samples the autoencoder trains on per tick
-    samples_per_tick: int = bounded(20, min=1)
+from hebbrun.agents.hebbian_network import RaahnConfig
 
 
 @register_agent
@@ -41,3 +24,6 @@ class RaahnLearner(CarStructureLearner):
     name = "raahn"
     config_class = RaahnConfig
     feature_layer = True
+
+
+__all__ = ["RaahnConfig", "RaahnLearner"]

@@ -1,15 +1,17 @@
-"""The sign network of thesis 5-2 on cart-pole (agent ``sign_net``), batched over B seeds.
+"""The sign network of MSc thesis, sec. 5-2, on cart-pole (agent ``sign_net``), batched over B
+seeds.
 
 4 -> 12 -> 24 -> 1 on the raw state, sign activations (+-1) in the hidden layers, a logistic
 output with output noise rounded to the action (u > 0.5 -> 1 = push right). It learns
 episodically (modulation ``episodic``, eqs. 5-7 .. 5-9): at the end of an episode (the
-learner's ``reset``), R = return / 200 (eq. 5-7; the return is the sum of the env's rewards
+learner's ``end_episode``), R = return / 200 (eq. 5-7; the return is the sum of the env's rewards
 of the episode, 1 per step alive) and every recorded sample of the episode is learned with
 m = 1 - R (or a baseline form, ``modulation.baseline``) by the sign rule: +eta*m where the
 pre- and postsynaptic signs agree, -eta*m where they differ (the output's sign is that of
-2u - 1, i.e. the action taken). The samples are applied one after the other with the cap and
-the weight noise after each, as net3.py ``Agent.train`` (the multi-layer class with exactly
-the 4-12-24-1 hyper-parameters) does per call; ``episode_update: sum`` applies the summed
+2u - 1, i.e. the action taken; :func:`hebbrun.agents.rules.centred`). The samples are
+applied one after the other with the cap and the weight noise after each, as the thesis
+code's net3.py ``Agent.train`` (the multi-layer class with exactly the 4-12-24-1
+hyper-parameters) does per call; ``episode_update: sum`` applies the summed
 update instead. The thesis appendix has no code of the sign network itself (cartpole.py is
 the car-structure attempt, :class:`hebbrun.agents.car_learner.CarStructureLearner`);
 docs/cartpole.md lists the readings and their measured results.
@@ -31,8 +33,6 @@ from hebbrun.agents.hebbian_network import EpisodeMemory, LearnerDiagnostics
 from hebbrun.agents.networks import (
     LOGISTIC,
     SIGN,
-    _capped,
-    _uniform_noise,
     episode_hebbian_update,
     event_counter,
     finite_per_seed,
@@ -41,7 +41,8 @@ from hebbrun.agents.networks import (
     propagate_frozen,
     propagate_layer,
 )
-from hebbrun.core.config import ConfigError, bounded
+from hebbrun.agents.rules import capped, centred, hebbian_term, sign, symmetric_noise
+from hebbrun.core.config import ConfigError, bounded, typed
 from hebbrun.core.declarations import (
     EPISODIC,
     UNMODULATED,
@@ -55,7 +56,8 @@ from hebbrun.modulation.base import Modulation
 
 @dataclass
 class SignNetConfig:
-    """Schema of ``conf/agent/sign_net.yaml``."""
+    """Schema of ``conf/agent/sign_net.yaml``: the one place every default of the sign
+    network is written; the learner is built from this instance."""
 
     name: str = "sign_net"
     #: hidden layer sizes (sign activations)
@@ -83,20 +85,16 @@ class SignNetConfig:
     learn_layers: list[bool] = field(default_factory=lambda: [True, True, True])
 
 
-@numba.njit(cache=True, inline="always")
-def _sgn(value):
-    return 1.0 if value >= 0.0 else -1.0
-
-
 @numba.njit(cache=True, parallel=True)
 def sequential_sign_update(weights, presynaptic, postsynaptic, counts, modulation, active,
                            learning_rate, weight_noise, cap, keys, counters):
     """The sign rule applied to an episode's samples one after the other, in place.
 
     For each seed b with ``active[b]``, m = modulation[b] != 0 and each recorded sample
-    t = 0 .. counts[b]-1 in order: W += eta*m*sgn(post_t) sgn(pre_t)^T + xi_t, then the cap
-    (a weight that would cross +-cap becomes sign*cap), xi_t ~ U(-weight_noise, weight_noise)
-    per weight and sample (net3.py ``Agent.train`` called once per sample; sgn(0) = +1).
+    t = 0 .. counts[b]-1 in order: W += eta*m*sgn(post_t) sgn(pre_t)^T + xi_t (the
+    :func:`~hebbrun.agents.rules.hebbian_term` of the signs), then the cap (a weight that
+    would cross +-cap becomes sign*cap), xi_t ~ U(-weight_noise, weight_noise) per weight and
+    sample (the thesis code's net3.py ``Agent.train`` called once per sample; sgn(0) = +1).
 
     Args:
         weights: (B, n_out, n_in). presynaptic: (B, T, n_in). postsynaptic: (B, T, n_out).
@@ -109,23 +107,23 @@ def sequential_sign_update(weights, presynaptic, postsynaptic, counts, modulatio
         m = modulation[b]
         if not active[b] or m == 0.0 or counts[b] == 0:
             continue
-        step = learning_rate * m
         for t in range(counts[b]):
             for i in range(n_out):
-                post = _sgn(postsynaptic[b, t, i])
+                post = sign(postsynaptic[b, t, i])
                 for j in range(n_in):
-                    dw = step * post * _sgn(presynaptic[b, t, j])
+                    dw = hebbian_term(learning_rate, m, post, sign(presynaptic[b, t, j]))
                     if weight_noise > 0.0:
-                        dw += _uniform_noise(keys[b], counters[b], (t * n_out + i) * n_in + j,
-                                             weight_noise)
-                    weights[b, i, j] = _capped(weights[b, i, j] + dw, cap)
+                        dw += symmetric_noise(keys[b], counters[b], (t * n_out + i) * n_in + j,
+                                              weight_noise)
+                    weights[b, i, j] = capped(weights[b, i, j] + dw, cap)
 
 
 @register_agent
 class SignNetLearner(Learner):
-    """The sign network of thesis 5-2 for B seeds (see the module docstring).
+    """The sign network of MSc thesis, sec. 5-2, for B seeds (see the module docstring).
 
     Attributes:
+        config: the :class:`SignNetConfig` instance it was built from.
         layers: list of (B, n_out, n_in) weights, input -> hidden ... -> output.
         activations: the layer activations of the last ``act``.
         diverged: (B,) bool.
@@ -161,18 +159,12 @@ class SignNetLearner(Learner):
         self.episode_return = np.zeros(B)
         self.modulation = np.zeros(B)
         self.stats = LearnerDiagnostics(B)
-        self.sizes = [env.observation_dim, *[int(h) for h in cfg.hidden], 1]
-        self.layers = [init_weights(rng, n_out, n_in, str(cfg.init))
+        self.config = config = typed("agent", cfg)
+        self.sizes = [env.observation_dim, *config.hidden, 1]
+        self.layers = [init_weights(rng, n_out, n_in, config.init)
                        for n_in, n_out in zip(self.sizes[:-1], self.sizes[1:], strict=False)]
-        self.weight_noise = [float(a) for a in cfg.weight_noise]
-        self.learn_layers = [bool(v) for v in cfg.learn_layers]
-        self.sequential = str(cfg.episode_update) == "sequential"
-        self.learning_rate = float(cfg.learning_rate)
-        self.weight_cap = float(cfg.weight_cap)
-        self.output_noise = float(cfg.output_noise)
-        self.eval_output_noise = bool(cfg.eval_output_noise)
         self.preprocessing = (tuple(np.asarray(v, dtype=np.float64) for v in env.preprocessing)
-                              if cfg.preprocess else None)
+                              if config.preprocess else None)
         self.memory = EpisodeMemory(B, self.sizes)
         self.activations = [np.zeros((B, n)) for n in self.sizes]
         self._no_noise = np.zeros(B)
@@ -185,15 +177,14 @@ class SignNetLearner(Learner):
         x = np.asarray(observation, dtype=np.float64)
         x = x.copy() if self.preprocessing is None else preprocess(x, *self.preprocessing)
         self.activations[0] = x
+        noise = np.where(learning | self.config.eval_output_noise, self.config.output_noise, 0.0)
         for layer, weights in enumerate(self.layers):
             last = layer == len(self.layers) - 1
             out = self.activations[layer + 1]
-            noise = np.where(learning | self.eval_output_noise, self.output_noise, 0.0)
             propagate_layer(weights, self.activations[layer], out, LOGISTIC if last else SIGN,
                             noise if last else self._no_noise, keys, counter)
         u = self.activations[-1]
-        centred = [*self.activations[:-1], 2.0 * u - 1.0]
-        self.memory.record(centred, learning)
+        self.memory.record([*self.activations[:-1], centred(u)], learning)
         actions = output_to_action(u)
         actions[self.diverged] = 0
         return actions
@@ -214,20 +205,20 @@ class SignNetLearner(Learner):
         active = mask & ~self.diverged
         self.modulation = np.where(mask, m, 0.0)
         self.stats.add_modulation(m, active & (self.memory.count > 0))
-        keys = self.rng.keys
+        keys, config = self.rng.keys, self.config
         for layer, weights in enumerate(self.layers):
-            if not self.learn_layers[layer]:
+            if not config.learn_layers[layer]:
                 continue
             counters = event_counter(self.episodes, layer)
             pre, post = self.memory.arrays[layer], self.memory.arrays[layer + 1]
-            if self.sequential:
+            if config.episode_update == "sequential":
                 sequential_sign_update(weights, pre, post, self.memory.count, self.modulation,
-                                       active, self.learning_rate, self.weight_noise[layer],
-                                       self.weight_cap, keys, counters)
+                                       active, config.learning_rate, config.weight_noise[layer],
+                                       config.weight_cap, keys, counters)
             else:
                 episode_hebbian_update(weights, pre, post, self.memory.count, self.modulation,
-                                       active, self.learning_rate, self.weight_noise[layer],
-                                       self.weight_cap, keys, counters, True, False)
+                                       active, config.learning_rate, config.weight_noise[layer],
+                                       config.weight_cap, keys, counters, True, False)
         self.scheme.reset(mask)
         self.episode_return[mask] = 0.0
         self.episodes[mask] += 1
@@ -243,7 +234,7 @@ class SignNetLearner(Learner):
         preprocessing = self.preprocessing
         diverged = bool(self.diverged[index])
 
-        # sign hidden layers, a logistic output (thesis 5-2)
+        # sign hidden layers, a logistic output (MSc thesis, sec. 5-2)
         activations = [SIGN] * (len(layers) - 1) + [LOGISTIC]
 
         def act(observations: np.ndarray) -> np.ndarray:
