@@ -1,4 +1,5 @@
-"""Schema validation: Literal choices, bounds, integers, did-you-mean, pickling."""
+"""Schema validation: Literal choices, bounds, integers, did-you-mean, pickling; components
+built from the schema instance (core.config.typed)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from hebbrun.core import registry
-from hebbrun.core.config import ConfigError, bounded, merge_into_schema, validate_node
+from hebbrun.core.config import ConfigError, bounded, merge_into_schema, typed, validate_node
 
 
 @dataclass
@@ -104,3 +105,51 @@ def test_group_yaml_files_only_select_their_schema_and_override():
             assert set(composed) == set(schema_defaults), path
             checked += 1
     assert checked >= 20
+
+
+def test_typed_gives_the_schema_instance_of_a_validated_node():
+    """One source per default: typed() fills the registered dataclass from the validated
+    node, so values keep the schema's types (1 -> 1.0 for a float) and unset keys are the
+    schema's defaults; an instance of the schema passes through, another schema's does not."""
+    registry.load_all()
+    from hebbrun.agents import RaahnConfig, SignNetConfig
+    from hebbrun.modulation import GlobalRewardConfig
+
+    node = validate_node("agent", OmegaConf.create({"name": "raahn", "learning_rate": 1,
+                                                    "features": 3}))
+    config = typed("agent", node)
+    assert isinstance(config, RaahnConfig)
+    assert config == RaahnConfig(learning_rate=1.0, features=3)
+    assert isinstance(config.learning_rate, float) and config.buffer_capacity == 500
+    sign_net = typed("agent", validate_node("agent", OmegaConf.create({"name": "sign_net"})))
+    assert sign_net.hidden == [12, 24] and sign_net.weight_noise == [0.0, 0.0, 0.1]
+    assert typed("agent", config) is config
+    direct = GlobalRewardConfig(horizon=3)
+    assert typed("modulation", direct) is direct
+    with pytest.raises(TypeError, match="expected a RaahnConfig, got a SignNetConfig"):
+        typed("agent", SignNetConfig(name="raahn"))
+
+
+def test_learners_and_modulations_are_built_from_the_schema_instance():
+    """A learner built from a validated node and one built from the same schema instance
+    hold the instance's values and draw the same weights; the modulation holds its own."""
+    import numpy as np
+
+    from hebbrun.agents import HebbianConfig
+    from hebbrun.core.declarations import env_declaration
+    from hebbrun.core.rng import BatchRNG
+    from hebbrun.engine.assembly import build_learner
+    from hebbrun.modulation import EpisodicConfig
+
+    registry.load_all()
+    cartpole = env_declaration(OmegaConf.create({"name": "cartpole"}))
+    node = validate_node("agent", OmegaConf.create({"name": "hebbian", "weight_cap": 5.0}))
+    modulation = validate_node("modulation", OmegaConf.create({"name": "episodic",
+                                                               "perfect_steps": 500}))
+    learners = [build_learner(agent, modulation, cartpole, 2,
+                              BatchRNG(np.array([1, 2], dtype=np.uint64)))
+                for agent in (node, HebbianConfig(weight_cap=5.0))]
+    for learner in learners:
+        assert learner.config == HebbianConfig(weight_cap=5.0)
+        assert learner.scheme.cfg == EpisodicConfig(perfect_steps=500)
+    np.testing.assert_array_equal(learners[0].output, learners[1].output)

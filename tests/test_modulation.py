@@ -222,11 +222,12 @@ def test_immediate_credit_is_the_appendix_wall_avoidance2_trailing_change():
         code_m.append(m)
         Reward = history[0]
     credit = make_credit(GlobalRewardConfig(horizon=N, gain=1.0, credit="immediate"), 1, 1, 1)
-    assert isinstance(credit, ImmediateCredit) and not credit.delayed
+    assert isinstance(credit, ImmediateCredit)
     ours = [credit.step(np.array([r]))[0][0] for r in rewards]
     assert ours[:N] == [0.0] * N  # the code's tick N-1 uses a 4-tick difference; we wait
     for k in range(N, len(rewards)):
-        assert ours[k] == pytest.approx(math.tanh((rewards[k] - rewards[k - N]) / N))
+        assert ours[k] == pytest.approx(global_reward_modulation(rewards[k], rewards[k - N], N,
+                                                                 1.0))
         assert math.atanh(ours[k]) == pytest.approx(code_m[k])
     credit.reset()
     assert credit.step(np.array([1.0]))[1].tolist() == [False]
@@ -239,7 +240,7 @@ def test_immediate_credit_is_the_appendix_wall_avoidance2_trailing_change():
 
 
 def test_episodic_modulation():
-    R = episode_global_reward(np.array([200, 50, 0]))  # eq. 5-7
+    R = episode_global_reward(np.array([200, 50, 0]), 200)  # eq. 5-7
     np.testing.assert_allclose(R, [1.0, 0.25, 0.0])
     np.testing.assert_allclose(episodic_modulation(R), [0.0, 0.75, 1.0])  # eq. 5-9
 

@@ -32,7 +32,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from hebbrun.core.declarations import REAL_TIME
+from hebbrun.core.config import typed
+from hebbrun.core.declarations import REAL_TIME, config_value
 from hebbrun.core.registry import Registry
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -53,7 +54,12 @@ class ModulationContext:
 
 
 class Modulation(ABC):
-    """Base class of the modulation schemes (see the module docstring)."""
+    """Base class of the modulation schemes (see the module docstring).
+
+    Built from the validated ``modulation`` node (or its schema instance): ``cfg`` is the
+    scheme's schema dataclass (:func:`hebbrun.core.config.typed`), so every default and
+    type is the schema's and no scheme re-reads or re-casts a config value.
+    """
 
     #: registry name (``modulation.name``)
     name: ClassVar[str] = ""
@@ -69,7 +75,7 @@ class Modulation(ABC):
     requires_episode_reward: ClassVar[bool] = False
 
     def __init__(self, cfg: Any, context: ModulationContext) -> None:
-        self.cfg = cfg
+        self.cfg = typed("modulation", cfg)
         self.batch_size = int(context.batch_size)
         B = self.batch_size
         self._zeros = np.zeros(B)
@@ -110,12 +116,13 @@ def register_modulation(cls: type[Modulation]) -> type[Modulation]:
 
 
 def modulation_class(cfg: Any, where: str = "modulation") -> type[Modulation]:
-    """The registered scheme of a validated modulation config.
+    """The registered scheme of a validated modulation config (a node, its schema instance
+    or the bare name).
 
     Raises:
         ConfigError: the modulation has a config schema but no implementation.
     """
-    return MODULATIONS.lookup(str(cfg if isinstance(cfg, str) else cfg["name"]), where)
+    return MODULATIONS.lookup(config_value(cfg, "name"), where)
 
 
 def usable_modulations(kinds: Iterable[str], env: EnvDeclaration) -> list[str]:

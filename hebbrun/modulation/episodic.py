@@ -1,4 +1,4 @@
-"""Episodic modulation of the cart-pole agent (thesis 5-2, eqs. 5-7 .. 5-9).
+"""Episodic modulation of the cart-pole agents (MSc thesis, sec. 5-2, eqs. 5-7 .. 5-9).
 
 The particular reward is the env's reward, 1 per tick alive on cart-pole, so the episode's
 global reward is R = (1/200) sum_i r_i = steps_alive / 200 (eq. 5-7; 200 = a perfect
@@ -42,9 +42,10 @@ class EpisodicConfig:
     baseline_rate: float = bounded(0.1, above=0.0, max=1.0)
 
 
-def episode_global_reward(episode_return: np.ndarray, perfect_steps: int = 200) -> np.ndarray:
-    """Eq. 5-7: R = (1/200) sum_i r_i; with r_i = 1 per tick alive, steps_alive / 200."""
-    return np.asarray(episode_return, dtype=np.float64) / float(perfect_steps)
+def episode_global_reward(episode_return: np.ndarray, perfect_steps: int) -> np.ndarray:
+    """Eq. 5-7: R = (1/T*) sum_i r_i, T* = ``perfect_steps`` (the thesis' 200); with r_i = 1
+    per tick alive, steps_alive / T*."""
+    return np.asarray(episode_return, dtype=np.float64) / perfect_steps
 
 
 def episodic_modulation(episode_reward: np.ndarray) -> np.ndarray:
@@ -65,9 +66,6 @@ class EpisodicModulation(Modulation):
 
     def __init__(self, cfg, context: ModulationContext) -> None:
         super().__init__(cfg, context)
-        self.perfect_steps = int(cfg.perfect_steps)
-        self.baseline = str(cfg.baseline)
-        self.rate = float(cfg.baseline_rate)
         self.mean = np.zeros(self.batch_size)
         self.seen = np.zeros(self.batch_size, dtype=bool)
         self._baselines = {"none": self._no_baseline, "optimum": self._optimum,
@@ -80,8 +78,8 @@ class EpisodicModulation(Modulation):
         """m of the episodes that ended (``mask``; 0 elsewhere) from their returns (B,);
         advances the baseline of those seeds."""
         mask = np.asarray(mask, dtype=bool)
-        R = episode_global_reward(episode_return, self.perfect_steps)
-        return np.where(mask, self._baselines[self.baseline](R, mask), 0.0)
+        R = episode_global_reward(episode_return, self.cfg.perfect_steps)
+        return np.where(mask, self._baselines[self.cfg.baseline](R, mask), 0.0)
 
     def _no_baseline(self, R: np.ndarray, mask: np.ndarray) -> np.ndarray:
         return episodic_modulation(R)  # eq. 5-9
@@ -91,7 +89,7 @@ class EpisodicModulation(Modulation):
 
     def _running_mean(self, R: np.ndarray, mask: np.ndarray) -> np.ndarray:
         m = np.where(self.seen, R - self.mean, 0.0)
-        new = np.where(self.seen, self.mean + self.rate * (R - self.mean), R)
+        new = np.where(self.seen, self.mean + self.cfg.baseline_rate * (R - self.mean), R)
         self.mean = np.where(mask, new, self.mean)
         self.seen |= mask
         return m

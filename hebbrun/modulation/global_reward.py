@@ -1,4 +1,8 @@
-"""Global-reward modulation (thesis chapter 3, eqs. 3-1 .. 3-6; car defaults eq. 5-1).
+"""Global-reward modulation (MSc thesis, chapter 3, eqs. 3-1 .. 3-6).
+
+On the car (particular reward eq. 5-1) it drives the convergence experiment (secs. 5-1 and
+5-1-1, Fig. 5-1) and the global-reward arm of the crash experiment (sec. 5-1-2, Figs. 5-2
+and 5-3); on cart-pole it uses eqs. 5-5, 5-6 (sec. 5-2).
 
 The particular reward r_k is a function of the state observed at tick k. The global reward
 R_k^N = (1/N) sum_{i=k}^{k+N-1} r_i (eq. 3-1) increases from k to k+1 by (r_{k+N} - r_k)/N,
@@ -28,7 +32,7 @@ Choices (documented, tested):
   (r_{k+1} - r_{k+1-N}) / N (here r_{k+1} is the reward of the state after the move of
   tick k). Its ``np.tanh(10*x)`` is overwritten by the plain x on the next line, so the
   code's m is linear with gain 1. ``credit: delayed`` (default) follows eqs. 3-1..3-4 as
-  DESIGN 4 requires; ``credit: immediate`` is the code's / Algorithm 2's credit
+  printed; ``credit: immediate`` is the code's / Algorithm 2's credit
   (:class:`ImmediateCredit`; with ``gain: 1`` it is the code's m within tanh's curvature,
   |x| < 0.3 here).
 """
@@ -86,10 +90,9 @@ def global_reward_modulation(r_later: np.ndarray, r_now: np.ndarray, horizon: in
 
 
 def resolve_reward(cfg: Any, env) -> str:
-    """The particular reward of ``cfg.reward`` on ``env`` (an EnvDeclaration): ``auto`` is the env's
-    first reward (eq. 5-1 on the car, eq. 5-5 on cart-pole)."""
-    reward = str(cfg.reward)
-    return env.rewards[0] if reward == "auto" else reward
+    """The particular reward of ``cfg.reward`` on ``env`` (an EnvDeclaration): ``auto`` is the
+    env's first reward (eq. 5-1 on the car, eq. 5-5 on cart-pole)."""
+    return env.rewards[0] if cfg.reward == "auto" else cfg.reward
 
 
 class DelayedCredit:
@@ -97,13 +100,15 @@ class DelayedCredit:
 
     Sample j is stored at ring slot j mod N; at tick j the slot holds sample j-N, which is
     returned (with its modulation) before sample j overwrites it.
+
+    Args:
+        cfg: the :class:`GlobalRewardConfig` (its ``horizon`` N and ``gain`` gamma).
+        batch_size: B. n_pre, n_post: the sample's presynaptic and postsynaptic sizes.
     """
 
-    delayed = True
-
-    def __init__(self, cfg, batch_size: int, n_pre: int, n_post: int) -> None:
-        self.horizon = int(cfg.horizon)
-        self.gain = float(cfg.gain)
+    def __init__(self, cfg: GlobalRewardConfig, batch_size: int, n_pre: int,
+                 n_post: int) -> None:
+        self.horizon, self.gain = cfg.horizon, cfg.gain
         n = self.horizon
         self.pre = np.zeros((n, batch_size, n_pre))
         self.post = np.zeros((n, batch_size, n_post))
@@ -153,13 +158,14 @@ class ImmediateCredit:
     m_k = tanh(gamma (r_{k+1} - r_{k+1-N}) / N), the increase of the trailing global
     reward R = mean of the last N rewards; 0 until N earlier rewards of the episode exist.
     The sample is learned at once (no pending samples).
+
+    Args:
+        cfg: the :class:`GlobalRewardConfig` (its ``horizon`` N and ``gain`` gamma).
+        batch_size: B.
     """
 
-    delayed = False
-
-    def __init__(self, cfg, batch_size: int) -> None:
-        self.horizon = int(cfg.horizon)
-        self.gain = float(cfg.gain)
+    def __init__(self, cfg: GlobalRewardConfig, batch_size: int) -> None:
+        self.horizon, self.gain = cfg.horizon, cfg.gain
         self.reward = np.zeros((self.horizon, batch_size))
         self.valid = np.zeros((self.horizon, batch_size), dtype=bool)
         self.position = 0
@@ -188,7 +194,8 @@ class ImmediateCredit:
         self.modulation[mask] = 0.0
 
 
-def make_credit(cfg, batch_size: int, n_pre: int, n_post: int):
+def make_credit(cfg: GlobalRewardConfig, batch_size: int, n_pre: int,
+                n_post: int) -> DelayedCredit | ImmediateCredit:
     """The credit assignment named by ``cfg.credit`` (delayed | immediate)."""
     if cfg.credit == "immediate":
         return ImmediateCredit(cfg, batch_size)
@@ -206,6 +213,7 @@ class GlobalRewardModulation(Modulation):
 
     def __init__(self, cfg, context: ModulationContext) -> None:
         super().__init__(cfg, context)
+        cfg = self.cfg  # the GlobalRewardConfig instance
         self.reward = PARTICULAR_REWARDS[resolve_reward(cfg, context.env)].build(cfg)
         self.credit_assignment = make_credit(cfg, self.batch_size, context.n_pre,
                                              context.n_post)

@@ -1,7 +1,7 @@
-"""Particular reward functions r_k (thesis eqs. 3-5, 5-1, 5-5/5-6) and their registry.
+"""Particular reward functions r_k (MSc thesis, eqs. 3-5, 5-1, 5-5/5-6) and their registry.
 
 Batched: each takes (B, ...) arrays and returns (B,) rewards. :data:`PARTICULAR_REWARDS`
-maps a ``modulation.reward`` name to a builder ``(modulation_cfg) -> fn(signals)`` and the
+maps a ``modulation.reward`` name to a builder ``(GlobalRewardConfig) -> fn(signals)`` and the
 Signals entries it reads; an env lists the rewards defined on it (``EnvDeclaration.rewards``).
 The eq. 5-1 weights are owned here (:data:`EQ_5_1_DISTANCE_WEIGHT`, :data:`EQ_5_1_SPEED_WEIGHT`,
 :func:`eq_5_1_weights`): the global-reward modulation exposes them as options, and the car
@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from hebbrun.core.declarations import config_value
+
 #: eq. 5-1 weight w_d of the front distance d_k = 1 - y_k[5] (MSc thesis, sec. 5-1)
 EQ_5_1_DISTANCE_WEIGHT = 1.3
 #: eq. 5-1 weight w_s of the speed s_k = |(speed_x, speed_y)|
@@ -23,16 +25,11 @@ EQ_5_1_SPEED_WEIGHT = 0.3
 
 
 def eq_5_1_weights(modulation_cfg: Any = None) -> tuple[float, float]:
-    """(w_d, w_s) of eq. 5-1: the modulation config's ``distance_weight`` / ``speed_weight``
-    when it has them (global_reward), else :data:`EQ_5_1_DISTANCE_WEIGHT` and
-    :data:`EQ_5_1_SPEED_WEIGHT` (1.3, 0.3)."""
-    def weight(key: str, default: float) -> float:
-        if modulation_cfg is not None and key in modulation_cfg:
-            return float(modulation_cfg[key])
-        return default
-
-    return (weight("distance_weight", EQ_5_1_DISTANCE_WEIGHT),
-            weight("speed_weight", EQ_5_1_SPEED_WEIGHT))
+    """(w_d, w_s) of eq. 5-1: the validated modulation config's (node or schema instance)
+    ``distance_weight`` / ``speed_weight`` when it has them (global_reward), else
+    :data:`EQ_5_1_DISTANCE_WEIGHT` and :data:`EQ_5_1_SPEED_WEIGHT` (1.3, 0.3)."""
+    return (config_value(modulation_cfg, "distance_weight", EQ_5_1_DISTANCE_WEIGHT),
+            config_value(modulation_cfg, "speed_weight", EQ_5_1_SPEED_WEIGHT))
 
 
 def distance_speed_reward(activations: np.ndarray, speed: np.ndarray, distance_weight: float,
@@ -61,7 +58,8 @@ RewardFn = Callable[[Any], np.ndarray]
 
 @dataclass(frozen=True)
 class ParticularReward:
-    """A particular reward: ``build(modulation_cfg)`` gives ``fn(signals) -> (B,)``;
+    """A particular reward: ``build(cfg)`` gives ``fn(signals) -> (B,)`` for the modulation's
+    schema instance (:class:`~hebbrun.modulation.global_reward.GlobalRewardConfig`);
     ``signals`` are the Signals entries it reads besides the observation; ``check(cfg, env)``
     returns ``"<key>: <problem>"`` when an option does not fit the env, else None."""
 
@@ -71,7 +69,7 @@ class ParticularReward:
 
 
 def _distance_speed(cfg: Any) -> RewardFn:
-    w_d, w_s = eq_5_1_weights(cfg)
+    w_d, w_s = cfg.distance_weight, cfg.speed_weight
     return lambda signals: distance_speed_reward(signals.observation, signals.speed, w_d, w_s)
 
 
@@ -80,7 +78,7 @@ def _front_distance(cfg: Any) -> RewardFn:
 
 
 def _state_norm(cfg: Any) -> RewardFn:
-    weights = [float(w) for w in cfg.state_weights]
+    weights = np.asarray(cfg.state_weights, dtype=np.float64)
     return lambda signals: state_norm_reward(signals.observation, weights)
 
 

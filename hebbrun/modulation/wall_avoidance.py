@@ -1,4 +1,4 @@
-"""The wall-avoidance modulation of novelty-RAAHN (thesis 2-2-3, eqs. 2-13 and 2-14).
+"""The wall-avoidance modulation of novelty-RAAHN (MSc thesis, sec. 2-2-3, eqs. 2-13 and 2-14).
 
 A modulation feeler (a ray of length 400 along the car's heading, provided by the
 simulation as ``feeler_wall``) names the nearest wall it hits. beta is the angle in
@@ -6,7 +6,7 @@ simulation as ``feeler_wall``) names the nearest wall it hits. beta is the angle
 (end - start), ``arccos`` of the normalised dot product (lines.py ``angle_between``).
 The sample (x_k, u_k) of tick k is judged after the move, at pose k+1.
 
-Two variants (DESIGN 4; both tested):
+Two variants (both tested):
 
 ``variant: code`` (default) -- ``ModulationScheme.wall_avoidance`` of the MSc appendix (the
 RAAHN simulation's logic, which produced the published laps). With c the wall seen now
@@ -148,19 +148,17 @@ class WallAvoidance(Modulation):
     def __init__(self, cfg, context: ModulationContext) -> None:
         super().__init__(cfg, context)
         batch_size = self.batch_size
-        self.variant = str(cfg.variant)
-        self.max_turn = float(cfg.max_turn)
         self.walls = np.ascontiguousarray(context.env.data["walls"], dtype=np.float64)
         self.last_wall = np.full(batch_size, -1, dtype=np.int64)
         self.last_angle = np.full(batch_size, np.nan)
         self.modulation = np.zeros(batch_size)
-        self._step = STEPS[self.variant]
+        self._step = STEPS[self.cfg.variant]
 
     def update(self, heading: np.ndarray, feeler_wall: np.ndarray) -> np.ndarray:
         """Advance one tick with the feeler at the new pose; returns m_k, shape (B,)."""
         self._step(np.ascontiguousarray(heading, dtype=np.float64),
                    np.ascontiguousarray(feeler_wall, dtype=np.int64), self.walls,
-                   self.last_wall, self.last_angle, self.modulation, self.max_turn)
+                   self.last_wall, self.last_angle, self.modulation, self.cfg.max_turn)
         return self.modulation
 
     def step(self, pre: np.ndarray, post: np.ndarray, feedback) -> Credit:
