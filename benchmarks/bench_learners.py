@@ -38,7 +38,7 @@ from hebbrun.protocols.car_session import CarDriver  # noqa: E402
 
 AGENTS = [("hebbian", "wall_avoidance", 1), ("raahn", "wall_avoidance", 1),
           ("global_reward", "global_reward", 2)]
-#: seed-ticks/s targets at B=200 on the 2-core reference machine (issue 4)
+#: seed-ticks/s targets at B=200 on the 2-core reference machine
 TARGETS = {("hebbian", 200): 150_000.0, ("raahn", 200): 50_000.0}
 
 
@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--track", default=None, help="track (default: raahn)")
     parser.add_argument("--agent-option", action="append", default=[], metavar="KEY=VALUE",
                         help="agent config override for every agent, e.g. "
-                             "noise_when_unmodulated=false (the pre-issue-13 update rule)")
+                             "noise_when_unmodulated=false (no weight noise when m = 0)")
     parser.add_argument("--out", default=str(ROOT / "results" / "bench" / "learners.json"))
     args = parser.parse_args(argv)
     AGENT_OPTIONS.update(OmegaConf.from_dotlist(args.agent_option))

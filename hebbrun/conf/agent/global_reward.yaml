@@ -1,4 +1,4 @@
-# Global-reward car agent (thesis Algorithm 2; hebbrun/agents/global_reward.py): raahn with 2 outputs,
+# Global-reward car agent (MSc thesis, Algorithm 2, sec. 5-1; hebbrun/agents/global_reward.py): raahn with 2 outputs,
 # steering + acceleration (needs env.controls=2); pair with modulation=global_reward
 # Every key, its meaning and its default: the schema in the module above (GlobalRewardAgentConfig);
 # this file only selects it.

@@ -1,5 +1,5 @@
-# novelty-RAAHN (DESIGN 3; hebbrun/agents/raahn.py): 11 -> 5 tied-weight autoencoder -> 1 Hebbian output
-# Every key, its meaning and its default: the schema in the module above (RaahnConfig);
+# novelty-RAAHN (MSc thesis, sec. 2-2; hebbrun/agents/raahn.py): 11 -> 5 tied-weight autoencoder -> 1 Hebbian output
+# Every key, its meaning and its default: the schema (RaahnConfig in hebbrun/agents/hebbian_network.py);
 # this file only selects it.
 defaults:
   - raahn_schema
