@@ -6,16 +6,15 @@ import numpy as np
 
 from hebbrun.agents.autoencoder import distinct_sample_slots, sample_and_train
 from hebbrun.agents.novelty_buffer import BatchNoveltyBuffer
-from hebbrun.agents.rules import autoencoder_step, logistic, logistic_delta
+from hebbrun.agents.rules import autoencoder_steps, logistic, logistic_delta
 
 
-def step(weights: np.ndarray, y: np.ndarray, alpha: float, cap: float = 10.0):
-    """autoencoder_step on a copy of W; returns (new W, error, x_hat, y_hat, d_y, d_x)."""
+def steps(weights: np.ndarray, samples: np.ndarray, alpha: float, cap: float = 10.0):
+    """autoencoder_steps on a copy of W over every row of ``samples`` in order; returns
+    (new W, summed per-sample errors)."""
     W = weights.copy()
-    h, n = W.shape
-    x_hat, y_hat, d_y, d_x = np.empty(h), np.empty(n), np.empty(n), np.empty(h)
-    error = autoencoder_step(W, y, alpha, cap, x_hat, y_hat, d_y, d_x)
-    return W, error, x_hat, y_hat, d_y, d_x
+    error = autoencoder_steps(W, samples, np.arange(len(samples)), alpha, cap, 0.0)
+    return W, error
 
 
 def test_step_hand_computed_one_feature():
@@ -28,28 +27,39 @@ def test_step_hand_computed_one_feature():
     d_y = np.array([logistic_delta(e[0], y_hat[0]), logistic_delta(e[1], y_hat[1])])  # 2-9
     d_x = logistic_delta(1.0 * d_y[0] + -1.0 * d_y[1], x_hat)  # eq. 2-10: (W d_y) s'(x_hat)
     expected = W + 0.1 * (x_hat * d_y + d_x * y)  # eq. 2-11
-    new, error, got_x, got_y, got_dy, got_dx = step(W, y, 0.1)
-    assert got_x[0] == x_hat and got_dx[0] == d_x
-    np.testing.assert_array_equal(got_y, y_hat)
-    np.testing.assert_array_equal(got_dy, d_y)
+    new, error = steps(W, y[None], 0.1)
     np.testing.assert_array_equal(new, expected)
     assert error == (e[0] ** 2 + e[1] ** 2) / 2
     # the numbers: s(1) = 0.7311, y_hat = (0.6750, 0.3250)
     np.testing.assert_allclose(y_hat, [0.67503752, 0.32496248], rtol=1e-7)
 
 
+def test_steps_follow_one_another_and_add_the_errors():
+    """Two samples: the second step starts from the weights the first left; the errors add
+    to the running sum one sample at a time."""
+    rng = np.random.default_rng(3)
+    W = rng.uniform(-0.5, 0.5, (5, 11))
+    samples = rng.uniform(0, 1, (2, 11))
+    first, error_first = steps(W, samples[:1], 0.1)
+    second, error_second = steps(first, samples[1:], 0.1)
+    both = W.copy()
+    total = autoencoder_steps(both, samples, np.array([0, 1]), 0.1, 10.0, 2.5)
+    np.testing.assert_array_equal(both, second)
+    assert total == (2.5 + error_first) + error_second
+
+
 def test_step_caps_every_weight():
     """A step that would take weights past +-10 leaves them at sign * 10 (sec. 2-2-2)."""
     W = np.random.default_rng(2).uniform(-0.5, 0.5, (5, 11))
-    y = np.linspace(0, 1, 11)
-    free, *_ = step(W, y, 1e4, cap=np.inf)
-    new, *_ = step(W, y, 1e4)
+    y = np.linspace(0, 1, 11)[None]
+    free, _ = steps(W, y, 1e4, cap=np.inf)
+    new, _ = steps(W, y, 1e4)
     assert np.abs(free).max() > 10.0
     np.testing.assert_array_equal(new, np.clip(free, -10.0, 10.0))
 
 
-def test_kernel_is_the_step_on_the_drawn_slots():
-    """One learning tick = autoencoder_step on the distinct slots drawn for the seed, in
+def test_kernel_is_the_steps_on_the_drawn_slots():
+    """One learning tick = autoencoder_steps on the distinct slots drawn for the seed, in
     that order (bit for bit); fewer than 20 stored: every one once."""
     rng = np.random.default_rng(0)
     W = rng.normal(size=(1, 5, 11))
@@ -64,10 +74,7 @@ def test_kernel_is_the_step_on_the_drawn_slots():
     assert err_count[0] == 3
     slots = distinct_sample_slots(3, 20, keys[0], np.uint64(5))
     assert sorted(slots.tolist()) == [0, 1, 2]
-    reference, errors = W[0], 0.0
-    for slot in slots:
-        reference, error, *_ = step(reference, buffer.experiences[0, slot], 0.1)
-        errors += error
+    reference, errors = steps(W[0], buffer.experiences[0, slots], 0.1)
     np.testing.assert_array_equal(W_kernel[0], reference)
     assert err_sum[0] == errors
 

@@ -5,9 +5,8 @@ the same weights transposed. Each learning tick trains on ``samples_per_tick`` =
 *distinct* experiences drawn uniformly at random from the novelty buffer (fewer when the
 buffer holds fewer; the thesis code's net3.py ``train_several`` / agent_functions.py
 ``select_several``), one after the other, the weights changing after each sample (as in the
-thesis code), each step followed by the +-10 cap. One sample's step is
-:func:`hebbrun.agents.rules.autoencoder_step`. No weight noise (the thesis' raahn settings
-give the autoencoder layer weight noise 0).
+thesis code), each step followed by the +-10 cap (:func:`hebbrun.agents.rules.autoencoder_steps`).
+No weight noise (the thesis' raahn settings give the autoencoder layer weight noise 0).
 """
 
 from __future__ import annotations
@@ -17,7 +16,7 @@ import numpy as np
 from numba import prange
 
 from hebbrun.agents.novelty_buffer import PARALLEL_MIN_BATCH
-from hebbrun.agents.rules import autoencoder_step
+from hebbrun.agents.rules import autoencoder_steps
 from hebbrun.core.rng import uniform01_scalar
 
 
@@ -43,28 +42,22 @@ def _sample_and_train_py(weights, experiences, fill, active, samples_per_tick, a
     """One autoencoder learning tick for every active seed, in place.
 
     Draws min(samples_per_tick, fill[b]) distinct buffer slots (:func:`distinct_sample_slots`
-    with the seed's key and ``counter``) and applies
-    :func:`~hebbrun.agents.rules.autoencoder_step` (eqs. 2-6 .. 2-11, the cap) to each in
-    turn. Adds each sample's mean squared reconstruction error mean((y - y_hat)^2) to
-    ``error_sum[b]`` and 1 to ``error_count[b]`` (the ``reconstruction_error`` diagnostic).
+    with the seed's key and ``counter``) and learns them in that order with
+    :func:`~hebbrun.agents.rules.autoencoder_steps` (eqs. 2-6 .. 2-11, the cap). Adds each
+    sample's mean squared reconstruction error mean((y - y_hat)^2) to ``error_sum[b]`` and
+    the number of samples to ``error_count[b]`` (the ``reconstruction_error`` diagnostic).
 
     Args:
         weights: (B, h, n). experiences: (B, capacity, n). fill: (B,). active: (B,) bool.
     """
-    n_batch, n_hidden, n_in = weights.shape
-    for b in prange(n_batch):
+    for b in prange(weights.shape[0]):
         n = fill[b]
         if not active[b] or n == 0:
             continue
         chosen = distinct_sample_slots(n, samples_per_tick, keys[b], counter)
-        x_hat = np.empty(n_hidden)
-        y_hat = np.empty(n_in)
-        d_y = np.empty(n_in)
-        d_x = np.empty(n_hidden)
-        for t in range(chosen.shape[0]):
-            error_sum[b] += autoencoder_step(weights[b], experiences[b, chosen[t]], alpha, cap,
-                                             x_hat, y_hat, d_y, d_x)
-            error_count[b] += 1
+        error_sum[b] = autoencoder_steps(weights[b], experiences[b], chosen, alpha, cap,
+                                         error_sum[b])
+        error_count[b] += chosen.shape[0]
 
 
 _sample_and_train_parallel = numba.njit(cache=True, parallel=True)(_sample_and_train_py)

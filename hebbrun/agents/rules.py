@@ -23,7 +23,7 @@ Index of the equations:
 - :func:`coincidence` and :func:`summed_hebbian_term`: eq. 2-12 summed over an episode
   (the episodic modulation of eqs. 5-7 .. 5-9);
 - :func:`experience_distance` and :func:`novelty_score`: the novelty of eq. 2-5;
-- :func:`autoencoder_step`: eqs. 2-6 .. 2-11 and the cap for one sample.
+- :func:`autoencoder_steps`: eqs. 2-6 .. 2-11 and the cap, sample after sample.
 """
 
 from __future__ import annotations
@@ -138,45 +138,54 @@ def novelty_score(sorted_distances, count, k):
 
 
 @numba.njit(cache=True, inline="always")
-def autoencoder_step(weights, y, alpha, cap, x_hat, y_hat, d_y, d_x):
-    """One sample of the tied-weight autoencoder, eqs. 2-6 .. 2-11, then the cap, in place.
+def autoencoder_steps(weights, experiences, order, alpha, cap, error_sum):
+    """The tied-weight autoencoder's steps, eqs. 2-6 .. 2-11 and the cap, on the samples
+    ``experiences[order[0]]``, ``experiences[order[1]]``, ... one after the other, in place.
 
-    x_hat = s(W y) (2-6); y_hat = s(W^T x_hat) (2-7); e = y - y_hat (2-8);
-    d_y = e s'(y_hat) (2-9); d_x = (W d_y) s'(x_hat) (2-10) (:func:`logistic_delta`);
-    W <- cap(W + alpha (x_hat d_y^T + d_x y^T)) (2-11), the weights changing at once.
+    For each sample y: x_hat = s(W y) (2-6); y_hat = s(W^T x_hat) (2-7); e = y - y_hat
+    (2-8); d_y = e s'(y_hat) (2-9); d_x = (W d_y) s'(x_hat) (2-10) (:func:`logistic_delta`);
+    W <- cap(W + alpha (x_hat d_y^T + d_x y^T)) (2-11), so the next sample sees the changed
+    weights (as the thesis code trains).
 
     Args:
         weights: W, (n_hidden, n_in), updated in place.
-        y: the sample, (n_in,).
+        experiences: (n, n_in) stored samples. order: the slots to learn, in order.
         alpha: the autoencoder's learning rate. cap: the weight cap.
-        x_hat, y_hat, d_y, d_x: work arrays of sizes n_hidden, n_in, n_in, n_hidden; hold
-            the features, the reconstruction and both deltas of this sample afterwards.
+        error_sum: a running sum of reconstruction errors.
 
     Returns:
-        The sample's mean squared reconstruction error mean((y - y_hat)^2).
+        ``error_sum`` plus each sample's mean squared reconstruction error
+        mean((y - y_hat)^2), added one sample at a time.
     """
+    # One call per seed and tick, not per sample: every array an inlined call receives costs
+    # reference counting, which per sample made the autoencoder tick ~10 % slower.
     n_hidden, n_in = weights.shape
-    for i in range(n_hidden):  # eq. 2-6
-        z = 0.0
-        for j in range(n_in):
-            z += weights[i, j] * y[j]
-        x_hat[i] = logistic(z)
-    squared_error = 0.0
-    for j in range(n_in):  # eqs. 2-7, 2-8, 2-9
-        z = 0.0
-        for i in range(n_hidden):
-            z += weights[i, j] * x_hat[i]
-        y_hat[j] = logistic(z)
-        error = y[j] - y_hat[j]
-        squared_error += error * error
-        d_y[j] = logistic_delta(error, y_hat[j])
-    for i in range(n_hidden):  # eq. 2-10
-        z = 0.0
-        for j in range(n_in):
-            z += weights[i, j] * d_y[j]
-        d_x[i] = logistic_delta(z, x_hat[i])
-    for i in range(n_hidden):  # eq. 2-11 and the cap
-        for j in range(n_in):
-            weights[i, j] = capped(
-                weights[i, j] + alpha * (x_hat[i] * d_y[j] + d_x[i] * y[j]), cap)
-    return squared_error / n_in
+    x_hat, y_hat = np.empty(n_hidden), np.empty(n_in)
+    d_y, d_x = np.empty(n_in), np.empty(n_hidden)
+    for t in range(order.shape[0]):
+        y = experiences[order[t]]
+        for i in range(n_hidden):  # eq. 2-6
+            z = 0.0
+            for j in range(n_in):
+                z += weights[i, j] * y[j]
+            x_hat[i] = logistic(z)
+        squared_error = 0.0
+        for j in range(n_in):  # eqs. 2-7, 2-8, 2-9
+            z = 0.0
+            for i in range(n_hidden):
+                z += weights[i, j] * x_hat[i]
+            y_hat[j] = logistic(z)
+            error = y[j] - y_hat[j]
+            squared_error += error * error
+            d_y[j] = logistic_delta(error, y_hat[j])
+        for i in range(n_hidden):  # eq. 2-10
+            z = 0.0
+            for j in range(n_in):
+                z += weights[i, j] * d_y[j]
+            d_x[i] = logistic_delta(z, x_hat[i])
+        for i in range(n_hidden):  # eq. 2-11 and the cap
+            for j in range(n_in):
+                weights[i, j] = capped(
+                    weights[i, j] + alpha * (x_hat[i] * d_y[j] + d_x[i] * y[j]), cap)
+        error_sum += squared_error / n_in
+    return error_sum
