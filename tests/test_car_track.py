@@ -16,6 +16,7 @@ from omegaconf import OmegaConf
 import hebbrun  # noqa: F401  (registers the gymnasium ids)
 from hebbrun.core.config import ConfigError, validate_node
 from hebbrun.envs import car_track
+from hebbrun.envs.car_track import kernels
 from hebbrun.envs.car_track import (
     CarTrackConfig,
     CarTrackEnv,
@@ -219,7 +220,7 @@ def test_cars_in_a_batch_are_independent_and_kernels_agree():
     rng = np.random.default_rng(0)
     actions = rng.uniform(-0.1, 1.1, size=(120, 20, 1))
     batch = CarTrackSim(track, 20)
-    assert batch._kernel is car_track._step_parallel
+    assert batch._kernel is kernels.step_parallel
     for a in actions:
         batch.step(a)
     for b in (0, 7, 19):
@@ -230,7 +231,7 @@ def test_cars_in_a_batch_are_independent_and_kernels_agree():
         np.testing.assert_array_equal(single.activations[0], batch.activations[b])
         assert single.crashes[0] == batch.crashes[b]
     serial = CarTrackSim(track, 20, parallel=False)
-    assert serial._kernel is car_track._step_serial
+    assert serial._kernel is kernels.step_serial
     for a in actions:
         serial.step(a)
     np.testing.assert_array_equal(serial.position, batch.position)
@@ -247,8 +248,12 @@ def test_bad_actions_and_physics_are_rejected():
         sim.step(np.array([[np.nan], [0.5]]))
     with pytest.raises(ConfigError, match="controls"):
         CarTrackSim(open_field(), 1, controls=3)
-    with pytest.raises(ConfigError, match="unknown physics"):
+    with pytest.raises(ConfigError, match=r"^env.wheels: unknown key"):
         CarTrackSim(open_field(), 1, wheels=4)
+    with pytest.raises(ConfigError, match=r"^env.min_speed: must be <= env.max_speed"):
+        CarTrackSim(open_field(), 1, min_speed=16.0)
+    with pytest.raises(ConfigError, match=r"^env.speed_y_ratio: must be > 0"):
+        CarTrackSim(open_field(), 1, speed_y_ratio=0.0)
 
 
 # ---------------------------------------------------------------- properties

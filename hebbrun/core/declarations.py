@@ -8,8 +8,11 @@ them, never component names:
   (continuous controls or discrete actions), extra per-tick signals (the car's speed,
   heading and feeler wall), static data (the track's walls), the particular rewards defined
   on it, whether the protocol passes the env's per-step reward, an eq. 5-3-style
-  preprocessing, a linearised model, a gymnasium factory. Each env module registers its own
-  with :func:`register_env_declaration` under its config name.
+  preprocessing, a linearised model, gymnasium factories (one env, a vector env of B
+  copies), a batched tick simulation, and the capabilities protocols check
+  (:data:`CAPABILITIES`: the start state can be set, the env's own per-step reward, episodes
+  the env ends itself, a natively batched vector env, a tick simulation). Each env module
+  registers its own with :func:`register_env_declaration` under its config name.
 - :class:`LearnerDeclaration` -- what a learner needs on a given env
   (``Learner.declaration(cfg, env)``): the observation sizes it takes, its action space, how
   it learns (:data:`LEARNING_MODES`), the modulation kinds it accepts and the env features it
@@ -25,7 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -51,6 +54,61 @@ def config_value(cfg: Any, key: str, default: Any = None) -> Any:
 
 
 # --------------------------------------------------------------------------- env side
+
+#: capability: config keys (``EnvDeclaration.start_keys``) set the state every episode starts
+#: from (angle_sweep's start pairs)
+SETTABLE_START = "settable_start"
+#: capability: the env's own reward of every step (a gymnasium reward; returns are its sums)
+STEP_REWARD = "step_reward"
+#: capability: the env ends its episodes itself (termination, truncation at ``horizon``)
+EPISODIC = "episodic"
+#: capability: ``make_vector_env`` steps all copies in one array operation (not a loop of
+#: single envs), so learners with their own training loop use it as their training env
+NATIVE_BATCH = "native_batch"
+#: capability: ``make_sim`` builds a batched simulation a protocol drives tick by tick and
+#: whose episodes the protocol ends (:class:`TickSim`; the car track)
+TICK_SIM = "tick_sim"
+
+CAPABILITIES = {
+    SETTABLE_START: "the start state can be set (start keys)",
+    STEP_REWARD: "a per-step reward of its own",
+    EPISODIC: "episodes that the env ends itself",
+    NATIVE_BATCH: "a natively batched vector env",
+    TICK_SIM: "a batched tick simulation driven by the protocol",
+}
+
+
+class TickSim(Protocol):
+    """The narrow interface the car protocols read of a batched tick simulation
+    (``EnvDeclaration.make_sim``; :class:`hebbrun.envs.car_track.CarTrackSim`).
+
+    Per-car state arrays (leading axis B, updated in place by :meth:`step` and
+    :meth:`reset`): ``activations`` (B, n) the observation, ``speed`` (B, 2), ``heading``
+    (B,) degrees, ``feeler_wall`` (B,) int (-1: none), ``position`` (B, 2), ``tick`` (B,) int
+    ticks of the episode, ``laps`` (B,), ``lap_angle`` (B,) signed accumulated degrees,
+    ``crashes`` (B,) int, ``crashed`` (B,) bool (a crash this tick), ``blocked`` (B,) bool;
+    and ``walls`` (W, 4), the static data.
+    """
+
+    activations: np.ndarray
+    speed: np.ndarray
+    heading: np.ndarray
+    feeler_wall: np.ndarray
+    position: np.ndarray
+    tick: np.ndarray
+    laps: np.ndarray
+    lap_angle: np.ndarray
+    crashes: np.ndarray
+    crashed: np.ndarray
+    blocked: np.ndarray
+
+    @property
+    def walls(self) -> np.ndarray: ...
+
+    def step(self, actions: np.ndarray) -> None: ...
+
+    def reset(self, mask: np.ndarray | None = None) -> None: ...
+
 
 
 @dataclass(frozen=True)
@@ -78,6 +136,20 @@ class EnvDeclaration:
             training loop), or None.
         action_bounds: (low, high) of every continuous control the env accepts (actions
             outside are clipped by the env), or None.
+        capabilities: what protocols may rely on (:data:`CAPABILITIES`).
+        make_vector_env: ``make_vector_env(num_envs, autoreset_mode=AutoresetMode.DISABLED,
+            dtype=np.float32)`` builds a gymnasium ``VectorEnv`` of ``num_envs`` copies
+            (seeded by its ``reset(seed=...)``; ``dtype`` of the observations: float32 as the
+            single env, or float64, the exact state where the env has one), or None.
+        make_sim: ``make_sim(batch_size, keys)`` builds a batched :class:`TickSim` (with
+            per-seed keys for its noise), or None.
+        start_keys: config keys that set the start state (capability ``settable_start``).
+        variant_keys: config keys that make one variant of the env another (the track, the
+            start pair): what an evaluation moves a saved agent to by default.
+        label: short name of this variant for tables (the track, the start pair).
+        horizon: the most steps of an episode (the env truncates there), or None.
+        solve_threshold: the mean return over a window of episodes that counts as solving
+            the env (cartpole_solve's default), or None.
         data: the statics of a built env (``{"walls": (W, 4) array}``); empty at check time.
     """
 
@@ -93,6 +165,14 @@ class EnvDeclaration:
     linear_model: Callable[[], tuple[np.ndarray, np.ndarray, float]] | None = None
     make_env: Callable[[], Any] | None = None
     action_bounds: tuple[float, float] | None = None
+    capabilities: frozenset[str] = frozenset()
+    make_vector_env: Callable[..., Any] | None = None
+    make_sim: Callable[[int, np.ndarray | None], TickSim] | None = None
+    start_keys: tuple[str, ...] = ()
+    variant_keys: tuple[str, ...] = ()
+    label: str = ""
+    horizon: int | None = None
+    solve_threshold: float | None = None
     data: Mapping[str, Any] = field(default_factory=dict)
 
     def with_data(self, **data: Any) -> EnvDeclaration:
@@ -101,6 +181,19 @@ class EnvDeclaration:
         if missing:
             raise ValueError(f"env '{self.name}' declares no static {', '.join(sorted(missing))}")
         return replace(self, data={**self.data, **data})
+
+    def require(self, capabilities: tuple[str, ...], protocol: str, where: str = "env",
+                signals: tuple[str, ...] = (), statics: tuple[str, ...] = ()) -> None:
+        """Raise ConfigError (one line, naming ``<where>.name``) unless this env declares
+        every capability, signal and static a protocol needs."""
+        missing = [CAPABILITIES.get(c, c) + f" ({c})" for c in capabilities
+                   if c not in self.capabilities]
+        missing += [f"the signal {s}" for s in signals if s not in self.signals]
+        missing += [f"the static {s}" for s in statics if s not in self.statics]
+        if missing:
+            offers = ", ".join(sorted(self.capabilities)) or "no capabilities"
+            raise ConfigError(f"{where}.name: protocol '{protocol}' needs an env with "
+                              f"{'; '.join(missing)}; env '{self.name}' declares {offers}")
 
     def describe_actions(self) -> str:
         if self.action == "continuous":

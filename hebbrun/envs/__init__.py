@@ -1,16 +1,23 @@
-"""Environments: the RAAHN car track (batched core + gymnasium views) and the double pendulum.
+"""Environments: the RAAHN car track (batched core + gymnasium views), the double pendulum on
+a cart (one env + a batched vector env) and gymnasium's CartPole.
 
 Registered with gymnasium on ``import hebbrun`` (lazy entry points: nothing heavy is imported
-until ``gymnasium.make``).
+until ``gymnasium.make``). Both of ours have a native vector env as their
+``vector_entry_point``: ``gymnasium.make_vec(id, n, vectorization_mode="vector_entry_point")``.
+Each env's config package (``conf/env/<name>.yaml`` <-> ``hebbrun/envs/<name>``) registers
+its schema and its :class:`~hebbrun.core.declarations.EnvDeclaration`.
 """
 
 from gymnasium.envs.registration import register, registry
 
 _ENVS = {
-    "hebbrun/CarTrack-v0": "hebbrun.envs.car_track:CarTrackEnv",
-    "hebbrun/DoublePendulumCart-v0": "hebbrun.envs.double_pendulum:DoublePendulumCartEnv",
+    "hebbrun/CarTrack-v0": ("hebbrun.envs.car_track.gym:CarTrackEnv",
+                            "hebbrun.envs.car_track.gym:CarTrackVectorEnv"),
+    "hebbrun/DoublePendulumCart-v0": ("hebbrun.envs.double_pendulum.env:DoublePendulumCartEnv",
+                                      "hebbrun.envs.double_pendulum.vector:"
+                                      "DoublePendulumVectorEnv"),
 }
 
-for _env_id, _entry_point in _ENVS.items():
+for _env_id, (_entry_point, _vector_entry_point) in _ENVS.items():
     if _env_id not in registry:
-        register(id=_env_id, entry_point=_entry_point)
+        register(id=_env_id, entry_point=_entry_point, vector_entry_point=_vector_entry_point)
