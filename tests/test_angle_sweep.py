@@ -9,7 +9,7 @@ import pytest
 from omegaconf import OmegaConf
 
 import hebbrun.agents.lqr  # noqa: F401  (registers the schemas used below)
-import hebbrun.agents.ppo  # noqa: F401
+import hebbrun.agents.ppo_sb3  # noqa: F401
 import hebbrun.envs.double_pendulum  # noqa: F401
 import hebbrun.modulation.none  # noqa: F401
 from hebbrun.core.config import ConfigError, validate_node
@@ -94,7 +94,8 @@ def test_check_arm_rejects_other_agents_and_envs():
         import hebbrun.envs.car_track  # noqa: F401
         car = Arm("car", 0, validate_node("env", OmegaConf.create({"name": "car_track"})),
                   arm.agent, arm.modulation)
-        with pytest.raises(ConfigError, match="double_pendulum"):
+        with pytest.raises(ConfigError, match=r"^arms.car.env.name: protocol 'angle_sweep' "
+                           r"needs an env with the start state can be set .*settable_start"):
             protocol.check_arm(car)
 
 

@@ -10,11 +10,15 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import hebbrun  # noqa: F401  (registers the envs)
+from gymnasium.vector import AutoresetMode
+
+from hebbrun.core.config import ConfigError
 from hebbrun.envs.double_pendulum import (
     ENV_ID,
-    DoublePendulumBatch,
     DoublePendulumCartEnv,
+    DoublePendulumConfig,
     DoublePendulumDynamics,
+    DoublePendulumVectorEnv,
 )
 
 MODEL = DoublePendulumDynamics()
@@ -103,7 +107,7 @@ def test_scalar_and_batched_steps_agree():
 
 
 def test_linear_and_nonlinear_agree_for_small_angles():
-    linear = DoublePendulumDynamics(linear=True)
+    linear = DoublePendulumDynamics(DoublePendulumConfig(dynamics="linear"))
     s = np.array([0.0, 0.01, 0.002, -0.003, 0.001, 0.002])
     for force in (0.0, 10.0, -10.0):
         np.testing.assert_allclose(MODEL.derivatives(s, force), linear.derivatives(s, force),
@@ -161,21 +165,101 @@ def test_render_rgb_array():
     assert frame.shape == (400, 600, 3) and frame.dtype == np.uint8 and frame.min() < 255
 
 
-def test_batch_matches_single_env():
-    batch = DoublePendulumBatch(3, 0, theta0=0.05, phi0=-0.02)
-    batch.reset()
+def test_vector_env_matches_single_env():
+    batch = DoublePendulumVectorEnv(3, theta0=0.05, phi0=-0.02, autoreset_mode="Disabled")
+    batch.reset(seed=0)
     env = DoublePendulumCartEnv(theta0=0.05, phi0=-0.02)
     env.reset()
     env.state = tuple(batch.state[1])
     for i in range(20):
-        obs_b, _, term_b, trunc_b = batch.step(np.array([i % 2] * 3))
-        obs, _, term, trunc, _ = env.step(i % 2)
+        obs_b, reward_b, term_b, trunc_b, _ = batch.step(np.array([i % 2] * 3))
+        obs, reward, term, trunc, _ = env.step(i % 2)
         np.testing.assert_allclose(obs_b[1], obs, rtol=1e-6, atol=1e-6)
-        assert term_b[1] == term and trunc_b[1] == trunc
+        assert term_b[1] == term and trunc_b[1] == trunc and reward_b[1] == reward
 
 
-def test_bad_options_raise():
-    with pytest.raises(ValueError, match="integrator"):
+def test_make_vec_uses_the_vector_entry_point():
+    """gymnasium.make_vec builds the native vector env, with the autoreset mode declared in
+    its metadata (gymnasium 1.x) and the env's keyword arguments."""
+    venv = gym.make_vec(ENV_ID, 4, vectorization_mode="vector_entry_point", theta0=0.05)
+    assert isinstance(venv, DoublePendulumVectorEnv) and venv.num_envs == 4
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert venv.config.theta0 == 0.05
+    obs, _ = venv.reset(seed=1)
+    assert obs.shape == (4, 6) and obs.dtype == np.float32
+
+
+def _until_first_end(autoreset_mode: str):
+    venv = DoublePendulumVectorEnv(2, autoreset_mode=autoreset_mode, theta0=0.1, phi0=0.1)
+    venv.reset(seed=0)
+    for _ in range(200):
+        obs, reward, terminated, truncated, info = venv.step(np.array([1, 1]))
+        if terminated.any():
+            return venv, obs, reward, terminated, info
+    raise AssertionError("no episode ended")
+
+
+def test_autoreset_modes_follow_gymnasium():
+    """NEXT_STEP resets an ended cart at the next step (reward 0, action ignored); SAME_STEP
+    resets it at once and keeps its last observation in infos["final_obs"]; DISABLED waits
+    for reset(options={"reset_mask": ...})."""
+    venv, _, _, terminated, _ = _until_first_end("NextStep")
+    obs, reward, term, trunc, _ = venv.step(np.array([0, 0]))
+    assert (reward[terminated] == 0.0).all() and not term[terminated].any()
+    assert (venv.steps[terminated] == 0).all()
+    np.testing.assert_allclose(obs[terminated][:, 2], 0.1, atol=0.01 + 1e-6)
+    venv, obs, _, terminated, info = _until_first_end("SameStep")
+    assert info["_final_obs"].tolist() == terminated.tolist()
+    for b in np.flatnonzero(terminated):
+        assert abs(info["final_obs"][b][2]) > math.radians(12.0) - 0.05 or abs(
+            info["final_obs"][b][4]) > math.radians(12.0) - 0.05
+        assert abs(obs[b][2] - 0.1) <= 0.01 + 1e-6  # already restarted
+    venv, _, _, terminated, _ = _until_first_end("Disabled")
+    steps = venv.steps.copy()
+    obs, _ = venv.reset(options={"reset_mask": terminated})
+    assert (venv.steps[terminated] == 0).all()
+    assert (venv.steps[~terminated] == steps[~terminated]).all()
+
+
+def test_per_cart_seeds_make_start_states_independent_of_batch_mates():
+    one = DoublePendulumVectorEnv(3, autoreset_mode="Disabled")
+    other = DoublePendulumVectorEnv(3, autoreset_mode="Disabled")
+    seeds = [np.random.SeedSequence(7, spawn_key=(i,)) for i in range(3)]
+    a, _ = one.reset(seed=seeds)
+    b, _ = other.reset(seed=[seeds[0], np.random.SeedSequence(99), seeds[2]])
+    np.testing.assert_array_equal(a[[0, 2]], b[[0, 2]])
+    assert not np.array_equal(a[1], b[1])
+
+
+def test_one_formula_for_the_scalar_and_the_batched_step():
+    """The one-cart fast path (math) and the batched path (numpy) are the same RK4; they
+    agree to the last bits numpy and math may differ in."""
+    config = DoublePendulumConfig(theta0=0.05, phi0=0.05)
+    model = DoublePendulumDynamics(config)
+    s = (0.0, 0.1, 0.05, -0.2, 0.04, 0.3)
+    for integrator in ("rk4", "semi_implicit_euler"):
+        scalar = s
+        batched = np.array([s])
+        for _ in range(50):
+            scalar = model.step_scalar(scalar, 10.0, 0.02, 4, integrator)
+            batched = model.step(batched, np.array([10.0]), 0.02, 4, integrator)
+        np.testing.assert_allclose(batched[0], scalar, rtol=1e-12, atol=1e-12)
+
+
+def test_physical_defaults_live_in_the_config():
+    env = DoublePendulumCartEnv()
+    assert env.config == DoublePendulumConfig()
+    assert env.model.cart_mass == DoublePendulumConfig.cart_mass
+    assert env.model.rod_inertia == pytest.approx(0.2 * 0.5**2 / 12)
+    assert DoublePendulumDynamics().rod_length == DoublePendulumConfig.rod_length
+
+
+def test_bad_options_raise_one_line_naming_the_key():
+    with pytest.raises(ConfigError, match=r"^env.integrator: 'euler' is not one of"):
         DoublePendulumCartEnv(integrator="euler")
-    with pytest.raises(ValueError, match="dynamics"):
+    with pytest.raises(ConfigError, match=r"^env.dynamics: 'chaotic' is not one of"):
         DoublePendulumCartEnv(dynamics="chaotic")
+    with pytest.raises(ConfigError, match=r"^env.substeps: must be >= 1"):
+        DoublePendulumVectorEnv(2, substeps=0)
+    with pytest.raises(ConfigError, match=r"^env.mass: unknown key"):
+        DoublePendulumCartEnv(mass=2.0)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from hebbrun.agents.lqr import LQRConfig, LQRController, discretise, expm, solve_dare
-from hebbrun.envs.double_pendulum import DoublePendulumBatch, DoublePendulumCartEnv
-from hebbrun.protocols.evaluation import evaluate_batched
+from hebbrun.envs.double_pendulum import DoublePendulumCartEnv, DoublePendulumVectorEnv
+from hebbrun.protocols.drivers import evaluate_episodes
 
 
 def test_expm_matches_series_of_diagonalisable_matrix():
@@ -36,9 +36,9 @@ def test_closed_loop_stable_on_linear_model():
 
 
 def test_bang_bang_lqr_balances_small_start():
-    batch = DoublePendulumBatch(20, 0, theta0=0.05, phi0=0.05)
-    ctl = LQRController.for_env(batch.single, LQRConfig())
-    result = evaluate_batched(ctl.act, batch)
+    batch = DoublePendulumVectorEnv(20, autoreset_mode="Disabled", theta0=0.05, phi0=0.05)
+    ctl = LQRController.for_env(DoublePendulumCartEnv(batch.config), LQRConfig())
+    result = evaluate_episodes(ctl.act, batch, seed=0)
     assert result["balanced"].all()
     assert (result["length"] == 500).all()
 

@@ -8,7 +8,7 @@ import pytest
 from omegaconf import OmegaConf
 
 import hebbrun  # noqa: F401
-from hebbrun.agents.ppo import (
+from hebbrun.agents.ppo_sb3 import (
     PPOConfig,
     PPOTrainer,
     evaluate_policy,
@@ -17,8 +17,8 @@ from hebbrun.agents.ppo import (
 )
 from hebbrun.core.config import ConfigError, validate_node
 from hebbrun.engine.cli import compose_group
-from hebbrun.envs.double_pendulum import DoublePendulumBatch, DoublePendulumCartEnv
-from hebbrun.protocols.evaluation import evaluate_batched
+from hebbrun.envs.double_pendulum import DoublePendulumCartEnv, DoublePendulumVectorEnv
+from hebbrun.protocols.drivers import evaluate_episodes
 
 TINY = PPOConfig(n_envs=4, n_steps=32, batch_size=64, n_epochs=2, net_arch_pi=[16],
                  net_arch_vf=[16])
@@ -61,8 +61,8 @@ def test_unbatched_env_path_and_eval_helpers():
     model = train_ppo(env_fn, cfg, 0, 256)
     returns, lengths = evaluate_policy(model, env_fn, 3, seed=0)
     assert (returns == lengths).all() and (lengths >= 1).all()
-    batch = DoublePendulumBatch(5, 0, theta0=0.05, phi0=0.05)
-    result = evaluate_batched(policy_actor(model), batch)
+    batch = DoublePendulumVectorEnv(5, autoreset_mode="Disabled", theta0=0.05, phi0=0.05)
+    result = evaluate_episodes(policy_actor(model), batch, seed=0)
     assert result["length"].shape == (5,)
 
 

@@ -1,4 +1,4 @@
-"""PPO as SB3 users expect (issue 12 section 7): agent.sb3_kwargs reaches SB3's PPO (names
+"""PPO as SB3 users expect: agent.sb3_kwargs reaches SB3's PPO (names
 checked against its signature when the experiment is built), agent.tensorboard_log needs the
 [tensorboard] extra, and gymnasium's RecordVideo records both envs ([video] extra)."""
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from hebbrun.agents.ppo import PPOTrainer, check_sb3_kwargs
+from hebbrun.agents.ppo_sb3 import PPOTrainer, check_sb3_kwargs
 from hebbrun.core.config import ConfigError, validate_node
 from hebbrun.core.declarations import env_declaration
 from hebbrun.core.rng import BatchRNG
@@ -56,7 +56,7 @@ def test_sb3_kwargs_are_refused_by_name(kwargs, message):
 def test_online_mode_keeps_its_rollout_buffer():
     car = env_declaration(OmegaConf.create({"name": "car_track"}))
     agent = ppo(sb3_kwargs={"rollout_buffer_kwargs": {}})
-    from hebbrun.agents.ppo import PPOLearner
+    from hebbrun.agents.ppo_sb3 import PPOLearner
 
     with pytest.raises(ConfigError, match=r"^agent\.sb3_kwargs\.rollout_buffer_kwargs: set by "
                                           r"hebbrun in online mode, not here$"):

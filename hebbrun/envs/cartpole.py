@@ -14,7 +14,14 @@ from typing import Any
 import numpy as np
 
 from hebbrun.core.config import register_schema
-from hebbrun.core.declarations import EnvDeclaration, config_value, register_env_declaration
+from hebbrun.core.declarations import (
+    EPISODIC,
+    STEP_REWARD,
+    EnvDeclaration,
+    config_value,
+    register_env_declaration,
+)
+from hebbrun.envs.vector import gym_env, gym_horizon, gym_vector_env
 
 
 @register_schema("env", "cartpole")
@@ -37,10 +44,8 @@ def preprocess_cartpole(state: np.ndarray) -> np.ndarray:
     return state * CARTPOLE_SCALE[None, :] + CARTPOLE_OFFSET[None, :]
 
 
-def _gym_make(gym_id: str):
-    import gymnasium as gym
-
-    return gym.make(gym_id)
+#: the solve criterion (gym's definition): mean return of 100 consecutive episodes >= 195
+SOLVE_THRESHOLD = 195.0
 
 
 def cartpole_linear_model(gym_id: str = "CartPole-v0") -> tuple[np.ndarray, np.ndarray, float]:
@@ -53,7 +58,7 @@ def cartpole_linear_model(gym_id: str = "CartPole-v0") -> tuple[np.ndarray, np.n
     with d = l (4/3 - m / M): theta'' = (g theta - F / M) / d, x'' = F / M - (m l / M) theta''.
     State (x, x', theta, theta'); the constants are read from the env itself.
     """
-    env = _gym_make(gym_id).unwrapped
+    env = gym_env(gym_id).unwrapped
     big_m, m, half_length = float(env.total_mass), float(env.masspole), float(env.length)
     d = half_length * (4.0 / 3.0 - m / big_m)
     theta_theta, theta_force = float(env.gravity) / d, -1.0 / (big_m * d)
@@ -71,12 +76,17 @@ def cartpole_linear_model(gym_id: str = "CartPole-v0") -> tuple[np.ndarray, np.n
 @register_env_declaration("cartpole")
 def cartpole_declaration(cfg: Any) -> EnvDeclaration:
     """What cart-pole offers a learner: 4 state variables, 2 discrete actions, reward 1 per
-    step (an episode's return exists), particular reward eqs. 5-5/5-6, the eq. 5-3
-    preprocessing of the car structure, its linearised model (LQR: a ceiling), a gymnasium
-    factory."""
-    gym_id = str(config_value(cfg, "gym_id", "CartPole-v0"))
+    step (capability ``step_reward``: an episode's return exists), episodes it ends itself
+    (``episodic``: the pole falls, the cart leaves, the id's step limit), particular reward
+    eqs. 5-5/5-6, the eq. 5-3 preprocessing of the car structure, its linearised model (LQR:
+    a ceiling), gymnasium factories (one env; B copies through ``gymnasium.make_vec``) and
+    the solve threshold 195."""
+    gym_id = str(config_value(cfg, "gym_id", CartPoleConfig.gym_id))
     return EnvDeclaration(name=str(config_value(cfg, "name", "cartpole")), observation_dim=4,
-                   action="discrete", action_dim=2, rewards=("state_norm",),
-                   episode_reward=True, preprocessing=(CARTPOLE_SCALE, CARTPOLE_OFFSET),
-                   linear_model=partial(cartpole_linear_model, gym_id),
-                   make_env=partial(_gym_make, gym_id))
+                          action="discrete", action_dim=2, rewards=("state_norm",),
+                          episode_reward=True, preprocessing=(CARTPOLE_SCALE, CARTPOLE_OFFSET),
+                          linear_model=partial(cartpole_linear_model, gym_id),
+                          make_env=partial(gym_env, gym_id),
+                          capabilities=frozenset({STEP_REWARD, EPISODIC}),
+                          make_vector_env=partial(gym_vector_env, gym_id),
+                          horizon=gym_horizon(gym_id), solve_threshold=SOLVE_THRESHOLD)

@@ -32,21 +32,30 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
 from hebbrun.core.config import ConfigError, bounded
-from hebbrun.core.declarations import Feedback, Signals, env_declaration
+from hebbrun.core.declarations import (
+    EPISODIC,
+    SETTABLE_START,
+    STEP_REWARD,
+    EnvDeclaration,
+    env_declaration,
+)
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
-from hebbrun.envs.double_pendulum import double_pendulum_kwargs
 from hebbrun.protocols.base import Arm, Job, ProgressFactory, Protocol, register_protocol
-from hebbrun.protocols.evaluation import evaluate_batched
+from hebbrun.protocols.drivers import Checkpointer, EpisodeDriver, evaluate_episodes, vector_env
 
 #: learning modes (LearnerDeclaration.learns) this protocol drives: trained in their own loop,
 #: online step by step, or evaluated only
 LEARNING_MODES = ("trainer", "online", "never")
+#: what the env must declare: a settable start state (the arm's start pair), the env's own
+#: reward per step, episodes it ends itself
+NEEDS = (SETTABLE_START, STEP_REWARD, EPISODIC)
+#: the columns of the start pair (the env's two start keys, in its order)
+START_COLUMNS = ("start_theta", "start_phi")
 
 
 @dataclass
@@ -96,9 +105,14 @@ class AngleSweepProtocol(Protocol):
                               f"(arms: {', '.join(arm.name for arm in arms)})")
 
     def check_arm(self, arm: Arm) -> None:
-        if arm.env.name != "double_pendulum":
-            raise ConfigError(f"arms.{arm.name}.env.name: angle_sweep needs the double_pendulum "
-                              f"env, got '{arm.env.name}'")
+        where = f"arms.{arm.name}.env"
+        env = env_declaration(arm.env, where)
+        env.require(NEEDS, self.name, where)
+        if len(env.start_keys) != len(START_COLUMNS) or env.make_vector_env is None:
+            raise ConfigError(f"{where}.name: angle_sweep sweeps start pairs on a vector env; "
+                              f"env '{env.name}' declares start keys "
+                              f"({', '.join(env.start_keys) or 'none'})"
+                              f"{'' if env.make_vector_env else ' and no vector env'}")
         self._spec(arm)
         if any(int(v) < 1 for v in self.cfg.arm_max_steps.values()):  # not in the schema
             raise ConfigError("protocol.arm_max_steps: every budget must be >= 1")
@@ -118,7 +132,7 @@ class AngleSweepProtocol(Protocol):
         return int(self.cfg.arm_max_steps.get(arm.name, self.cfg.max_steps))
 
     def budget(self, arm: Arm) -> int:
-        horizon = int(arm.env.horizon)
+        horizon = int(env_declaration(arm.env).horizon or 0)
         evals = int(self.cfg.eval_episodes) * horizon
         if self._spec(arm).learns == "never":
             return evals
@@ -139,22 +153,31 @@ class AngleSweepProtocol(Protocol):
             else:
                 yield self._run_trainer(arm, learner, index, job, progress)
 
-    def _evaluate(self, arm: Arm, job: Job, act) -> dict[str, np.ndarray]:
-        from hebbrun.envs.double_pendulum import DoublePendulumBatch
-
-        batch = DoublePendulumBatch(int(self.cfg.eval_episodes), _child_seed(job.seed, 1),
-                                    **double_pendulum_kwargs(arm.env))
-        return evaluate_batched(act, batch)
+    def _evaluate(self, env: EnvDeclaration, job: Job, act) -> dict[str, np.ndarray]:
+        """``eval_episodes`` episodes of ``act`` from the job's evaluation stream (the same
+        start states at every checkpoint)."""
+        return evaluate_episodes(act, vector_env(env, int(self.cfg.eval_episodes)),
+                                 seed=_child_seed(job.seed, 1))
 
     def _start(self, arm: Arm) -> dict[str, float]:
-        return {"start_theta": float(arm.env.theta0), "start_phi": float(arm.env.phi0)}
+        env = env_declaration(arm.env)
+        return {column: float(arm.env[key])
+                for column, key in zip(START_COLUMNS, env.start_keys, strict=True)}
+
+    def _checkpointer(self, arm: Arm, env: EnvDeclaration, job: Job, policy,
+                      started: float) -> Checkpointer:
+        cfg = self.cfg
+        return Checkpointer(self._start(arm),
+                            lambda: self._evaluate(env, job, policy())["balanced"],
+                            cfg.checkpoints, int(cfg.accuracy_window), int(env.horizon),
+                            int(cfg.max_episodes), cfg.stop_at_train_accuracy, started)
 
     def _run_fixed(self, arm: Arm, learner, index: int, job: Job,
                    progress: ProgressFactory) -> RepeatResult:
         started = time.perf_counter()
         bar = progress(total=int(self.cfg.eval_episodes), desc=f"{arm.name} r{job.repeat} eval",
                        unit="episode")
-        result = self._evaluate(arm, job, learner.policy(index))
+        result = self._evaluate(env_declaration(arm.env), job, learner.policy(index))
         bar.update(int(self.cfg.eval_episodes))
         bar.close()
         start = self._start(arm)
@@ -180,178 +203,65 @@ class AngleSweepProtocol(Protocol):
 
     def _run_online(self, arm: Arm, jobs: list[Job],
                     progress: ProgressFactory) -> Iterator[RepeatResult]:
-        from hebbrun.envs.double_pendulum import DoublePendulumBatch
-
-        cfg = self.cfg
+        """B seeds on B copies of the env in lockstep (:class:`EpisodeDriver`), each with
+        its own start-noise stream; a seed stops at its budgets and is evaluated at the
+        checkpoints with its policy at that moment."""
         started = time.perf_counter()
         n = len(jobs)
+        env = env_declaration(arm.env)
         learner = self._learner(arm, jobs)
-        horizon = int(arm.env.horizon)
-        window = int(cfg.accuracy_window)
-        max_episodes = int(cfg.max_episodes)
         max_steps = self.max_steps_of(arm)
-        checkpoints = sorted({int(c) for c in cfg.checkpoints if 0 < int(c) <= max_episodes})
-        stop_accuracy = cfg.stop_at_train_accuracy
-        start = self._start(arm)
-        carts = DoublePendulumBatch(n, 0, **double_pendulum_kwargs(arm.env))
-        # one start-noise stream per seed (the batch's own generator serves finished carts)
-        streams = [np.random.default_rng(_child_seed(job.seed, 0)) for job in jobs]
-
-        def restart(mask: np.ndarray) -> None:
-            carts.reset_where(mask, np.stack([streams[b].uniform(-1.0, 1.0, 6)
-                                              for b in np.flatnonzero(mask)]))
-
-        restart(np.ones(n, dtype=bool))
-        episodes: list[list[dict[str, Any]]] = [[] for _ in jobs]
-        rows: list[list[dict[str, Any]]] = [[] for _ in jobs]
-        timing: list[list[dict[str, Any]]] = [[] for _ in jobs]
+        # the exact (float64) state, one start-noise stream per seed
+        driver = EpisodeDriver(vector_env(env, n, dtype=np.float64), learner,
+                               seed=[_child_seed(job.seed, 0) for job in jobs])
+        books = [self._checkpointer(arm, env, job,
+                                    lambda b=b: learner.policy(b, deterministic=True), started)
+                 for b, job in enumerate(jobs)]
         cumulative = np.zeros(n)
         steps = np.zeros(n, dtype=np.int64)
-        length = np.zeros(n, dtype=np.int64)
         running = np.ones(n, dtype=bool)
-        before = Signals(observation=np.zeros((n, 6)))
-        rewards = np.zeros(n)
-        feedback = Feedback(before, Signals(observation=np.zeros((n, 6))), reward=rewards)
-
-        def checkpoint(b: int) -> None:
-            result = self._evaluate(arm, jobs[b], learner.policy(b, deterministic=True))
-            done = [row["balanced"] for row in episodes[b]]
-            count = len(done)
-            rows[b].append({**start, "episodes": count, "steps": int(steps[b]),
-                            "cumulative_reward": float(cumulative[b]),
-                            "mean_episode_length":
-                                float(np.mean([row["length"] for row in episodes[b]]))
-                                if count else None,
-                            "train_accuracy":
-                                100.0 * float(np.mean(done[-window:])) if count else None,
-                            "eval_accuracy": 100.0 * float(result["balanced"].mean())})
-            timing[b].append({"stage": f"ep{count}", "steps": int(steps[b]),
-                              "wall_time_s": time.perf_counter() - started})
-
-        def finished(b: int) -> bool:
-            count = len(episodes[b])
-            if count >= max_episodes or steps[b] >= max_steps:
-                return True
-            if stop_accuracy is None or count < window:
-                return False
-            recent = [row["balanced"] for row in episodes[b][-window:]]
-            return 100.0 * float(np.mean(recent)) >= float(stop_accuracy)
-
         bar = progress(total=n * max_steps, desc=f"{arm.name} steps", unit="step")
         tick = 0
         while running.any():
-            np.copyto(before.observation, carts.state)
-            actions = learner.act(before.observation, running)
-            _, step_rewards, terminated, truncated = carts.step(actions)
-            feedback.after.observation = carts.state.copy()
-            np.copyto(rewards, np.where(running, step_rewards, 0.0))
-            ended = terminated | truncated
-            done = ended & running
-            feedback.done = done
-            learner.observe(feedback, running)
+            done = driver.step(running)
             steps += running
-            length += running
-            cumulative += rewards
+            cumulative += driver.rewards
             tick += 1
             if tick % 256 == 0:
                 bar.update(int(256 * running.sum()))
-            if ended.any():
+            if driver.ended.any():
                 if done.any():
-                    learner.end_episode(done)
-                    learner.reset_diagnostics(done)
+                    driver.end_episodes(done)
                     for b in np.flatnonzero(done):
-                        episodes[b].append({**start, "return": float(length[b]),
-                                            "length": int(length[b]),
-                                            "balanced": int(length[b] >= horizon)})
-                        length[b] = 0
-                        if len(episodes[b]) in checkpoints:
-                            checkpoint(int(b))
-                    restart(done)
-                carts.reset_where(ended & ~running)
-            stop = [int(b) for b in np.flatnonzero(running) if finished(int(b))]
-            for b in stop:
-                running[b] = False
-                if not rows[b] or rows[b][-1]["episodes"] != len(episodes[b]):
-                    checkpoint(b)
-                total = time.perf_counter() - started
-                timing[b].append({"stage": "total", "wall_time_s": total,
-                                  "steps": int(steps[b])})
-                final = rows[b][-1]["eval_accuracy"]
-                yield RepeatResult(
-                    repeat=jobs[b].repeat, episodes=episodes[b],
-                    run={"status": "complete", **start, "episodes": len(episodes[b]),
-                         "steps": int(steps[b]), "final_eval_accuracy": final},
-                    timing=timing[b], tables={"checkpoints": rows[b]},
-                    message=(f"{arm.name} r{jobs[b].repeat}: {len(episodes[b])} episodes, "
-                             f"{int(steps[b])} steps, eval accuracy {final:.1f} % in "
-                             f"{total:.0f} s"),
-                    agent_state=learner.dump(b), agent_suffix=learner.artifact_suffix)
+                        if books[b].add(driver.returns[b], int(driver.lengths[b])):
+                            books[b].checkpoint(int(steps[b]), float(cumulative[b]))
+                driver.restart()
+            for b in np.flatnonzero(running):
+                if books[b].should_stop() or steps[b] >= max_steps:
+                    running[b] = False
+                    yield books[b].finish(int(steps[b]), float(cumulative[b]), arm.name,
+                                          jobs[b].repeat, learner, int(b))
         bar.close()
 
     def _run_trainer(self, arm: Arm, learner, index: int, job: Job,
                      progress: ProgressFactory) -> RepeatResult:
-        cfg = self.cfg
-        started = time.perf_counter()
-        horizon = int(arm.env.horizon)
-        window = int(cfg.accuracy_window)
-        max_episodes = int(cfg.max_episodes)
-        checkpoints = sorted({int(c) for c in cfg.checkpoints if 0 < int(c) <= max_episodes})
-        stop_accuracy = cfg.stop_at_train_accuracy
-        start = self._start(arm)
-        train_seed = int(_child_seed(job.seed, 0).generate_state(1)[0])
+        """One seed trained in its own loop (``Learner.train``); ``on_episode`` records the
+        training episodes and evaluates at the checkpoints from inside the loop."""
+        env = env_declaration(arm.env)
+        book = self._checkpointer(arm, env, job,
+                                  lambda: learner.policy(index, deterministic=True),
+                                  time.perf_counter())
+        cumulative = [0.0]  # the returns of the finished training episodes
         max_steps = self.max_steps_of(arm)
 
-        lengths: list[int] = []
-        returns: list[float] = []
-        balanced: list[bool] = []
-        cumulative = [0.0]
-        rows: list[dict[str, Any]] = []
-        timing: list[dict[str, Any]] = []
-
-        def checkpoint() -> float:
-            result = self._evaluate(arm, job, learner.policy(index, deterministic=True))
-            steps = learner.trained_steps(index)
-            n = len(lengths)
-            eval_accuracy = 100.0 * float(result["balanced"].mean())
-            rows.append({**start, "episodes": n, "steps": steps,
-                         "cumulative_reward": cumulative[0],
-                         "mean_episode_length": float(np.mean(lengths)) if n else None,
-                         "train_accuracy":
-                             100.0 * float(np.mean(balanced[-window:])) if n else None,
-                         "eval_accuracy": eval_accuracy})
-            timing.append({"stage": f"ep{n}", "wall_time_s": time.perf_counter() - started,
-                           "steps": steps})
-            return eval_accuracy
-
-        def on_episode(index: int, episode_return: float, length: int) -> bool:
-            lengths.append(length)
-            returns.append(episode_return)
-            balanced.append(length >= horizon and episode_return >= horizon)
+        def on_episode(_index: int, episode_return: float, length: int) -> bool:
             cumulative[0] += episode_return
-            n = len(lengths)
-            if n in checkpoints:
-                checkpoint()
-            if n >= max_episodes:
-                return True
-            if stop_accuracy is not None and n >= window:
-                return 100.0 * float(np.mean(balanced[-window:])) >= float(stop_accuracy)
-            return False
+            if book.add(episode_return, length):
+                book.checkpoint(learner.trained_steps(index), cumulative[0])
+            return book.should_stop()
 
-        learner.train(index, env_declaration(arm.env).make_env, train_seed, max_steps, on_episode,
-                      progress, desc=f"{arm.name} r{job.repeat}", schedule_steps=max_steps)
-        steps = learner.trained_steps(index)
-        if not rows or rows[-1]["episodes"] != len(lengths):
-            checkpoint()
-        total = time.perf_counter() - started
-        timing.append({"stage": "total", "wall_time_s": total, "steps": steps})
-        episodes = [{**start, "return": r, "length": int(n), "balanced": int(b)}
-                    for r, n, b in zip(returns, lengths, balanced, strict=True)]
-        final = rows[-1]["eval_accuracy"]
-        return RepeatResult(
-            repeat=job.repeat, episodes=episodes,
-            run={"status": "complete", **start, "episodes": len(lengths), "steps": steps,
-                 "final_eval_accuracy": final},
-            timing=timing, tables={"checkpoints": rows},
-            message=(f"{arm.name} r{job.repeat}: {len(lengths)} episodes, {steps} steps, "
-                     f"eval accuracy {final:.1f} % in {total:.0f} s"),
-            agent_state=learner.dump(index), agent_suffix=learner.artifact_suffix)
+        train_seed = int(_child_seed(job.seed, 0).generate_state(1)[0])
+        learner.train(index, env.make_env, train_seed, max_steps, on_episode, progress,
+                      desc=f"{arm.name} r{job.repeat}", schedule_steps=max_steps)
+        return book.finish(learner.trained_steps(index), cumulative[0], arm.name, job.repeat,
+                           learner, index)

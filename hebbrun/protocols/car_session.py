@@ -1,13 +1,14 @@
 """The shared loop of the car protocols: B cars with their learners, and per-car episodes.
 
-A :class:`CarSession` owns one batched :class:`~hebbrun.envs.car_track.CarTrackSim` and one
-batched learner (any agent whose declaration fits the car: :func:`check_car_arm`) for the
-repeats of an arm; a :class:`CarDriver` feeds the learner through the learner interface
-(act, sim step, observe with the signals before and after the move). Protocols only decide,
-per tick and per car, whether learning is on and when an episode ends; the session
-accumulates the episode's metrics (ticks, laps, crashes, blocked ticks, mean particular
-reward eq. 5-1 with the weights of the arm's modulation config, learner diagnostics) and
-turns them into CSV rows.
+A :class:`CarSession` owns one batched tick simulation (the env declaration's ``make_sim``:
+:class:`~hebbrun.envs.car_track.CarTrackSim`, read only through the
+:class:`~hebbrun.core.declarations.TickSim` interface) and one batched learner (any agent whose
+declaration fits the env: :func:`check_car_arm`) for the repeats of an arm; a :class:`CarDriver`
+feeds the learner through the learner interface (act, sim step, observe with the signals before and
+after the move). Protocols only decide, per tick and per car, whether learning is on and when an
+episode ends; the session accumulates the episode's metrics (ticks, laps, crashes, blocked ticks,
+mean particular reward eq. 5-1 with the weights of the arm's modulation config, learner diagnostics)
+and turns them into CSV rows.
 
 The protocol's reward (:class:`CarRewardConfig`, part of every car protocol's config) is
 what the driver passes in ``Feedback.reward`` to a learner that reads one
@@ -34,16 +35,17 @@ from typing import Any, Literal
 import numpy as np
 
 from hebbrun.agents.base import Learner, learner_class
-from hebbrun.core.config import ConfigError
-from hebbrun.core.declarations import Feedback, Signals, env_declaration
+from hebbrun.core.declarations import TICK_SIM, Feedback, Signals, TickSim, env_declaration
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
-from hebbrun.envs.car_track import make_car_sim
 from hebbrun.modulation.rewards import distance_speed_reward, eq_5_1_weights
 from hebbrun.protocols.base import Arm, Job
 
-#: env configs the car protocols drive
-CAR_ENVS = ("car_track",)
+#: what the car protocols need an env to declare: a batched tick simulation whose episodes
+#: they end, the per-tick signals they pass to learners and the walls (static data)
+CAR_CAPABILITIES = (TICK_SIM,)
+CAR_SIGNALS = ("speed", "heading", "feeler_wall")
+CAR_STATICS = ("walls",)
 #: learning modes (LearnerDeclaration.learns) the car protocols can drive: tick by tick
 CAR_LEARNING = ("online", "never")
 
@@ -53,12 +55,13 @@ DIAGNOSTIC_COLUMNS = ("mean_modulation", "sd_modulation", "weight_norm_output",
 
 
 def check_car_arm(arm: Arm, protocol: str) -> None:
-    """Raise ConfigError unless the arm's agent and modulation can drive the car track."""
-    if arm.env.name not in CAR_ENVS:
-        raise ConfigError(f"arms.{arm.name}.env.name: this protocol drives the car track; "
-                          f"env '{arm.env.name}' is not a car track")
-    check_pairing(arm.agent, arm.modulation, env_declaration(arm.env, f"arms.{arm.name}.env"),
-                  learns=CAR_LEARNING, protocol=protocol, where=f"arms.{arm.name}.")
+    """Raise ConfigError unless the arm's env declares what the car protocols read (a tick
+    simulation, the car's signals and walls) and its agent and modulation can drive it."""
+    where = f"arms.{arm.name}.env"
+    env = env_declaration(arm.env, where)
+    env.require(CAR_CAPABILITIES, protocol, where, signals=CAR_SIGNALS, statics=CAR_STATICS)
+    check_pairing(arm.agent, arm.modulation, env, learns=CAR_LEARNING, protocol=protocol,
+                  where=f"arms.{arm.name}.")
 
 
 @dataclass
@@ -90,11 +93,11 @@ class CarReward:
         self.blocked_penalty = float(cfg.blocked_penalty)
         self.laps_before = np.zeros(int(batch_size))
 
-    def capture(self, sim) -> None:
+    def capture(self, sim: TickSim) -> None:
         """Remember the laps before the move (for ``lap_progress``)."""
         np.copyto(self.laps_before, sim.laps)
 
-    def __call__(self, after: Signals, sim) -> np.ndarray:
+    def __call__(self, after: Signals, sim: TickSim) -> np.ndarray:
         if self.progress:
             reward = self.lap_reward * (sim.laps - self.laps_before)
         else:
@@ -118,7 +121,7 @@ class CarDriver:
     None: the car protocols decide episode ends (``Learner.end_episode``).
     """
 
-    def __init__(self, sim, learner: Learner, reward: CarReward | None = None) -> None:
+    def __init__(self, sim: TickSim, learner: Learner, reward: CarReward | None = None) -> None:
         self.sim = sim
         self.learner = learner
         self.reward = reward
@@ -168,8 +171,9 @@ class CarSession:
     def __init__(self, arm: Arm, jobs: list[Job], rng, reward_cfg: Any = None) -> None:
         self.arm = arm
         self.batch_size = len(jobs)
-        self.sim = make_car_sim(arm.env, self.batch_size, keys=rng.keys)
-        env = env_declaration(arm.env).with_data(walls=self.sim.track.walls)
+        declared = env_declaration(arm.env)
+        self.sim: TickSim = declared.make_sim(self.batch_size, rng.keys)
+        env = declared.with_data(walls=self.sim.walls)
         self.learner = build_learner(arm.agent, arm.modulation, env, self.batch_size, rng)
         reads_reward = learner_class(arm.agent).declaration(arm.agent, env).uses_reward
         reward = (CarReward(reward_cfg or CarRewardConfig(), arm.modulation, self.batch_size)

@@ -8,10 +8,15 @@ episodes on average. ``episodes_to_solve`` is the number of episodes after which
 criterion first held (so at least ``window``).
 
 Learners that learn online (sign_net, the car structure with eq. 5-3 preprocessing) or not
-at all run batched through the learner interface: B seeds, each with its own CartPole-v0 env
-seeded from its job, stepped in lockstep (act, env steps, observe with the env's reward,
-``reset`` at episode ends). Learners with their own training loop (PPO) train one seed at a
-time (``Learner.train``).
+at all run batched through the learner interface: B seeds, each with its own copy of the env
+seeded from its job, stepped in lockstep by the episode driver
+(:class:`~hebbrun.protocols.drivers.EpisodeDriver`: act, env step, observe with the env's
+reward, ``end_episode`` at episode ends). Learners with their own training loop (PPO) train
+one seed at a time (``Learner.train``).
+
+Any env that declares its own per-step reward and episodes it ends itself runs here (a
+plugin's gymnasium env too); the threshold is ``protocol.threshold`` or the env's declared
+solve threshold (cart-pole: 195), and a return is the sum of the env's rewards.
 """
 
 from __future__ import annotations
@@ -21,17 +26,19 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Literal
 
-import gymnasium as gym
 import numpy as np
 
 from hebbrun.core.config import ConfigError, bounded
-from hebbrun.core.declarations import Feedback, Signals, env_declaration
+from hebbrun.core.declarations import EPISODIC, STEP_REWARD, env_declaration
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
 from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
+from hebbrun.protocols.drivers import EpisodeDriver, vector_env
 
 #: learning modes (LearnerDeclaration.learns) this protocol drives
 STEPWISE = ("online", "never")
+#: what the env must declare: its own reward per step (returns), episodes it ends itself
+NEEDS = (STEP_REWARD, EPISODIC)
 
 
 @dataclass
@@ -41,7 +48,8 @@ class CartPoleSolveConfig:
     name: str = "cartpole_solve"
     max_episodes: int = bounded(1000, min=1)  # budget per run
     window: int = bounded(100, min=1)  # consecutive episodes the criterion looks at
-    threshold: float = 195.0  # return (= steps alive) to reach
+    #: return to reach; null: the env's own solve threshold (cart-pole: 195)
+    threshold: float | None = None
     #: mean: mean of the window >= threshold (gym); all: every episode (thesis wording)
     criterion: Literal["mean", "all"] = "mean"
 
@@ -70,10 +78,13 @@ class CartPoleSolveProtocol(Protocol):
     objective = "best_mean_return_100:mean"
 
     def check_arm(self, arm: Arm) -> None:
-        if arm.env.name != "cartpole":
-            raise ConfigError(f"arms.{arm.name}.env.name: cartpole_solve runs on env 'cartpole', "
-                              f"not '{arm.env.name}'")
-        self._spec(arm)
+        where = f"arms.{arm.name}.env"
+        env = env_declaration(arm.env, where)
+        env.require(NEEDS, self.name, where)
+        self.threshold(arm)
+        if self._spec(arm).learns in STEPWISE and env.make_vector_env is None:
+            raise ConfigError(f"{where}.name: cartpole_solve drives learners step by step on a "
+                              f"vector env; env '{env.name}' declares none (make_vector_env)")
 
     def _spec(self, arm: Arm):
         env = env_declaration(arm.env, f"arms.{arm.name}.env")
@@ -81,8 +92,22 @@ class CartPoleSolveProtocol(Protocol):
                              learns=(*STEPWISE, "trainer"), protocol=self.name,
                              where=f"arms.{arm.name}.")
 
+    def threshold(self, arm: Arm) -> float:
+        """``protocol.threshold``, or the env's declared solve threshold."""
+        if self.cfg.threshold is not None:
+            return float(self.cfg.threshold)
+        declared = env_declaration(arm.env).solve_threshold
+        if declared is None:
+            raise ConfigError(f"protocol.threshold: env '{arm.env.name}' declares no solve "
+                              "threshold; set the return to reach (protocol.threshold=...)")
+        return float(declared)
+
+    def _solved(self, arm: Arm, returns: list[float]) -> bool:
+        return solved_after(returns, int(self.cfg.window), self.threshold(arm),
+                            str(self.cfg.criterion))
+
     def budget(self, arm: Arm) -> int:
-        return int(self.cfg.max_episodes) * 200
+        return int(self.cfg.max_episodes) * int(env_declaration(arm.env).horizon or 200)
 
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         if self._spec(arm).learns in STEPWISE:
@@ -94,14 +119,14 @@ class CartPoleSolveProtocol(Protocol):
                 yield self._run_trainer(arm, learner, index, job, progress)
 
     def _result(self, job: Job, returns: list[float], rows: list[dict], solved_at: int | None,
-                wall: float, learner, index: int, diverged: bool = False) -> RepeatResult:
+                wall: float, learner, index: int, steps: int,
+                diverged: bool = False) -> RepeatResult:
         window = int(self.cfg.window)
         means = [float(np.mean(returns[i - window:i])) for i in range(window, len(returns) + 1)]
         run = {"status": "diverged" if diverged else "complete", "solved": solved_at is not None,
                "episodes_to_solve": solved_at,
                "best_mean_return_100": max(means) if means else None,
                "episodes": len(returns)}
-        steps = int(sum(returns))
         return RepeatResult(repeat=job.repeat, episodes=rows, run=run,
                             timing=[{"stage": "total", "wall_time_s": wall, "steps": steps}],
                             message="weights became non-finite; this seed stopped" if diverged
@@ -109,59 +134,40 @@ class CartPoleSolveProtocol(Protocol):
                             agent_suffix=learner.artifact_suffix)
 
     def _run_stepwise(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
+        """B seeds on B copies of the env in lockstep (:class:`EpisodeDriver`), each copy
+        seeded from its job; a seed stops once solved, diverged or out of episodes."""
         started = time.perf_counter()
         n = len(jobs)
-        learner = build_learner(arm.agent, arm.modulation, env_declaration(arm.env), n,
-                                self.batch_rng(jobs))
-        envs = [gym.make(str(arm.env.gym_id)) for _ in jobs]
-        observations = np.stack([env.reset(seed=job_int_seed(job))[0]
-                                 for env, job in zip(envs, jobs)]).astype(np.float64)
-        before = Signals(observation=observations.copy())
-        rewards = np.zeros(n)
-        feedback = Feedback(before, Signals(observation=observations), reward=rewards)
-        steps = np.zeros(n, dtype=np.int64)
+        env = env_declaration(arm.env)
+        learner = build_learner(arm.agent, arm.modulation, env, n, self.batch_rng(jobs))
+        driver = EpisodeDriver(vector_env(env, n), learner,
+                               seed=[job_int_seed(job) for job in jobs])
         returns: list[list[float]] = [[] for _ in jobs]
         rows: list[list[dict]] = [[] for _ in jobs]
         running = np.ones(n, dtype=bool)
-        bar = progress(total=n * int(self.cfg.max_episodes), desc=f"{arm.name} episodes",
-                       unit="episode")
+        max_episodes = int(self.cfg.max_episodes)
+        bar = progress(total=n * max_episodes, desc=f"{arm.name} episodes", unit="episode")
         while running.any():
-            np.copyto(before.observation, observations)
-            actions = learner.act(before.observation, running)
-            done = np.zeros(n, dtype=bool)
-            rewards[:] = 0.0
-            for car in np.flatnonzero(running):
-                obs, reward, terminated, truncated, _ = envs[car].step(int(actions[car]))
-                observations[car] = obs
-                rewards[car] = reward
-                done[car] = terminated or truncated
-            steps += running
-            feedback.done = done
-            learner.observe(feedback, running)
-            if not done.any():
-                continue
-            learner.end_episode(done)
-            diagnostics = learner.diagnostics()
+            done = driver.step(running)
+            if done.any():
+                diagnostics = driver.end_episodes(done, ("mean_modulation", "weight_norm_output"))
+                for car in np.flatnonzero(done):
+                    returns[car].append(float(driver.returns[car]))
+                    rows[car].append({"return": float(driver.returns[car]),
+                                      "steps": int(driver.lengths[car]), **diagnostics[car]})
+                bar.update(int(done.sum()))
+            driver.restart()
             for car in np.flatnonzero(done):
-                returns[car].append(float(steps[car]))  # reward 1 per step alive
-                rows[car].append({"return": float(steps[car]), "steps": int(steps[car]),
-                                  "mean_modulation": _value(diagnostics, "mean_modulation", car),
-                                  "weight_norm_output": _value(diagnostics, "weight_norm_output",
-                                                               car)})
-                steps[car] = 0
-                observations[car] = envs[car].reset()[0]
-            learner.reset_diagnostics(done)
-            bar.update(int(done.sum()))
-            for car in np.flatnonzero(done):
-                solved = solved_after(returns[car], int(self.cfg.window),
-                                      float(self.cfg.threshold), str(self.cfg.criterion))
+                solved = self._solved(arm, returns[car])
                 diverged = bool(learner.diverged[car])
-                if solved or diverged or len(returns[car]) >= int(self.cfg.max_episodes):
+                if solved or diverged or len(returns[car]) >= max_episodes:
                     running[car] = False
-                    bar.update(int(self.cfg.max_episodes) - len(returns[car]))
+                    bar.update(max_episodes - len(returns[car]))
+                    steps = int(sum(row["steps"] for row in rows[car]))
                     yield self._result(jobs[car], returns[car], rows[car],
                                        len(returns[car]) if solved else None,
-                                       time.perf_counter() - started, learner, int(car), diverged)
+                                       time.perf_counter() - started, learner, int(car), steps,
+                                       diverged)
         bar.close()
 
     def _run_trainer(self, arm: Arm, learner, index: int, job: Job, progress) -> RepeatResult:
@@ -174,8 +180,7 @@ class CartPoleSolveProtocol(Protocol):
             returns.append(float(episode_return))
             rows.append({"return": float(episode_return), "steps": int(length),
                          "mean_modulation": None, "weight_norm_output": None})
-            if not solved_at and solved_after(returns, int(self.cfg.window),
-                                              float(self.cfg.threshold), str(self.cfg.criterion)):
+            if not solved_at and self._solved(arm, returns):
                 solved_at.append(len(returns))
             return bool(solved_at) or len(returns) >= int(self.cfg.max_episodes)
 
@@ -183,10 +188,6 @@ class CartPoleSolveProtocol(Protocol):
                       on_episode, progress)
         # SB3 may finish a few episodes of other envs in the same step: keep what counted
         cut = solved_at[0] if solved_at else min(len(returns), int(self.cfg.max_episodes))
+        steps = int(sum(row["steps"] for row in rows[:cut]))
         return self._result(job, returns[:cut], rows[:cut], solved_at[0] if solved_at else None,
-                            time.perf_counter() - started, learner, index)
-
-
-def _value(diagnostics: dict, key: str, car: int) -> float | None:
-    value = diagnostics.get(key)
-    return None if value is None else float(value[car])
+                            time.perf_counter() - started, learner, index, steps)

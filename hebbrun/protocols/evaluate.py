@@ -7,8 +7,9 @@ the generalisation test (trained on one track, driven on another). ``protocol.ag
 run folder or an experiment folder (``results/versus_car``: its newest complete run).
 
 The experiment's arms say *where* to evaluate: each saved agent drives the env it was trained
-on with the keys ``protocol.env_keys`` taken from the arm's env (default: ``track`` on the car,
-``theta0`` and ``phi0`` on the pendulum), so ``env.track=oval`` moves every agent to the oval
+on with the keys ``protocol.env_keys`` taken from the arm's env (default: the keys the env
+declares as its variant, ``EnvDeclaration.variant_keys``: ``track`` on the car, ``theta0`` and
+``phi0`` on the pendulum), so ``env.track=oval`` moves every agent to the oval
 and keeps its own controls, sensors and physics; ``protocol.env_keys=[track,controls]
 env.controls=1`` also imposes the controls. When the arm's env is another env altogether, it
 is used as it is. The arms' agent and modulation nodes are not used (each saved agent is
@@ -18,10 +19,12 @@ after the top-level agent as always, so name the arms by where they drive
 agent once, with its own seed stream (output noise of the Hebbian agents, start noise of the
 pendulum):
 
-- car track: one episode of ``ticks`` ticks from the start pose, learning off (as the
-  evaluation phase of train_eval): laps, crashes and blocked ticks;
-- double pendulum: ``episodes`` episodes of the agent's deterministic policy: the share that
-  balanced for the whole horizon.
+- an env with a tick simulation (capability ``tick_sim``: the car track): one episode of
+  ``ticks`` ticks from the start pose, learning off (as the evaluation phase of train_eval):
+  laps, crashes and blocked ticks;
+- an env that ends its episodes itself (``episodic``: the double pendulum, cart-pole, a
+  plugin's gymnasium env): ``episodes`` episodes of the agent's deterministic policy on its
+  vector env: the mean return and the share that lasted the whole horizon (balanced).
 
 ``episodes.csv`` has one row per saved agent (``trained_arm``, ``trained_repeat``; the
 column ``trained_env`` names the track or start pair it was trained on), ``runs.csv`` one per
@@ -46,11 +49,12 @@ from omegaconf import OmegaConf, open_dict
 
 from hebbrun.agents.base import learner_class
 from hebbrun.core.config import ConfigError, bounded
-from hebbrun.core.declarations import env_declaration
+from hebbrun.core.declarations import EPISODIC, TICK_SIM, EnvDeclaration, env_declaration
 from hebbrun.core.rng import BatchRNG, keys_from_seeds
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
 from hebbrun.protocols.base import Arm, Job, ProgressFactory, Protocol, register_protocol
+from hebbrun.protocols.drivers import evaluate_episodes, vector_env
 
 
 @dataclass
@@ -68,7 +72,8 @@ class EvaluateConfig:
     #: double pendulum: deterministic episodes per saved agent
     episodes: int = bounded(100, min=1)
     #: env keys the arms' env sets for the saved agents (the rest is the env each was trained
-    #: on); null: track on the car, theta0 and phi0 on the pendulum
+    #: on); null: the keys the env declares as its variant (track on the car, theta0 and phi0
+    #: on the pendulum; none on cart-pole)
     env_keys: list[str] | None = None
 
     @staticmethod
@@ -159,28 +164,19 @@ def resolve_run(spec: Any, cwd: Path, where: str = "protocol.agents") -> Path:
 
 @dataclass(frozen=True)
 class Evaluator:
-    """How saved agents are driven on one kind of env: ``run(cfg, arm, saved, seeds,
-    progress)`` returns one metric row per saved agent; ``label(env_cfg)`` names the track or
-    start pair; ``budget(cfg, env_cfg)`` is the ticks per agent; ``env_keys`` the env keys an
-    evaluation arm sets by default."""
+    """How saved agents are driven on a kind of env, chosen by what the env declares:
+    ``run(cfg, arm, saved, seeds, progress)`` returns one metric row per saved agent;
+    ``budget(cfg, env)`` is the ticks per agent (``env`` its EnvDeclaration)."""
 
+    kind: str
     run: Callable[..., list[dict[str, Any]]]
-    label: Callable[[Any], str]
-    budget: Callable[[Any, Any], int]
-    env_keys: tuple[str, ...]
+    budget: Callable[[Any, EnvDeclaration], int]
 
 
-def _car_label(env: Any) -> str:
-    track = str(env.track)
-    return Path(track).stem if "/" in track or "." in track else track
-
-
-def _pendulum_label(env: Any) -> str:
-    return f"theta0={float(env.theta0):.2f} phi0={float(env.phi0):.2f}"
-
-
-def _run_car(cfg: Any, arm: Arm, saved: list[tuple[int, Path]], seeds: list,
-             progress: ProgressFactory) -> list[dict[str, Any]]:
+def _run_ticks(cfg: Any, arm: Arm, saved: list[tuple[int, Path]], seeds: list,
+               progress: ProgressFactory) -> list[dict[str, Any]]:
+    """A tick simulation (the car track): one episode of ``ticks`` ticks from the start
+    pose, learning off (as the evaluation phase of train_eval)."""
     from hebbrun.protocols.car_session import CarSession
 
     jobs = [Job(arm=arm, repeat=repeat, seed=seed) for (repeat, _), seed in zip(saved, seeds)]
@@ -195,31 +191,40 @@ def _run_car(cfg: Any, arm: Arm, saved: list[tuple[int, Path]], seeds: list,
              "blocked_ticks": row["blocked_ticks"]} for row in rows]
 
 
-def _run_pendulum(cfg: Any, arm: Arm, saved: list[tuple[int, Path]], seeds: list,
+def _run_episodes(cfg: Any, arm: Arm, saved: list[tuple[int, Path]], seeds: list,
                   progress: ProgressFactory) -> list[dict[str, Any]]:
-    from hebbrun.envs.double_pendulum import DoublePendulumBatch, double_pendulum_kwargs
-    from hebbrun.protocols.evaluation import evaluate_batched
-
-    learner = build_learner(arm.agent, arm.modulation, env_declaration(arm.env), len(saved),
+    """An episodic env: ``episodes`` episodes of each agent's deterministic policy, on a
+    vector env seeded from the agent's own stream."""
+    env = env_declaration(arm.env)
+    learner = build_learner(arm.agent, arm.modulation, env, len(saved),
                             BatchRNG(keys_from_seeds(seeds)))
     rows = []
     for index, ((_, path), seed) in enumerate(zip(saved, seeds)):
         learner.load(index, path)
-        batch = DoublePendulumBatch(int(cfg.episodes), seed, **double_pendulum_kwargs(arm.env))
-        result = evaluate_batched(learner.policy(index, deterministic=True), batch)
+        result = evaluate_episodes(learner.policy(index, deterministic=True),
+                                   vector_env(env, int(cfg.episodes)), seed=seed)
         rows.append({"steps": int(result["length"].sum()), "episodes": int(cfg.episodes),
                      "balanced_share": float(result["balanced"].mean()),
                      "mean_return": float(result["return"].mean())})
     return rows
 
 
-#: env config name -> how saved agents are evaluated on it
-EVALUATORS: dict[str, Evaluator] = {
-    "car_track": Evaluator(_run_car, _car_label, lambda cfg, env: int(cfg.ticks), ("track",)),
-    "double_pendulum": Evaluator(_run_pendulum, _pendulum_label,
-                                 lambda cfg, env: int(cfg.episodes) * int(env.horizon),
-                                 ("theta0", "phi0")),
-}
+TICKS = Evaluator("a tick simulation (capability tick_sim)", _run_ticks,
+                  lambda cfg, env: int(cfg.ticks))
+EPISODES = Evaluator("episodes it ends itself on a vector env (capability episodic)",
+                     _run_episodes, lambda cfg, env: int(cfg.episodes) * int(env.horizon or 0))
+
+
+def evaluator_for(env: EnvDeclaration, where: str = "env") -> Evaluator:
+    """The evaluator of what ``env`` declares; ConfigError (one line) when it declares
+    neither a tick simulation nor episodes on a vector env."""
+    if TICK_SIM in env.capabilities and env.make_sim is not None:
+        return TICKS
+    if EPISODIC in env.capabilities and env.make_vector_env is not None:
+        return EPISODES
+    raise ConfigError(f"{where}.name: evaluate drives saved agents on an env with "
+                      f"{TICKS.kind} or {EPISODES.kind}; env '{env.name}' declares "
+                      f"{', '.join(sorted(env.capabilities)) or 'no capabilities'}")
 
 
 # --------------------------------------------------------------------------- the protocol
@@ -254,9 +259,8 @@ class EvaluateProtocol(Protocol):
     # ------------------------------------------------------------------ inputs and checks
 
     def check_arm(self, arm: Arm) -> None:
-        if arm.env.name not in EVALUATORS:
-            raise ConfigError(f"arms.{arm.name}.env.name: evaluate drives saved agents on "
-                              f"{', '.join(EVALUATORS)}, not '{arm.env.name}'")
+        where = f"arms.{arm.name}.env"
+        evaluator_for(env_declaration(arm.env, where), where)
 
     def check_arms(self, arms: list[Arm]) -> None:
         """Prepare the inputs (EvaluateConfig.prepare, against the process's working
@@ -297,14 +301,15 @@ class EvaluateProtocol(Protocol):
         return self._saved
 
     def budget(self, arm: Arm) -> int:
-        evaluator = EVALUATORS[str(arm.env.name)]
-        return sum(evaluator.budget(self.cfg, driven_env(self.cfg, saved.env, arm.env))
-                   * len(saved.agents) for saved in self.saved_arms())
+        evaluator = evaluator_for(env_declaration(arm.env))
+        return sum(evaluator.budget(self.cfg, env_declaration(
+            driven_env(self.cfg, saved.env, arm.env))) * len(saved.agents)
+            for saved in self.saved_arms())
 
     # ------------------------------------------------------------------ run
 
     def run(self, arm: Arm, jobs: list[Job], progress: ProgressFactory) -> Iterator[RepeatResult]:
-        evaluator = EVALUATORS[str(arm.env.name)]
+        evaluator = evaluator_for(env_declaration(arm.env))
         for job in jobs:
             started = time.perf_counter()
             rows: list[dict[str, Any]] = []
@@ -317,13 +322,12 @@ class EvaluateProtocol(Protocol):
                 seeds = [_agent_seed(job.seed, trained.name, repeat)
                          for repeat, _ in trained.agents]
                 results = evaluator.run(self.cfg, driven, trained.agents, seeds, progress)
+                trained_on = env_declaration(trained.env).label or str(trained.env.name)
+                label = env_declaration(env).label or str(env.name)
                 for (repeat, _), result in zip(trained.agents, results, strict=True):
                     rows.append({"trained_arm": trained.name, "trained_repeat": repeat,
-                                 "agent": str(trained.agent.name),
-                                 "trained_env": EVALUATORS[str(trained.env.name)].label(
-                                     trained.env) if str(trained.env.name) in EVALUATORS
-                                 else str(trained.env.name),
-                                 "env": evaluator.label(env), **result})
+                                 "agent": str(trained.agent.name), "trained_env": trained_on,
+                                 "env": label, **result})
             wall = time.perf_counter() - started
             yield RepeatResult(
                 repeat=job.repeat, episodes=rows,
@@ -340,7 +344,8 @@ def driven_env(cfg: Any, trained_env: Any, arm_env: Any) -> Any:
     arm's env (the arm's env as it is when it is another env)."""
     if str(trained_env.name) != str(arm_env.name):
         return arm_env
-    keys = cfg.env_keys if cfg.env_keys is not None else EVALUATORS[str(arm_env.name)].env_keys
+    keys = (cfg.env_keys if cfg.env_keys is not None
+            else env_declaration(arm_env).variant_keys)
     env = OmegaConf.create(OmegaConf.to_container(trained_env, resolve=True))
     for key in keys:
         if key not in arm_env:

@@ -1,10 +1,11 @@
-"""PPO learning online from a protocol's ticks: SB3's algorithm driven from outside.
+"""PPO learning online (``learns: online``) from a protocol's ticks: SB3's algorithm driven
+from outside.
 
-On an env without a gymnasium factory (the car track: the protocol owns the cars and decides
-the episodes) :class:`~hebbrun.agents.ppo.PPOLearner` learns *online*, during exactly the ticks
-a protocol drives it, as the Hebbian agents do. Each seed owns one stable-baselines3 ``PPO``
-model (one env: the seed's car) whose rollout buffer is filled from the protocol's ticks;
-every ``n_steps`` transitions its ``train()`` runs (SB3's PPO update, unchanged). What SB3's
+On an env without a gymnasium factory (the car track: the protocol owns the cars and decides the
+episodes) :class:`~hebbrun.agents.ppo_sb3.learner.PPOLearner` learns *online*, during exactly the
+ticks a protocol drives it, as the Hebbian agents do. Each seed owns one stable-baselines3 ``PPO``
+model (one env: the seed's car) whose rollout buffer is filled from the protocol's ticks; every
+``n_steps`` transitions its ``train()`` runs (SB3's PPO update, unchanged). What SB3's
 ``collect_rollouts`` would do is done here, in the same order:
 
 - ``act`` (tick k): the policy's action distribution at the observation; with learning on a
@@ -149,6 +150,53 @@ class OnlineSeed:
         self.open = True
         self.pending = None
         self.next_observation = np.array(next_observation, dtype=np.float32)[None]
+
+    def before_act(self, obs_tensor, learning: bool) -> None:
+        """At the next ``act``: learning switched off mid-episode is a truncation; a full
+        buffer trains (now that it is known whether the episode went on)."""
+        if not learning:
+            self.close_episode(obs_tensor)  # learning paused: a truncation
+        self.train_if_full(obs_tensor)
+
+    def remember(self, obs_tensor, action, distribution) -> None:
+        """The transition in flight of a learning ``act``: observation, the unclipped
+        action, its value and log-probability (stored by :meth:`add` with its reward)."""
+        value = self.model.policy.predict_values(obs_tensor)
+        log_prob = distribution.log_prob(action)
+        self.pending = (obs_tensor.numpy(), action.numpy().reshape(1, -1), value, log_prob)
+
+    def end_episode(self) -> None:
+        """The protocol ended the episode: a truncation (see the module docstring)."""
+        import torch
+
+        if self.open:
+            self.close_episode(torch.as_tensor(self.next_observation))
+        self.episode_start = True
+        self.pending = None
+
+
+def build_online_models(cfg: Any, observation_space: gym.Space, action_space: gym.Space,
+                        keys: np.ndarray) -> list[OnlineSeed]:
+    """One SB3 model per seed (seed ``keys[b] mod 2**31``: initial weights and minibatch
+    order), each on a :class:`ProtocolEnv` of the given spaces, with a seeded rollout
+    buffer of ``n_steps`` transitions."""
+    import torch
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from hebbrun.agents.ppo_sb3.config import as_ppo_config, make_model
+
+    cfg = as_ppo_config(cfg)
+    torch.set_num_threads(cfg.threads)
+    seeds = []
+    for key in keys:
+        seed = int(key % np.uint64(2**31))
+        venv = DummyVecEnv([lambda: ProtocolEnv(observation_space, action_space)])
+        model = make_model(venv, cfg, seed, cfg.learning_rate, min(cfg.batch_size, cfg.n_steps),
+                           rollout_buffer_class=seeded_rollout_buffer_class(),
+                           rollout_buffer_kwargs={"generator_seed": seed})
+        model.policy.set_training_mode(False)
+        seeds.append(OnlineSeed(model, bool(cfg.tensorboard_log)))
+    return seeds
 
 
 def sample_action(distribution, noise: np.ndarray, discrete: bool):
