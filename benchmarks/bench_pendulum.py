@@ -1,4 +1,4 @@
-"""Double pendulum throughput: env steps/s (single gymnasium env, batched numpy core) per
+"""Double pendulum throughput: env steps/s (single gymnasium env, its native vector env) per
 integration setting, and PPO training steps/s (tuned preset and thesis preset, 1 thread).
 
     .venv/bin/python benchmarks/bench_pendulum.py [--quick]
@@ -34,26 +34,27 @@ def single_env_rate(substeps: int, steps: int) -> float:
 
 
 def batch_rate(batch_size: int, substeps: int, steps: int) -> float:
-    from hebbrun.envs.double_pendulum import DoublePendulumBatch
+    from hebbrun.envs.double_pendulum import DoublePendulumVectorEnv
 
-    batch = DoublePendulumBatch(batch_size, 0, substeps=substeps, theta0=0.05, phi0=0.05)
-    batch.reset()
+    batch = DoublePendulumVectorEnv(batch_size, substeps=substeps, theta0=0.05, phi0=0.05,
+                                    autoreset_mode="SameStep")
+    batch.reset(seed=0)
     actions = np.arange(batch_size) % 2
     start = time.perf_counter()
     for _ in range(steps):
-        _, _, terminated, truncated = batch.step(actions)
-        batch.reset_where(terminated | truncated)
+        batch.step(actions)
     return steps * batch_size / (time.perf_counter() - start)
 
 
 def ppo_rate(preset: str, steps: int) -> float:
-    from hebbrun.agents.ppo import PPOTrainer
+    from hebbrun.agents.ppo_sb3 import PPOTrainer
     from hebbrun.core.config import validate_node
+    from hebbrun.core.declarations import env_declaration
     from hebbrun.engine.cli import compose_group
-    from hebbrun.envs.double_pendulum import DoublePendulumCartEnv
 
     cfg = validate_node("agent", compose_group("agent", preset))
-    trainer = PPOTrainer(lambda: DoublePendulumCartEnv(theta0=0.05, phi0=0.05), cfg, 0)
+    env = env_declaration({"name": "double_pendulum", "theta0": 0.05, "phi0": 0.05})
+    trainer = PPOTrainer(env.make_env, cfg, 0, vector_factory=env.make_vector_env)
     start = time.perf_counter()
     trainer.learn(steps)
     return trainer.steps / (time.perf_counter() - start)
@@ -69,7 +70,7 @@ def main() -> int:
         rows.append({"benchmark": f"env step, single (rk4 x{substeps})", "batch": 1,
                      "value": single_env_rate(substeps, int(50_000 * scale)), "unit": "steps/s"})
     for batch_size in (8, 100):
-        rows.append({"benchmark": "env step, batched numpy (rk4 x4)", "batch": batch_size,
+        rows.append({"benchmark": "env step, vector env (rk4 x4)", "batch": batch_size,
                      "value": batch_rate(batch_size, 4, int(5_000 * scale)), "unit": "steps/s"})
     rows.append({"benchmark": "PPO training, tuned preset (ppo)", "batch": 8,
                  "value": ppo_rate("ppo", int(100_000 * scale)), "unit": "steps/s"})

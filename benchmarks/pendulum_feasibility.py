@@ -23,30 +23,30 @@ import argparse
 import numpy as np
 
 from hebbrun.agents.lqr import LQRConfig, LQRController
-from hebbrun.envs.double_pendulum import DoublePendulumBatch
+from hebbrun.envs.double_pendulum import DoublePendulumCartEnv, DoublePendulumVectorEnv
+from hebbrun.envs.double_pendulum.env import is_terminal
 
 
-def simulate(batch: DoublePendulumBatch, state: np.ndarray, controller: LQRController,
+def simulate(batch: DoublePendulumVectorEnv, state: np.ndarray, controller: LQRController,
              schedule: np.ndarray | None = None, mode: str = "bang_bang") -> np.ndarray:
     """Balanced mask of ``state`` (N, 6) over the horizon.
 
     ``schedule`` (N, T) of +1/-1 (force +-F) or 0 (use the controller) overrides the first T
     steps; ``mode`` is ``bang_bang``, ``continuous`` or ``clipped``.
     """
-    env, model = batch.single, batch.model
+    config, model = batch.config, batch.model
     alive = np.ones(len(state), dtype=bool)
     s = state.copy()
-    for t in range(env.horizon):
+    for t in range(config.horizon):
         u = controller.force(s)
         if mode == "bang_bang":
-            u = np.where(u > 0, env.force_mag, -env.force_mag)
+            u = np.where(u > 0, config.force, -config.force)
         elif mode == "clipped":
-            u = np.clip(u, -env.force_mag, env.force_mag)
+            u = np.clip(u, -config.force, config.force)
         if schedule is not None and t < schedule.shape[1]:
-            u = np.where(schedule[:, t] == 0, u, env.force_mag * schedule[:, t])
-        s = model.step(s, u, env.tau, env.substeps, env.integrator)
-        alive &= ~((np.abs(s[:, 0]) > env.x_threshold) | (np.abs(s[:, 2]) > env.angle_threshold)
-                   | (np.abs(s[:, 4]) > env.angle_threshold))
+            u = np.where(schedule[:, t] == 0, u, config.force * schedule[:, t])
+        s = model.step(s, u, config.tau, config.substeps, config.integrator)
+        alive &= ~is_terminal(config, s[:, 0], s[:, 2], s[:, 4])
     return alive
 
 
@@ -68,10 +68,10 @@ def main() -> None:
     parser.add_argument("--starts", type=int, default=1000)
     parser.add_argument("--sample", type=int, default=150)
     args = parser.parse_args()
-    batch = DoublePendulumBatch(args.starts, 7, theta0=args.theta0, phi0=args.phi0)
-    batch.reset()
+    batch = DoublePendulumVectorEnv(args.starts, theta0=args.theta0, phi0=args.phi0)
+    batch.reset(seed=7)
     starts = batch.state.copy()
-    ctl = LQRController.for_env(batch.single, LQRConfig())
+    ctl = LQRController.for_env(DoublePendulumCartEnv(batch.config), LQRConfig())
     pct = lambda mask: 100.0 * float(np.mean(mask))  # noqa: E731
     lqr = simulate(batch, starts, ctl)
     print(f"start ({args.theta0}, {args.phi0}), {args.starts} noisy starts")

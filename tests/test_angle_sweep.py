@@ -95,7 +95,7 @@ def test_check_arm_rejects_other_agents_and_envs():
         car = Arm("car", 0, validate_node("env", OmegaConf.create({"name": "car_track"})),
                   arm.agent, arm.modulation)
         with pytest.raises(ConfigError, match=r"^arms.car.env.name: protocol 'angle_sweep' "
-                           r"needs an env with the start state can be set .*settable_start"):
+                           r"needs an env with a start state that can be set \(settable_start\)"):
             protocol.check_arm(car)
 
 

@@ -16,12 +16,12 @@ from omegaconf import OmegaConf
 import hebbrun  # noqa: F401  (registers the gymnasium ids)
 from hebbrun.core.config import ConfigError, validate_node
 from hebbrun.envs import car_track
-from hebbrun.envs.car_track import kernels
 from hebbrun.envs.car_track import (
     CarTrackConfig,
     CarTrackEnv,
     CarTrackSim,
     CarTrackVectorEnv,
+    kernels,
     make_car_sim,
 )
 from hebbrun.envs.geometry import point_segment_distance
@@ -365,6 +365,47 @@ def test_env_rgb_array_render():
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert (frame < 255).any()
+
+
+def test_make_vec_builds_the_native_vector_env():
+    """``gymnasium.make_vec`` with the vector entry point builds CarTrackVectorEnv over one
+    batched sim, autoreset declared in its metadata (gymnasium 1.x)."""
+    venv = gymnasium.make_vec("hebbrun/CarTrack-v0", 3, vectorization_mode="vector_entry_point",
+                              track="oval", max_ticks=4)
+    assert isinstance(venv, CarTrackVectorEnv) and venv.num_envs == 3
+    assert venv.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.NEXT_STEP
+    assert venv.sim.batch_size == 3 and venv.track.name == "oval"
+    obs, _ = venv.reset(seed=0)
+    assert obs.shape == (3, 11)
+
+
+def test_disabled_autoreset_waits_for_the_reset_mask():
+    venv = CarTrackVectorEnv(2, track="cross", max_ticks=3, autoreset_mode="Disabled")
+    venv.reset(seed=0)
+    for _ in range(3):
+        _, _, _, truncated, _ = venv.step(np.full((2, 1), 0.5))
+    assert truncated.all()
+    venv.step(np.full((2, 1), 0.5))  # no autoreset: the cars drive on
+    assert (venv.sim.tick == 4).all()
+    venv.reset(options={"reset_mask": np.array([True, False])})
+    assert venv.sim.tick.tolist() == [0, 4]
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        CarTrackVectorEnv(2, autoreset_mode="SameStep")
+
+
+def test_the_declaration_names_what_protocols_need():
+    """The car protocols read the declared tick simulation, signals and walls, not the
+    env's name; the sim built by the declaration is the config's."""
+    from hebbrun.core.declarations import TICK_SIM, env_declaration
+
+    env = env_declaration(validate_node("env", OmegaConf.create(
+        {"name": "car_track", "track": "oval", "controls": 2})))
+    assert TICK_SIM in env.capabilities and env.make_vector_env is None
+    assert {"speed", "heading", "feeler_wall"} <= env.signals and env.statics == {"walls"}
+    assert env.label == "oval" and env.variant_keys == ("track",)
+    sim = env.make_sim(3, np.arange(3, dtype=np.uint64))
+    assert sim.batch_size == 3 and sim.controls == 2 and sim.track.name == "oval"
+    np.testing.assert_array_equal(sim.walls, sim.track.walls)
 
 
 def test_vector_env_matches_single_envs_and_autoresets():

@@ -70,11 +70,11 @@ NATIVE_BATCH = "native_batch"
 TICK_SIM = "tick_sim"
 
 CAPABILITIES = {
-    SETTABLE_START: "the start state can be set (start keys)",
+    SETTABLE_START: "a start state that can be set",
     STEP_REWARD: "a per-step reward of its own",
-    EPISODIC: "episodes that the env ends itself",
+    EPISODIC: "episodes it ends itself",
     NATIVE_BATCH: "a natively batched vector env",
-    TICK_SIM: "a batched tick simulation driven by the protocol",
+    TICK_SIM: "a batched tick simulation the protocol drives",
 }
 
 

@@ -18,17 +18,33 @@ def gym_env(gym_id: str, **kwargs: Any):
     return gym.make(gym_id, **kwargs)
 
 
+def int_seed(seed: Any) -> Any:
+    """A seed gymnasium's own envs accept: a ``SeedSequence`` becomes a 31-bit int of its
+    state; ints, None and lists of them are returned as they are."""
+    if isinstance(seed, np.random.SeedSequence):
+        return int(seed.generate_state(1, np.uint32)[0] >> 1)
+    if isinstance(seed, (list, tuple)):
+        return [int_seed(s) for s in seed]
+    return seed
+
+
 def gym_vector_env(gym_id: str, num_envs: int, autoreset_mode: Any = None,
                    dtype: Any = np.float32, **kwargs: Any):
-    """``num_envs`` copies of ``gym_id`` as a ``SyncVectorEnv`` with ``autoreset_mode``
-    (default DISABLED: the caller resets). ``dtype`` is accepted for the factory contract:
-    these envs have no state finer than their own observations, which they return as is."""
+    """``num_envs`` copies of ``gym_id`` (``gymnasium.make(gym_id, **kwargs)``) as a
+    ``SyncVectorEnv`` with ``autoreset_mode`` (default DISABLED: the caller resets) whose
+    ``reset(seed=...)`` also takes ``SeedSequence`` seeds (:func:`int_seed`), as hebbrun's
+    own vector envs do. ``dtype`` is accepted for the factory contract: these envs have no
+    state finer than their own observations, which they return as they are."""
     import gymnasium as gym
-    from gymnasium.vector import AutoresetMode
+    from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+    class SeededSyncVectorEnv(SyncVectorEnv):
+        def reset(self, *, seed=None, options=None):
+            return super().reset(seed=int_seed(seed), options=options)
 
     mode = autoreset_mode or AutoresetMode.DISABLED
-    return gym.make_vec(gym_id, num_envs=int(num_envs), vectorization_mode="sync",
-                        vector_kwargs={"autoreset_mode": mode}, **kwargs)
+    return SeededSyncVectorEnv([lambda: gym.make(gym_id, **kwargs)] * int(num_envs),
+                               autoreset_mode=mode)
 
 
 def gym_horizon(gym_id: str) -> int | None:

@@ -1,6 +1,6 @@
-# The RAAHN car track (hebbrun/envs/car_track.py; DESIGN.md section 2). Defaults reproduce
+# The RAAHN car track (hebbrun/envs/car_track/: config.py has the schema). Defaults reproduce
 # the thesis/RAAHN simulation. Units; y grows downwards; angles in degrees.
-# Every key, its meaning and its default: the schema in the module above (CarTrackConfig);
+# Every key, its meaning and its default: the schema in that config.py (CarTrackConfig);
 # this file only selects it.
 defaults:
   - car_track_schema

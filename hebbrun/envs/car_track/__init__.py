@@ -78,15 +78,15 @@ The increase of ``laps`` this tick (lap progress; 1.0 = one lap). The thesis's o
 use their own modulation signals and ignore it. Episodes never terminate (crashes are
 counted, not fatal) unless ``terminate_on_crash``; they are truncated after ``max_ticks``.
 
-## Discrepancies between thesis text, thesis code and DESIGN.md (we follow DESIGN/code)
+## Discrepancies between thesis text, thesis code and the project's design (we follow the design/code)
 
 - Eq. 4-1 writes speed_y = 4/3 * s_x and the text an increment of 1.16*u_a - 0.08; the code
-  (and DESIGN) use speed_y = (12/15) * speed_x = 0.8 * speed_x and 0.16*u_a - 0.08.
+  (and the design) use speed_y = (12/15) * speed_x = 0.8 * speed_x and 0.16*u_a - 0.08.
 - Thesis 2-2-1 says an output of 1 turns by -2 degrees "to the right"; the code adds
   +4u - 2, i.e. +2 degrees for u = 1, which in y-down coordinates is clockwise = right.
 - Crash speed reset: the code (``Car.update``) sets the reported ``speed`` tuple to its
   minimum on *every* blocked tick but leaves ``speed_x`` (which drives the next tick)
-  untouched, so it only affects the reward of that tick. DESIGN.md says a crash sets
+  untouched, so it only affects the reward of that tick. The design says a crash sets
   speed_x to its minimum, which we implement (``crash_resets_speed``, controls=2 only).
 - Intersection uses the parametric form instead of slopes (see
   :mod:`hebbrun.envs.geometry`); collinear overlaps count as hits in both.
