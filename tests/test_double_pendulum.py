@@ -8,10 +8,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-
-import hebbrun  # noqa: F401  (registers the envs)
 from gymnasium.vector import AutoresetMode
 
+import hebbrun  # noqa: F401  (registers the envs)
 from hebbrun.core.config import ConfigError
 from hebbrun.envs.double_pendulum import (
     ENV_ID,

@@ -14,12 +14,16 @@ from hebbrun.envs.geometry import (
     hit_fraction_np,
     point_segment_distance,
     ray_distance,
-    segments_intersect,
 )
 
 
 def t_of(seg, wall):
     return float(hit_fraction_np(np.array(seg, float), np.array([wall], float))[0])
+
+
+def segments_intersect(a, b) -> bool:
+    """True when segments a and b ([x1,y1,x2,y2]) share at least one point."""
+    return bool(np.isfinite(t_of(a, b)))
 
 
 # ---------------------------------------------------------------- hand-computed cases

@@ -92,7 +92,8 @@ def compose_cfg(overrides: list[str]):
      r"'wall_avoidance' does not work with agent 'hebbian' on env 'double_pendulum' "
      r"\(use episodic, global_reward, none\)"),
     (["agent=sign_net", "modulation=episodic", "env=cartpole", "protocol=angle_sweep"],
-     r"^arms\.sign_net\.env\.name: angle_sweep needs the double_pendulum env, got 'cartpole'$"),
+     r"^arms\.sign_net\.env\.name: protocol 'angle_sweep' needs an env with a start state "
+     r"that can be set \(settable_start\); env 'cartpole' declares episodic, step_reward$"),
 ])
 def test_impossible_pairings_are_refused_before_a_run_folder(tmp_path, overrides, message):
     cfg = compose_cfg([*overrides, f"runner.results_dir={tmp_path / 'results'}",

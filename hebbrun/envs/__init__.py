@@ -4,8 +4,17 @@ a cart (one env + a batched vector env) and gymnasium's CartPole.
 Registered with gymnasium on ``import hebbrun`` (lazy entry points: nothing heavy is imported
 until ``gymnasium.make``). Both of ours have a native vector env as their
 ``vector_entry_point``: ``gymnasium.make_vec(id, n, vectorization_mode="vector_entry_point")``.
-Each env's config package (``conf/env/<name>.yaml`` <-> ``hebbrun/envs/<name>``) registers
+Each env's module or package (``conf/env/<name>.yaml`` <-> ``hebbrun/envs/<name>``) registers
 its schema and its :class:`~hebbrun.core.declarations.EnvDeclaration`.
+
+Adding an env takes one Python file and one YAML (``tests/plugins/acrobot.py`` and
+``tests/plugins/conf/env/acrobot.yaml`` are a complete example, loaded with
+``HEBBRUN_PLUGINS``): a schema dataclass (``register_schema("env", name)``), a declaration
+function (``register_env_declaration(name)``) that says what the env offers, and a YAML that
+selects the schema. Protocols read only the declaration: its capabilities
+(``step_reward``, ``episodic``, ``settable_start``, ``native_batch``, ``tick_sim``), its
+factories (``make_env``, ``make_vector_env``, ``make_sim``) and its sizes, never its name;
+a protocol that needs what an env does not declare refuses it in one line.
 """
 
 from gymnasium.envs.registration import register, registry

@@ -125,11 +125,6 @@ def hit_fraction_np(segment: np.ndarray, walls: np.ndarray) -> np.ndarray:
     return _intersect_many(seg, w)
 
 
-def segments_intersect(a: np.ndarray, b: np.ndarray) -> bool:
-    """True when segments a and b ([x1,y1,x2,y2]) share at least one point."""
-    return bool(np.isfinite(hit_fraction_np(np.asarray(a, float), np.asarray(b, float))[0]))
-
-
 def ray_distance(
     origin: tuple[float, float], angle_deg: float, length: float, walls: np.ndarray
 ) -> tuple[float, int]:

@@ -226,14 +226,6 @@ def parse_raahn_xml(data: bytes, name: str, source: str) -> Track:
     return _finalise(name, walls, centre, start, source)
 
 
-def load_raahn_xml(path: str | Path, source: str | None = None) -> Track:
-    """Load a RAAHN-format XML map (not cached; see :func:`load_track`); ``source`` names it
-    in messages (default: the path)."""
-    path = Path(path)
-    source = source or str(path)
-    return parse_raahn_xml(_read(path, source), path.stem, source)
-
-
 def _segments_from_polyline(points: Any, closed: bool, source: str) -> list[list[float]]:
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
@@ -281,19 +273,6 @@ def parse_plain(data: bytes, suffix: str, name: str, source: str) -> Track:
         kind = suffix.lstrip(".").upper()
         raise ConfigError(f"{source}: malformed {kind} ({first})") from None
     return track_from_dict(parsed, source, name)
-
-
-def load_plain(path: str | Path) -> Track:
-    """Load a track in the project's plain YAML or JSON format (not cached)."""
-    path = Path(path)
-    return parse_plain(_read(path, str(path)), path.suffix, path.stem, str(path))
-
-
-def load_builtin(name: str) -> Track:
-    """Load one of :data:`BUILTIN_TRACKS` from the package data (cached)."""
-    if name not in BUILTIN_TRACKS:
-        raise ConfigError(f"track '{name}': unknown built-in (known: {', '.join(BUILTIN_TRACKS)})")
-    return load_track_file(name)[0]
 
 
 def track_file(spec: str, cwd: Path | None = None) -> Path | None:

@@ -1,7 +1,8 @@
 """The RAAHN car track: a batched simulation core and its gymnasium views.
 
 The package: :mod:`~hebbrun.envs.car_track.config` (the schema ``conf/env/car_track.yaml``
-selects, and the env's declaration), :mod:`~hebbrun.envs.car_track.kernels` (the numba
+selects), :mod:`~hebbrun.envs.car_track.declaration` (what the env declares to protocols and
+learners), :mod:`~hebbrun.envs.car_track.kernels` (the numba
 kernels of one tick), :mod:`~hebbrun.envs.car_track.sim` (:class:`CarTrackSim`, B cars in
 lockstep) and :mod:`~hebbrun.envs.car_track.gym` (:class:`CarTrackEnv`, one car, and
 :class:`CarTrackVectorEnv`, the native vector env).
@@ -78,7 +79,7 @@ The increase of ``laps`` this tick (lap progress; 1.0 = one lap). The thesis's o
 use their own modulation signals and ignore it. Episodes never terminate (crashes are
 counted, not fatal) unless ``terminate_on_crash``; they are truncated after ``max_ticks``.
 
-## Discrepancies between thesis text, thesis code and the project's design (we follow the design/code)
+## Discrepancies between thesis text, thesis code and the design (we follow the design/code)
 
 - Eq. 4-1 writes speed_y = 4/3 * s_x and the text an increment of 1.16*u_a - 0.08; the code
   (and the design) use speed_y = (12/15) * speed_x = 0.8 * speed_x and 0.16*u_a - 0.08.
@@ -102,9 +103,9 @@ from hebbrun.envs.car_track.config import (
     ACTION_LOW,
     CarTrackConfig,
     car_track_config,
-    car_track_declaration,
     check_dead_sensors,
 )
+from hebbrun.envs.car_track.declaration import car_track_declaration
 from hebbrun.envs.car_track.gym import CarTrackEnv, CarTrackVectorEnv
 from hebbrun.envs.car_track.kernels import PARALLEL_MIN_BATCH, SENSOR_NOISE_STREAM
 from hebbrun.envs.car_track.sim import NO_WALL_ANGLE, CarTrackSim, make_car_sim

@@ -1,4 +1,4 @@
-"""The car track's config schema (``conf/env/car_track.yaml``) and its declaration.
+"""The car track's config schema (``conf/env/car_track.yaml``).
 
 Every key, its meaning and its default live in :class:`CarTrackConfig`; the simulation
 (:mod:`hebbrun.envs.car_track.sim`) is built from the validated dataclass and checks nothing
@@ -8,12 +8,9 @@ the schema checked (:func:`car_track_config` validates keyword fields given in P
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
-from functools import partial
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from hebbrun.core.config import (
     ConfigError,
@@ -21,12 +18,6 @@ from hebbrun.core.config import (
     merge_into_schema,
     register_schema,
     schema_instance,
-)
-from hebbrun.core.declarations import (
-    TICK_SIM,
-    EnvDeclaration,
-    config_value,
-    register_env_declaration,
 )
 from hebbrun.envs.tracks import BUILTIN_TRACKS, load_track_file
 
@@ -135,36 +126,3 @@ def check_dead_sensors(dead: Any, n_sensors: int, where: str = "env.dead_sensors
         twice = sorted({i for i in indices if indices.count(i) > 1})
         raise ConfigError(f"{where}: index {twice[0]} is listed twice")
     return indices
-
-
-def track_label(track: str) -> str:
-    """A track spec as a short name: a built-in's name, a map file's stem."""
-    return Path(track).stem if "/" in track or "." in track else track
-
-
-def _make_sim(cfg: dict[str, Any], batch_size: int, keys: np.ndarray | None = None):
-    from hebbrun.envs.car_track.sim import make_car_sim
-
-    return make_car_sim(cfg, batch_size, keys=keys)
-
-
-@register_env_declaration("car_track")
-def car_track_declaration(cfg: Any) -> EnvDeclaration:
-    """What the car track offers a learner: the rangefinders (``n_sensors``), ``controls``
-    continuous controls in [0, 1] (clipped to [ACTION_LOW, ACTION_HIGH]); per-tick signals
-    speed, heading and the modulation feeler's wall; the walls as static data; particular
-    rewards eq. 5-1 (first: ``auto``) and eq. 3-5; a batched tick simulation (capability
-    ``tick_sim``): the car protocols decide episode ends themselves and pass their own
-    per-step reward to learners that read one."""
-    track = str(config_value(cfg, "track", CarTrackConfig.track))
-    values = None if isinstance(cfg, str) else asdict(as_car_track_config(cfg))
-    return EnvDeclaration(
-        name=str(config_value(cfg, "name", "car_track")),
-        observation_dim=int(config_value(cfg, "n_sensors", CarTrackConfig.n_sensors)),
-        action="continuous", action_dim=int(config_value(cfg, "controls", 1)),
-        signals=frozenset({"speed", "heading", "feeler_wall"}),
-        statics=frozenset({"walls"}), rewards=("distance_speed", "front_distance"),
-        episode_reward=True, action_bounds=(ACTION_LOW, ACTION_HIGH),
-        capabilities=frozenset({TICK_SIM}),
-        make_sim=None if values is None else partial(_make_sim, values),
-        variant_keys=("track",), label=track_label(track))
