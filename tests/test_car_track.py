@@ -377,6 +377,9 @@ def test_make_vec_builds_the_native_vector_env():
     assert venv.sim.batch_size == 3 and venv.track.name == "oval"
     obs, _ = venv.reset(seed=0)
     assert obs.shape == (3, 11)
+    import hebbrun.envs
+
+    assert hebbrun.envs.CarTrackVectorEnv is CarTrackVectorEnv  # the public classes, lazily
 
 
 def test_disabled_autoreset_waits_for_the_reset_mask():

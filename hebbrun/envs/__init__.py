@@ -30,3 +30,29 @@ _ENVS = {
 for _env_id, (_entry_point, _vector_entry_point) in _ENVS.items():
     if _env_id not in registry:
         register(id=_env_id, entry_point=_entry_point, vector_entry_point=_vector_entry_point)
+
+#: public classes, importable from here without importing every env up front (PEP 562)
+_PUBLIC = {
+    "CarTrackConfig": "hebbrun.envs.car_track",
+    "CarTrackEnv": "hebbrun.envs.car_track",
+    "CarTrackSim": "hebbrun.envs.car_track",
+    "CarTrackVectorEnv": "hebbrun.envs.car_track",
+    "CartPoleConfig": "hebbrun.envs.cartpole",
+    "DoublePendulumCartEnv": "hebbrun.envs.double_pendulum",
+    "DoublePendulumConfig": "hebbrun.envs.double_pendulum",
+    "DoublePendulumDynamics": "hebbrun.envs.double_pendulum",
+    "DoublePendulumVectorEnv": "hebbrun.envs.double_pendulum",
+    "Track": "hebbrun.envs.tracks",
+}
+
+
+def __getattr__(name: str):
+    if name in _PUBLIC:
+        import importlib
+
+        return getattr(importlib.import_module(_PUBLIC[name]), name)
+    raise AttributeError(f"module 'hebbrun.envs' has no attribute '{name}'")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_PUBLIC])

@@ -40,7 +40,7 @@ def _make_vector_env(config: DoublePendulumConfig, num_envs: int, autoreset_mode
 
 def _linear_model(config: DoublePendulumConfig) -> tuple[np.ndarray, np.ndarray, float]:
     a, b = DoublePendulumDynamics(config).linear_model()
-    return a, b, float(config.tau)
+    return a, b, config.tau
 
 
 @register_env_declaration("double_pendulum")

@@ -59,18 +59,18 @@ class DoublePendulumDynamics:
 
     def __init__(self, config: DoublePendulumConfig | None = None) -> None:
         config = config if config is not None else DoublePendulumConfig()
-        m1 = m2 = float(config.rod_mass)
-        l1 = l2 = float(config.rod_length)
-        inertia = m1 * l1**2 / 12.0 if config.rod_inertia is None else float(config.rod_inertia)
+        m1 = m2 = config.rod_mass
+        l1 = l2 = config.rod_length
+        inertia = m1 * l1**2 / 12.0 if config.rod_inertia is None else config.rod_inertia
         a1, a2 = l1 / 2.0, l2 / 2.0
         self.config = config
-        self.cart_mass = float(config.cart_mass)
+        self.cart_mass = config.cart_mass
         self.rod_mass = m1
         self.rod_length = l1
         self.rod_inertia = inertia
-        self.gravity = float(config.gravity)
+        self.gravity = config.gravity
         self.linear = config.dynamics == "linear"
-        self.frozen_angles = ((float(config.theta0), float(config.phi0)) if config.thesis_bug
+        self.frozen_angles = ((config.theta0, config.phi0) if config.thesis_bug
                               else None)
         self.total_mass = self.cart_mass + m1 + m2
         self.h1 = m1 * a1 + m2 * l1
