@@ -24,7 +24,7 @@ from hebbrun.envs.car_track import (
     kernels,
     make_car_sim,
 )
-from hebbrun.envs.geometry import point_segment_distance
+from hebbrun.envs.geometry import feeler_wall_angle, point_segment_distance
 from hebbrun.envs.tracks import Track, load_track
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -166,9 +166,8 @@ def test_feeler_reports_nearest_wall_distance_and_angle():
     far = CarTrackSim(open_field(walls=[[450, -500, 450, 500]]), 1)
     assert far.feeler_wall[0] == -1 and math.isnan(far.feeler_angle[0])
     assert far.feeler_distance[0] == 400.0
-    # wall_angle gives the angle to any wall from the current heading.
-    np.testing.assert_allclose(sim.wall_angle(np.array([0])), [90.0])
-    assert math.isnan(sim.wall_angle(np.array([-1]))[0])
+    # the angle to any wall from the current heading is geometry.feeler_wall_angle
+    assert feeler_wall_angle(float(sim.heading[0]), sim.track.walls, 0) == pytest.approx(90.0)
 
 
 def test_laps_accumulate_signed_angle_around_the_centre():

@@ -71,13 +71,28 @@ def test_lagrangian_residual_vanishes():
         assert np.max(np.abs(residual)) < 1e-4
 
 
-def test_mass_matrix_matches_energy():
+def mass_matrix(model: DoublePendulumDynamics, s: np.ndarray) -> np.ndarray:
+    """M(q) as the dynamics docstring writes it (for the checks below)."""
+    b, c = model.h1 * math.cos(s[2]), model.h2 * math.cos(s[4])
+    e = model.k * math.cos(s[2] - s[4])
+    return np.array([[model.total_mass, b, c], [b, model.j1, e], [c, e, model.j2]])
+
+
+def test_mass_matrix_matches_energy_and_the_closed_form_solve():
+    """T = 1/2 q'^T M(q) q' with the energy's V, and the closed-form (Cramer) accelerations
+    solve M(q) q'' = r(q, q', F)."""
     s = np.array([0.3, 0.4, 0.2, -0.5, -0.1, 0.7])
-    mass = MODEL.mass_matrix(s)
+    mass = mass_matrix(MODEL, s)
     qd = s[1::2]
     kinetic = 0.5 * qd @ mass @ qd
     potential = MODEL.energy(s * np.array([1, 0, 1, 0, 1, 0]))
     assert MODEL.energy(s) == pytest.approx(kinetic + potential, rel=1e-12)
+    m, force = MODEL, 7.0
+    th, thd, ph, phd = s[2], s[3], s[4], s[5]
+    r = np.array([force + m.h1 * math.sin(th) * thd**2 + m.h2 * math.sin(ph) * phd**2,
+                  m.h1 * m.gravity * math.sin(th) - m.k * math.sin(th - ph) * phd**2,
+                  m.h2 * m.gravity * math.sin(ph) + m.k * math.sin(th - ph) * thd**2])
+    np.testing.assert_allclose(mass @ MODEL.derivatives(s, force)[1::2], r, rtol=1e-12)
 
 
 def test_energy_conserved_rk4_at_2ms():

@@ -283,8 +283,8 @@ def test_wall_avoidance_gets_the_walls_when_built():
 
 
 def test_one_beta_function_for_the_sim_and_the_modulation():
-    """The sense kernel's feeler angle, CarTrackSim.wall_angle and the modulation's beta
-    are the one function geometry.feeler_wall_angle (bit for bit)."""
+    """The sense kernel's feeler angle and the modulation's beta are the one function
+    geometry.feeler_wall_angle (bit for bit)."""
     from hebbrun.envs.car_track import CarTrackSim
     from hebbrun.envs.geometry import feeler_wall_angle
     from hebbrun.envs.tracks import load_track
@@ -294,7 +294,6 @@ def test_one_beta_function_for_the_sim_and_the_modulation():
     for k in range(300):
         sim.step(np.full((4, 1), 0.5 + 0.3 * math.sin(k / 20)))
         wall = sim.feeler_wall
-        np.testing.assert_array_equal(sim.wall_angle(wall), sim.feeler_angle)
         for b in np.flatnonzero(wall >= 0):
             assert feeler_wall_angle(sim.heading[b], sim.track.walls, wall[b]) == \
                 sim.feeler_angle[b]

@@ -92,7 +92,7 @@ def angle_between_deg(ux, uy, vx, vy) -> float:
 def feeler_wall_angle(heading_deg, walls, w) -> float:
     """beta: the angle in degrees in [0, 180] between the feeler direction (cos h, sin h) of
     a car heading ``heading_deg`` and wall ``w``'s direction (end - start) -- the one
-    definition used by the sense kernel, ``CarTrackSim.wall_angle`` and the wall-avoidance
+    definition used by the sense kernel and the wall-avoidance
     modulation (eqs. 2-13, 2-14)."""
     rad = math.radians(heading_deg)
     return angle_between_deg(math.cos(rad), math.sin(rad),

@@ -30,21 +30,25 @@ def int_seed(seed: Any) -> Any:
 
 def gym_vector_env(gym_id: str, num_envs: int, autoreset_mode: Any = None,
                    dtype: Any = np.float32, **kwargs: Any):
-    """``num_envs`` copies of ``gym_id`` (``gymnasium.make(gym_id, **kwargs)``) as a
-    ``SyncVectorEnv`` with ``autoreset_mode`` (default DISABLED: the caller resets) whose
-    ``reset(seed=...)`` also takes ``SeedSequence`` seeds (:func:`int_seed`), as hebbrun's
-    own vector envs do. ``dtype`` is accepted for the factory contract: these envs have no
-    state finer than their own observations, which they return as they are."""
+    """``num_envs`` copies of ``gym_id``: ``gymnasium.make_vec`` (a ``SyncVectorEnv`` of
+    ``gymnasium.make(gym_id, **kwargs)``) with ``autoreset_mode`` (default DISABLED: the
+    caller resets), whose ``reset(seed=...)`` also takes ``SeedSequence`` seeds
+    (:func:`int_seed`), as hebbrun's own vector envs do. ``dtype`` is accepted for the
+    factory contract: these envs have no state finer than their own observations, which
+    they return as they are."""
     import gymnasium as gym
-    from gymnasium.vector import AutoresetMode, SyncVectorEnv
+    from gymnasium.vector import AutoresetMode, VectorWrapper
 
-    class SeededSyncVectorEnv(SyncVectorEnv):
+    class SeedSequenceSeeds(VectorWrapper):
+        """Passes ``SeedSequence`` seeds to gymnasium's envs as ints."""
+
         def reset(self, *, seed=None, options=None):
-            return super().reset(seed=int_seed(seed), options=options)
+            return self.env.reset(seed=int_seed(seed), options=options)
 
     mode = autoreset_mode or AutoresetMode.DISABLED
-    return SeededSyncVectorEnv([lambda: gym.make(gym_id, **kwargs)] * int(num_envs),
-                               autoreset_mode=mode)
+    return SeedSequenceSeeds(gym.make_vec(gym_id, num_envs=int(num_envs),
+                                          vectorization_mode="sync",
+                                          vector_kwargs={"autoreset_mode": mode}, **kwargs))
 
 
 def gym_horizon(gym_id: str) -> int | None:

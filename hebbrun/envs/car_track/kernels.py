@@ -213,13 +213,3 @@ def degrade_sensors(mask, activations, keys, observations, noise_sd, dead):
         for i in dead:
             activations[b, i] = 0.0
         observations[b] += np.uint64(1)
-
-
-@numba.njit(cache=True)
-def wall_angles(heading, walls, wall_index):
-    """beta of each car's feeler with wall ``wall_index[b]`` (NaN for -1)."""
-    out = np.empty(heading.shape[0])
-    for b in range(heading.shape[0]):
-        w = wall_index[b]
-        out[b] = feeler_wall_angle(heading[b], walls, w) if w >= 0 else np.nan
-    return out

@@ -27,7 +27,6 @@ from hebbrun.envs.car_track.kernels import (
     sense_masked,
     step_parallel,
     step_serial,
-    wall_angles,
 )
 from hebbrun.envs.tracks import Track, check_pose_clear, load_track
 
@@ -219,19 +218,6 @@ class CarTrackSim:
                      self.crashes, self.crashed, self.blocked, self.tick, self.activations,
                      self.feeler_wall, self.feeler_angle, self.feeler_distance)
         self._degrade(self._all)
-
-    def wall_angle(self, wall_index: np.ndarray) -> np.ndarray:
-        """Angle beta (degrees, [0, 180]) between each car's feeler and a given wall.
-
-        The feeler angle depends only on the heading and the wall's direction, so this gives
-        beta for "the wall seen at tick k" at tick k+1 (the wall_avoidance modulation).
-
-        Args:
-            wall_index: (B,) int wall indices; -1 gives NaN.
-        """
-        idx = np.ascontiguousarray(wall_index, dtype=np.int64)
-        return wall_angles(np.ascontiguousarray(self.heading, dtype=np.float64), self._walls,
-                            idx)
 
     def info(self, b: int | None = None) -> dict[str, Any]:
         """The state as a dict (copies): of car b, or batched arrays when b is None.

@@ -101,15 +101,6 @@ class DoublePendulumDynamics:
         """(A, B) of the continuous linearised model s' = A s + B F about upright."""
         return self.A.copy(), self.B.copy()
 
-    def mass_matrix(self, state: np.ndarray) -> np.ndarray:
-        """M(q) of shape (..., 3, 3)."""
-        state = np.asarray(state, dtype=np.float64)
-        theta, phi = state[..., 2], state[..., 4]
-        one = np.ones_like(theta)
-        b, c, e = self.h1 * np.cos(theta), self.h2 * np.cos(phi), self.k * np.cos(theta - phi)
-        rows = [[self.total_mass * one, b, c], [b, self.j1 * one, e], [c, e, self.j2 * one]]
-        return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
-
     def accelerations(self, x_dot, theta, theta_dot, phi, phi_dot, force, sin=np.sin, cos=np.cos):
         """(x'', theta'', phi'') for scalars (pass math.sin/cos) or arrays."""
         if self.frozen_angles is not None:
