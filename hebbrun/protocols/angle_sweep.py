@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hebbrun.core.config import ConfigError, bounded
+from hebbrun.core.config import ConfigError, bounded, typed
 from hebbrun.core.declarations import (
     EPISODIC,
     SETTABLE_START,
@@ -97,6 +97,11 @@ class AngleSweepProtocol(Protocol):
                                     "cumulative_reward", "mean_episode_length",
                                     "train_accuracy", "eval_accuracy")}
 
+    @property
+    def settings(self) -> AngleSweepConfig:
+        """The protocol config as its schema dataclass (typed values, nothing re-cast)."""
+        return typed("protocol", self.cfg)
+
     # ------------------------------------------------------------------ checks
     def check_arms(self, arms: list[Arm]) -> None:
         unknown = sorted(set(self.cfg.arm_max_steps) - {arm.name for arm in arms})
@@ -129,14 +134,15 @@ class AngleSweepProtocol(Protocol):
 
     def max_steps_of(self, arm: Arm) -> int:
         """Training step budget of ``arm``: ``arm_max_steps[arm.name]`` or ``max_steps``."""
-        return int(self.cfg.arm_max_steps.get(arm.name, self.cfg.max_steps))
+        settings = self.settings
+        return int(settings.arm_max_steps.get(arm.name, settings.max_steps))
 
     def budget(self, arm: Arm) -> int:
-        horizon = int(env_declaration(arm.env).horizon or 0)
-        evals = int(self.cfg.eval_episodes) * horizon
+        settings = self.settings
+        evals = settings.eval_episodes * (env_declaration(arm.env).horizon or 0)
         if self._spec(arm).learns == "never":
             return evals
-        n_checks = len([c for c in self.cfg.checkpoints if c <= int(self.cfg.max_episodes)]) + 1
+        n_checks = len([c for c in settings.checkpoints if c <= settings.max_episodes]) + 1
         return self.max_steps_of(arm) + n_checks * evals
 
     # --------------------------------------------------------------------- run
@@ -156,7 +162,7 @@ class AngleSweepProtocol(Protocol):
     def _evaluate(self, env: EnvDeclaration, job: Job, act) -> dict[str, np.ndarray]:
         """``eval_episodes`` episodes of ``act`` from the job's evaluation stream (the same
         start states at every checkpoint)."""
-        return evaluate_episodes(act, vector_env(env, int(self.cfg.eval_episodes)),
+        return evaluate_episodes(act, vector_env(env, self.settings.eval_episodes),
                                  seed=_child_seed(job.seed, 1))
 
     def _start(self, arm: Arm) -> dict[str, float]:
@@ -166,19 +172,19 @@ class AngleSweepProtocol(Protocol):
 
     def _checkpointer(self, arm: Arm, env: EnvDeclaration, job: Job, policy,
                       started: float) -> Checkpointer:
-        cfg = self.cfg
+        cfg = self.settings
         return Checkpointer(self._start(arm),
                             lambda: self._evaluate(env, job, policy())["balanced"],
-                            cfg.checkpoints, int(cfg.accuracy_window), int(env.horizon),
-                            int(cfg.max_episodes), cfg.stop_at_train_accuracy, started)
+                            cfg.checkpoints, cfg.accuracy_window, env.horizon,
+                            cfg.max_episodes, cfg.stop_at_train_accuracy, started)
 
     def _run_fixed(self, arm: Arm, learner, index: int, job: Job,
                    progress: ProgressFactory) -> RepeatResult:
         started = time.perf_counter()
-        bar = progress(total=int(self.cfg.eval_episodes), desc=f"{arm.name} r{job.repeat} eval",
-                       unit="episode")
+        n_eval = self.settings.eval_episodes
+        bar = progress(total=n_eval, desc=f"{arm.name} r{job.repeat} eval", unit="episode")
         result = self._evaluate(env_declaration(arm.env), job, learner.policy(index))
-        bar.update(int(self.cfg.eval_episodes))
+        bar.update(n_eval)
         bar.close()
         start = self._start(arm)
         episodes = [{**start, "return": float(r), "length": int(n), "balanced": int(b)}

@@ -28,10 +28,11 @@ from typing import Literal
 
 import numpy as np
 
-from hebbrun.core.config import ConfigError, bounded
+from hebbrun.core.config import ConfigError, bounded, typed
 from hebbrun.core.declarations import EPISODIC, STEP_REWARD, env_declaration
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
+from hebbrun.envs.vector import int_seed
 from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
 from hebbrun.protocols.drivers import EpisodeDriver, vector_env
 
@@ -65,7 +66,7 @@ def solved_after(returns: list[float], window: int, threshold: float, criterion:
 
 def job_int_seed(job: Job) -> int:
     """A 31-bit integer seed of a job's stream (for gymnasium resets, SB3)."""
-    return int(job.seed.generate_state(1, np.uint32)[0] >> 1)
+    return int_seed(job.seed)
 
 
 @register_protocol
@@ -76,6 +77,11 @@ class CartPoleSolveProtocol(Protocol):
     run_columns = ("solved", "episodes_to_solve", "best_mean_return_100", "episodes")
     headline = ("solved", "episodes_to_solve")
     objective = "best_mean_return_100:mean"
+
+    @property
+    def settings(self) -> CartPoleSolveConfig:
+        """The protocol config as its schema dataclass (typed values, nothing re-cast)."""
+        return typed("protocol", self.cfg)
 
     def check_arm(self, arm: Arm) -> None:
         where = f"arms.{arm.name}.env"
@@ -94,20 +100,20 @@ class CartPoleSolveProtocol(Protocol):
 
     def threshold(self, arm: Arm) -> float:
         """``protocol.threshold``, or the env's declared solve threshold."""
-        if self.cfg.threshold is not None:
-            return float(self.cfg.threshold)
+        if self.settings.threshold is not None:
+            return self.settings.threshold
         declared = env_declaration(arm.env).solve_threshold
         if declared is None:
             raise ConfigError(f"protocol.threshold: env '{arm.env.name}' declares no solve "
                               "threshold; set the return to reach (protocol.threshold=...)")
         return float(declared)
 
-    def _solved(self, arm: Arm, returns: list[float]) -> bool:
-        return solved_after(returns, int(self.cfg.window), self.threshold(arm),
-                            str(self.cfg.criterion))
+    def _solved(self, arm: Arm, returns: list[float], threshold: float) -> bool:
+        settings = self.settings
+        return solved_after(returns, settings.window, threshold, settings.criterion)
 
     def budget(self, arm: Arm) -> int:
-        return int(self.cfg.max_episodes) * int(env_declaration(arm.env).horizon or 200)
+        return self.settings.max_episodes * (env_declaration(arm.env).horizon or 200)
 
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         if self._spec(arm).learns in STEPWISE:
@@ -121,7 +127,7 @@ class CartPoleSolveProtocol(Protocol):
     def _result(self, job: Job, returns: list[float], rows: list[dict], solved_at: int | None,
                 wall: float, learner, index: int, steps: int,
                 diverged: bool = False) -> RepeatResult:
-        window = int(self.cfg.window)
+        window = self.settings.window
         means = [float(np.mean(returns[i - window:i])) for i in range(window, len(returns) + 1)]
         run = {"status": "diverged" if diverged else "complete", "solved": solved_at is not None,
                "episodes_to_solve": solved_at,
@@ -145,7 +151,8 @@ class CartPoleSolveProtocol(Protocol):
         returns: list[list[float]] = [[] for _ in jobs]
         rows: list[list[dict]] = [[] for _ in jobs]
         running = np.ones(n, dtype=bool)
-        max_episodes = int(self.cfg.max_episodes)
+        max_episodes = self.settings.max_episodes
+        threshold = self.threshold(arm)
         bar = progress(total=n * max_episodes, desc=f"{arm.name} episodes", unit="episode")
         while running.any():
             done = driver.step(running)
@@ -158,7 +165,7 @@ class CartPoleSolveProtocol(Protocol):
                 bar.update(int(done.sum()))
             driver.restart()
             for car in np.flatnonzero(done):
-                solved = self._solved(arm, returns[car])
+                solved = self._solved(arm, returns[car], threshold)
                 diverged = bool(learner.diverged[car])
                 if solved or diverged or len(returns[car]) >= max_episodes:
                     running[car] = False
@@ -175,19 +182,20 @@ class CartPoleSolveProtocol(Protocol):
         returns: list[float] = []
         rows: list[dict] = []
         solved_at: list[int] = []
+        max_episodes, threshold = self.settings.max_episodes, self.threshold(arm)
 
         def on_episode(episode: int, episode_return: float, length: int) -> bool:
             returns.append(float(episode_return))
             rows.append({"return": float(episode_return), "steps": int(length),
                          "mean_modulation": None, "weight_norm_output": None})
-            if not solved_at and self._solved(arm, returns):
+            if not solved_at and self._solved(arm, returns, threshold):
                 solved_at.append(len(returns))
-            return bool(solved_at) or len(returns) >= int(self.cfg.max_episodes)
+            return bool(solved_at) or len(returns) >= max_episodes
 
         learner.train(index, env_declaration(arm.env).make_env, job_int_seed(job), self.budget(arm),
                       on_episode, progress)
         # SB3 may finish a few episodes of other envs in the same step: keep what counted
-        cut = solved_at[0] if solved_at else min(len(returns), int(self.cfg.max_episodes))
+        cut = solved_at[0] if solved_at else min(len(returns), max_episodes)
         steps = int(sum(row["steps"] for row in rows[:cut]))
         return self._result(job, returns[:cut], rows[:cut], solved_at[0] if solved_at else None,
                             time.perf_counter() - started, learner, index, steps)
