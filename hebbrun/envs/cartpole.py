@@ -32,6 +32,9 @@ class CartPoleConfig:
     name: str = "cartpole"
     #: gymnasium id (CartPole-v1: 500 steps)
     gym_id: str = "CartPole-v0"
+    #: cartpole_solve's default threshold: the mean return over its window that counts as
+    #: solved (gym's definition, MSc 5-2: 195)
+    solve_threshold: float = 195.0
 
 
 #: eq. 5-3 preprocessing of the cart-pole state (scale, offset)
@@ -42,10 +45,6 @@ CARTPOLE_OFFSET = np.array([0.5, 0.5, 0.25, 0.5])
 def preprocess_cartpole(state: np.ndarray) -> np.ndarray:
     """Eq. 5-3: x_p = (1, 1/4, 2, 1/6) (.) x + (0.5, 0.5, 0.25, 0.5), shape (B, 4)."""
     return state * CARTPOLE_SCALE[None, :] + CARTPOLE_OFFSET[None, :]
-
-
-#: the solve criterion (gym's definition): mean return of 100 consecutive episodes >= 195
-SOLVE_THRESHOLD = 195.0
 
 
 def cartpole_linear_model(gym_id: str = "CartPole-v0") -> tuple[np.ndarray, np.ndarray, float]:
@@ -80,7 +79,7 @@ def cartpole_declaration(cfg: Any) -> EnvDeclaration:
     (``episodic``: the pole falls, the cart leaves, the id's step limit), particular reward
     eqs. 5-5/5-6, the eq. 5-3 preprocessing of the car structure, its linearised model (LQR:
     a ceiling), gymnasium factories (one env; B copies through ``gymnasium.make_vec``) and
-    the solve threshold 195."""
+    its solve threshold (``env.solve_threshold``, 195)."""
     gym_id = str(config_value(cfg, "gym_id", CartPoleConfig.gym_id))
     return EnvDeclaration(name=str(config_value(cfg, "name", "cartpole")), observation_dim=4,
                           action="discrete", action_dim=2, rewards=("state_norm",),
@@ -89,4 +88,6 @@ def cartpole_declaration(cfg: Any) -> EnvDeclaration:
                           make_env=partial(gym_env, gym_id),
                           capabilities=frozenset({STEP_REWARD, EPISODIC}),
                           make_vector_env=partial(gym_vector_env, gym_id),
-                          horizon=gym_horizon(gym_id), solve_threshold=SOLVE_THRESHOLD)
+                          horizon=gym_horizon(gym_id),
+                          solve_threshold=float(config_value(cfg, "solve_threshold",
+                                                             CartPoleConfig.solve_threshold)))

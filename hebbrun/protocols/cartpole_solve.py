@@ -33,7 +33,15 @@ from hebbrun.core.declarations import EPISODIC, STEP_REWARD, env_declaration
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
 from hebbrun.envs.vector import int_seed
-from hebbrun.protocols.base import Arm, Job, Protocol, register_protocol
+from hebbrun.protocols.base import (
+    Arm,
+    Job,
+    Protocol,
+    ReportContract,
+    ShareRule,
+    columns,
+    register_protocol,
+)
 from hebbrun.protocols.drivers import EpisodeDriver, vector_env
 
 #: learning modes (LearnerDeclaration.learns) this protocol drives
@@ -49,7 +57,8 @@ class CartPoleSolveConfig:
     name: str = "cartpole_solve"
     max_episodes: int = bounded(1000, min=1)  # budget per run
     window: int = bounded(100, min=1)  # consecutive episodes the criterion looks at
-    #: return to reach; null: the env's own solve threshold (cart-pole: 195)
+    #: return to reach; null: the env's own solve threshold (env.solve_threshold: 195 on
+    #: cart-pole)
     threshold: float | None = None
     #: mean: mean of the window >= threshold (gym); all: every episode (thesis wording)
     criterion: Literal["mean", "all"] = "mean"
@@ -73,10 +82,16 @@ def job_int_seed(job: Job) -> int:
 class CartPoleSolveProtocol(Protocol):
     name = "cartpole_solve"
     config_class = CartPoleSolveConfig
-    episode_columns = ("return", "steps", "mean_modulation", "weight_norm_output")
-    run_columns = ("solved", "episodes_to_solve", "best_mean_return_100", "episodes")
-    headline = ("solved", "episodes_to_solve")
-    objective = "best_mean_return_100:mean"
+    contract = ReportContract(
+        episodes=columns("return", "steps", "mean_modulation", "weight_norm_output", steps=int),
+        runs=columns("solved", "episodes_to_solve", "best_mean_return_100", "episodes",
+                     solved=bool, episodes_to_solve=int, episodes=int),
+        headline=("solved", "episodes_to_solve"),
+        objective="best_mean_return_100:mean",
+        rules=(ShareRule.failed_unless(
+            "solved", "episodes_to_solve", "not solved within the episode budget "
+            "(episodes_to_solve is averaged over the solved runs only)"),))
+    report = "hebbrun.protocols.reports.cartpole:CARTPOLE_SOLVE"
 
     @property
     def settings(self) -> CartPoleSolveConfig:

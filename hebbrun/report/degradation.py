@@ -1,5 +1,5 @@
-"""Sensor degradation (issue 14): failure share and laps per agent against the degraded
-sensor parameter, from the arms' resolved env configs.
+"""Sensor degradation (MSc sec. 2-2-4, about [1]): failure share and laps per agent against
+the degraded sensor parameter, from the arms' resolved env configs.
 
 The parameters, their thesis-protocol baselines and the claim tested are in the suite file
 (``definitions.degradation`` of hebbrun/suites/msc.yaml), and so are the thresholds:
@@ -21,9 +21,10 @@ from matplotlib.figure import Figure
 
 from hebbrun.core.stats import MEAN_CI_METHOD, SHARE_CI_METHOD, share_of, summarize
 from hebbrun.report import configs
-from hebbrun.report.figures import arm_colour, arm_label, new_figure
-from hebbrun.report.metrics import Context, completed_runs, share_text, values_text
-from hebbrun.report.pool import Sample
+from hebbrun.report.context import Context
+from hebbrun.report.figures import PALETTE, new_figure
+from hebbrun.report.pool import Sample, completed_runs
+from hebbrun.report.summary_tables import share_text, values_text
 from hebbrun.report.tables import Column, Table
 
 
@@ -42,7 +43,8 @@ class Sweep:
 def settings(ctx: Context) -> dict[str, Any] | None:
     """``definitions.degradation`` of the suites (None when no suite defines it)."""
     block = ctx.setting("degradation")
-    return block if isinstance(block, dict) and block.get("parameters") else None
+    return (block if isinstance(block, dict) and block.get("parameters") and block.get("metric")
+            else None)
 
 
 def _matches(key: str, parameter: str) -> bool:
@@ -71,7 +73,7 @@ def _series_labels(units: list[dict[str, Any]]) -> dict[tuple, str]:
     agents = [k[0][0] for k in keys]
     labels = {}
     for (agent, modulation), extra in keys:
-        text = arm_label(agent)
+        text = agent
         if agents.count(agent) > 1 and len({k[0] for k in keys if k[0][0] == agent}) > 1:
             text += f" + {modulation}"
         if extra:
@@ -93,7 +95,7 @@ def sweeps(samples: list[Sample], ctx: Context) -> list[Sweep]:
     if block is None:
         return []
     parameters: dict[str, dict] = block["parameters"]
-    metric = str(block.get("metric", "laps"))
+    metric = str(block["metric"])
     failure = float(ctx.setting("failure_laps", 9))
     stuck = ctx.setting("stuck_laps")
     units = [u for u in _units(samples, parameters) if metric in u["runs"]]
@@ -116,7 +118,7 @@ def sweeps(samples: list[Sample], ctx: Context) -> list[Sweep]:
             rows.append({"series": labels[(unit["agent"], unit["extra"])],
                          "agent": unit["agent"][0],
                          "value": configs.freeze(unit["values"][parameter]),
-                         "arm": unit["arm"], "laps": laps.to_numpy(float)})
+                         "arm": unit["arm"], "values": laps.to_numpy(float)})
         cells = _cells(rows, failure, stuck)
         categorical = any(isinstance(v, tuple | str) for v in cells["value"])
         cells = _order(cells, baseline, categorical)
@@ -131,13 +133,13 @@ def _cells(rows: list[dict[str, Any]], failure: float, stuck: float | None) -> p
     for row in rows:
         key = (row["series"], row["value"])
         if key in merged:
-            merged[key]["laps"] = np.concatenate([merged[key]["laps"], row["laps"]])
+            merged[key]["values"] = np.concatenate([merged[key]["values"], row["values"]])
             merged[key]["arms"].append(row["arm"])
         else:
             merged[key] = {**row, "arms": [row["arm"]]}
     out = []
     for (series, value), cell in merged.items():
-        laps = cell["laps"]
+        laps = cell["values"]
         summary = summarize(laps)
         failed = share_of(laps < failure)
         entry = {"series": series, "agent": cell["agent"], "value": value,
@@ -196,7 +198,7 @@ def degradation_figure(sweep: Sweep, title: str, failure: float, stuck: float | 
     slots = 2 * len(series)
     for index, name in enumerate(series):
         mine = cells[cells["series"] == name]
-        colour = arm_colour(str(mine["agent"].iloc[0]), index)
+        colour = PALETTE[index % len(PALETTE)]
         x0 = np.array([xs[p] for p in mine["position"]])
         x = x0 + (2 * index - (slots - 1) / 2) * width
         failed = mine["failed"].tolist()

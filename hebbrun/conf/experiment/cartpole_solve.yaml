@@ -19,3 +19,7 @@ defaults:
 
 experiment_name: cartpole_solve
 repeats: 10
+protocol:
+  # the thesis's criterion, written out (null would take the env's declared 195 too): the
+  # published comparison checks it
+  threshold: 195.0
