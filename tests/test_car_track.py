@@ -21,9 +21,10 @@ from hebbrun.envs.car_track import (
     CarTrackEnv,
     CarTrackSim,
     CarTrackVectorEnv,
+    kernels,
     make_car_sim,
 )
-from hebbrun.envs.geometry import point_segment_distance
+from hebbrun.envs.geometry import feeler_wall_angle, point_segment_distance
 from hebbrun.envs.tracks import Track, load_track
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -165,9 +166,8 @@ def test_feeler_reports_nearest_wall_distance_and_angle():
     far = CarTrackSim(open_field(walls=[[450, -500, 450, 500]]), 1)
     assert far.feeler_wall[0] == -1 and math.isnan(far.feeler_angle[0])
     assert far.feeler_distance[0] == 400.0
-    # wall_angle gives the angle to any wall from the current heading.
-    np.testing.assert_allclose(sim.wall_angle(np.array([0])), [90.0])
-    assert math.isnan(sim.wall_angle(np.array([-1]))[0])
+    # the angle to any wall from the current heading is geometry.feeler_wall_angle
+    assert feeler_wall_angle(float(sim.heading[0]), sim.track.walls, 0) == pytest.approx(90.0)
 
 
 def test_laps_accumulate_signed_angle_around_the_centre():
@@ -219,7 +219,7 @@ def test_cars_in_a_batch_are_independent_and_kernels_agree():
     rng = np.random.default_rng(0)
     actions = rng.uniform(-0.1, 1.1, size=(120, 20, 1))
     batch = CarTrackSim(track, 20)
-    assert batch._kernel is car_track._step_parallel
+    assert batch._kernel is kernels.step_parallel
     for a in actions:
         batch.step(a)
     for b in (0, 7, 19):
@@ -230,7 +230,7 @@ def test_cars_in_a_batch_are_independent_and_kernels_agree():
         np.testing.assert_array_equal(single.activations[0], batch.activations[b])
         assert single.crashes[0] == batch.crashes[b]
     serial = CarTrackSim(track, 20, parallel=False)
-    assert serial._kernel is car_track._step_serial
+    assert serial._kernel is kernels.step_serial
     for a in actions:
         serial.step(a)
     np.testing.assert_array_equal(serial.position, batch.position)
@@ -247,8 +247,12 @@ def test_bad_actions_and_physics_are_rejected():
         sim.step(np.array([[np.nan], [0.5]]))
     with pytest.raises(ConfigError, match="controls"):
         CarTrackSim(open_field(), 1, controls=3)
-    with pytest.raises(ConfigError, match="unknown physics"):
+    with pytest.raises(ConfigError, match=r"^env.wheels: unknown key"):
         CarTrackSim(open_field(), 1, wheels=4)
+    with pytest.raises(ConfigError, match=r"^env.min_speed: must be <= env.max_speed"):
+        CarTrackSim(open_field(), 1, min_speed=16.0)
+    with pytest.raises(ConfigError, match=r"^env.speed_y_ratio: must be > 0"):
+        CarTrackSim(open_field(), 1, speed_y_ratio=0.0)
 
 
 # ---------------------------------------------------------------- properties
@@ -360,6 +364,50 @@ def test_env_rgb_array_render():
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert (frame < 255).any()
+
+
+def test_make_vec_builds_the_native_vector_env():
+    """``gymnasium.make_vec`` with the vector entry point builds CarTrackVectorEnv over one
+    batched sim, autoreset declared in its metadata (gymnasium 1.x)."""
+    venv = gymnasium.make_vec("hebbrun/CarTrack-v0", 3, vectorization_mode="vector_entry_point",
+                              track="oval", max_ticks=4)
+    assert isinstance(venv, CarTrackVectorEnv) and venv.num_envs == 3
+    assert venv.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.NEXT_STEP
+    assert venv.sim.batch_size == 3 and venv.track.name == "oval"
+    obs, _ = venv.reset(seed=0)
+    assert obs.shape == (3, 11)
+    import hebbrun.envs
+
+    assert hebbrun.envs.CarTrackVectorEnv is CarTrackVectorEnv  # the public classes, lazily
+
+
+def test_disabled_autoreset_waits_for_the_reset_mask():
+    venv = CarTrackVectorEnv(2, track="cross", max_ticks=3, autoreset_mode="Disabled")
+    venv.reset(seed=0)
+    for _ in range(3):
+        _, _, _, truncated, _ = venv.step(np.full((2, 1), 0.5))
+    assert truncated.all()
+    venv.step(np.full((2, 1), 0.5))  # no autoreset: the cars drive on
+    assert (venv.sim.tick == 4).all()
+    venv.reset(options={"reset_mask": np.array([True, False])})
+    assert venv.sim.tick.tolist() == [0, 4]
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        CarTrackVectorEnv(2, autoreset_mode="SameStep")
+
+
+def test_the_declaration_names_what_protocols_need():
+    """The car protocols read the declared tick simulation, signals and walls, not the
+    env's name; the sim built by the declaration is the config's."""
+    from hebbrun.core.declarations import TICK_SIM, env_declaration
+
+    env = env_declaration(validate_node("env", OmegaConf.create(
+        {"name": "car_track", "track": "oval", "controls": 2})))
+    assert TICK_SIM in env.capabilities and env.make_vector_env is None
+    assert {"speed", "heading", "feeler_wall"} <= env.signals and env.statics == {"walls"}
+    assert env.label == "oval" and env.variant_keys == ("track",)
+    sim = env.make_sim(3, np.arange(3, dtype=np.uint64))
+    assert sim.batch_size == 3 and sim.controls == 2 and sim.track.name == "oval"
+    np.testing.assert_array_equal(sim.walls, sim.track.walls)
 
 
 def test_vector_env_matches_single_envs_and_autoresets():

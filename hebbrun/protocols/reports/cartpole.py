@@ -23,7 +23,10 @@ from hebbrun.report.tables import Table
 def cartpole_tables(sample: Sample, ctx: Context) -> list[Table]:
     """cartpole_solve: episodes until the mean return of ``window`` episodes reached 195."""
     window = values_text([sample.flat_config.get("protocol.window")])
+    # protocol.threshold, or (null) the env's own solve threshold (env.solve_threshold)
     threshold = sample.flat_config.get("protocol.threshold")
+    if threshold is None:
+        threshold = sample.flat_config.get("env.solve_threshold")
     budget = values_text([sample.flat_config.get("protocol.max_episodes")])
     level = f"{float(threshold):g}" if threshold is not None else "?"
     return [summary_table(
@@ -38,7 +41,8 @@ def cartpole_tables(sample: Sample, ctx: Context) -> list[Table]:
 def cartpole_figures(sample: Sample, ctx: Context) -> list[FigureEntry]:
     """cartpole_solve: learning curves (return per episode, running mean of the window)."""
     window = int(sample.flat_config.get("protocol.window") or 100)
-    threshold = float(sample.flat_config.get("protocol.threshold") or 195.0)
+    threshold = float(sample.flat_config.get("protocol.threshold")
+                      or sample.flat_config.get("env.solve_threshold") or 195.0)
     return [FigureEntry(
         "cartpole_learning",
         f"Return per episode and its mean over the last {window} episodes (solved at "
