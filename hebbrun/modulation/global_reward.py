@@ -44,7 +44,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from hebbrun.core.config import ConfigError, bounded
+from hebbrun.core.config import ConfigError, bounded, did_you_mean
 from hebbrun.core.declarations import REAL_TIME
 from hebbrun.modulation.base import Credit, Modulation, ModulationContext, register_modulation
 from hebbrun.modulation.rewards import (
@@ -60,8 +60,8 @@ class GlobalRewardConfig:
 
     name: str = "global_reward"
     #: particular reward: auto | distance_speed (eq. 5-1) | front_distance (eq. 3-5) |
-    #: state_norm (eq. 5-5)
-    reward: Literal["auto", "distance_speed", "front_distance", "state_norm"] = "auto"
+    #: state_norm (eq. 5-5) | a registered plugin reward (hebbrun.modulation.rewards)
+    reward: str = "auto"
     #: N, the horizon of the global reward (eq. 3-1); sample k is updated at tick k+N
     horizon: int = bounded(5, min=1)
     #: gamma, gain of the tanh regularisation (eq. 3-6)
@@ -225,9 +225,15 @@ class GlobalRewardModulation(Modulation):
     @classmethod
     def check(cls, cfg, env, where: str) -> None:
         reward = resolve_reward(cfg, env)
-        if reward not in env.rewards:
+        if reward not in PARTICULAR_REWARDS:
+            known = ["auto", *PARTICULAR_REWARDS]
+            raise ConfigError(f"{where}.reward: '{reward}' is not one of "
+                              f"{', '.join(repr(name) for name in known)}"
+                              f"{did_you_mean(reward, known)}")
+        if not PARTICULAR_REWARDS[reward].applies_to(reward, env):
+            defined = [name for name, r in PARTICULAR_REWARDS.items() if r.applies_to(name, env)]
             raise ConfigError(f"{where}.reward: '{reward}' does not apply to env '{env.name}' "
-                              f"(use auto or {', '.join(env.rewards) or 'no reward'})")
+                              f"(use auto or {', '.join(defined) or 'no reward'})")
         missing = set(PARTICULAR_REWARDS[reward].signals) - env.signals
         if missing:
             raise ConfigError(f"{where}.reward: '{reward}' reads {', '.join(sorted(missing))}, "

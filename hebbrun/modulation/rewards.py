@@ -2,7 +2,10 @@
 
 Batched: each takes (B, ...) arrays and returns (B,) rewards. :data:`PARTICULAR_REWARDS`
 maps a ``modulation.reward`` name to a builder ``(GlobalRewardConfig) -> fn(signals)`` and the
-Signals entries it reads; an env lists the rewards defined on it (``EnvDeclaration.rewards``).
+Signals entries it reads; an env lists the rewards defined on it (``EnvDeclaration.rewards``),
+and a reward may declare further envs it fits (``ParticularReward.fits``). A user's own
+reward is one module that calls :func:`register_reward` (loaded through ``HEBBRUN_PLUGINS``;
+example: ``tests/plugins/speed_reward.py``).
 The eq. 5-1 weights are owned here (:data:`EQ_5_1_DISTANCE_WEIGHT`, :data:`EQ_5_1_SPEED_WEIGHT`,
 :func:`eq_5_1_weights`): the global-reward modulation exposes them as options, and the car
 protocols measure ``mean_reward`` and the convergence optimum with the same weights.
@@ -61,11 +64,18 @@ class ParticularReward:
     """A particular reward: ``build(cfg)`` gives ``fn(signals) -> (B,)`` for the modulation's
     schema instance (:class:`~hebbrun.modulation.global_reward.GlobalRewardConfig`);
     ``signals`` are the Signals entries it reads besides the observation; ``check(cfg, env)``
-    returns ``"<key>: <problem>"`` when an option does not fit the env, else None."""
+    returns ``"<key>: <problem>"`` when an option does not fit the env, else None;
+    ``fits(env)`` says whether it is defined on an env that does not list it in
+    ``EnvDeclaration.rewards`` (None: only on the envs that list it)."""
 
     build: Callable[[Any], RewardFn]
     signals: tuple[str, ...] = ()
     check: Callable[[Any, Any], str | None] = lambda cfg, env: None
+    fits: Callable[[Any], bool] | None = None
+
+    def applies_to(self, name: str, env: Any) -> bool:
+        """Whether this reward (registered as ``name``) is defined on ``env`` (a declaration)."""
+        return name in env.rewards or (self.fits is not None and bool(self.fits(env)))
 
 
 def _distance_speed(cfg: Any) -> RewardFn:
@@ -89,8 +99,22 @@ def _state_norm_check(cfg: Any, env: Any) -> str | None:
     return None
 
 
-PARTICULAR_REWARDS: dict[str, ParticularReward] = {
-    "distance_speed": ParticularReward(_distance_speed, ("speed",)),
-    "front_distance": ParticularReward(_front_distance),
-    "state_norm": ParticularReward(_state_norm, check=_state_norm_check),
-}
+#: Every particular reward by its ``modulation.reward`` name (:func:`register_reward` adds one).
+PARTICULAR_REWARDS: dict[str, ParticularReward] = {}
+
+
+def register_reward(name: str, reward: ParticularReward) -> ParticularReward:
+    """Make ``reward`` selectable as ``modulation.reward=<name>``; returns it.
+
+    Raises:
+        ValueError: ``name`` is taken (``auto``, or a reward registered before).
+    """
+    if name == "auto" or name in PARTICULAR_REWARDS:
+        raise ValueError(f"particular reward {name!r} is already defined")
+    PARTICULAR_REWARDS[name] = reward
+    return reward
+
+
+register_reward("distance_speed", ParticularReward(_distance_speed, ("speed",)))
+register_reward("front_distance", ParticularReward(_front_distance))
+register_reward("state_norm", ParticularReward(_state_norm, check=_state_norm_check))
