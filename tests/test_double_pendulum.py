@@ -1,4 +1,4 @@
-"""Physics and API of the double pendulum on a cart (DESIGN.md section 6)."""
+"""Physics and API of the double pendulum on a cart (BSc thesis sec. 4; docs/model.md)."""
 
 from __future__ import annotations
 

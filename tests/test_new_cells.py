@@ -1,4 +1,5 @@
-"""Every "new" cell of issue 11's table runs end to end through the same protocols and CSVs:
+"""Every "new" cell of the agent x env table (docs/versus.md) runs end to end through the same
+protocols and CSVs:
 PPO learning online on the four car protocols, LQR on cart-pole, the car structure and the
 sign network on the double pendulum; and the pieces they rest on (the online rollout buffer,
 the protocol's reward, the pendulum preprocessing, the cart-pole linear model)."""

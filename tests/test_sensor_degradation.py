@@ -1,4 +1,5 @@
-"""Sensor degradation (issue 14): rangefinder noise from the seed stream, dead rangefinders."""
+"""Sensor degradation (MSc sec. 2-2-4):
+rangefinder noise from the seed stream, dead rangefinders."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The sensor degradation presets (issue 14): arms, their names and the one env key each varies."""
+"""The sensor degradation presets (docs/sensor-degradation.md):
+arms, their names and the one env key each varies."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""A map must make sense as a track (issue 10): the start in a closed lane, the lap centre off
+"""A map must make sense as a track: the start in a closed lane, the lap centre off
 it; and loaded tracks are cached by content, so the run uses the object the check built."""
 
 from __future__ import annotations

@@ -74,7 +74,7 @@ def test_builtin_tracks_load_and_are_closed_rings(name):
 
 def test_builtin_raahn_is_the_unmodified_original_map_with_its_licence():
     folder = Path(__file__).resolve().parents[1] / "hebbrun" / "envs" / "tracks"
-    # sha256 of the RAAHN simulation's XMap (../shared/reference/raahn-xmap.xml)
+    # sha256 of the RAAHN simulation's XMap (the file shipped as hebbrun/envs/tracks/raahn)
     digest = hashlib.sha256((folder / "raahn.xml").read_bytes()).hexdigest()
     assert digest == "3b5ecb93a7e9df1e699ee2a00241c2be6c43f098d9678f015e95c35a2e2e9779"
     assert "Apache License" in (folder / "LICENSE-raahn.txt").read_text()
@@ -121,7 +121,7 @@ def test_default_cross_track_has_the_specified_size_and_lane():
     track = load_track("cross")
     xmin, ymin, xmax, ymax = track.bounds
     assert 4000 <= xmax - xmin <= 4200 and 3000 <= ymax - ymin <= 3200
-    # Lane width along the whole track: about 300 units (DESIGN: 300-400; the RAAHN map's
+    # Lane width along the whole track: about 300 units (the specified 300-400; the RAAHN map's
     # median is 294 and its quartiles 250-335), narrower at the waists, wider in the lobes.
     widths = lane_widths(track)
     assert 240 <= widths.min() and widths.max() <= 370

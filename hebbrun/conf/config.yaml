@@ -1,7 +1,7 @@
 # hebbrun: compose env x agent x modulation x protocol; an experiment preset overrides them
 # and may declare several arms. The top-level keys (experiment_name, seed, repeats, arms)
 # and their defaults are the schema hebbrun.engine.experiment.TopLevelConfig (hebbrun_schema).
-# See README.md and ../shared/DESIGN.md.
+# See README.md and docs/model.md.
 defaults:
   - hebbrun_schema
   - _self_

@@ -1,7 +1,7 @@
 """``cartpole_solve``: episodes until gymnasium's CartPole-v0 is solved (MSc 5-2).
 
-Solved (DESIGN.md; gym's definition): the mean return of 100 consecutive episodes reaches
-195. The thesis text words it as "alive for at least 195 steps, for 100 consecutive
+Solved (gym's definition, as the MSc thesis uses it): the mean return of 100 consecutive
+episodes reaches 195. The thesis text words it as "alive for at least 195 steps, for 100 consecutive
 episodes", which is stricter (every one of the 100); ``criterion: all`` applies that
 reading. Thesis: sign network with episodic global reward, 10 runs, solved in 343.3
 episodes on average. ``episodes_to_solve`` is the number of episodes after which the

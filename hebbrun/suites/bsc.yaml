@@ -1,5 +1,5 @@
 # Report suite: the BSc thesis "PPO on an inverted double pendulum on a cart",
-# ../shared/seeds/bsc-thesis-ppo-double-pendulum.txt (sec. 7.1 Tables 5 and 6, sec. 7.2
+# (sec. 7.1 Tables 5 and 6, sec. 7.2
 # Figs. 10-13, Appendix B).
 #
 # Reading notes on the published numbers (checked against Appendix B, which prints the
@@ -12,7 +12,7 @@
 # - One "episode" of the thesis is 10 games, reward 1 per balanced game, so Table 6's
 #   accuracy is reward / (10 * episodes) in %; Table 5's "averaged accuracy" is the mean of
 #   the five Table 6 checkpoint accuracies of that start pair (e.g. (72.00 + 71.90 + 72.13 +
-#   62.29 + 72.30) / 5 = 70.12). Our accuracy is defined differently (DESIGN.md sec. 5:
+#   62.29 + 72.30) / 5 = 70.12). Our accuracy is defined differently (docs/model.md:
 #   the % of episodes balanced for the whole 500-step horizon); both are shown, labelled.
 # - Inconsistencies left as printed: Table 5 gives 72,728 for (0.05, 0.05) where Table 6
 #   gives 72,283 at 10,000 episodes (and 72,283 / 10^5 = 72.28 %, not the printed 72.30 %);

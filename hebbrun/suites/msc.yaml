@@ -1,5 +1,5 @@
 # Report suite: the MSc thesis "Hebbian learning with global rewards" (novelty-RAAHN and the
-# global-reward method), ../shared/seeds/msc-thesis-hebbian-global-rewards.txt.
+# global-reward method).
 #
 # Each experiment names a Hydra experiment preset (conf/experiment/<name>.yaml), the extra
 # overrides per scale, and the published reference values our numbers are set beside.
@@ -23,7 +23,7 @@ definitions:
   # A car run is stuck when it completes fewer than this many laps in the measured phase
   # (laps: the 10,000-tick run; train_eval: the evaluation phase; crash_count: the final
   # crash-free episode): it stopped moving forward around the track (pinned against a wall or
-  # oscillating), as the 4 of 10 stuck runs of the thesis's own code (issue 13).
+  # oscillating), as the 4 of 10 stuck runs of the thesis's own code (docs/thesis-notes.md).
   stuck_laps: 1
   # "Failure in completing laps" (MSc sec. 2-2-4 about [1]): fewer than 9 laps in the
   # 10,000-tick laps run.
@@ -34,7 +34,7 @@ definitions:
   # and does not move). Measured (30 runs, original map, commit 15fcc0e): the last episodes
   # are either 0-3.7 % blocked (mean reward 6.83-7.03) or 17-99 % blocked (3.9-6.2).
   stuck_blocked_share: 0.10
-  # Sensor degradation (issue 14): the env parameters whose arms form a sweep, the value of
+  # Sensor degradation (docs/sensor-degradation.md): the env parameters whose arms form a sweep, the value of
   # the thesis protocol (`baseline`, where the other sweeps sit), and the claim the figure
   # tests. An arm belongs to the sweep of a parameter when every other parameter is at its
   # baseline.

@@ -1,4 +1,4 @@
-# Report suite: Hebbian learning vs PPO on the same tasks (issue 11 section 4; docs/versus.md).
+# Report suite: Hebbian learning vs PPO on the same tasks (docs/versus.md).
 # No thesis compares them, so there are no published values: the report shows the learning
 # curves of every agent on one axis, the ticks to the first crash-free 10,000-tick episode,
 # final laps, wall time, the pendulum accuracy and the generalisation matrix (the
@@ -6,7 +6,7 @@
 # versus_car run of the same scale, so it comes after versus_car.
 suite: versus
 title: "Hebbian learning vs PPO"
-source: "issue 11 section 4 (no thesis value)"
+source: "hebbrun's own comparison (no thesis value)"
 experiments:
   - name: versus_car
     protocol: crash_count

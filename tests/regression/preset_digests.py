@@ -96,7 +96,7 @@ def cases() -> list[tuple[str, str, list[str]]]:
         base = [*extra, *SCALE[protocol]]
         if protocol in CAR_PROTOCOLS:
             expanded.append((f"{label}@cross", preset, [*base, "env.track=cross"]))
-            if label == preset:  # the original map (recorded from ../shared/reference's copy)
+            if label == preset:  # the original map (recorded from the original RAAHN XMap file)
                 expanded.append((f"{label}@raahn-xmap", preset, [*base, "env.track=raahn"]))
         else:
             expanded.append((label, preset, base))
