@@ -5,8 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hebbrun.core.comparisons import (bootstrap_iqm, fisher_shares, holm, iqm, kaplan_meier,
-                                      km_median, logrank, mann_whitney, median_interval)
+from hebbrun.core.comparisons import (
+    bootstrap_iqm,
+    fisher_shares,
+    holm,
+    iqm,
+    kaplan_meier,
+    km_median,
+    logrank,
+    mann_whitney,
+    median_interval,
+)
 
 # five runs: successes at 1, 2, 3; censored (never succeeded) at 2 and 4
 TIMES = [1, 2, 2, 3, 4]
