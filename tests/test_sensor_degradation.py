@@ -142,9 +142,8 @@ def test_bad_degradation_options_are_refused():
                                           r"\(n_sensors=11: indices 0 .. 10\)$"):
         env(dead_sensors=[4, 11])
     with pytest.raises(ConfigError, match=r"^arms.x.env.dead_sensors: index 3 is not a"):
-        CarTrackConfig.prepare(validate_node("env", OmegaConf.create(
-            {"name": "car_track", "n_sensors": 3, "dead_sensors": [3]})), Path.cwd(),
-            "arms.x.env")
+        validate_node("env", OmegaConf.create(
+            {"name": "car_track", "n_sensors": 3, "dead_sensors": [3]}), "arms.x.env")
     with pytest.raises(ConfigError, match=r"^env.dead_sensors: index 5 is listed twice$"):
         env(dead_sensors=[5, 5])
     with pytest.raises(ConfigError, match=r"^env.dead_sensors: must be >= 0"):

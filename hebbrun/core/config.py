@@ -15,16 +15,27 @@ Schemas say more than OmegaConf can check on its own:
 - **bounds**: ``field(default=..., metadata=bounds(min=1))`` (or :func:`bounded`) refuses
   smaller values (every element, for a list); ``above=0.0`` refuses values <= 0.
 - **integers**: an ``int`` field refuses 1.5, "two" and booleans (OmegaConf does this; the
-  message says ``must be an integer, got 1.5``).
+  message says ``must be an integer, got 1.5``);
+- **finite numbers**: every ``float`` value (a list's elements too) must be finite: NaN
+  passes no comparison (``nan < min`` is False), so without this NaN and inf would pass every
+  bound. A field that means something by them says so: ``bounded(..., finite=False)``;
+- **booleans**: a ``bool`` field takes only ``true``/``false`` (OmegaConf alone would read
+  ``1``, ``0``, ``"yes"`` or ``"off"`` as booleans), and a number field refuses a boolean;
+- **cross-field rules**: a schema lists the rules that involve several of its fields in
+  ``CROSS_FIELD_RULES`` (:func:`at_most` for a min/max pair, :class:`CrossFieldRule` for
+  any other), checked right after the per-field checks: before a run folder exists, never
+  inside a run.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import re
 import types
 import typing
+from collections.abc import Callable
 from typing import Any, Literal, Union, get_args, get_origin
 
 from omegaconf import DictConfig, OmegaConf, open_dict
@@ -69,18 +80,65 @@ def _store_defaults(group: str, name: str, schema: type) -> None:
 
 
 def bounds(min: float | None = None, above: float | None = None,
-           max: float | None = None) -> dict[str, float]:
-    """Field metadata: value >= ``min``, value > ``above``, value <= ``max`` (each optional)."""
-    return {key: value for key, value in (("min", min), ("above", above), ("max", max))
-            if value is not None}
+           max: float | None = None, finite: bool = True) -> dict[str, Any]:
+    """Field metadata: value >= ``min``, value > ``above``, value <= ``max`` (each optional);
+    ``finite=False``: the field accepts NaN and +-inf (every float field refuses them
+    otherwise)."""
+    meta: dict[str, Any] = {key: value for key, value in (("min", min), ("above", above),
+                                                          ("max", max)) if value is not None}
+    if not finite:
+        meta["finite"] = False
+    return meta
 
 
 def bounded(default: Any = dataclasses.MISSING, *, default_factory: Any = dataclasses.MISSING,
             min: float | None = None, above: float | None = None,
-            max: float | None = None) -> Any:
+            max: float | None = None, finite: bool = True) -> Any:
     """A dataclass field with bounds: ``ticks: int = bounded(10_000, min=1)``."""
     return dataclasses.field(default=default, default_factory=default_factory,
-                             metadata=bounds(min, above, max))
+                             metadata=bounds(min, above, max, finite))
+
+
+@dataclasses.dataclass(frozen=True)
+class CrossFieldRule:
+    """A rule that involves several fields of one schema (listed in the schema's
+    ``CROSS_FIELD_RULES``).
+
+    Attributes:
+        fields: the fields it reads (the rule is skipped while one of them is null).
+        check: ``check(values, prefix)`` with ``values`` the fields' values (a dict) and
+            ``prefix`` the dotted location (``"env."``); returns the one-line problem
+            (``"env.min_speed: must be <= ..."``) or None.
+    """
+
+    fields: tuple[str, ...]
+    check: Callable[[dict[str, Any], str], str | None]
+
+
+def at_most(low: str, high: str) -> CrossFieldRule:
+    """The rule ``low <= high`` between two fields (a min/max pair)."""
+
+    def check(values: dict[str, Any], prefix: str) -> str | None:
+        if values[low] <= values[high]:
+            return None
+        return (f"{prefix}{low}: must be <= {prefix}{high} ({values[high]}), "
+                f"got {values[low]}")
+
+    return CrossFieldRule((low, high), check)
+
+
+def check_cross_fields(schema: type, node: Any, where: str) -> None:
+    """Raise ConfigError for the first of ``schema.CROSS_FIELD_RULES`` that ``node`` (a
+    merged node, a mapping or a schema instance) breaks."""
+    prefix = f"{where}." if where else ""
+    for rule in getattr(schema, "CROSS_FIELD_RULES", ()):
+        values = {name: (getattr(node, name) if dataclasses.is_dataclass(node)
+                         else node[name]) for name in rule.fields}
+        if any(value is None for value in values.values()):
+            continue
+        problem = rule.check(values, prefix)
+        if problem:
+            raise ConfigError(problem)
 
 
 def literal_choices(annotation: Any) -> tuple[Any, ...] | None:
@@ -154,6 +212,9 @@ def check_constraints(schema: type, node: Any, where: str) -> None:
         values = list(value) if isinstance(value, (list, tuple)) or OmegaConf.is_list(value) \
             else [value]
         for item in values:
+            if isinstance(item, float) and not math.isfinite(item) \
+                    and f.metadata.get("finite", True):
+                raise ConfigError(f"{prefix}{f.name}: must be finite, got {item}")
             if "min" in f.metadata and item < f.metadata["min"]:
                 raise ConfigError(f"{prefix}{f.name}: must be >= {f.metadata['min']}, "
                                   f"got {item}")
@@ -203,6 +264,39 @@ def _type_problem(reason: str) -> str:
     return reason
 
 
+def _is_bool_annotation(annotation: Any) -> bool:
+    """``bool``, ``bool | None`` or ``list[bool]``."""
+    if annotation is bool:
+        return True
+    origin = get_origin(annotation)
+    if origin in (Union, types.UnionType):
+        args = [a for a in get_args(annotation) if a is not type(None)]
+        return len(args) == 1 and _is_bool_annotation(args[0])
+    return origin is list and get_args(annotation) == (bool,)
+
+
+def check_booleans(schema: type, node: Any, prefix: str) -> None:
+    """Raise ConfigError for a ``bool`` field given anything but true/false (OmegaConf would
+    turn ``1`` or ``"yes"`` into True). Values that are interpolations are left to the
+    merge."""
+    if not (isinstance(node, dict) or OmegaConf.is_dict(node)):
+        return
+    hints = typing.get_type_hints(schema)
+    for f in dataclasses.fields(schema):
+        if f.name not in node or not _is_bool_annotation(hints[f.name]):
+            continue
+        try:
+            value = node[f.name]
+        except OmegaConfBaseException:
+            continue
+        items = list(value) if isinstance(value, (list, tuple)) or OmegaConf.is_list(value) \
+            else [value]
+        for item in items:
+            if item is not None and not isinstance(item, bool):
+                raise ConfigError(f"{prefix}{f.name}: must be true or false, got "
+                                  f"{_format(item)}")
+
+
 # --------------------------------------------------------------------------- validation
 
 
@@ -219,6 +313,7 @@ def merge_into_schema(schema: type, node: Any, where: str, what: str = "") -> Di
         ConfigError: unknown key (with a did-you-mean), wrong type, choice or bound.
     """
     prefix = f"{where}." if where else ""
+    check_booleans(schema, node, prefix)
     base = OmegaConf.structured(omegaconf_schema(schema))
     try:
         merged = OmegaConf.merge(base, node)
@@ -230,6 +325,7 @@ def merge_into_schema(schema: type, node: Any, where: str, what: str = "") -> Di
             raise unknown_key(f"{prefix}{key}", fields, what) from None
         raise ConfigError(f"{prefix}{key}: {_type_problem(reason)}") from None
     check_constraints(schema, merged, where)
+    check_cross_fields(schema, merged, where)
     if omegaconf_schema(schema) is not schema:
         # the shadow class cannot be pickled (worker processes): keep the values, not the type
         merged = OmegaConf.create(OmegaConf.to_container(merged))

@@ -7,14 +7,16 @@ the schema checked (:func:`car_track_config` validates keyword fields given in P
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from hebbrun.core.config import (
     ConfigError,
+    CrossFieldRule,
+    at_most,
     bounded,
+    check_cross_fields,
     merge_into_schema,
     register_schema,
     schema_instance,
@@ -72,16 +74,21 @@ class CarTrackConfig:
     #: it when worker processes already occupy the cores)
     parallel: str = "auto"
 
+    #: checked with the schema (hebbrun.core.config.check_cross_fields), before any run
+    #: (a plain class attribute, not a dataclass field)
+    CROSS_FIELD_RULES = (
+        at_most("min_speed", "max_speed"),
+        CrossFieldRule(("dead_sensors", "n_sensors"),
+                       lambda values, prefix: _dead_sensors_problem(
+                           values["dead_sensors"], values["n_sensors"],
+                           f"{prefix}dead_sensors")),
+    )
+
     def check(self, where: str = "env") -> CarTrackConfig:
-        """The checks that involve several fields (the schema checks each field alone):
-        ``dead_sensors`` against ``n_sensors``, ``min_speed <= max_speed``, a finite
-        ``sensor_noise``. Returns self."""
-        check_dead_sensors(self.dead_sensors, self.n_sensors, f"{where}.dead_sensors")
-        if not self.min_speed <= self.max_speed:
-            raise ConfigError(f"{where}.min_speed: must be <= {where}.max_speed "
-                              f"({self.max_speed}), got {self.min_speed}")
-        if not math.isfinite(self.sensor_noise):
-            raise ConfigError(f"{where}.sensor_noise: must be finite, got {self.sensor_noise}")
+        """The checks that involve several fields (:data:`CROSS_FIELD_RULES`: ``dead_sensors``
+        against ``n_sensors``, ``min_speed <= max_speed``) of a config built in Python.
+        Returns self."""
+        check_cross_fields(CarTrackConfig, self, where)
         return self
 
     @staticmethod
@@ -112,6 +119,14 @@ def as_car_track_config(cfg: Any) -> CarTrackConfig:
     if isinstance(cfg, CarTrackConfig):
         return cfg
     return schema_instance(CarTrackConfig, cfg)
+
+
+def _dead_sensors_problem(dead: Any, n_sensors: int, where: str) -> str | None:
+    try:
+        check_dead_sensors(dead, n_sensors, where)
+    except ConfigError as err:
+        return str(err)
+    return None
 
 
 def check_dead_sensors(dead: Any, n_sensors: int, where: str = "env.dead_sensors") -> list[int]:
