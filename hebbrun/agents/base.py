@@ -18,7 +18,6 @@ file.
 
 from __future__ import annotations
 
-import io
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -28,6 +27,7 @@ import numpy as np
 
 from hebbrun.core.declarations import EnvDeclaration, Feedback, LearnerDeclaration, config_value
 from hebbrun.core.registry import Registry
+from hebbrun.core.saved_state import read_state_file, write_state
 
 
 class Learner(ABC):
@@ -106,9 +106,7 @@ class Learner(ABC):
     def dump(self, index: int) -> bytes:
         """Seed ``index``'s state as the bytes of a file :meth:`load` reads (an npz of its
         :meth:`state_dict` row here; what the runner stores in ``artifacts/``)."""
-        buffer = io.BytesIO()
-        np.savez(buffer, **{key: value[index] for key, value in self.state_dict().items()})
-        return buffer.getvalue()
+        return write_state({key: value[index] for key, value in self.state_dict().items()})
 
     def save(self, index: int, path: str | Path) -> Path:
         """Write seed ``index``'s state to ``path`` (``artifact_suffix``); returns the path."""
@@ -117,17 +115,20 @@ class Learner(ABC):
         return path
 
     def load(self, index: int, path: str | Path) -> None:
-        """Load seed ``index``'s state from a file written by :meth:`save`."""
+        """Load seed ``index``'s state from a file written by :meth:`save`.
+
+        The file is untrusted data (:mod:`hebbrun.core.saved_state`): never unpickled, and
+        its keys, shapes, dtypes and finiteness are checked against this learner's state
+        before anything is copied.
+
+        Raises:
+            ConfigError: one line naming the file (damaged, not an npz, object arrays,
+                other keys or shapes, NaN or inf).
+        """
         state = self.state_dict()
-        with np.load(Path(path)) as saved:
-            missing = sorted(set(state) - set(saved.files))
-            if missing:
-                raise ValueError(f"{path}: no {', '.join(missing)} in the saved agent")
-            for key in state:
-                if saved[key].shape != state[key].shape[1:]:
-                    raise ValueError(f"{path}: {key} has shape {saved[key].shape}, this agent "
-                                     f"needs {state[key].shape[1:]}")
-                state[key][index] = saved[key]
+        saved = read_state_file(path, {key: value[index] for key, value in state.items()})
+        for key, value in saved.items():
+            state[key][index] = value
         self.load_state_dict(state)
 
     # --- optional capabilities (declared by LearnerDeclaration.learns) -------------------------

@@ -98,11 +98,11 @@ class EvaluateConfig:
         if unknown:
             raise ConfigError(f"{where}.arms: no saved agents of arm {', '.join(unknown)} in "
                               f"{run_dir} (saved: {', '.join(agents) or 'none'})")
-        config = run_dir / "config.yaml"
+        config = inside_run(run_dir, "config.yaml", f"{where}.agents")
         records = {f"{where}.agents.config": _record(config, str(config))}
         for arm in chosen:
-            for repeat, saved in sorted(agents[arm].items(), key=lambda kv: int(kv[0])):
-                path = run_dir / saved["file"]
+            for repeat, saved in _saved_entries(agents[arm], run_dir, f"{where}.agents"):
+                path = inside_run(run_dir, saved["file"], f"{where}.agents")
                 record = _record(path, saved["file"], f"{where}.agents")
                 if record["sha256"] != saved["sha256"]:
                     raise ConfigError(f"{where}.agents: {path} changed since the run saved it "
@@ -110,6 +110,45 @@ class EvaluateConfig:
                                       f"{record['sha256'][:12]})")
                 records[f"{where}.agents.{arm}.r{int(repeat)}"] = record
         return records
+
+
+def _saved_entries(entries: Any, run_dir: Path, where: str) -> list[tuple[int, dict]]:
+    """A manifest's saved agents of one arm as (repeat, {"file", "sha256"}), sorted by repeat;
+    ConfigError for an entry that is not one."""
+    if not isinstance(entries, dict):
+        raise ConfigError(f"{where}: {run_dir}/manifest.json: the saved agents of an arm are "
+                          "not a mapping of repeat -> file")
+    out = []
+    for repeat, saved in entries.items():
+        if not str(repeat).isdigit() or not isinstance(saved, dict) \
+                or not isinstance(saved.get("file"), str) \
+                or not isinstance(saved.get("sha256"), str):
+            raise ConfigError(f"{where}: {run_dir}/manifest.json: saved agent {repeat!r} is not "
+                              "a repeat number with a file and a sha256")
+        out.append((int(repeat), saved))
+    return sorted(out, key=lambda item: item[0])
+
+
+def inside_run(run_dir: Path, name: Any, where: str = "protocol.agents") -> Path:
+    """The file a manifest names (``artifacts/raahn_r0_agent.npz``), resolved inside
+    ``run_dir``: a relative path without ``..`` whose real location (symlinks followed)
+    lies in the run folder. Anything else is refused: files in a run folder are data, and a
+    run folder never makes hebbrun read a file elsewhere.
+
+    Raises:
+        ConfigError: an absolute path, a ``..``, a symlink out of the run folder.
+    """
+    text = str(name)
+    relative = Path(text)
+    if not text or relative.is_absolute() or ".." in relative.parts or "\x00" in text:
+        raise ConfigError(f"{where}: {run_dir}/manifest.json names {text!r}, not a file inside "
+                          "the run folder (a relative path without '..')")
+    root = run_dir.resolve()
+    path = (root / relative).resolve()
+    if not path.is_relative_to(root):
+        raise ConfigError(f"{where}: {root / relative} leads out of the run folder (to "
+                          f"{path}); a run folder's files stay inside it")
+    return path
 
 
 def _record(path: Path, spec: str, where: str = "protocol.agents") -> dict[str, str]:
@@ -289,6 +328,8 @@ class EvaluateProtocol(Protocol):
             env_declaration(arm.env, f"arms.{arm.name}.env")
             for trained in saved:
                 _check_fit(trained, arm, driven_env(self.cfg, trained.env, arm.env))
+        for trained in saved:
+            check_saved_agents(trained)
 
     def saved_arms(self) -> list[SavedArm]:
         """The trained run's arms with saved agents (``protocol.arms`` only, when given)."""
@@ -307,8 +348,8 @@ class EvaluateProtocol(Protocol):
                               f"{err}") from None
         self._saved = [
             SavedArm(arm.name, arm.env, arm.agent, arm.modulation,
-                     [(int(repeat), run_dir / entry["file"]) for repeat, entry in
-                      sorted(manifest["agents"][arm.name].items(), key=lambda kv: int(kv[0]))])
+                     [(repeat, inside_run(run_dir, entry["file"])) for repeat, entry in
+                      _saved_entries(manifest["agents"][arm.name], run_dir, "protocol.agents")])
             for arm in arms if arm.name in chosen]
         return self._saved
 
@@ -403,6 +444,27 @@ def _check_fit(trained: SavedArm, arm: Arm, env: Any) -> None:
         check_pairing(trained.agent, trained.modulation, target)
     except ConfigError as err:
         raise ConfigError(f"{where} cannot drive arms.{arm.name}.env: {err}") from None
+
+
+def check_saved_agents(trained: SavedArm) -> None:
+    """Load every saved agent of ``trained`` into a one-seed learner of its trained config
+    (:meth:`~hebbrun.agents.base.Learner.load`: never unpickled; keys, shapes, dtypes and
+    finiteness checked), before the evaluate run creates its folder.
+
+    Raises:
+        ConfigError: one line naming the first file that is not a saved agent of this arm.
+    """
+    env = env_declaration(trained.env)
+    rng = BatchRNG(keys_from_seeds([np.random.SeedSequence(0)]))
+    if env.statics and env.make_sim is not None:  # the statics a modulation is built with
+        sim = env.make_sim(1, rng.keys)
+        env = env.with_data(**{name: getattr(sim, name) for name in env.statics})
+    learner = build_learner(trained.agent, trained.modulation, env, 1, rng)
+    for _, path in trained.agents:
+        try:
+            learner.load(0, path)
+        except ConfigError as err:
+            raise ConfigError(f"protocol.agents: {err}") from None
 
 
 def _check_files(trained: SavedArm, arm: Arm) -> None:
