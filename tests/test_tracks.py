@@ -194,13 +194,16 @@ def test_zero_length_walls_are_dropped_with_one_plain_warning_per_track(tmp_path
 
 def test_the_zero_length_warning_is_one_plain_stderr_line_per_track():
     # Printed once however often the map is loaded, and without a source line (file:line),
-    # as warnings.warn would print it.
+    # as warnings.warn would print it; the built-in raahn drops its three silently (by
+    # design, documented in hebbrun.envs.tracks), with the same walls.
     code = ("from hebbrun.envs.tracks import load_track, load_track_file\n"
-            "for _ in range(3): load_track('raahn')\n"
-            "load_track_file('raahn')\n")
+            f"for _ in range(3): load_track({str(REFERENCE_MAP)!r})\n"
+            f"load_track_file({str(REFERENCE_MAP)!r})\n"
+            f"assert (load_track('raahn').walls == load_track({str(REFERENCE_MAP)!r}).walls)"
+            ".all()\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True)
-    assert done.stderr == ("builtin:raahn: dropped 3 zero-length wall(s) "
+    assert done.stderr == (f"{REFERENCE_MAP}: dropped 3 zero-length wall(s) "
                            "(indices [10, 16, 108])\n")
 
 

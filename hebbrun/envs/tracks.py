@@ -32,13 +32,18 @@ Three sources, one :class:`Track` model:
       polylines: [[[x, y], ...], ...]          # open polylines
 
 Coordinates are "units" with y growing downwards, as in the RAAHN simulation. Zero-length
-walls (the original map has three) are dropped with a warning (logged once per track on the
-``hebbrun`` logger, a plain line on stderr); any other defect raises
+walls have no geometry (no car meets them): they are dropped when the track is built. The
+original RAAHN map has three (entities 10, 16 and 108 of ``raahn.xml``, kept unmodified):
+the built-in ``raahn`` drops them silently, by design, and is otherwise the file's exact
+geometry (107 walls); a map file of the user's with zero-length walls is warned about (once
+per track, on the ``hebbrun`` logger, a plain line on stderr). Any other defect raises
 :class:`hebbrun.core.config.ConfigError` with one line naming the file: no walls, no centre, an
-unreadable file, non-finite numbers, a start pose on or within ``START_CLEARANCE`` of a
-wall, or a map that does not make sense as a track (:mod:`hebbrun.envs.track_shape`: the
-start must lie in a closed lane, inside the outer wall loop and outside every inner one,
-and the lap centre off that lane).
+unreadable file, non-finite numbers or numbers beyond ``MAX_COORDINATE`` (whose arithmetic
+would overflow), more than ``MAX_WALLS`` walls, a YAML file whose aliases expand to more than
+``MAX_YAML_NODES`` values (a "billion laughs" file: refused before it is expanded), a start
+pose on or within ``START_CLEARANCE`` of a wall, or a map that does not make sense as a
+track (:mod:`hebbrun.envs.track_shape`: the start must lie in a closed lane, inside the outer
+wall loop and outside every inner one, and the lap centre off that lane).
 
 Loaded tracks are cached by the sha256 of the file's content (:func:`load_track_file`): the
 config check at build time and the run share one (read-only) :class:`Track` object, and a
@@ -71,6 +76,14 @@ XML_BUILTINS = ("raahn",)
 
 # The RAAHN car is drawn with radius 3; a start closer than this to a wall is "inside" it.
 START_CLEARANCE = 3.0
+#: largest |coordinate| of a map (the built-in maps span about 4,000 units): squares and
+#: products of coordinates stay far from float64 overflow, so the geometry stays finite
+MAX_COORDINATE = 1e9
+#: most walls a map may have (the built-in maps have 107-192; the shape check of 100,000
+#: walls takes about 15 s)
+MAX_WALLS = 100_000
+#: most values (mappings, lists, scalars) a YAML map may expand to through its aliases
+MAX_YAML_NODES = 2_000_000
 
 log = logging.getLogger("hebbrun")
 #: (sha256 of the file's content, source) -> the loaded track
@@ -109,25 +122,41 @@ class Track:
 # --------------------------------------------------------------------------- validation
 
 
+def _check_magnitude(values: np.ndarray, source: str, what: str) -> None:
+    """ConfigError when a coordinate of ``what`` lies beyond +-MAX_COORDINATE."""
+    beyond = np.abs(values) > MAX_COORDINATE
+    if beyond.any():
+        value = float(values.reshape(-1)[int(np.flatnonzero(beyond.reshape(-1))[0])])
+        raise ConfigError(f"{source}: {what} has a coordinate beyond +-{MAX_COORDINATE:g} units "
+                          f"({value:g}); a map's coordinates must be within it")
+
+
 def _finalise(
-    name: str, walls: Any, centre: Any, start: Any, source: str
+    name: str, walls: Any, centre: Any, start: Any, source: str, builtin: bool = False
 ) -> Track:
-    """Check and normalise raw map data into a :class:`Track` (errors name ``source``)."""
+    """Check and normalise raw map data into a :class:`Track` (errors name ``source``;
+    ``builtin``: a packaged map, whose zero-length walls are dropped without a warning)."""
     try:
         walls_arr = np.asarray(walls, dtype=np.float64).reshape(-1, 4)
     except (TypeError, ValueError) as err:
         raise ConfigError(f"{source}: walls must be numbers [x1, y1, x2, y2] ({err})") from None
     if walls_arr.shape[0] == 0:
         raise ConfigError(f"{source}: the map has no walls")
+    if walls_arr.shape[0] > MAX_WALLS:
+        raise ConfigError(f"{source}: {walls_arr.shape[0]:,} walls, more than the "
+                          f"{MAX_WALLS:,} a map may have")
     if not np.isfinite(walls_arr).all():
         bad = int(np.flatnonzero(~np.isfinite(walls_arr).all(axis=1))[0])
         raise ConfigError(f"{source}: wall {bad} has a non-finite coordinate")
+    beyond = (np.abs(walls_arr) > MAX_COORDINATE).any(axis=1)
+    if beyond.any():
+        _check_magnitude(walls_arr[beyond][:1], source, f"wall {int(np.flatnonzero(beyond)[0])}")
     lengths = np.hypot(walls_arr[:, 2] - walls_arr[:, 0], walls_arr[:, 3] - walls_arr[:, 1])
     zero = lengths == 0.0
     if zero.any():
         message = (f"{source}: dropped {int(zero.sum())} zero-length wall(s) "
                    f"(indices {np.flatnonzero(zero).tolist()})")
-        if message not in _WARNED:
+        if message not in _WARNED and not builtin:
             _WARNED.add(message)
             log.warning(message)
         walls_arr = walls_arr[~zero]
@@ -141,6 +170,7 @@ def _finalise(
         raise ConfigError(f"{source}: centre must be two numbers [x, y]") from None
     if not np.isfinite(centre_arr).all():
         raise ConfigError(f"{source}: centre point has a non-finite coordinate")
+    _check_magnitude(centre_arr, source, "centre point")
     if start is None:
         raise ConfigError(f"{source}: missing start pose (x, y, heading)")
     try:
@@ -149,6 +179,7 @@ def _finalise(
         raise ConfigError(f"{source}: start pose must be numbers (x, y, heading)") from None
     if len(start_t) != 3 or not all(math.isfinite(v) for v in start_t):
         raise ConfigError(f"{source}: start pose must be three finite numbers (x, y, heading)")
+    _check_magnitude(np.array(start_t[:2]), source, "start pose")
     check_pose_clear(walls_arr, start_t, source)
     check_track_shape(walls_arr, start_t, centre_arr, source)
     walls_arr = np.ascontiguousarray(walls_arr)
@@ -196,7 +227,7 @@ def _read(path: Path, source: str) -> bytes:
         raise ConfigError(f"{source}: cannot read ({err.strerror})") from None
 
 
-def parse_raahn_xml(data: bytes, name: str, source: str) -> Track:
+def parse_raahn_xml(data: bytes, name: str, source: str, builtin: bool = False) -> Track:
     """A track from the bytes of a RAAHN-format XML map (see the module docstring)."""
     try:
         root = ET.fromstring(data)
@@ -224,7 +255,7 @@ def parse_raahn_xml(data: bytes, name: str, source: str) -> Track:
             walls.append((x, y, x + rx, y + ry))
         elif kind == "Point":
             centre = (_xml_float(ent, "X", source, what), _xml_float(ent, "Y", source, what))
-    return _finalise(name, walls, centre, start, source)
+    return _finalise(name, walls, centre, start, source, builtin)
 
 
 def _segments_from_polyline(points: Any, closed: bool, source: str) -> list[list[float]]:
@@ -236,7 +267,7 @@ def _segments_from_polyline(points: Any, closed: bool, source: str) -> list[list
     return np.hstack([pts[:-1], pts[1:]]).tolist()
 
 
-def track_from_dict(data: Any, source: str, default_name: str) -> Track:
+def track_from_dict(data: Any, source: str, default_name: str, builtin: bool = False) -> Track:
     """Build a track from the plain format (a parsed YAML/JSON mapping)."""
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: expected a mapping with walls/loops, centre and start")
@@ -261,19 +292,93 @@ def track_from_dict(data: Any, source: str, default_name: str) -> Track:
             start = (start["x"], start["y"], start.get("heading", 0.0))
         except KeyError as err:
             raise ConfigError(f"{source}: start is missing {err}") from None
-    return _finalise(str(data.get("name") or default_name), walls, centre, start, source)
+    return _finalise(str(data.get("name") or default_name), walls, centre, start, source,
+                     builtin)
 
 
-def parse_plain(data: bytes, suffix: str, name: str, source: str) -> Track:
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _ExpansionTooLarge(Exception):
+    """A YAML document's aliases expand to more than MAX_YAML_NODES values (or loop)."""
+
+
+def expanded_size(node: yaml.Node, limit: int) -> int:
+    """How many values a composed YAML node stands for once its aliases are expanded.
+
+    An alias is a reference to an anchored node, so a composed document is a graph (a few
+    hundred bytes can stand for 10^9 values): its size is counted with each node's size
+    computed once, in time linear in the graph, and the count stops at ``limit``.
+
+    Raises:
+        _ExpansionTooLarge: more than ``limit``, or an alias inside its own anchor (a loop).
+    """
+    sizes: dict[int, int] = {}
+    busy: set[int] = set()
+    stack: list[tuple[yaml.Node, bool]] = [(node, False)]
+    while stack:
+        current, children_done = stack.pop()
+        key = id(current)
+        if key in sizes:
+            continue
+        if isinstance(current, yaml.ScalarNode):
+            sizes[key] = 1
+            continue
+        children = ([c for pair in current.value for c in pair]
+                    if isinstance(current, yaml.MappingNode) else list(current.value))
+        if children_done:
+            busy.discard(key)
+            sizes[key] = 1 + sum(sizes[id(c)] for c in children)
+            if sizes[key] > limit:
+                raise _ExpansionTooLarge
+            continue
+        if key in busy:
+            raise _ExpansionTooLarge("loop")  # recursive: an alias inside its own anchor
+        busy.add(key)
+        stack.append((current, True))
+        for child in children:
+            if id(child) in busy:
+                raise _ExpansionTooLarge("loop")
+            if id(child) not in sizes:
+                stack.append((child, False))
+    return sizes[id(node)]
+
+
+def load_yaml_bounded(text: str, source: str) -> Any:
+    """``yaml.safe_load`` of a map whose aliases may expand to at most MAX_YAML_NODES values:
+    the document is composed (aliases are references, nothing is expanded), its expanded
+    size counted, and only then constructed."""
+    loader = _SAFE_LOADER(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        try:
+            expanded_size(node, MAX_YAML_NODES)
+        except _ExpansionTooLarge as err:
+            if str(err) == "loop":
+                raise ConfigError(f"{source}: an alias refers to the value it lies in (a "
+                                  "value that contains itself); a map is plain data") from None
+            raise ConfigError(f"{source}: its aliases ('*name' repeats the value anchored as "
+                              f"'&name') expand to more than {MAX_YAML_NODES:,} values; a "
+                              "map needs far fewer") from None
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
+def parse_plain(data: bytes, suffix: str, name: str, source: str,
+                builtin: bool = False) -> Track:
     """A track from the bytes of a plain-format map (``suffix`` .json or .yaml/.yml)."""
     try:
         text = data.decode()
-        parsed = json.loads(text) if suffix.lower() == ".json" else yaml.safe_load(text)
-    except (UnicodeDecodeError, json.JSONDecodeError, yaml.YAMLError) as err:
+        parsed = (json.loads(text) if suffix.lower() == ".json"
+                  else load_yaml_bounded(text, source))
+    except (UnicodeDecodeError, json.JSONDecodeError, yaml.YAMLError, RecursionError) as err:
         first = str(err).splitlines()[0] if str(err) else type(err).__name__
         kind = suffix.lstrip(".").upper()
         raise ConfigError(f"{source}: malformed {kind} ({first})") from None
-    return track_from_dict(parsed, source, name)
+    return track_from_dict(parsed, source, name, builtin)
 
 
 def track_file(spec: str, cwd: Path | None = None) -> Path | None:
@@ -330,9 +435,9 @@ def load_track_file(spec: str, cwd: Path | None = None) -> tuple[Track, Path, st
     if track is None:
         name = spec if builtin else path.stem
         if path.suffix.lower() == ".xml":
-            track = parse_raahn_xml(data, name, source)
+            track = parse_raahn_xml(data, name, source, builtin)
         else:
-            track = parse_plain(data, path.suffix, name, source)
+            track = parse_plain(data, path.suffix, name, source, builtin)
         _CACHE[(digest, source)] = track
     return track, path, digest
 
