@@ -39,6 +39,72 @@ def a_symlink_loop(cwd: Path) -> None:
     os.symlink("loop.xml", cwd / "maps" / "loop.xml")
 
 
+def maps(cwd: Path, name: str, text: str) -> None:
+    (cwd / "maps").mkdir(exist_ok=True)
+    (cwd / "maps" / name).write_text(text)
+
+
+def laughs_yaml(cwd: Path) -> None:
+    """A YAML billion laughs: 9 levels of 9 aliases (9^9 = 387,420,489 strings) in 352
+    bytes."""
+    lines = ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    for prev, name in zip("abcdefgh", "bcdefghi"):
+        lines.append(f"{name}: &{name} [{','.join([f'*{prev}'] * 9)}]")
+    maps(cwd, "laughs.yaml", "\n".join([*lines, "walls: *i"]) + "\n")
+
+
+def self_alias_yaml(cwd: Path) -> None:
+    maps(cwd, "loop.yaml", "walls: &w [*w]\n")
+
+
+def laughs_xml(cwd: Path) -> None:
+    entities = ['<!ENTITY l0 "lol">'] + [
+        f'<!ENTITY l{k} "{"".join([f"&l{k - 1};"] * 10)}">' for k in range(1, 10)]
+    maps(cwd, "laughs.xml", "<?xml version=\"1.0\"?>\n<!DOCTYPE m [\n" + "\n".join(entities)
+         + "\n]>\n<Map><Robot><X>&l9;</X></Robot></Map>\n")
+
+
+def external_entity_xml(cwd: Path) -> None:
+    maps(cwd, "xxe.xml", '<?xml version="1.0"?>\n<!DOCTYPE m [<!ENTITY x SYSTEM '
+         '"file:///etc/passwd">]>\n<Map><Robot><X>&x;</X><Y>1</Y></Robot></Map>\n')
+
+
+def python_object_yaml(cwd: Path) -> None:
+    maps(cwd, "object.yaml", 'walls: !!python/object/apply:os.system ["touch marker"]\n')
+
+
+def huge_coordinates_xml(cwd: Path) -> None:
+    walls = [(-1.7e308, -1.7e308, 1.7e308, 0), (0, -1.7e308, 1.7e308, 0),
+             (1.7e308, -1.7e308, 0, 1.7e308), (1.7e308, 0, 0, 1.7e308)]
+    entities = "".join(f'<Entity Type="Wall"><X>{x}</X><Y>{y}</Y><RelX>{rx}</RelX>'
+                       f'<RelY>{ry}</RelY></Entity>' for x, y, rx, ry in walls)
+    maps(cwd, "huge.xml", '<Map><Robot><X>0</X><Y>0</Y><Angle>0</Angle></Robot>'
+         f'{entities}<Entity Type="Point"><X>1</X><Y>1</Y></Entity></Map>\n')
+
+
+def huge_coordinates_json(cwd: Path) -> None:
+    maps(cwd, "huge.json", json.dumps({
+        "start": {"x": 0, "y": 0}, "centre": [1, 1],
+        "loops": [[[-1.7e308, -1.7e308], [1.7e308, -1.7e308], [1.7e308, 1.7e308],
+                   [-1.7e308, 1.7e308]]]}))
+
+
+def yaml_true_for_a_number(cwd: Path) -> None:
+    """A user's experiment file (YAML ``true`` where a number is meant)."""
+    (cwd / "myconf" / "experiment").mkdir(parents=True)
+    (cwd / "myconf" / "experiment" / "mine.yaml").write_text(
+        "# @package _global_\nenv:\n  sensor_length: true\n")
+
+
+def yaml_number_for_a_boolean(cwd: Path) -> None:
+    (cwd / "myconf" / "experiment").mkdir(parents=True)
+    (cwd / "myconf" / "experiment" / "mine.yaml").write_text(
+        "# @package _global_\nenv:\n  terminate_on_crash: 0\n")
+
+
+FINITE = "must be finite, got "
+
+
 HUGE = ("repeats: 1,000,000,000 repeats x 1 arm(s) = 1,000,000,000 jobs, more than the "
         "1,000,000 a run holds (one part file and one manifest seed per job); split it into "
         "several runs")
@@ -153,6 +219,59 @@ CASES = [
      "{cwd}/maps/folder.xml: a folder, not a track file"),
     ("builtin-track-symlink-loop", None, a_symlink_loop,
      "{cwd}/maps/loop.xml: a symlink loop (Too many levels of symbolic links)"),
+    # NaN and inf pass no comparison: every float field refuses them (hebbrun.core.config)
+    ("nan-max-turn", None, None, f"env.max_turn: {FINITE}nan"),
+    ("nan-weight-cap", None, None, f"agent.weight_cap: {FINITE}nan"),
+    ("inf-max-speed", None, None, f"env.max_speed: {FINITE}inf"),
+    ("inf-max-speed-dry-run", None, None, f"env.max_speed: {FINITE}inf"),
+    ("nan-sensor-length", None, None, f"env.sensor_length: {FINITE}nan"),
+    ("nan-sensor-noise", None, None, f"env.sensor_noise: {FINITE}nan"),
+    ("minus-inf-weight-noise", None, None, f"agent.weight_noise: {FINITE}-inf"),
+    ("nan-in-a-list", None, None, f"agent.q: {FINITE}nan"),
+    ("nan-pendulum-gravity", None, None, f"env.gravity: {FINITE}nan"),
+    ("nan-protocol-reward", None, None, f"protocol.lap_reward: {FINITE}nan"),
+    ("nan-in-an-arm", None, None, f"arms.x.env.max_turn: {FINITE}nan"),
+    # cross-field rules, checked with the schema
+    ("min-speed-above-max-speed", None, None,
+     "env.min_speed: must be <= env.max_speed (15.0), got 20.0"),
+    ("min-speed-above-max-speed-in-an-arm", None, None,
+     "arms.x.env.min_speed: must be <= arms.x.env.max_speed (12.0), got 13.0"),
+    ("dead-sensor-out-of-range", None, None,
+     "env.dead_sensors: index 11 is not a rangefinder (n_sensors=11: indices 0 .. 10)"),
+    # booleans are booleans, numbers are numbers
+    ("bool-for-a-float", None, None, "env.sensor_length: must be a number, got True"),
+    ("bool-for-an-int", None, None, "env.n_sensors: must be an integer, got True"),
+    ("number-for-a-bool", None, None, "env.terminate_on_crash: must be true or false, got 1"),
+    ("word-for-a-bool", None, None, "protocol.learning: must be true or false, got 'yes'"),
+    ("number-for-a-runner-bool", None, None, "runner.progress: must be true or false, got 0"),
+    ("yaml-true-for-a-number", None, yaml_true_for_a_number,
+     "env.sensor_length: must be a number, got True"),
+    ("yaml-number-for-a-bool", None, yaml_number_for_a_boolean,
+     "env.terminate_on_crash: must be true or false, got 0"),
+    # hostile track files
+    ("track-yaml-aliases", None, laughs_yaml,
+     "{cwd}/maps/laughs.yaml: its aliases ('*name' repeats the value anchored as '&name') "
+     "expand to more than 2,000,000 values; a map needs far fewer"),
+    ("track-yaml-aliases-dry-run", None, laughs_yaml,
+     "{cwd}/maps/laughs.yaml: its aliases ('*name' repeats the value anchored as '&name') "
+     "expand to more than 2,000,000 values; a map needs far fewer"),
+    ("track-yaml-self-alias", None, self_alias_yaml,
+     "{cwd}/maps/loop.yaml: an alias refers to the value it lies in (a value that contains "
+     "itself); a map is plain data"),
+    ("track-xml-entities", None, laughs_xml,
+     "{cwd}/maps/laughs.xml: malformed XML (limit on input amplification factor (from DTD and "
+     "entities) breached: line 14, column 15)"),
+    ("track-xml-external-entity", None, external_entity_xml,
+     "{cwd}/maps/xxe.xml: malformed XML (undefined entity &x;: line 3, column 15)"),
+    ("track-yaml-python-object", None, python_object_yaml,
+     "{cwd}/maps/object.yaml: malformed YAML (could not determine a constructor for the tag "
+     "'tag:yaml.org,2002:python/object/apply:os.system')"),
+    ("track-huge-coordinates", None, huge_coordinates_xml,
+     "{cwd}/maps/huge.xml: wall 0 has a coordinate beyond +-1e+09 units (-1.7e+308); a map's "
+     "coordinates must be within it"),
+    ("track-huge-coordinates-json", None, huge_coordinates_json,
+     "{cwd}/maps/huge.json: wall 0 has a coordinate beyond +-1e+09 units (-1.7e+308); a map's "
+     "coordinates must be within it"),
 ]
 BUILTIN_ARGS = {
     "builtin-readme-example": ["agent.etaa=0.1"],
@@ -162,12 +281,43 @@ BUILTIN_ARGS = {
     "builtin-missing-track": ["env.track=maps/missing.xml"],
     "builtin-track-folder": ["env.track=maps/folder.xml"],
     "builtin-track-symlink-loop": ["env.track=maps/loop.xml"],
+    "nan-max-turn": ["env.max_turn=nan"],
+    "nan-weight-cap": ["agent.weight_cap=nan"],
+    "inf-max-speed": ["env.max_speed=inf"],
+    "inf-max-speed-dry-run": ["env.max_speed=inf", "runner.dry_run=true"],
+    "nan-sensor-length": ["env.sensor_length=nan"],
+    "nan-sensor-noise": ["env.sensor_noise=nan"],
+    "minus-inf-weight-noise": ["agent.weight_noise=-inf"],
+    "nan-in-a-list": ["experiment=lqr_cartpole_solve", "agent.q=[1,1,1,nan]"],
+    "nan-pendulum-gravity": ["env=double_pendulum", "env.gravity=nan"],
+    "nan-protocol-reward": ["protocol=laps", "protocol.lap_reward=nan"],
+    "nan-in-an-arm": ["+arms.x.env.max_turn=nan"],
+    "min-speed-above-max-speed": ["env.min_speed=20"],
+    "min-speed-above-max-speed-in-an-arm": ["+arms.x.env.min_speed=13",
+                                            "+arms.x.env.max_speed=12"],
+    "dead-sensor-out-of-range": ["env.dead_sensors=[11]"],
+    "bool-for-a-float": ["env.sensor_length=true"],
+    "bool-for-an-int": ["env.n_sensors=true"],
+    "number-for-a-bool": ["env.terminate_on_crash=1"],
+    "word-for-a-bool": ["protocol=laps", "protocol.learning=yes"],
+    "number-for-a-runner-bool": ["runner.progress=0"],
+    "yaml-true-for-a-number": ["--config-dir=myconf", "experiment=mine"],
+    "yaml-number-for-a-bool": ["--config-dir=myconf", "experiment=mine"],
+    "track-yaml-aliases": ["env.track=maps/laughs.yaml"],
+    "track-yaml-aliases-dry-run": ["env.track=maps/laughs.yaml", "runner.dry_run=true"],
+    "track-yaml-self-alias": ["env.track=maps/loop.yaml"],
+    "track-xml-entities": ["env.track=maps/laughs.xml"],
+    "track-xml-external-entity": ["env.track=maps/xxe.xml"],
+    "track-yaml-python-object": ["env.track=maps/object.yaml"],
+    "track-huge-coordinates": ["env.track=maps/huge.xml"],
+    "track-huge-coordinates-json": ["env.track=maps/huge.json"],
 }
 
 
 def case_args(case_id: str, args: list[str] | None) -> list[str]:
     if args is None:
-        return ["runner.progress=false", *BUILTIN_ARGS[case_id]]
+        progress = [] if case_id == "number-for-a-runner-bool" else ["runner.progress=false"]
+        return [*BUILTIN_ARGS[case_id], *progress]
     return [*COUNTING, *args]
 
 
