@@ -100,6 +100,22 @@ def bad_crc(run_dir: Path) -> None:
     agent_file(run_dir).write_bytes(bytes(data))
 
 
+def sb3_style_payload(run_dir: Path) -> None:
+    """A zip as SB3 writes one, its ``data`` member a pickled payload (the marker file of
+    the payload would show that it ran)."""
+    import pickle
+
+    class Payload:
+        def __reduce__(self):
+            return (Path.write_text, (run_dir.parent / "marker", "ran"))
+
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        archive.writestr("data", pickle.dumps(Payload()))
+        archive.writestr("policy.pth", b"")
+    agent_file(run_dir).write_bytes(buffer.getvalue())
+
+
 def manifest_file(name: str):
     def change(run_dir: Path) -> None:
         manifest = json.loads((run_dir / "manifest.json").read_text())
@@ -148,6 +164,9 @@ CASES = [
     ("saved-inf-weights", write(output=np.full((1, 11), np.inf), diverged=np.array(False)),
      f"protocol.agents: {FILE}: output has non-finite values (NaN or inf: a diverged seed or "
      "a damaged file); a saved agent is never driven or averaged with them"),
+    ("saved-pickle-payload-zip", sb3_style_payload,
+     f"protocol.agents: {FILE}: not a saved agent (an npz file holds .npy arrays only; it "
+     "has data, policy.pth)"),
     ("manifest-absolute-path", manifest_file("{run_dir}/artifacts/hebbian_r1_agent.npz"),
      "protocol.agents: {run}/manifest.json names '{run}/artifacts/hebbian_r1_agent.npz', not "
      "a file inside the run folder (a relative path without '..')"),
@@ -174,6 +193,28 @@ def test_a_tampered_saved_agent_is_refused_before_the_evaluate_run(trained, tmp_
     message = expected.format(run=run_dir).replace(f"{run_dir}/../", f"{tmp_path}/")
     assert outcome["stderr"].splitlines() == [f"hebbrun: error: {message}"]
     assert listing(cwd) == []
+    assert not (tmp_path / "marker").exists()
+
+
+def test_a_planted_newest_run_of_an_experiment_folder_is_checked_like_any(trained, tmp_path,
+                                                                          monkeypatch):
+    """protocol.agents=<experiment folder> evaluates its newest complete run: a planted one
+    is chosen, and its files are data, checked as any run's (nothing of it runs)."""
+    planted = tampered(trained, tmp_path, sb3_style_payload)
+    experiment = tmp_path / "experiment"
+    experiment.mkdir()
+    shutil.copytree(trained, experiment / trained.name)
+    newest = experiment / "99991231-000000-planted"
+    planted.rename(newest)
+    cwd = tmp_path / "cwd"
+    cwd.mkdir()
+    outcome = in_process(monkeypatch, cwd, ["runner.progress=false", "protocol=evaluate",
+                                            f"protocol.agents={experiment}", "repeats=1"])
+    assert outcome["code"] == 2, outcome
+    assert outcome["stderr"].splitlines() == [
+        f"hebbrun: error: protocol.agents: {newest}/artifacts/hebbian_r0_agent.npz: not a saved "
+        "agent (an npz file holds .npy arrays only; it has data, policy.pth)"]
+    assert listing(cwd) == [] and not (tmp_path / "marker").exists()
 
 
 def test_an_untampered_copy_evaluates(trained, tmp_path, monkeypatch):
