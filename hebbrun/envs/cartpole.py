@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from hebbrun.core.config import register_schema
+from hebbrun.core.config import CrossFieldRule, register_schema
 from hebbrun.core.declarations import (
     EPISODIC,
     STEP_REWARD,
@@ -35,6 +35,22 @@ class CartPoleConfig:
     #: cartpole_solve's default threshold: the mean return over its window that counts as
     #: solved (gym's definition, MSc 5-2: 195)
     solve_threshold: float = 195.0
+
+    #: checked with the schema (hebbrun.core.config.check_cross_fields), before any run
+    CROSS_FIELD_RULES = (CrossFieldRule(("gym_id",), lambda values, prefix: _gym_id_problem(
+        values["gym_id"], f"{prefix}gym_id")),)
+
+
+def _gym_id_problem(gym_id: str, where: str) -> str | None:
+    """The one-line problem of a gymnasium id that names no registered env, or None."""
+    import gymnasium
+
+    try:
+        gymnasium.spec(str(gym_id))
+    except (gymnasium.error.Error, ImportError, ValueError) as err:
+        first = str(err).splitlines()[0] if str(err) else type(err).__name__
+        return f"{where}: {first}"
+    return None
 
 
 #: eq. 5-3 preprocessing of the cart-pole state (scale, offset)

@@ -32,6 +32,13 @@ column ``trained_env`` names the track or start pair it was trained on), ``runs.
 config and every agent file (path, sha256) as inputs, so a resume cannot mix them. An agent
 that does not fit the env (other observation or action sizes, a modulation or agent that
 cannot run there) is refused with one line before anything runs.
+
+A run folder is data, whoever wrote it: every file its manifest names must lie inside it
+(:func:`inside_run`: no absolute path, no ``..``, no symlink out), and every saved agent is
+loaded into a one-seed learner of its trained config before the evaluate run creates its
+folder (:func:`check_saved_agents`; :meth:`hebbrun.agents.base.Learner.load` never unpickles
+and refuses other keys, shapes or dtypes and NaN or inf), so a damaged or planted file is one
+line naming it, never a traceback inside the run nor a NaN averaged into the results.
 """
 
 from __future__ import annotations

@@ -23,6 +23,8 @@ from hebbrun.core.config import (
 )
 from hebbrun.envs.tracks import BUILTIN_TRACKS, load_track_file
 
+#: values of ``parallel`` (YAML booleans arrive as "True"/"False")
+PARALLEL_MODES = ("auto", "true", "false")
 ACTION_LOW = -0.1
 ACTION_HIGH = 1.1
 
@@ -78,6 +80,10 @@ class CarTrackConfig:
     #: (a plain class attribute, not a dataclass field)
     CROSS_FIELD_RULES = (
         at_most("min_speed", "max_speed"),
+        CrossFieldRule(("parallel",), lambda values, prefix: None
+                       if str(values["parallel"]).lower() in PARALLEL_MODES else
+                       f"{prefix}parallel: must be auto, true or false, got "
+                       f"{values['parallel']!r}"),
         CrossFieldRule(("dead_sensors", "n_sensors"),
                        lambda values, prefix: _dead_sensors_problem(
                            values["dead_sensors"], values["n_sensors"],
