@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from hebbrun.core.config import ConfigError
-from hebbrun.envs import track_shape, tracks
+from hebbrun.envs import tracks
 from hebbrun.envs.geometry import hit_fraction_np
 from hebbrun.envs.track_shape import WallGraph, nearby_walls
 from hebbrun.envs.tracks import load_track, load_yaml_bounded
