@@ -78,7 +78,7 @@ class WallGraph:
         Only walls whose bounding boxes (grown by ``tol``) share a cell of a uniform grid
         (:func:`nearby_walls`) can cross or touch, so each wall is tested against those: the
         same cuts as testing every pair, in about linear time for a map of walls of similar
-        lengths (10,000 walls: 16 s -> 0.4 s)."""
+        lengths (10,000 walls: 16 s -> 1.4 s CPU; 100,000: 12 s)."""
         ends = np.vstack([walls[:, :2], walls[:, 2:]])
         n = len(walls)
         raw: list[np.ndarray] = []

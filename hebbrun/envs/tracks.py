@@ -80,7 +80,7 @@ START_CLEARANCE = 3.0
 #: products of coordinates stay far from float64 overflow, so the geometry stays finite
 MAX_COORDINATE = 1e9
 #: most walls a map may have (the built-in maps have 107-192; the shape check of 100,000
-#: walls takes about 15 s)
+#: walls takes about 12 s of CPU)
 MAX_WALLS = 100_000
 #: most values (mappings, lists, scalars) a YAML map may expand to through its aliases
 MAX_YAML_NODES = 2_000_000
