@@ -40,7 +40,7 @@ def test_the_manifest_records_the_contract(counting_run):
     assert manifest["contract"] == {
         "episodes": {"value": "float", "flag": "bool"}, "runs": {"total": "float"},
         "tables": {}, "headline": ["total"], "binary": [], "objective": "total:mean",
-        "rules": []}
+        "rules": [], "ranges": {}}
     header = (counting_run / "episodes.csv").read_text().splitlines()[0]
     assert header == "arm,repeat,episode,value,flag"
 

@@ -62,7 +62,10 @@ def test_laps_original_at_reduced_scale(references):
     raahn = row(table, metric="laps", arm="raahn")
     # 8.0 9.0 8.8 0.4: one run below 1 lap is stuck; the median 8.4 is not pulled down
     assert raahn["value"] == pytest.approx(6.55) and raahn["median"] == pytest.approx(8.4)
-    assert (raahn["ci_low"], raahn["ci_high"]) == pytest.approx(CI[(8.0, 9.0, 8.8, 0.4)])
+    # laps cannot be negative: the t interval (-0.010, 13.110) is cut at 0 (hebbrun.core.stats)
+    assert CI[(8.0, 9.0, 8.8, 0.4)][0] < 0
+    assert (raahn["ci_low"], raahn["ci_high"]) == pytest.approx(
+        (0.0, CI[(8.0, 9.0, 8.8, 0.4)][1]))
     assert raahn["stuck"].startswith("1 of 4 (25 %;")
     # 4 runs per arm against the published 200: no published values, no difference column
     assert "published" not in headers(table) and "ours - published" not in headers(table)

@@ -7,8 +7,14 @@
   Beta(k + 1, n - k), with 0 and 1 at k = 0 and k = n;
 - the median.
 
+An interval never leaves the range the quantity can take: the t interval of a count
+(crashes, laps, ticks) is cut at 0, of a fraction at 0 and 1 (``bounds``). The mean lies in
+that range, so the cut interval covers it whenever the uncut one does (coverage stays at
+least 95 %); a band of crashes no longer dips below 0 when a few runs crash often. A
+Clopper-Pearson interval lies in [0, 1] by construction.
+
 The quantiles come from ``scipy.stats``. The method strings below are printed under every
-table that shows an interval.
+table that shows an interval (ASCII only: they go into LaTeX too).
 """
 
 from __future__ import annotations
@@ -22,9 +28,26 @@ from scipy import stats as scipy_stats
 
 CONFIDENCE = 0.95
 
-MEAN_CI_METHOD = ("95% CI of the mean: Student t interval, mean ± t(0.975, n − 1) · SD / √n "
-                  "(SD with ddof = 1; none for n < 2)")
+MEAN_CI_METHOD = ("95% CI of the mean: Student t interval, mean +/- t(0.975, n - 1) * SD / sqrt(n) "
+                  "(SD with ddof = 1; none for n < 2), cut to the range of the quantity (a count "
+                  "at 0, a fraction at 0 and 1)")
 SHARE_CI_METHOD = "95% CI of a share: Clopper-Pearson (exact binomial) interval"
+
+
+#: (lowest, highest) a quantity can take; None: no bound
+Bounds = tuple[float | None, float | None]
+UNBOUNDED: Bounds = (None, None)
+
+
+def clip_interval(low: float, high: float, bounds: Bounds = UNBOUNDED) -> tuple[float, float]:
+    """``(low, high)`` cut to ``bounds`` (NaN stays NaN): the part of the interval where the
+    quantity can lie."""
+    lowest, highest = bounds
+    if lowest is not None and not math.isnan(low):
+        low, high = max(low, lowest), max(high, lowest)
+    if highest is not None and not math.isnan(high):
+        low, high = min(low, highest), min(high, highest)
+    return (low, high)
 
 
 @dataclass(frozen=True)
@@ -67,8 +90,10 @@ def finite_values(values: Iterable[float]) -> np.ndarray:
     return array[np.isfinite(array)]
 
 
-def t_interval(values: Iterable[float], confidence: float = CONFIDENCE) -> tuple[float, float]:
-    """Student t interval of the mean; NaN bounds for fewer than two values."""
+def t_interval(values: Iterable[float], confidence: float = CONFIDENCE,
+               bounds: Bounds = UNBOUNDED) -> tuple[float, float]:
+    """Student t interval of the mean, cut to ``bounds`` (:func:`clip_interval`); NaN
+    bounds for fewer than two values."""
     data = finite_values(values)
     n = data.size
     if n < 2:
@@ -76,7 +101,7 @@ def t_interval(values: Iterable[float], confidence: float = CONFIDENCE) -> tuple
     mean = float(data.mean())
     half = float(scipy_stats.t.ppf(0.5 + confidence / 2.0, n - 1)) * float(
         data.std(ddof=1)) / math.sqrt(n)
-    return (mean - half, mean + half)
+    return clip_interval(mean - half, mean + half, bounds)
 
 
 def clopper_pearson(k: int, n: int, confidence: float = CONFIDENCE) -> Share:
@@ -97,13 +122,14 @@ def share_of(flags: Iterable[bool]) -> Share:
     return clopper_pearson(int(array.sum()), int(array.size))
 
 
-def summarize(values: Iterable[float]) -> Summary:
-    """Summary of the finite ``values`` (NaN fields for an empty input, SD and CI NaN at n = 1)."""
+def summarize(values: Iterable[float], bounds: Bounds = UNBOUNDED) -> Summary:
+    """Summary of the finite ``values`` (NaN fields for an empty input, SD and CI NaN at
+    n = 1); the interval cut to ``bounds``."""
     data = finite_values(values)
     n = int(data.size)
     if n == 0:
         return Summary(0, *(math.nan,) * 7)
-    low, high = t_interval(data)
+    low, high = t_interval(data, bounds=bounds)
     return Summary(
         n=n,
         mean=float(data.mean()),
@@ -129,11 +155,13 @@ def statistic(values: Iterable[float], name: str) -> float:
     return float(STATISTICS[name](data))
 
 
-def per_group(values_by_group: dict[int, np.ndarray]) -> dict[str, np.ndarray]:
+def per_group(values_by_group: dict[int, np.ndarray],
+              bounds: Bounds = UNBOUNDED) -> dict[str, np.ndarray]:
     """Per group key (e.g. episode), sorted: ``keys``, ``mean``, ``ci_low``, ``ci_high`` (t
-    interval), ``median``, ``q25``, ``q75`` (numpy's linear quantiles) and ``n``."""
+    interval cut to ``bounds``), ``median``, ``q25``, ``q75`` (numpy's linear quantiles) and
+    ``n``."""
     keys = sorted(values_by_group)
-    summaries = [summarize(values_by_group[k]) for k in keys]
+    summaries = [summarize(values_by_group[k], bounds) for k in keys]
     quartiles = [np.quantile(finite_values(values_by_group[k]), [0.25, 0.75])
                  if finite_values(values_by_group[k]).size else (math.nan, math.nan)
                  for k in keys]

@@ -54,6 +54,19 @@ def columns(*names: str, **types: type) -> dict[str, type]:
     return {name: types.get(name, float) for name in names}
 
 
+#: the range a metric's values lie in: (lowest, highest), None for no bound
+Range = tuple[float | None, float | None]
+#: a count or another quantity that cannot be negative (laps, crashes, ticks)
+NONNEGATIVE: Range = (0.0, None)
+#: a fraction (an accuracy, a share)
+FRACTION: Range = (0.0, 1.0)
+
+
+def nonnegative(*names: str) -> dict[str, Range]:
+    """``ranges`` entries: each column cannot be negative (``nonnegative("laps")``)."""
+    return {name: NONNEGATIVE for name in names}
+
+
 @dataclass(frozen=True)
 class ShareRule:
     """A per-run flag the report counts beside a metric: k of n runs stuck (or failed),
@@ -120,6 +133,9 @@ class ReportContract:
             generic summary table: mean with the t interval, or a share).
         objective: default objective returned to sweepers: ``<runs.csv column>:<aggregate>``.
         rules: the stuck / failed flags the summary tables count.
+        ranges: metric column -> (lowest, highest) its values can take (None: no bound); the
+            report clips a mean's interval to it (a count's band never goes below 0).
+            ``int`` columns are counts: (0, None) unless given here.
     """
 
     episodes: Mapping[str, type] = field(default_factory=dict)
@@ -128,6 +144,7 @@ class ReportContract:
     headline: tuple[str, ...] = ()
     objective: str = ""
     rules: tuple[ShareRule, ...] = ()
+    ranges: Mapping[str, Range] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for where, table in self.metric_tables().items():
@@ -139,6 +156,13 @@ class ReportContract:
         missing += [r.metric for r in self.rules if r.metric not in self.runs]
         if missing:
             raise TypeError(f"contract: {', '.join(missing)} not runs.csv columns")
+        declared = {c for table in self.metric_tables().values() for c in table}
+        unknown = sorted(set(self.ranges) - declared)
+        if unknown:
+            raise TypeError(f"contract ranges: {', '.join(unknown)} not metric columns")
+        for column, (low, high) in self.ranges.items():
+            if low is not None and high is not None and low > high:
+                raise TypeError(f"contract ranges.{column}: lowest {low} above highest {high}")
         for rule in self.rules:
             if rule.kind not in RULE_KINDS or rule.test not in RULE_TESTS:
                 raise TypeError(f"contract rule {rule}: kind one of {RULE_KINDS}, test one "
@@ -163,6 +187,14 @@ class ReportContract:
         return tuple(c for c, kind in self.metric_tables()[table].items()
                      if kind in (int, float))
 
+    def range_of(self, column: str) -> Range:
+        """The values ``column`` can take: its ``ranges`` entry, (0, None) for an ``int``
+        column (a count), else unbounded."""
+        if column in self.ranges:
+            return tuple(self.ranges[column])
+        kinds = {table[column] for table in self.metric_tables().values() if column in table}
+        return NONNEGATIVE if kinds == {int} else (None, None)
+
     def to_manifest(self) -> dict[str, Any]:
         """The contract as JSON data (the manifest's ``contract``)."""
         def typed(table: Mapping[str, type]) -> dict[str, str]:
@@ -173,7 +205,8 @@ class ReportContract:
                 "headline": list(self.headline), "binary": list(self.binary),
                 "objective": self.objective,
                 "rules": [{k: v for k, v in vars(rule).items() if v is not None}
-                          for rule in self.rules]}
+                          for rule in self.rules],
+                "ranges": {column: list(bounds) for column, bounds in self.ranges.items()}}
 
     @classmethod
     def from_manifest(cls, data: Any) -> ReportContract:
@@ -199,9 +232,25 @@ class ReportContract:
                        tables={str(k): typed(v, f"tables.{k}")
                                for k, v in (data.get("tables") or {}).items()},
                        headline=tuple(str(h) for h in data.get("headline") or ()),
-                       objective=str(data.get("objective") or ""), rules=rules)
+                       objective=str(data.get("objective") or ""), rules=rules,
+                       ranges=_ranges(data.get("ranges") or {}))
         except TypeError as error:
             raise ValueError(str(error).splitlines()[0]) from None
+
+
+def _ranges(data: Any) -> dict[str, Range]:
+    """``ranges`` of a manifest's contract: column -> [lowest or null, highest or null]."""
+    if not isinstance(data, Mapping):
+        raise ValueError("contract.ranges: not a mapping of column -> [lowest, highest]")
+    out: dict[str, Range] = {}
+    for column, bounds in data.items():
+        if (not isinstance(bounds, list | tuple) or len(bounds) != 2
+                or not all(b is None or isinstance(b, int | float) and not isinstance(b, bool)
+                           for b in bounds)):
+            raise ValueError(f"contract.ranges.{column}: not [lowest, highest] (numbers or "
+                             "null)")
+        out[str(column)] = tuple(None if b is None else float(b) for b in bounds)
+    return out
 
 
 @dataclass

@@ -4,13 +4,19 @@ share."""
 
 from __future__ import annotations
 
-from hebbrun.protocols.base import ShareRule, columns
+from hebbrun.protocols.base import ShareRule, columns, nonnegative
 from hebbrun.protocols.car_session import CAR_EPISODE_COLUMNS, DIAGNOSTIC_COLUMNS
 
 #: ticks, laps, crashes, blocked ticks, mean particular reward (eq. 5-1) and speed
 CAR_EPISODES = columns(*CAR_EPISODE_COLUMNS, ticks=int, crashes=int, blocked_ticks=int)
 #: the learner's diagnostics (empty where an agent has no such part, e.g. no encoder)
 DIAGNOSTICS = columns(*DIAGNOSTIC_COLUMNS)
+
+
+def car_ranges(*runs_columns: str) -> dict:
+    """The contract's ``ranges``: laps of episodes.csv and the given runs.csv columns (laps
+    counted) are never negative (the int columns are counts by their type)."""
+    return nonnegative("laps", *runs_columns)
 
 
 def stuck_laps(metric: str, phase: str) -> ShareRule:

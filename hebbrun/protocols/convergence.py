@@ -29,7 +29,7 @@ from hebbrun.protocols.base import (
     columns,
     register_protocol,
 )
-from hebbrun.protocols.car_contract import CAR_EPISODES, DIAGNOSTICS
+from hebbrun.protocols.car_contract import CAR_EPISODES, DIAGNOSTICS, car_ranges
 from hebbrun.protocols.car_session import (
     CarRewardConfig,
     CarSession,
@@ -66,6 +66,7 @@ class ConvergenceProtocol(Protocol):
         runs=columns("episodes", "final_mean_reward", "optimum_reward", episodes=int),
         headline=("final_mean_reward",),
         objective="final_mean_reward:mean",
+        ranges=car_ranges(),
         rules=(ShareRule.stuck_last_episode(
             "final_mean_reward", "blocked_ticks", "ticks", "stuck_blocked_share",
             "in the last episode at least {threshold:.0%} of its ticks blocked (blocked_ticks "

@@ -33,7 +33,7 @@ from hebbrun.protocols.base import (
     columns,
     register_protocol,
 )
-from hebbrun.protocols.car_contract import CAR_EPISODES, DIAGNOSTICS, stuck_laps
+from hebbrun.protocols.car_contract import CAR_EPISODES, DIAGNOSTICS, car_ranges, stuck_laps
 from hebbrun.protocols.car_session import (
     CarRewardConfig,
     CarSession,
@@ -84,6 +84,7 @@ class CrashCountProtocol(Protocol):
                      episodes_to_success=int, success=bool, total_crashes=int),
         headline=("success", "episodes_to_success", "final_laps"),
         objective="final_laps:mean",
+        ranges=car_ranges("final_laps"),
         rules=(ShareRule.failed_unless(
                    "success", "final_laps", "no crash-free episode within the episode budget "
                    "(final_laps empty; the mean and median are over the runs that succeeded)"),

@@ -24,7 +24,7 @@ from hebbrun.protocols.base import (
     columns,
     register_protocol,
 )
-from hebbrun.protocols.car_contract import CAR_EPISODES, DIAGNOSTICS, stuck_laps
+from hebbrun.protocols.car_contract import CAR_EPISODES, DIAGNOSTICS, car_ranges, stuck_laps
 from hebbrun.protocols.car_session import (
     CarRewardConfig,
     CarSession,
@@ -63,6 +63,7 @@ class LapsProtocol(Protocol):
                      blocked_ticks=int),
         headline=("laps", "crashes"),
         objective="laps:mean",
+        ranges=car_ranges("laps"),
         rules=(stuck_laps("laps", "in the run"),))
     report = "hebbrun.protocols.reports.car:LAPS"
 

@@ -24,7 +24,7 @@ from hebbrun.protocols.base import (
     columns,
     register_protocol,
 )
-from hebbrun.protocols.car_contract import CAR_EPISODES, DIAGNOSTICS, stuck_laps
+from hebbrun.protocols.car_contract import CAR_EPISODES, DIAGNOSTICS, car_ranges, stuck_laps
 from hebbrun.protocols.car_session import (
     CarRewardConfig,
     CarSession,
@@ -59,6 +59,7 @@ class TrainEvalProtocol(Protocol):
                      train_crashes=int, eval_crashes=int),
         headline=("train_laps", "eval_laps", "eval_crashes"),
         objective="eval_laps:mean",
+        ranges=car_ranges("train_laps", "eval_laps"),
         rules=(stuck_laps("eval_laps", "in the evaluation phase"),))
     report = "hebbrun.protocols.reports.car:TRAIN_EVAL"
 

@@ -4,6 +4,7 @@ Layout of ``results/reports/<name>/``::
 
     index.md, index.html  embed everything below, list the runs pooled and what was not used
     tables/<sample>_<table>.{md,csv,tex}
+    tables/tables.tex     every table in one LaTeX document (``pdflatex tables.tex``)
     figures/<sample>_<figure>.{png,svg}
 
 One section per sample (:mod:`hebbrun.report.pool`): its protocol's own tables and figures
@@ -22,7 +23,7 @@ import matplotlib
 
 from hebbrun.core.published import CombinedSection, References, preset_name
 from hebbrun.protocols.base import PROTOCOLS, ProtocolReport, report_of
-from hebbrun.report import degradation
+from hebbrun.report import degradation, latex
 from hebbrun.report.context import Context, context_for
 from hebbrun.report.generic import generic_figures, generic_tables
 from hebbrun.report.index import write_index
@@ -33,6 +34,9 @@ from hebbrun.report.section import FigureEntry, Section
 from hebbrun.report.summary_tables import context_notes
 from hebbrun.report.tables import write_table
 from hebbrun.report.tuning import tuning_section
+
+#: the standalone LaTeX document of every table of a report, in ``tables/``
+LATEX_DOCUMENT = "tables.tex"
 
 
 def protocol_report(protocol: str | None) -> ProtocolReport:
@@ -218,11 +222,14 @@ def build_report(
     # written beside out_dir and swapped in whole (hebbrun.report.output); the index's
     # links are relative, so they hold in the swapped-in folder
     with report_folder(out_dir) as staging:
+        tex = []
         for section in sections:
             for table in section.tables:
-                write_table(table, staging / "tables")
+                tex.append(write_table(table, staging / "tables")["tex"].name)
             for entry in section.figures:
                 save_figure(entry, staging / "figures")
+        if tex:  # every table in one document: ``pdflatex tables.tex`` in tables/
+            (staging / "tables" / LATEX_DOCUMENT).write_text(latex.document(tex, title))
         write_index(staging, title, sections, missing, expected_missing or [],
                     links_from=out_dir)
     return out_dir / "index.md"

@@ -19,7 +19,14 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from hebbrun.core.stats import MEAN_CI_METHOD, SHARE_CI_METHOD, share_of, summarize
+from hebbrun.core.stats import (
+    MEAN_CI_METHOD,
+    SHARE_CI_METHOD,
+    UNBOUNDED,
+    Bounds,
+    share_of,
+    summarize,
+)
 from hebbrun.report import configs
 from hebbrun.report.context import Context
 from hebbrun.report.figures import PALETTE, new_figure
@@ -99,6 +106,7 @@ def sweeps(samples: list[Sample], ctx: Context) -> list[Sweep]:
     failure = float(ctx.setting("failure_laps", 9))
     stuck = ctx.setting("stuck_laps")
     units = [u for u in _units(samples, parameters) if metric in u["runs"]]
+    bounds = samples[0].contract.range_of(metric) if samples else (None, None)
     labels = _series_labels(units)
     found = []
     for parameter, spec in parameters.items():
@@ -119,7 +127,7 @@ def sweeps(samples: list[Sample], ctx: Context) -> list[Sweep]:
                          "agent": unit["agent"][0],
                          "value": configs.freeze(unit["values"][parameter]),
                          "arm": unit["arm"], "values": laps.to_numpy(float)})
-        cells = _cells(rows, failure, stuck)
+        cells = _cells(rows, failure, stuck, bounds)
         categorical = any(isinstance(v, tuple | str) for v in cells["value"])
         cells = _order(cells, baseline, categorical)
         found.append(Sweep(parameter, str(spec.get("label", parameter)), categorical,
@@ -127,8 +135,10 @@ def sweeps(samples: list[Sample], ctx: Context) -> list[Sweep]:
     return found
 
 
-def _cells(rows: list[dict[str, Any]], failure: float, stuck: float | None) -> pd.DataFrame:
-    """Pool the units of one (series, value) and compute the statistics of the cell."""
+def _cells(rows: list[dict[str, Any]], failure: float, stuck: float | None,
+           bounds: Bounds = UNBOUNDED) -> pd.DataFrame:
+    """Pool the units of one (series, value) and compute the statistics of the cell (the
+    interval of the mean cut to the metric's ``bounds``)."""
     merged: dict[tuple, dict[str, Any]] = {}
     for row in rows:
         key = (row["series"], row["value"])
@@ -140,7 +150,7 @@ def _cells(rows: list[dict[str, Any]], failure: float, stuck: float | None) -> p
     out = []
     for (series, value), cell in merged.items():
         laps = cell["values"]
-        summary = summarize(laps)
+        summary = summarize(laps, bounds)
         failed = share_of(laps < failure)
         entry = {"series": series, "agent": cell["agent"], "value": value,
                  "arms": ", ".join(dict.fromkeys(cell["arms"])), "n": summary.n,

@@ -20,7 +20,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from hebbrun.core.stats import per_group  # noqa: E402
+from hebbrun.core.stats import UNBOUNDED, Bounds, per_group  # noqa: E402
 
 #: Colours by arm order: the first arm of a sample is always blue, the second orange, ...
 PALETTE = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
@@ -253,9 +253,11 @@ def _diagnostics_per_run(episodes: pd.DataFrame, panels: list[tuple[str, str]],
 
 
 def episode_curves(episodes: pd.DataFrame, columns: Sequence[str], title: str,
-                   styles: Mapping[str, ArmStyle] | None = None) -> Figure:
+                   styles: Mapping[str, ArmStyle] | None = None,
+                   ranges: Mapping[str, Bounds] | None = None) -> Figure:
     """One panel per column: its mean over the runs per episode, per arm, with the 95 %
-    t interval of the mean as a band (a protocol's learning curves; no thesis figure).
+    t interval of the mean as a band (a protocol's learning curves; no thesis figure),
+    cut to the column's range in ``ranges`` (a count's band stays at or above 0).
 
     Columns without any value are left out; with one episode per run each panel is one
     point per arm with its interval.
@@ -268,7 +270,8 @@ def episode_curves(episodes: pd.DataFrame, columns: Sequence[str], title: str,
     for row, column in enumerate(shown):
         ax = axes[row, 0]
         for arm in arms_of(episodes):
-            curve = per_group(per_episode(episodes, arm, column))
+            curve = per_group(per_episode(episodes, arm, column),
+                              (ranges or {}).get(column, UNBOUNDED))
             if not len(curve["keys"]):
                 continue
             x = curve["keys"] + 1

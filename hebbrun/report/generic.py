@@ -47,4 +47,5 @@ def generic_figures(sample: Sample, ctx: Context) -> list[FigureEntry]:
         f"{', '.join(columns)} per episode: the mean over the complete runs ({runs} in all) "
         "with its 95% t interval, per arm.",
         episode_curves(episodes, columns, f"{sample.heading}: episodes.csv per episode "
-                                          f"(protocol {sample.protocol})", ctx.styles))]
+                                          f"(protocol {sample.protocol})", ctx.styles,
+                       {c: sample.contract.range_of(c) for c in columns}))]

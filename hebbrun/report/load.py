@@ -12,6 +12,7 @@ error naming the file: :class:`ReportInputError`, printed by the CLI as one line
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import math
@@ -241,9 +242,18 @@ def _contract(path: Path, manifest: dict[str, Any], protocol: str | None) -> Rep
     if "contract" not in manifest:
         return registered_contract(protocol)
     try:
-        return ReportContract.from_manifest(manifest["contract"])
+        contract = ReportContract.from_manifest(manifest["contract"])
     except ValueError as error:
         raise ReportInputError(path / "manifest.json", str(error)) from None
+    if isinstance(manifest["contract"], dict) and "ranges" not in manifest["contract"]:
+        # recorded before contracts had ranges: the registered protocol's, where it has
+        # the same columns
+        registered = registered_contract(protocol)
+        if registered is not None:
+            known = {c for t in contract.metric_tables().values() for c in t}
+            ranges = {c: r for c, r in registered.ranges.items() if c in known}
+            contract = dataclasses.replace(contract, ranges=ranges)
+    return contract
 
 
 def experiment_name(path: Path, manifest: dict[str, Any], config: dict[str, Any]) -> str:

@@ -23,6 +23,8 @@ from hebbrun.core.published import arm_mean
 from hebbrun.core.stats import (
     MEAN_CI_METHOD,
     SHARE_CI_METHOD,
+    UNBOUNDED,
+    Bounds,
     Share,
     share_of,
     statistic,
@@ -168,7 +170,8 @@ def summary_columns(with_stuck: bool, with_failed: bool, with_published: bool,
 
 
 def _stat_row(frame: pd.DataFrame, metric: str, arm: str, seed: str,
-              rule: Flags | None, binary: bool = False) -> dict[str, Any]:
+              rule: Flags | None, binary: bool = False,
+              bounds: Bounds = UNBOUNDED) -> dict[str, Any]:
     values = pd.to_numeric(frame[metric], errors="coerce")
     if binary:  # a 0/1 column: the share of runs with 1, Clopper-Pearson interval
         share = share_of(values.dropna() > 0)
@@ -177,7 +180,7 @@ def _stat_row(frame: pd.DataFrame, metric: str, arm: str, seed: str,
                                "ci_low": share.low, "ci_high": share.high,
                                "share": share_text(share)}
     else:
-        summary = summarize(values)
+        summary = summarize(values, bounds)
         row = {"metric": metric, "arm": arm, "root_seed": seed, "statistic": "mean",
                "n": summary.n, "value": summary.mean, "sd": summary.sd,
                "ci_low": summary.ci_low, "ci_high": summary.ci_high, "median": summary.median}
@@ -189,8 +192,10 @@ def _stat_row(frame: pd.DataFrame, metric: str, arm: str, seed: str,
 
 
 def summary_rows(runs: pd.DataFrame, metric: str, arms: list[str], ctx: Context,
-                 rule: Flags | None = None, binary: bool = False) -> list[dict[str, Any]]:
-    """Rows for one metric: per arm the pooled row, then one per root seed (when several).
+                 rule: Flags | None = None, binary: bool = False,
+                 bounds: Bounds = UNBOUNDED) -> list[dict[str, Any]]:
+    """Rows for one metric: per arm the pooled row, then one per root seed (when several);
+    intervals cut to the metric's ``bounds`` (the contract's range of the column).
 
     At the published scale a reference with ``statistic: mean`` on one arm sits on that
     arm's pooled row; any other reference (the minimum over pooled arms, say) gets a row of
@@ -205,7 +210,7 @@ def summary_rows(runs: pd.DataFrame, metric: str, arms: list[str], ctx: Context,
     for arm in arms:
         mine = runs[runs["arm"].astype(str) == arm]
         pooled = _stat_row(mine, metric, arm, "all" if len(seeds) > 1 else _seed_text(seeds),
-                           rule, binary)
+                           rule, binary, bounds)
         for reference in references:
             if arm_mean(reference, arm):
                 pooled.update(_compare(pooled["value"], reference.value, reference.source))
@@ -213,7 +218,7 @@ def summary_rows(runs: pd.DataFrame, metric: str, arms: list[str], ctx: Context,
         if len(seeds) > 1:
             for seed in seeds:
                 rows.append(_stat_row(mine[mine["root_seed"] == seed], metric, arm,
-                                      _seed_text([seed]), rule, binary))
+                                      _seed_text([seed]), rule, binary, bounds))
     for reference in references:
         if reference.statistic == "mean" and len(reference.arms) == 1:
             if reference.arms[0] not in arms:
@@ -262,7 +267,7 @@ def summary_table(sample: Sample, ctx: Context, metrics: list[str], title: str,
     rows: list[dict[str, Any]] = []
     for metric in metrics:
         rows.extend(summary_rows(runs, metric, sample.arms, ctx, flags.get(metric),
-                                 metric in binary))
+                                 metric in binary, sample.contract.range_of(metric)))
     with_stuck = any("stuck" in r for r in rows)
     with_failed = any("failed" in r for r in rows)
     with_share = any("share" in r for r in rows)

@@ -13,6 +13,8 @@ from typing import Any
 
 import pandas as pd
 
+from hebbrun.report import latex
+
 
 @dataclass(frozen=True)
 class Column:
@@ -84,53 +86,19 @@ def to_markdown(table: Table) -> str:
     return "\n".join(lines) + "\n"
 
 
-_LATEX_SPECIAL = {
-    "\\": r"\textbackslash{}",
-    "&": r"\&",
-    "%": r"\%",
-    "$": r"\$",
-    "#": r"\#",
-    "_": r"\_",
-    "{": r"\{",
-    "}": r"\}",
-    "~": r"\textasciitilde{}",
-    "^": r"\textasciicircum{}",
-}
-
-
 def latex_escape(text: str) -> str:
-    """Escape LaTeX's special characters in plain text."""
-    return "".join(_LATEX_SPECIAL.get(ch, ch) for ch in text)
+    """Escape LaTeX's special characters in plain text (ASCII out: :mod:`hebbrun.report.latex`)."""
+    return latex.escape(text)
 
 
 def to_latex(table: Table) -> str:
-    """A ``table`` float with a booktabs ``tabular`` (needs ``\\usepackage{booktabs}``)."""
-    spec = "".join("r" if c.decimals is not None else "l" for c in table.columns)
-    lines = [
-        r"\begin{table}[ht]",
-        r"\centering",
-        rf"\caption{{{latex_escape(table.title)}}}",
-        rf"\label{{tab:{latex_escape(table.name)}}}",
-        rf"\begin{{tabular}}{{{spec}}}",
-        r"\toprule",
-        " & ".join(latex_escape(c.header) for c in table.columns) + r" \\",
-        r"\midrule",
-    ]
-    for row in table.rows:
-        # {,} keeps the thousands separator from adding space in math-like number columns
-        cells = [
-            latex_escape(format_cell(row.get(c.key), c.decimals)).replace(",", "{,}")
-            if c.decimals is not None
-            else latex_escape(format_cell(row.get(c.key), c.decimals))
-            for c in table.columns
-        ]
-        lines.append(" & ".join(cells) + r" \\")
-    lines += [r"\bottomrule", r"\end{tabular}"]
-    if table.notes:
-        lines.append(r"\par\smallskip\footnotesize")
-        lines.extend(latex_escape(note) + r"\par" for note in table.notes)
-    lines.append(r"\end{table}")
-    return "\n".join(lines) + "\n"
+    """``table`` floats with a booktabs tabular made by pandas' Styler, ASCII, upright,
+    landscape or split into parts by width (:mod:`hebbrun.report.latex`; needs
+    ``\\usepackage{booktabs,graphicx,pdflscape}``)."""
+    rows = [[format_cell(row.get(c.key), c.decimals) for c in table.columns]
+            for row in table.rows]
+    return latex.table_float(table.name, table.title, [c.header for c in table.columns], rows,
+                             [c.decimals is not None for c in table.columns], table.notes)
 
 
 def write_table(table: Table, out_dir: Path) -> dict[str, Path]:

@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from omegaconf import OmegaConf
 
 from hebbrun.core.config import ConfigError, validate_node
-from hebbrun.core.stats import per_group
+from hebbrun.core.stats import UNBOUNDED, Bounds, per_group
 from hebbrun.modulation.rewards import eq_5_1_weights
 from hebbrun.protocols.base import ProtocolReport
 from hebbrun.protocols.convergence import optimum_car_reward
@@ -211,7 +211,8 @@ def convergence_figures(sample: Sample, ctx: Context) -> list[FigureEntry]:
                         episodes, optimum=optimum,
                         published=ctx.published_value("final_mean_reward"), stuck=stuck,
                         title=f"Global-reward convergence, {count} episodes x {ticks} "
-                              "(mirrors MSc Fig. 5-1)", styles=ctx.styles)),
+                              "(mirrors MSc Fig. 5-1)", styles=ctx.styles,
+                        bounds=sample.contract.range_of("mean_reward"))),
         _diagnostics(sample, ctx),
     ]
 
@@ -252,7 +253,8 @@ def crash_count_figures(sample: Sample, ctx: Context) -> list[FigureEntry]:
                         title=f"Mean crashes per episode during training, {per_arm} "
                               "(mirrors MSc Fig. 5-2)",
                         episode_label=f"episode (>= {min_ticks}; ends at the first later "
-                                      "crash)", styles=ctx.styles)),
+                                      "crash)", styles=ctx.styles,
+                        bounds=sample.contract.range_of("crashes"))),
         FigureEntry("fig5-3_final_laps",
                     f"Laps of the first crash-free episode per run ({per_arm}; MSc Fig. 5-3).",
                     run_box_plot(
@@ -273,7 +275,7 @@ def crash_count_figures(sample: Sample, ctx: Context) -> list[FigureEntry]:
 def global_reward_convergence(
     episodes: pd.DataFrame, optimum: float, published: float | None = None,
     stuck: pd.DataFrame | None = None, title: str = "",
-    styles: Mapping[str, ArmStyle] | None = None,
+    styles: Mapping[str, ArmStyle] | None = None, bounds: Bounds = UNBOUNDED,
 ) -> Figure:
     """MSc Fig. 5-1: mean particular reward r_k per episode, and the last episode per run.
 
@@ -288,6 +290,7 @@ def global_reward_convergence(
         published: the value Fig. 5-1 converges to (drawn dashed), None to omit.
         stuck: ``arm, repeat, stuck`` (bool) per run, for the strip plot's markers.
         title: figure title (made from the data by the caller).
+        bounds: the range of ``mean_reward`` (the t interval is cut to it).
     """
     figure, axes = new_figure(1, 2, size=(11.5, 4.8), sharey=True,
                            gridspec_kw={"width_ratios": [3, 1.2]})
@@ -295,7 +298,7 @@ def global_reward_convergence(
     arms = arms_of(episodes)
     styles = styles_for(episodes, styles)
     for index, arm in enumerate(arms):
-        curve = per_group(per_episode(episodes, arm, "mean_reward"))
+        curve = per_group(per_episode(episodes, arm, "mean_reward"), bounds)
         colour = styles[arm].colour
         x = curve["keys"] + 1
         ax.plot(x, curve["median"], marker="o", color=colour,
@@ -359,12 +362,14 @@ def global_reward_convergence(
 
 def crashes_per_episode(episodes: pd.DataFrame, title: str = "",
                         episode_label: str = "episode",
-                        styles: Mapping[str, ArmStyle] | None = None) -> Figure:
+                        styles: Mapping[str, ArmStyle] | None = None,
+                        bounds: Bounds = (0.0, None)) -> Figure:
     """MSc Fig. 5-2: mean crashes per episode with 95 % CI bands, and runs still training.
 
     A run that reached success has stopped learning: it counts 0 crashes in the later
     episodes (as the thesis averages "along the 5 runs"), and the lower panel shows the share
-    of runs still training at each episode.
+    of runs still training at each episode. The band is the t interval cut to ``bounds``
+    (crashes are a count: never below 0, :mod:`hebbrun.core.stats`).
     """
     figure, axes = new_figure(2, 1, size=(8.0, 6.4), sharex=True,
                            gridspec_kw={"height_ratios": [2.2, 1]})
@@ -379,7 +384,7 @@ def crashes_per_episode(episodes: pd.DataFrame, title: str = "",
         still_training = table.notna().mean(axis=0).to_numpy() * 100.0
         filled = table.fillna(0.0)
         groups = {e: filled[e].to_numpy(float) for e in filled.columns}
-        curve = per_group(groups)
+        curve = per_group(groups, bounds)
         keys, mean, low, high = curve["keys"], curve["mean"], curve["ci_low"], curve["ci_high"]
         colour = styles[arm].colour
         top.plot(keys + 1, mean, marker="o", markersize=3, color=colour,
