@@ -94,7 +94,8 @@ def test_at_a_reduced_scale_there_is_no_published_column(tmp_path):
     assert "9.73" not in "\n".join(lines) and "9.64" not in "\n".join(lines)
     assert len(lines) == 1 + 1 + 9 + 1 + 2 + 3  # title, header, 9 rows, method, scale, end
     assert lines[12:14] == [
-        "reduced scale: no published comparison (protocol.max_episodes = 10; env.track = cross)",
+        "reduced scale and another setup: no published comparison (protocol.max_episodes = 10; "
+        "env.track = cross)",
         "  the published scale: 5 runs per arm, protocol.min_ticks = 2,500, "
         "protocol.success_ticks = 10,000, protocol.max_episodes = 50, env.track = raahn"]
 

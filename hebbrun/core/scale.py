@@ -8,9 +8,12 @@ The suite entry of an experiment says how the thesis measured its numbers::
 
 A sample is comparable when every listed config key has the published value (for
 ``agent.*``, ``modulation.*`` and ``env.*`` keys: in every arm's resolved config) and each
-arm the thesis reports has at least ``runs`` runs. Otherwise the report marks it "reduced
-scale, not comparable", shows no published values beside it and no difference column. The
-end-of-run summary applies the same check to the one run it describes.
+arm the thesis reports has at least ``runs`` runs. Otherwise the report marks it not
+comparable, shows no published values beside it and no difference column, and says why:
+"reduced scale" when every difference is a smaller number than the published one (fewer
+runs, ticks, episodes), "another setup" when a value is other than published in any other
+way (``env.track = cross``, a larger number), or both. The end-of-run summary applies the
+same check to the one run it describes.
 """
 
 from __future__ import annotations
@@ -33,6 +36,18 @@ class ScaleCheck:
     comparable: bool
     published: str
     differences: list[str] = field(default_factory=list)
+    #: the differences that are a smaller number than published (the rest: another setup)
+    reduced: list[str] = field(default_factory=list)
+
+    @property
+    def kind(self) -> str:
+        """``reduced scale``, ``another setup`` or ``reduced scale and another setup`` (empty
+        when comparable or when there is nothing to compare with)."""
+        if self.comparable or not self.published or not self.differences:
+            return ""
+        other = [d for d in self.differences if d not in self.reduced]
+        return " and ".join(name for name, found in (("reduced scale", self.reduced),
+                                                     ("another setup", other)) if found)
 
     def text(self) -> str:
         """One sentence for the report."""
@@ -40,7 +55,7 @@ class ScaleCheck:
             return f"At the published scale ({self.published}): published values shown beside ours."
         if not self.published:
             return "No published protocol for this experiment: nothing to compare with."
-        return ("Reduced scale, not comparable: " + "; ".join(self.differences)
+        return (f"{self.kind.capitalize()}, not comparable: " + "; ".join(self.differences)
                 + f" (published: {self.published}). Published values and differences are "
                   "not shown.")
 
@@ -52,6 +67,13 @@ def _same(ours: Any, published: Any) -> bool:
     if isinstance(ours, int | float) and isinstance(published, int | float):
         return math.isclose(float(ours), float(published), rel_tol=1e-9, abs_tol=1e-12)
     return ours == published
+
+
+def _smaller(ours: Any, published: Any) -> bool:
+    """``ours`` is a number below the published number (a reduced scale, not another setup)."""
+    numbers = [v for v in (ours, freeze(published))
+               if isinstance(v, int | float) and not isinstance(v, bool)]
+    return len(numbers) == 2 and float(ours) < float(freeze(published))
 
 
 def _number(value: Any) -> str:
@@ -79,7 +101,7 @@ def check_scale(spec: ExperimentSpec | None, config: Mapping[str, Any],
     runs = scale.get("runs")
     described = [f"{runs} runs per arm"] if runs else []
     described += [f"{key} = {_number(value)}" for key, value in wanted.items()]
-    differences = []
+    differences, reduced = [], []
     top = config
     for key, value in wanted.items():
         if key.startswith(ARM_PREFIXES):
@@ -88,8 +110,12 @@ def check_scale(spec: ExperimentSpec | None, config: Mapping[str, Any],
             if wrong:
                 shown = sorted({_number(v) for v in wrong.values()})
                 differences.append(f"{key} = {', '.join(shown)}")
+                if all(_smaller(v, value) for v in wrong.values()):
+                    reduced.append(differences[-1])
         elif not _same(top.get(key, "not recorded"), value):
             differences.append(f"{key} = {_number(top.get(key, 'not recorded'))}")
+            if _smaller(top.get(key), value):
+                reduced.append(differences[-1])
     if runs:
         reported = {arm for p in spec.published for arm in p.arms}
         counts = dict(runs_per_arm)
@@ -97,4 +123,5 @@ def check_scale(spec: ExperimentSpec | None, config: Mapping[str, Any],
         fewest = min(considered.values(), default=0)
         if fewest < int(runs):
             differences.append(f"{fewest} runs per arm")
-    return ScaleCheck(not differences, ", ".join(described), differences)
+            reduced.append(differences[-1])
+    return ScaleCheck(not differences, ", ".join(described), differences, reduced)

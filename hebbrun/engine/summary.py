@@ -162,7 +162,7 @@ def scale_lines(scale: ScaleCheck) -> list[str]:
                 f"  the published scale: {scale.published}"]
     if not scale.published:
         return ["no published values for this experiment"]
-    return [f"reduced scale: no published comparison ({'; '.join(scale.differences)})",
+    return [f"{scale.kind}: no published comparison ({'; '.join(scale.differences)})",
             f"  the published scale: {scale.published}"]
 
 

@@ -5,7 +5,8 @@ Layout of ``results/reports/<name>/``::
     index.md, index.html  embed everything below, list the runs pooled and what was not used
     tables/<sample>_<table>.{md,csv,tex}
     tables/tables.tex     every table in one LaTeX document (``pdflatex tables.tex``)
-    figures/<sample>_<figure>.{png,svg}
+    figures/<sample>_<figure>.{png,svg,tex}   (the .tex: the figure float with its caption)
+    figures/figures.tex   every figure in one LaTeX document
 
 One section per sample (:mod:`hebbrun.report.pool`): its protocol's own tables and figures
 (the :class:`~hebbrun.protocols.base.ProtocolReport` its ``report`` names), else the generic
@@ -25,6 +26,7 @@ from hebbrun.core.published import CombinedSection, References, preset_name
 from hebbrun.protocols.base import PROTOCOLS, ProtocolReport, report_of
 from hebbrun.report import degradation, latex
 from hebbrun.report.context import Context, context_for
+from hebbrun.report.figures import take_titles
 from hebbrun.report.generic import generic_figures, generic_tables
 from hebbrun.report.index import write_index
 from hebbrun.report.load import Inventory
@@ -37,6 +39,8 @@ from hebbrun.report.tuning import tuning_section
 
 #: the standalone LaTeX document of every table of a report, in ``tables/``
 LATEX_DOCUMENT = "tables.tex"
+#: the same for the figures (each figure's float with its caption), in ``figures/``
+LATEX_FIGURES = "figures.tex"
 
 
 def protocol_report(protocol: str | None) -> ProtocolReport:
@@ -186,9 +190,13 @@ def mark_edited(section: Section) -> None:
         table.notes.insert(0, note)
 
 
-def save_figure(entry: FigureEntry, out_dir: Path) -> dict[str, Path]:
-    """Write PNG and SVG of a figure (SVG without a date, so reruns give the same file)."""
+def save_figure(entry: FigureEntry, out_dir: Path, titles: bool = False) -> dict[str, Path]:
+    """Write PNG and SVG of a figure (SVG without a date, so reruns give the same file).
+    Without ``titles`` the figure's title is taken out of the image into ``entry.title``
+    (the caption prints it; :func:`hebbrun.report.figures.take_titles`)."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    title = take_titles(entry.figure, keep=titles)
+    entry.title = "" if titles else title
     paths = {"png": out_dir / f"{entry.name}.png", "svg": out_dir / f"{entry.name}.svg"}
     entry.figure.savefig(paths["png"])
     # A fixed hash salt makes the SVG element ids (random otherwise) reproducible.
@@ -204,6 +212,7 @@ def build_report(
     title: str,
     problems: list[str] | None = None,
     expected_missing: list[str] | None = None,
+    titles: bool = False,
 ) -> Path:
     """Pool the complete runs, render every sample into ``out_dir``, write ``index.md`` and
     ``index.html``; returns the path of index.md.
@@ -215,6 +224,8 @@ def build_report(
         title: heading of the index.
         problems: lines for the "not used or missing" list (e.g. a suite's failed runs).
         expected_missing: experiments a suite wanted that have no results (listed first).
+        titles: keep the figures' titles in the images (default: in the captions only, as a
+            paper sets them).
     """
     out_dir = check_target(Path(out_dir))  # ReportInputError before anything is built
     sections = build_sections(group_runs(inventory.runs), references)
@@ -222,14 +233,20 @@ def build_report(
     # written beside out_dir and swapped in whole (hebbrun.report.output); the index's
     # links are relative, so they hold in the swapped-in folder
     with report_folder(out_dir) as staging:
-        tex = []
+        tex, figures = [], []
         for section in sections:
             for table in section.tables:
                 tex.append(write_table(table, staging / "tables")["tex"].name)
             for entry in section.figures:
-                save_figure(entry, staging / "figures")
-        if tex:  # every table in one document: ``pdflatex tables.tex`` in tables/
+                save_figure(entry, staging / "figures", titles)
+                (staging / "figures" / f"{entry.name}.tex").write_text(
+                    latex.figure_float(entry.name, f"{entry.name}.png", entry.full_caption))
+                figures.append(f"{entry.name}.tex")
+        # every table (figure) in one document: ``pdflatex tables.tex`` in tables/ (figures/)
+        if tex:
             (staging / "tables" / LATEX_DOCUMENT).write_text(latex.document(tex, title))
+        if figures:
+            (staging / "figures" / LATEX_FIGURES).write_text(latex.document(figures, title))
         write_index(staging, title, sections, missing, expected_missing or [],
                     links_from=out_dir)
     return out_dir / "index.md"

@@ -77,6 +77,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         help="report complete runs whose CSVs are not the ones the run wrote "
                              "(by default refused), marked 'edited' in every table and in "
                              "the index")
+    parser.add_argument("--titles", action="store_true",
+                        help="keep each figure's title in its image (by default the title is "
+                             "printed in the caption of index.md/index.html instead, so the "
+                             "PNG/SVG drop into a paper whose caption names them)")
     parser.add_argument("--replay", type=Path, default=None, metavar="RUN_DIR",
                         help="draw trajectory plots and GIF replays of RUN_DIR/artifacts/*.npz "
                              "(default out: <results>/reports/replay/<experiment>/<run id>/)")
@@ -140,7 +144,8 @@ def main(argv: list[str] | None = None) -> int:
     name = args.name or default_name([run.experiment for run in inventory.runs])
     out = args.out or results_root(paths[0]) / "reports" / name
     try:
-        index = build_report(inventory, out, references, title=f"hebbrun report: {name}")
+        index = build_report(inventory, out, references, title=f"hebbrun report: {name}",
+                             titles=args.titles)
     except (ReportInputError, ConfigError) as problem:  # the --out folder is refused
         return error(one_line(str(problem)))
     for line in inventory.not_used_lines():

@@ -46,6 +46,30 @@ def _hashable(value: Any) -> Any:
     return value
 
 
-def label(flat: Mapping[str, Any], keys: Iterable[str]) -> str:
-    """``env.sensor_length=450, agent.learning_rate=0.5`` for the given keys (absent: -)."""
-    return ", ".join(f"{k}={format_value(flat[k]) if k in flat else '-'}" for k in keys)
+#: significant digits of a float in a label (more only where needed to tell samples apart)
+LABEL_DIGITS = 4
+
+
+def short_value(value: Any, digits: int | None = LABEL_DIGITS) -> str:
+    """A config value as printed in a label: floats to ``digits`` significant digits
+    (``0.001235`` for 0.0012345678901234; None: in full), else :func:`format_value`."""
+    if (digits is not None and isinstance(value, float) and math.isfinite(value)
+            and not value.is_integer()):
+        return f"{value:.{digits}g}"
+    return format_value(value)
+
+
+def label(flat: Mapping[str, Any], keys: Iterable[str], digits: int | None = None) -> str:
+    """``env.sensor_length=450, agent.learning_rate=0.5`` for the given keys (absent: -);
+    floats to ``digits`` significant digits (None: in full)."""
+    return ", ".join(f"{k}={short_value(flat[k], digits) if k in flat else '-'}" for k in keys)
+
+
+def label_digits(flats: list[Mapping[str, Any]], keys: list[str]) -> int | None:
+    """The fewest significant digits, from :data:`LABEL_DIGITS`, at which the labels of
+    ``flats`` differ as much as the configs do (None: only the full values do)."""
+    wanted = len({label(f, keys) for f in flats})
+    for digits in range(LABEL_DIGITS, 18):
+        if len({label(f, keys, digits) for f in flats}) == wanted:
+            return digits
+    return None

@@ -29,7 +29,7 @@ from hebbrun.core.stats import (
 )
 from hebbrun.report import configs
 from hebbrun.report.context import Context
-from hebbrun.report.figures import PALETTE, new_figure
+from hebbrun.report.figures import PALETTE, figure_title, new_figure
 from hebbrun.report.pool import Sample, completed_runs
 from hebbrun.report.summary_tables import share_text, values_text
 from hebbrun.report.tables import Column, Table
@@ -241,7 +241,7 @@ def degradation_figure(sweep: Sweep, title: str, failure: float, stuck: float | 
                                   if target is top else None))
     top.set_ylabel("runs (%), 95% Clopper-Pearson CI")
     top.set_ylim(-5, 105)
-    top.set_title(title, fontsize=10)
+    figure_title(top, title, fontsize=10)
     top.grid(alpha=0.3)
     top.legend(fontsize=7, loc="best")
     bottom.set_ylabel("laps per run (mean, 95% t CI)")

@@ -2,11 +2,16 @@
 
 Nothing here reads files or writes them (see :mod:`hebbrun.report.build`), so tests can
 inspect the returned :class:`matplotlib.figure.Figure` (axis labels, line labels, series).
-Every figure names the thesis figure it mirrors in its title.
+Every figure names the thesis figure it mirrors in its title, set by :func:`figure_title`
+(wrapped to the figure's width, never cut); the report leaves it out of the saved image
+unless asked (``hebbrun-report --titles``) and prints it in the caption instead
+(:func:`take_titles`), as a paper sets its figure titles in the caption.
 """
 
 from __future__ import annotations
 
+import re
+import textwrap
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -18,7 +23,8 @@ matplotlib.use("Agg")  # headless: reports are rendered on servers and in CI
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
+from matplotlib.textpath import TextToPath  # noqa: E402
+from matplotlib.ticker import LogFormatter, MaxNLocator  # noqa: E402
 
 from hebbrun.core.stats import UNBOUNDED, Bounds, per_group  # noqa: E402
 
@@ -71,6 +77,51 @@ def styles_for(frame: pd.DataFrame, styles: Mapping[str, ArmStyle] | None) -> di
     return styles
 
 
+#: the gid that marks the text naming a whole figure (not a panel's title)
+FIGURE_TITLE = "hebbrun-figure-title"
+
+
+_REFERENCE = re.compile(r"\b((?:MSc|BSc|Figs?\.|[Ss]ec\.|eq\.|Table|Tables)) (?=[\dA-Z])")
+
+
+def figure_title(target, text: str, fontsize: float | str | None = None):
+    """Set the title of a whole figure: a Figure's suptitle or the title of its (top) axes,
+    wrapped onto lines that fit the width it has; marked so that :func:`take_titles` finds it.
+    Returns the Text."""
+    kw = {"fontsize": fontsize} if fontsize is not None else {}
+    figure = target if isinstance(target, Figure) else target.figure
+    artist = target.suptitle(text, **kw) if isinstance(target, Figure) \
+        else target.set_title(text, **kw)
+    artist.set_gid(FIGURE_TITLE)
+    # the room it has: the figure's width, or its axes' (before the layout: a bit more)
+    room = figure.get_figwidth() * 72.0 * (
+        0.96 if isinstance(target, Figure) else target.get_position().width)
+    longest = max(text.split("\n"), key=len)
+    width, _, _ = TextToPath().get_text_width_height_descent(
+        longest, artist.get_fontproperties(), ismath=False)  # in points
+    if width > room:
+        chars = max(int(len(longest) * room / width), 20)
+        # a reference (MSc Fig. 5-3, sec. 2-2-4) stays on one line
+        kept = _REFERENCE.sub(lambda m: m.group(1) + "\u00a0", text)
+        lines = [textwrap.fill(line, chars, break_on_hyphens=False)
+                 for line in kept.split("\n")]
+        text = "\n".join(lines).replace("\u00a0", " ")
+    artist.set_text(text)
+    return artist
+
+
+def take_titles(figure: Figure, keep: bool = False) -> str:
+    """The text of the figure's titles (:func:`figure_title`), one line; removed from the
+    figure unless ``keep``."""
+    texts = [t for t in [figure._suptitle, *(ax.title for ax in figure.axes)]
+             if t is not None and t.get_gid() == FIGURE_TITLE and t.get_text()]
+    title = " ".join(" ".join(t.get_text().split()) for t in texts)
+    if not keep:
+        for text in texts:
+            text.set_text("")
+    return title
+
+
 def new_figure(rows: int = 1, cols: int = 1, size: tuple[float, float] = (8.0, 4.8), **kw):
     """A Figure (no pyplot state) with a grid of axes, always 2-d (``squeeze=False``)."""
     figure = Figure(figsize=size, dpi=110, layout="constrained")
@@ -89,6 +140,29 @@ def per_episode(frame: pd.DataFrame, arm: str, column: str) -> dict[int, np.ndar
     values = pd.to_numeric(sub[column], errors="coerce")
     return {int(e): values[sub["episode"] == e].to_numpy(float)
             for e in sorted(sub["episode"].unique())}
+
+
+def plain_number(value: float) -> str:
+    """A tick value as people write it: ``0.05``, ``2``, ``1,000``, ``20,000``."""
+    if abs(value) >= 1000:
+        return f"{value:,.0f}"
+    if float(value).is_integer():
+        return f"{value:.0f}"
+    return f"{value:g}"
+
+
+class PlainLogFormatter(LogFormatter):
+    """Log-axis labels as plain numbers (``2``, ``5``, ``1,000``) instead of ``2x10^0``;
+    which ticks get a label is matplotlib's choice (minor labels only over few decades)."""
+
+    def __call__(self, x, pos=None):
+        return plain_number(x) if super().__call__(x, pos) else ""
+
+
+def plain_log_axis(axis) -> None:
+    """Label a log-scaled axis (``ax.xaxis``) with plain numbers, major and minor ticks."""
+    axis.set_major_formatter(PlainLogFormatter(labelOnlyBase=False))
+    axis.set_minor_formatter(PlainLogFormatter(labelOnlyBase=False))
 
 
 def integer_episodes(ax) -> None:
@@ -147,7 +221,7 @@ def run_box_plot(
                        [t.get_label() for t in ax.collections] else None)
     ax.set_ylabel(ylabel)
     ax.set_xlabel("arm")
-    ax.set_title(title)
+    figure_title(ax, title)
     ax.grid(axis="y", alpha=0.3)
     shown = [v for v in data if v.size] + [np.array([threshold])] * (threshold is not None)
     if shown:
@@ -206,7 +280,8 @@ def diagnostics_traces(episodes: pd.DataFrame, experiment: str = "",
     axes[-1, 0].set_xlabel("episode")
     integer_episodes(axes[-1, 0])
     name = f" ({experiment})" if experiment else ""
-    axes[0, 0].set_title(f"Weight-norm and modulation traces{name} (diagnostics; no thesis figure)")
+    figure_title(axes[0, 0], f"Weight-norm and modulation traces{name} (diagnostics; no thesis "
+                             "figure)")
     return figure
 
 
@@ -246,7 +321,8 @@ def _diagnostics_per_run(episodes: pd.DataFrame, panels: list[tuple[str, str]],
     if not panels:
         no_data(axes[0, 0], "no diagnostics columns with values")
     name = f" ({experiment})" if experiment else ""
-    figure.suptitle(f"Diagnostics at the end of each run{name} (no thesis figure)", fontsize=11)
+    figure_title(figure, f"Diagnostics at the end of each run{name} (no thesis figure)",
+                 fontsize=11)
     return figure
 
 
@@ -286,5 +362,5 @@ def episode_curves(episodes: pd.DataFrame, columns: Sequence[str], title: str,
         no_data(axes[0, 0], "no numeric episodes.csv column with values")
     axes[-1, 0].set_xlabel("episode")
     integer_episodes(axes[-1, 0])
-    axes[0, 0].set_title(title, fontsize=10)
+    figure_title(axes[0, 0], title, fontsize=10)
     return figure

@@ -81,7 +81,7 @@ def index_blocks(out_dir: Path, title: str, sections: list[Section], problems: l
             blocks.append(TableBlock(table, [("CSV", f"tables/{table.name}.csv"),
                                              ("LaTeX", f"tables/{table.name}.tex")]))
         for entry in section.figures:
-            blocks.append(Image(f"figures/{entry.name}.png", entry.caption,
+            blocks.append(Image(f"figures/{entry.name}.png", entry.full_caption,
                                 [("SVG", f"figures/{entry.name}.svg")]))
     return blocks
 

@@ -88,9 +88,17 @@ def ascii_latex(text: str) -> str:
     return "".join(ch if ord(ch) < 128 else _unicode_to_latex(ch) for ch in text)
 
 
-def escape(text: str) -> str:
-    """Plain text as ASCII LaTeX: special characters escaped, non-ASCII as commands."""
-    return ascii_latex("".join(_SPECIAL.get(ch, ch) for ch in str(text)))
+_BREAK_AFTER = re.compile(r"(\\_|=|/|\.(?=[A-Za-z]))")
+
+
+def escape(text: str, breakable: bool = False) -> str:
+    """Plain text as ASCII LaTeX: special characters escaped, non-ASCII as commands; with
+    ``breakable`` a line may also break after ``_``, ``=``, ``/`` and a dot in a dotted name
+    (``arms.raahn.agent.learning_rate`` in a caption)."""
+    out = ascii_latex("".join(_SPECIAL.get(ch, ch) for ch in str(text)))
+    if breakable:
+        out = _BREAK_AFTER.sub(lambda m: m.group(1) + r"\allowbreak{}", out)
+    return out
 
 
 def label(name: str) -> str:
@@ -199,7 +207,7 @@ def table_float(name: str, title: str, headers: list[str], rows: list[list[str]]
     parts = [(columns, chunk) for columns in column_parts for chunk in row_parts]
     chunks = []
     for number, (columns, part_rows) in enumerate(parts, start=1):
-        caption = escape(title)
+        caption = escape(title, breakable=True)
         ref = label(name)
         if len(parts) > 1:
             caption += f" (part {number} of {len(parts)})"
@@ -211,7 +219,7 @@ def table_float(name: str, title: str, headers: list[str], rows: list[list[str]]
                  rf"\caption{{{caption}}}", rf"\label{{{ref}}}", _fit(body)]
         if notes and number == len(parts):
             lines.append(r"\par\smallskip\footnotesize")
-            lines.extend(escape(note) + r"\par" for note in notes)
+            lines.extend(escape(note, breakable=True) + r"\par" for note in notes)
         lines.append(r"\end{table}")
         chunk = "\n".join(lines)
         if landscape:
@@ -223,8 +231,20 @@ def table_float(name: str, title: str, headers: list[str], rows: list[list[str]]
     return head + "\n" + "\n".join(chunks) + "\n"
 
 
+def figure_float(name: str, image: str, caption: str) -> str:
+    """A ``figure`` float of an image beside it, with caption and label ``fig:<name>``."""
+    return "\n".join([
+        f"% {name}: needs \\usepackage{{graphicx}}",
+        r"\begin{figure}[htbp]", r"\centering",
+        rf"\includegraphics[width=\linewidth,height=0.8\textheight,keepaspectratio]{{{image}}}",
+        rf"\caption{{{escape(caption, breakable=True)}}}",
+        rf"\label{{fig:{label(name).removeprefix('tab:')}}}",
+        r"\end{figure}"]) + "\n"
+
+
 def document(inputs: list[str], title: str) -> str:
-    """A standalone article that ``\\input``s the given table files (``tables/tables.tex``)."""
+    """A standalone article that ``\\input``s the given files (``tables/tables.tex``,
+    ``figures/figures.tex``)."""
     lines = [r"\documentclass[10pt]{article}",
              *[rf"\usepackage{{{package}}}" for package in PACKAGES],
              rf"\title{{{escape(title)}}}", r"\author{hebbrun-report}", r"\date{}",

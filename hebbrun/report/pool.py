@@ -24,6 +24,9 @@ from hebbrun.protocols.base import ReportContract
 from hebbrun.report import configs
 from hebbrun.report.load import RunData
 
+#: differing config keys named in a section heading (the rest in the section's text)
+HEADING_KEYS = 3
+
 
 @dataclass
 class Sample:
@@ -36,6 +39,8 @@ class Sample:
     label_keys: list[str] = field(default_factory=list)
     #: 1-based position among the experiment's samples (0: the only one)
     index: int = 0
+    #: significant digits of the floats in the label (:func:`configs.label_digits`)
+    label_digits: int | None = configs.LABEL_DIGITS
     #: runs with the config and root seed of a pooled run (same streams; not pooled)
     superseded: list[RunData] = field(default_factory=list)
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
@@ -63,13 +68,22 @@ class Sample:
 
     @property
     def label(self) -> str:
-        """``env.sensor_length=450`` (empty for the only sample of an experiment)."""
-        return configs.label(self.flat_config, self.label_keys)
+        """``env.sensor_length=450`` (empty for the only sample of an experiment); floats
+        rounded (:attr:`label_digits`)."""
+        return configs.label(self.flat_config, self.label_keys, self.label_digits)
 
     @property
     def heading(self) -> str:
-        """Section heading: the experiment, and the differing keys for one of several."""
-        return self.experiment if not self.label_keys else f"{self.experiment} ({self.label})"
+        """Section heading: the experiment, and the differing keys for one of several (the
+        first :data:`HEADING_KEYS` of them; :attr:`label` has all)."""
+        if not self.label_keys:
+            return self.experiment
+        shown = self.label_keys[:HEADING_KEYS]
+        more = len(self.label_keys) - len(shown)
+        text = configs.label(self.flat_config, shown, self.label_digits)
+        if more:
+            text += f", and {more} more differing key{'s' if more > 1 else ''}"
+        return f"{self.experiment} ({text})"
 
     @property
     def path(self) -> Path:
@@ -227,9 +241,11 @@ def group_runs(runs: list[RunData]) -> list[Sample]:
             flats = [s.flat_config for s in made]
             keys = [k for k in configs.differing_keys(flats)
                     if not configs.ignored_key(k, configs.POOLING_IGNORED)]
+            digits = configs.label_digits(flats, keys)
             for index, sample in enumerate(made, start=1):
                 sample.label_keys = keys or ["protocol.name"]
                 sample.index = index
+                sample.label_digits = digits
         samples.extend(made)
     return samples
 

@@ -18,6 +18,15 @@ class FigureEntry:
     name: str
     caption: str
     figure: Figure
+    #: the figure's title when it was taken out of the image (printed before the caption)
+    title: str = ""
+
+    @property
+    def full_caption(self) -> str:
+        """The caption as printed: the title (when not in the image), then the caption."""
+        if not self.title:
+            return self.caption
+        return f"{self.title.rstrip('.')}. {self.caption}"
 
 
 @dataclass

@@ -23,7 +23,7 @@ from hebbrun.core.stats import statistic
 from hebbrun.engine.objective import AGGREGATES, Objective
 from hebbrun.report import configs, degradation
 from hebbrun.report.context import context_for
-from hebbrun.report.figures import new_figure
+from hebbrun.report.figures import figure_title, new_figure, plain_log_axis
 from hebbrun.report.pool import Sample, completed_runs
 from hebbrun.report.section import FigureEntry, Section
 from hebbrun.report.tables import Column, Table
@@ -98,6 +98,7 @@ def tune_figure(frame: pd.DataFrame, parameters: list[str], objective: Objective
             x = column.to_numpy(float)
             if (x > 0).all() and x.max() / x.min() >= 20:
                 ax.set_xscale("log")
+                plain_log_axis(ax.xaxis)
         else:
             labels = list(dict.fromkeys(configs.format_value(v) for v in column))
             x = np.array([labels.index(configs.format_value(v)) for v in column], dtype=float)
@@ -115,19 +116,21 @@ def tune_figure(frame: pd.DataFrame, parameters: list[str], objective: Objective
         ax.legend(fontsize=7, loc="best")
     for index in range(len(parameters), rows * cols):
         axes[index // cols, index % cols].set_visible(False)
-    figure.suptitle(title, fontsize=11)
+    figure_title(figure, title, fontsize=11)
     return figure
 
 
 def tune_table(frame: pd.DataFrame, parameters: list[str], objective: Objective, name: str,
-               title: str, notes: list[str], direction: str | None = None) -> Table:
-    """The trials, best first (lowest first when ``direction`` is minimize)."""
+               title: str, notes: list[str], direction: str | None = None,
+               digits: int | None = configs.LABEL_DIGITS) -> Table:
+    """The trials, best first (lowest first when ``direction`` is minimize); parameter
+    values to ``digits`` significant digits."""
     ordered = frame.sort_values("objective", ascending=direction == "minimize",
                                 na_position="last")
     rows: list[dict[str, Any]] = []
     for record in ordered.to_dict("records"):
         for parameter in parameters:
-            record[parameter] = configs.format_value(record[parameter])
+            record[parameter] = configs.short_value(record[parameter], digits)
         rows.append(record)
     columns = [Column("trial", "sample", 0), *[Column(p, p) for p in parameters],
                Column("n", "n", 0), Column("objective", str(objective), 4),
@@ -170,7 +173,8 @@ def tuning_section(samples: list[Sample], references: References) -> Section | N
                       members=members,
                       about=[f"{len(samples)} configurations, {len(members)} complete runs."])
     section.tables.append(tune_table(frame, parameters, objective, f"{experiment}_tune",
-                                          title.replace("\n", " "), notes, direction))
+                                     title.replace("\n", " "), notes, direction,
+                                     samples[0].label_digits))
     section.figures.append(FigureEntry(
         f"{experiment}_tune", f"Objective {objective} of each configuration against each "
                               "searched parameter; circled: the best.",

@@ -22,7 +22,14 @@ from matplotlib.ticker import StrMethodFormatter
 from hebbrun.core.published import ExperimentSpec
 from hebbrun.protocols.base import ProtocolReport
 from hebbrun.report.context import Context
-from hebbrun.report.figures import PALETTE, agent_label, new_figure, no_data
+from hebbrun.report.figures import (
+    PALETTE,
+    agent_label,
+    figure_title,
+    new_figure,
+    no_data,
+    plain_log_axis,
+)
 from hebbrun.report.pool import Sample, completed_runs
 from hebbrun.report.section import FigureEntry
 from hebbrun.report.summary_tables import context_notes
@@ -337,6 +344,7 @@ def _per_pair_curve(frame: pd.DataFrame, pair: tuple[float, float], column: str)
 
 def _log_episodes(ax) -> None:
     ax.set_xscale("log")
+    plain_log_axis(ax.xaxis)
     ax.set_xlabel("training episodes (log scale)")
 
 
@@ -360,6 +368,7 @@ def ppo_reward_aggregation(ours: pd.DataFrame, thesis: pd.DataFrame) -> Figure:
                 panel.plot(x, y, marker="o", color=PALETTE[index % 10], label=_pair_label(*pair))
         _log_episodes(panel)
         panel.set_yscale("log")
+        plain_log_axis(panel.yaxis)
         panel.set_ylabel(ylabel + ", log scale")
         panel.set_title(who)
         panel.grid(alpha=0.3, which="both")
@@ -367,7 +376,7 @@ def ppo_reward_aggregation(ours: pd.DataFrame, thesis: pd.DataFrame) -> Figure:
             no_data(panel, "no data")
         else:
             panel.legend(fontsize=8, title="start (rad)", title_fontsize=8)
-    figure.suptitle("PPO reward aggregation per start pair (mirrors BSc Fig. 10)")
+    figure_title(figure, "PPO reward aggregation per start pair (mirrors BSc Fig. 10)")
     return figure
 
 
@@ -381,20 +390,24 @@ def ppo_checkpoint_comparison(
     """
     figure, axes = new_figure(size=(10.5, 5.2))
     ax = axes[0, 0]
+    drawn = {"ours": False, "BSc": False}
     for index, pair in enumerate(_pairs(thesis, ours)):
         colour = PALETTE[index % 10]
         if not ours.empty:
             x, y = _per_pair_curve(ours, pair, column)
             if x.size:
                 ax.plot(x, y, marker="o", color=colour, label=f"ours {_pair_label(*pair)}")
-        if not thesis.empty:
+                drawn["ours"] = True
+        if not thesis.empty and thesis_column in thesis:
             x, y = _per_pair_curve(thesis, pair, thesis_column)
             if x.size:
                 ax.plot(x, y, marker="s", markersize=3, linestyle="--", color=colour, alpha=0.7,
                         label=f"BSc {_pair_label(*pair)}")
+                drawn["BSc"] = True
     _log_episodes(ax)
     if log_y:
         ax.set_yscale("log")
+        plain_log_axis(ax.yaxis)
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
@@ -402,8 +415,11 @@ def ppo_checkpoint_comparison(
         no_data(ax, "no data")
     else:
         # Outside the axes: with 7 start pairs x 2 sources it would hide the curves.
+        # the key names only the line styles drawn (no BSc values: no dashed line)
+        key = "\n".join(text for text, shown in (("solid: ours", drawn["ours"]),
+                                                 ("dashed: BSc", drawn["BSc"])) if shown)
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0),
-                  title="solid: ours\ndashed: BSc", title_fontsize=8)
+                  title=key or None, title_fontsize=8)
     return figure
 
 
@@ -435,7 +451,7 @@ def ppo_per_pair_bars(
     ax.set_ylabel(ylabel_ours)
     if ylabel_thesis is not None:
         other.set_ylabel(ylabel_thesis)
-    ax.set_title(title)
+    figure_title(ax, title)
     ax.grid(axis="y", alpha=0.3)
     ax.legend(handles=bars, loc="best", fontsize=9)
     if not pairs:
@@ -497,13 +513,14 @@ def pendulum_figure(sample: Sample):
                     ax.plot(run["steps"].clip(lower=1), run["eval_accuracy"], marker="o",
                             markersize=3, linewidth=1.0, alpha=0.7, color=colour, label=label)
         ax.set_xscale("log")
+        plain_log_axis(ax.xaxis)
         ax.set_title(f"theta0 = {theta:.2f}, phi0 = {phi:.2f}")
         ax.set_xlabel("training env steps (log scale)")
         ax.grid(True, alpha=0.3)
     axes[0][0].set_ylabel("balanced share of evaluation episodes (%)")
     axes[0][0].legend(fontsize=7, loc="best")
-    figure.suptitle("Learning curves on the double pendulum (deterministic evaluation at each "
-                    "checkpoint)")
+    figure_title(figure, "Learning curves on the double pendulum (deterministic evaluation at "
+                         "each checkpoint)")
     return figure
 
 

@@ -33,10 +33,12 @@ from hebbrun.report.figures import (
     arm_styles,
     arms_of,
     diagnostics_traces,
+    figure_title,
     integer_episodes,
     new_figure,
     no_data,
     per_episode,
+    plain_log_axis,
     run_box_plot,
     styles_for,
 )
@@ -51,7 +53,9 @@ from hebbrun.report.summary_tables import (
 )
 from hebbrun.report.tables import Column, Table
 
-#: crash_count's success: this many crash-free ticks (MSc 5-2); the comparison's unit
+#: crash_count's success in the thesis: this many crash-free ticks (MSc 5-2); the
+#: comparison's rate unit when neither sample records its own (protocol.success_ticks,
+#: protocol.segment_ticks)
 PER_TICKS = 10_000
 
 
@@ -321,7 +325,7 @@ def global_reward_convergence(
     ax.set_xlabel("episode (car reset each episode, agent kept)")
     integer_episodes(ax)
     ax.set_ylabel("mean particular reward $r_k$ per episode (eq. 5-1, reward units)")
-    ax.set_title(title or "Global-reward convergence per episode (mirrors MSc Fig. 5-1)")
+    figure_title(ax, title or "Global-reward convergence per episode (mirrors MSc Fig. 5-1)")
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
     rng = np.random.default_rng(0)  # jitter only; fixed so the figure is reproducible
@@ -394,7 +398,7 @@ def crashes_per_episode(episodes: pd.DataFrame, title: str = "",
                     label=styles[arm].label)
     top.fill_between([], [], [], color="0.5", alpha=0.2, label="95% t interval of the mean")
     top.set_ylabel("crashes per episode (count)")
-    top.set_title(title or "Mean crashes per episode during training (mirrors MSc Fig. 5-2)")
+    figure_title(top, title or "Mean crashes per episode during training (mirrors MSc Fig. 5-2)")
     top.grid(alpha=0.3)
     top.legend(loc="upper right", fontsize=9)
     bottom.set_xlabel(episode_label)
@@ -428,22 +432,43 @@ def _arm_wall(sample: Sample, arm: str) -> float | None:
     return float(values.max()) if len(values) else None
 
 
-def tick_curves(sample: Sample) -> pd.DataFrame:
+def _ticks(sample: Sample | None, key: str) -> int | None:
+    """A positive tick count of the sample's config (``protocol.success_ticks``), else None."""
+    value = _config(sample, key) if sample is not None else None
+    if isinstance(value, int | float) and not isinstance(value, bool) and value > 0:
+        return int(value)
+    return None
+
+
+def ticks_text(ticks: int) -> str:
+    """``10,000`` (the tick counts of the comparison as printed)."""
+    return f"{ticks:,}"
+
+
+def rate_ticks(crash: Sample | None, laps: Sample | None) -> int:
+    """The unit of the laps rate: crash_count's ``success_ticks`` (the length of the episode
+    that counts), else the laps run's ``segment_ticks``, else the thesis's 10,000."""
+    return (_ticks(crash, "protocol.success_ticks") or _ticks(laps, "protocol.segment_ticks")
+            or PER_TICKS)
+
+
+def tick_curves(sample: Sample, per_ticks: int = PER_TICKS) -> pd.DataFrame:
     """Per (arm, repeat, episode) of a crash_count sample, or segment of a laps sample with
     segments: ``ticks_end`` (ticks driven up to the episode's end) and ``laps_per`` (laps
-    per 10,000 ticks in the episode)."""
+    per ``per_ticks`` ticks in the episode)."""
     episodes = completed_episodes(sample).sort_values(["arm", "repeat", "episode"], kind="stable")
     if episodes.empty:
         return pd.DataFrame(columns=["arm", "repeat", "episode", "ticks_end", "laps_per"])
     episodes = episodes.copy()
     episodes["ticks_end"] = episodes.groupby(["arm", "repeat"], sort=False)["ticks"].cumsum()
-    episodes["laps_per"] = episodes["laps"] / episodes["ticks"] * PER_TICKS
+    episodes["laps_per"] = episodes["laps"] / episodes["ticks"] * per_ticks
     return episodes
 
 
 def ticks_to_success(sample: Sample) -> pd.DataFrame:
-    """Per (arm, repeat): ticks driven until the end of the first crash-free 10,000-tick
-    episode (NaN when the run never had one), the episodes it took and its laps."""
+    """Per (arm, repeat): ticks driven until the end of the first crash-free episode of
+    ``protocol.success_ticks`` ticks (NaN when the run never had one), the episodes it took
+    and its laps."""
     curves = tick_curves(sample)
     rows = []
     for (arm, repeat), run in curves.groupby(["arm", "repeat"], sort=False):
@@ -467,12 +492,13 @@ def car_styles(crash: Sample | None, laps: Sample | None) -> dict[str, ArmStyle]
 
 
 def car_curves_figure(crash: Sample | None, laps: Sample | None) -> Figure:
-    """Laps per 10,000 ticks against ticks driven, every agent on one axis."""
+    """Laps per :func:`rate_ticks` ticks against ticks driven, every agent on one axis."""
     figure, axes = new_figure(size=(9.0, 5.2))
     ax = axes[0][0]
     styles = car_styles(crash, laps)
+    per_ticks = rate_ticks(crash, laps)
     if crash is not None:
-        curves = tick_curves(crash)
+        curves = tick_curves(crash, per_ticks)
         for arm, frame in curves.groupby("arm", sort=False):
             colour = styles[str(arm)].colour
             for index, (_, run) in enumerate(frame.groupby("repeat", sort=True)):
@@ -481,7 +507,7 @@ def car_curves_figure(crash: Sample | None, laps: Sample | None) -> Figure:
                         label=f"{styles[str(arm)].label}, crash_count (each run)"
                         if index == 0 else None)
     if laps is not None:
-        curves = tick_curves(laps)
+        curves = tick_curves(laps, per_ticks)
         for arm, frame in curves.groupby("arm", sort=False):
             mean = frame.groupby("episode", sort=True).agg(
                 ticks_end=("ticks_end", "mean"), laps_per=("laps_per", "mean"))
@@ -490,9 +516,10 @@ def car_curves_figure(crash: Sample | None, laps: Sample | None) -> Figure:
                     label=f"{styles[str(arm)].label}, laps run (mean of "
                           f"{frame['repeat'].nunique()})")
     ax.set_xscale("log")
+    plain_log_axis(ax.xaxis)
     ax.set_xlabel("ticks driven, learning on (log scale)")
-    ax.set_ylabel("laps per 10,000 ticks")
-    ax.set_title("Learning curves on the car: crash_count episodes and the laps arm")
+    ax.set_ylabel(f"laps per {ticks_text(per_ticks)} ticks")
+    figure_title(ax, "Learning curves on the car: crash_count episodes and the laps arm")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="best")
     return figure
@@ -507,16 +534,22 @@ def _spread(values: pd.Series) -> dict[str, float | None]:
 
 
 def car_table(crash: Sample | None, laps: Sample | None) -> Table:
-    """Ticks to the first crash-free 10,000-tick episode, final laps and wall time per agent."""
+    """Ticks to the first crash-free episode (of crash_count's ``success_ticks``), final laps
+    and wall time per agent; the laps arm's rate per :func:`rate_ticks` ticks."""
     rows = []
     styles = car_styles(crash, laps)
     arms = list(styles)
-    success = ticks_to_success(crash) if crash is not None else pd.DataFrame(
+    per_ticks = rate_ticks(crash, laps)
+    success = _ticks(crash, "protocol.success_ticks")
+    segment = _ticks(laps, "protocol.segment_ticks")
+    episode = f"{ticks_text(success)}-tick" if success else "success"
+    window = f"{ticks_text(segment)}-tick segment" if segment else "segment"
+    successes = ticks_to_success(crash) if crash is not None else pd.DataFrame(
         columns=["arm", "repeat", "ticks", "ticks_run", "final_laps"])
-    segments = tick_curves(laps) if laps is not None else pd.DataFrame(
+    segments = tick_curves(laps, per_ticks) if laps is not None else pd.DataFrame(
         columns=["arm", "repeat", "episode", "ticks_end", "laps_per"])
     for arm in arms:
-        mine = success[success["arm"] == arm]
+        mine = successes[successes["arm"] == arm]
         spread = _spread(mine["ticks"])
         row: dict[str, Any] = {
             "arm": styles[arm].label, "runs": len(mine),
@@ -537,27 +570,30 @@ def car_table(crash: Sample | None, laps: Sample | None) -> Table:
             row["wall_laps"] = _arm_wall(laps, arm)
         rows.append(row)
     columns = [Column("arm", "agent"), Column("runs", "runs", 0),
-               Column("succeeded", "crash-free 10k episode"),
+               Column("succeeded", f"crash-free {episode} episode"),
                Column("ticks_median", "ticks to it, median", 0),
                Column("ticks_min", "min", 0), Column("ticks_max", "max", 0),
                Column("final_laps", "final laps (mean)", 2),
                Column("wall_crash", "wall time crash_count (s)", 0)]
     if laps is not None:
         columns += [Column("laps_ticks", "laps arm ticks", 0),
-                    Column("laps_clean", "laps arm: ticks to a crash-free 10k segment, median",
+                    Column("laps_clean", f"laps arm: ticks to a crash-free {window}, median",
                            0),
-                    Column("laps_last", "laps arm: laps in the last 10k ticks (mean)", 2),
+                    Column("laps_last", f"laps arm: laps per {ticks_text(per_ticks)} ticks in "
+                                        f"the last {window} (mean)", 2),
                     Column("wall_laps", "wall time laps arm (s)", 0)]
-    notes = ["Ticks to the first crash-free 10,000-tick episode: ticks driven (learning on) up "
-             "to the end of that episode of crash_count (the protocol's success; learning stops "
-             "there); the median, min and max are over the runs that had one "
-             "(crash-free 10k episode: how many).",
+    notes = [f"Ticks to the first crash-free {episode} episode: ticks driven (learning on) up "
+             "to the end of that episode of crash_count (the protocol's success, "
+             "protocol.success_ticks; learning stops there); the median, min and max are over "
+             f"the runs that had one (crash-free {episode} episode: how many).",
              "Final laps: laps of that episode (MSc Fig. 5-3).",
              "Wall time: the longest repeat of the arm (its repeats run batched)."]
     if laps is not None:
+        rows_per = (f"one row per {ticks_text(segment)} ticks (protocol.segment_ticks)"
+                    if segment else "one row for the whole run (no protocol.segment_ticks)")
         notes.append("Laps arm (versus_car_laps): the same agents learning for the whole tick "
-                     "budget in one laps run (no stopping rule, no resets), one row per 10,000 "
-                     "ticks; a crash-free segment: 10,000 ticks without a crash.")
+                     f"budget in one laps run (no stopping rule, no resets), {rows_per}; a "
+                     f"crash-free {window}: one without a crash.")
     return Table(name="versus_car", title="Hebbian agents vs PPO on the car", columns=columns,
                  rows=rows, notes=notes)
 
@@ -570,9 +606,12 @@ def versus_car(samples: list[Sample]) -> tuple[list[Table], list[FigureEntry]]:
     crash = next((s for s in samples if "success" in s.contract.runs), None)
     laps = next((s for s in samples if "laps" in s.contract.runs), None)
     table = car_table(crash, laps)
-    figure = FigureEntry("versus_car_curves", "Laps per 10,000 ticks against the ticks driven "
-                         "with learning on: each crash_count run's episodes end to end (thin, "
-                         "markers), the laps arm's 10,000-tick segments (mean over its runs, "
+    per_ticks = ticks_text(rate_ticks(crash, laps))
+    segment = _ticks(laps, "protocol.segment_ticks")
+    segments = f"{ticks_text(segment)}-tick segments" if segment else "run"
+    figure = FigureEntry("versus_car_curves", f"Laps per {per_ticks} ticks against the ticks "
+                         "driven with learning on: each crash_count run's episodes end to end "
+                         f"(thin, markers), the laps arm's {segments} (mean over its runs, "
                          "dashed).", car_curves_figure(crash, laps))
     return [table], [figure]
 

@@ -13,7 +13,14 @@ from matplotlib.figure import Figure
 
 from hebbrun.protocols.base import ProtocolReport
 from hebbrun.report.context import Context
-from hebbrun.report.figures import ArmStyle, arms_of, new_figure, no_data, styles_for
+from hebbrun.report.figures import (
+    ArmStyle,
+    arms_of,
+    figure_title,
+    new_figure,
+    no_data,
+    styles_for,
+)
 from hebbrun.report.pool import Sample, completed_episodes
 from hebbrun.report.section import FigureEntry
 from hebbrun.report.summary_tables import runs_with_note, summary_table, values_text
@@ -108,7 +115,7 @@ def cartpole_learning_curves(
                                   "episodes (mean)") if target is ax else "_thesis")
     ax.set_ylim(0, 215)
     ax.set_ylabel(f"return, mean of last {window}\n(steps balanced, max 200)")
-    ax.set_title("Cart-pole learning curves (MSc sec. 5-2; no thesis figure)")
+    figure_title(ax, "Cart-pole learning curves (MSc sec. 5-2; no thesis figure)")
     ax.grid(alpha=0.3)
     share_ax.set_ylim(-5, 105)
     share_ax.set_ylabel("runs solved (%)")

@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 from hebbrun.protocols.base import ProtocolReport
 from hebbrun.report.context import Context
-from hebbrun.report.figures import new_figure
+from hebbrun.report.figures import figure_title, new_figure
 from hebbrun.report.pool import Sample, completed_episodes, pooled_line
 from hebbrun.report.section import FigureEntry
 from hebbrun.report.tables import Column, Table
@@ -110,7 +110,7 @@ def generalisation_figure(sample: Sample) -> Figure:
                 ax.text(j, i, f"{data[i, j]:.2f}" if car else f"{data[i, j]:.0f}",
                         ha="center", va="center", color="white", fontsize=8)
     figure.colorbar(image, ax=ax, label="mean laps per episode" if car else "balanced %")
-    ax.set_title("Generalisation matrix: agent (train track) x eval track")
+    figure_title(ax, "Generalisation matrix: agent (train track) x eval track")
     return figure
 
 
