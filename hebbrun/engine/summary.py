@@ -43,8 +43,8 @@ from hebbrun.engine import results
 from hebbrun.engine.run_configs import flat_arm_configs
 
 HEADERS = ("arm", "metric", "value", "95 % CI", "n")
-METHOD = ("value: mean [95 % Student t interval] or k of n [95 % Clopper-Pearson interval]; "
-          "n: complete runs with a value")
+METHOD = ("value: mean [95 % Student t interval, cut at 0 for a count] or k of n [95 % "
+          "Clopper-Pearson interval]; n: complete runs with a value")
 
 
 class RunTable:
@@ -62,6 +62,16 @@ class RunTable:
         status = self.runs["status"].astype(str)
         self.complete = self.runs[status == "complete"]
         self.incomplete = self.runs[status != "complete"]
+
+    def bounds(self, metric: str) -> tuple[float | None, float | None]:
+        """The range of ``metric`` the run's contract declares (a count cannot be negative:
+        its interval is cut at 0); unbounded when the manifest records no contract."""
+        from hebbrun.protocols.base import ReportContract  # the contract as recorded
+
+        try:
+            return ReportContract.from_manifest(self.manifest["contract"]).range_of(metric)
+        except (KeyError, ValueError):
+            return (None, None)
 
     def runs_per_arm(self) -> dict[str, int]:
         """Rows of runs.csv per arm (every status: the scale that was run)."""
@@ -98,14 +108,15 @@ def _values(frame: pd.DataFrame, metric: str) -> pd.Series:
     return pd.to_numeric(frame[metric], errors="coerce")
 
 
-def _cells(frame: pd.DataFrame, metric: str, binary: bool) -> dict[str, str]:
-    """value, interval and n of one arm's metric."""
+def _cells(frame: pd.DataFrame, metric: str, binary: bool,
+           bounds: tuple[float | None, float | None] = (None, None)) -> dict[str, str]:
+    """value, interval (cut to ``bounds``) and n of one arm's metric."""
     values = _values(frame, metric).dropna()
     if binary:
         share = share_of(values > 0)
         return {"value": share.text(), "ci": _interval(share.low, share.high, percent=True),
                 "n": str(share.n)}
-    summary = summarize(values)
+    summary = summarize(values, bounds)
     return {"value": _number(summary.mean), "ci": _interval(summary.ci_low, summary.ci_high),
             "n": str(summary.n)}
 
@@ -146,7 +157,8 @@ def headline_rows(table: RunTable, headline: Sequence[str], binary: Sequence[str
         for index, arm in enumerate(table.arms):
             reference = next((r for r in mine if arm_mean(r, arm)), None)
             cells = {"arm": arm, "metric": metric, "published": _published(reference),
-                     **_cells(runs[runs["arm"] == arm], metric, metric in binary)}
+                     **_cells(runs[runs["arm"] == arm], metric, metric in binary,
+                              table.bounds(metric))}
             rows.append((index, order, cells))
         for reference in mine:
             if not (len(reference.arms) == 1 and arm_mean(reference, reference.arms[0])

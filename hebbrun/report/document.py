@@ -3,7 +3,9 @@
 ``index.md`` and ``index.html`` are made from the same blocks, so they say the same. The
 HTML is one self-contained file (inline CSS, no script) that shows in any browser from the
 file system; figures stay files beside it (``figures/*.png``), linked relatively. Inline
-markup: text between backticks is code; nothing else is interpreted.
+markup: text between backticks is code; nothing else is interpreted. Headings carry the
+anchor GitHub gives them (:func:`slug`), so the table of contents (:class:`Contents`) links
+the same sections in both.
 """
 
 from __future__ import annotations
@@ -20,6 +22,23 @@ from hebbrun.report.tables import to_markdown as table_markdown
 class Heading:
     level: int
     text: str
+    #: the id the heading is linked by (``#<anchor>``); empty: none
+    anchor: str = ""
+
+
+@dataclass
+class Link:
+    """A grid cell that links: shown ``text``, relative ``href``."""
+
+    text: str
+    href: str
+
+
+@dataclass
+class Contents:
+    """A table of contents: (text, anchor) of each entry."""
+
+    entries: list[tuple[str, str]]
 
 
 @dataclass
@@ -39,7 +58,7 @@ class Grid:
     """A plain table of text cells (the list of runs)."""
 
     header: list[str]
-    rows: list[list[str]]
+    rows: list[list[str | Link]]
 
 
 @dataclass
@@ -56,11 +75,31 @@ class Image:
     links: list[tuple[str, str]] = field(default_factory=list)
 
 
-Block = Heading | Paragraph | Bullets | Grid | TableBlock | Image
+Block = Heading | Paragraph | Bullets | Grid | TableBlock | Image | Contents
 
 
-def _md_cell(text: str) -> str:
-    return text.replace("|", "\\|")
+def slug(text: str, taken: set[str] | None = None) -> str:
+    """The anchor GitHub gives a Markdown heading: lower case, punctuation dropped, spaces
+    as ``-``; ``-1``, ``-2``, ... after one already in ``taken`` (which it joins)."""
+    base = re.sub(r"[^\w\- ]", "", text.strip().lower()).replace(" ", "-")
+    anchor, number = base, 0
+    while taken is not None and anchor in taken:
+        number += 1
+        anchor = f"{base}-{number}"
+    if taken is not None:
+        taken.add(anchor)
+    return anchor
+
+
+def _md_cell(cell: str | Link) -> str:
+    if isinstance(cell, Link):
+        return f"[{cell.text.replace('|', '/')}]({_md_href(cell.href)})"
+    return cell.replace("|", "\\|")
+
+
+def _md_href(href: str) -> str:
+    """A link target as Markdown takes it (spaces and parentheses encoded)."""
+    return href.replace(" ", "%20").replace("(", "%28").replace(")", "%29")
 
 
 def _md_links(links: list[tuple[str, str]]) -> str:
@@ -79,6 +118,8 @@ def to_markdown(blocks: list[Block]) -> str:
             lines += [text, ""]
         elif isinstance(block, Bullets):
             lines += [f"- {item}" for item in block.items] + [""]
+        elif isinstance(block, Contents):
+            lines += [f"- [{text}](#{anchor})" for text, anchor in block.entries] + [""]
         elif isinstance(block, Grid):
             lines.append("| " + " | ".join(block.header) + " |")
             lines.append("|" + "|".join("---" for _ in block.header) + "|")
@@ -104,6 +145,12 @@ def _inline(text: str) -> str:
     return "".join(out)
 
 
+def _html_cell(cell: str | Link) -> str:
+    if isinstance(cell, Link):
+        return f'<a href="{html.escape(cell.href)}"><code>{html.escape(cell.text)}</code></a>'
+    return _inline(cell)
+
+
 def _html_links(links: list[tuple[str, str]]) -> str:
     return " · ".join(f'<a href="{html.escape(href)}">{html.escape(label)}</a>'
                       for label, href in links)
@@ -125,6 +172,9 @@ figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
 figcaption { font-style: italic; font-size: 0.9rem; }
 ul.notes { font-size: 0.85rem; color: #444; }
 code { background: #f3f3f3; padding: 0 0.2rem; }
+nav.contents { background: #fafafa; border: 1px solid #eee; padding: 0.3rem 1rem;
+               font-size: 0.9rem; }
+nav.contents ul { margin: 0.3rem 0; padding-left: 1.2rem; }
 """
 
 
@@ -154,7 +204,8 @@ def to_html(blocks: list[Block], title: str) -> str:
              "<body>"]
     for block in blocks:
         if isinstance(block, Heading):
-            lines.append(f"<h{block.level}>{_inline(block.text)}</h{block.level}>")
+            anchor = f' id="{html.escape(block.anchor)}"' if block.anchor else ""
+            lines.append(f"<h{block.level}{anchor}>{_inline(block.text)}</h{block.level}>")
         elif isinstance(block, Paragraph):
             if block.style == "quote":
                 lines.append(f"<blockquote>{_inline(block.text)}</blockquote>")
@@ -164,11 +215,15 @@ def to_html(blocks: list[Block], title: str) -> str:
                 lines.append(f"<p>{_inline(block.text)}</p>")
         elif isinstance(block, Bullets):
             lines += ["<ul>", *[f"<li>{_inline(item)}</li>" for item in block.items], "</ul>"]
+        elif isinstance(block, Contents):
+            lines += ['<nav class="contents"><ul>',
+                      *[f'<li><a href="#{html.escape(anchor)}">{_inline(text)}</a></li>'
+                        for text, anchor in block.entries], "</ul></nav>"]
         elif isinstance(block, Grid):
             lines += ["<table>", "<thead><tr>",
                       *[f"<th>{html.escape(h)}</th>" for h in block.header],
                       "</tr></thead><tbody>"]
-            lines += ["<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in row) + "</tr>"
+            lines += ["<tr>" + "".join(f"<td>{_html_cell(c)}</td>" for c in row) + "</tr>"
                       for row in block.rows]
             lines.append("</tbody></table>")
         elif isinstance(block, TableBlock):

@@ -13,11 +13,14 @@ from pathlib import Path
 from hebbrun.report.document import (
     Block,
     Bullets,
+    Contents,
     Grid,
     Heading,
     Image,
+    Link,
     Paragraph,
     TableBlock,
+    slug,
     to_html,
     to_markdown,
 )
@@ -49,13 +52,18 @@ def _relative(path: Path, start: Path) -> str:
 
 def index_blocks(out_dir: Path, title: str, sections: list[Section], problems: list[str],
                  expected_missing: list[str]) -> list[Block]:
-    """The content of the front page."""
+    """The content of the front page: title, contents (links to every section), what was
+    not used, the runs pooled (each path a relative link to its run folder), the sections."""
+    taken: set[str] = set()
+    slug(title, taken)
     blocks: list[Block] = [Heading(1, title)]
+    body: list[Block] = []
     missing = missing_lines(problems, expected_missing)
     if not sections:
         blocks.append(Paragraph("No results to report."))
     if missing:
-        blocks += [Heading(2, "Not used or missing"), Bullets(missing)]
+        body += [Heading(2, "Not used or missing", slug("Not used or missing", taken)),
+                 Bullets(missing)]
     rows, seen = [], set()
     for section in sections:
         for run in section.members:
@@ -66,24 +74,28 @@ def index_blocks(out_dir: Path, title: str, sections: list[Section], problems: l
             rows.append([section.heading, run.run_id, str(run.root_seed), str(run.protocol),
                          run.status + (" (edited)" if run.edited else ""),
                          commit[:10] + (" (dirty)" if dirty else ""),
-                         f"`{_relative(run.path, out_dir)}`"])
+                         Link(_relative(run.path, out_dir), _relative(run.path, out_dir) + "/")])
     if rows:
-        blocks += [Heading(2, "Runs pooled"),
-                   Grid(["section", "run id", "root seed", "protocol", "status", "git commit",
-                         "path"], rows)]
+        body += [Heading(2, "Runs pooled", slug("Runs pooled", taken)),
+                 Grid(["section", "run id", "root seed", "protocol", "status", "git commit",
+                       "path"], rows)]
     for section in sections:
-        blocks.append(Heading(2, section.heading))
-        blocks += [Paragraph(line, "italic") for line in section.about]
-        blocks += [Paragraph(note, "quote") for note in section.notes]
+        body.append(Heading(2, section.heading, slug(section.heading, taken)))
+        body += [Paragraph(line, "italic") for line in section.about]
+        body += [Paragraph(note, "quote") for note in section.notes]
         for claim, source in section.claims:
-            blocks.append(Paragraph(f"Claim tested: \"{claim}\" ({source})", "quote"))
+            body.append(Paragraph(f"Claim tested: \"{claim}\" ({source})", "quote"))
         for table in section.tables:
-            blocks.append(TableBlock(table, [("CSV", f"tables/{table.name}.csv"),
+            body.append(TableBlock(table, [("CSV", f"tables/{table.name}.csv"),
                                              ("LaTeX", f"tables/{table.name}.tex")]))
         for entry in section.figures:
-            blocks.append(Image(f"figures/{entry.name}.png", entry.full_caption,
+            body.append(Image(f"figures/{entry.name}.png", entry.full_caption,
                                 [("SVG", f"figures/{entry.name}.svg")]))
-    return blocks
+    contents = [(block.text, block.anchor) for block in body
+                if isinstance(block, Heading) and block.level == 2]
+    if contents:
+        blocks += [Heading(2, "Contents", slug("Contents", taken)), Contents(contents)]
+    return blocks + body
 
 
 def write_index(
