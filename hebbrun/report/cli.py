@@ -7,6 +7,7 @@ Examples::
     hebbrun-report results/crash_count/20250101-120000-1a2b3c4d --out /tmp/report
     hebbrun-report --list results/                  # an index of the runs found
     hebbrun-report --replay results/crash_count/<run id>
+    hebbrun-report results/crash_count --export parquet   # the CSVs as typed Parquet files
 
 A path that does not exist, a file, a folder without runs, a complete run whose files are
 unreadable or whose CSVs are not the ones the run wrote (unless ``--allow-edited``), or an
@@ -26,6 +27,7 @@ from hebbrun.core.config import ConfigError
 from hebbrun.core.published import DEFAULT_SUITES_DIR, References, SuiteError, load_suites
 from hebbrun.engine.messages import one_line
 from hebbrun.report.build import build_report
+from hebbrun.report.export import FORMATS, INSTALL_HINT, export_parquet, parquet_available
 from hebbrun.report.listing import format_listing
 from hebbrun.report.load import ReportInputError, collect, is_run_dir
 from hebbrun.report.output import check_writable_folder
@@ -81,6 +83,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         help="keep each figure's title in its image (by default the title is "
                              "printed in the caption of index.md/index.html instead, so the "
                              "PNG/SVG drop into a paper whose caption names them)")
+    parser.add_argument("--export", choices=FORMATS, default=None,
+                        help="write the complete runs' CSVs as typed Parquet files (one per "
+                             "experiment and CSV, with run id and root seed columns) instead "
+                             "of a report (default out: <results>/exports/<name>/; needs "
+                             "pyarrow: the [parquet] extra)")
     parser.add_argument("--replay", type=Path, default=None, metavar="RUN_DIR",
                         help="draw trajectory plots and GIF replays of RUN_DIR/artifacts/*.npz "
                              "(default out: <results>/reports/replay/<experiment>/<run id>/)")
@@ -130,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
         except (ReportInputError, ConfigError) as problem:
             return error(one_line(str(problem)))
     paths = args.results or [Path("results")]
+    if args.export == "parquet" and not parquet_available():
+        return error(f"--export parquet: needs pyarrow, which is not installed ({INSTALL_HINT})")
     try:
         inventory = collect(paths, tables=not args.list, allow_edited=args.allow_edited)
         references = References(load_suites(args.suites_dir))
@@ -142,6 +151,17 @@ def main(argv: list[str] | None = None) -> int:
         return error(_no_complete_run(paths, len(inventory.not_used),
                                       [r.status for r in inventory.not_used]))
     name = args.name or default_name([run.experiment for run in inventory.runs])
+    if args.export:
+        out = args.out or results_root(paths[0]) / "exports" / name
+        try:
+            files = export_parquet(inventory, out)
+        except (ReportInputError, ConfigError) as problem:
+            return error(one_line(str(problem)))
+        for line in inventory.not_used_lines():
+            print(f"hebbrun-report: {line}", file=sys.stderr)
+        for path in files:
+            print(path)
+        return 0
     out = args.out or results_root(paths[0]) / "reports" / name
     try:
         index = build_report(inventory, out, references, title=f"hebbrun report: {name}",
