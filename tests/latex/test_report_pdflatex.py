@@ -83,7 +83,8 @@ def test_a_wide_table_with_unicode_notes_compiles(pdflatex, tmp_path):
     rows = [{"metric": "final_laps", "arm": "raahn + wall_avoidance",
              **{f"c{i}": -1234.5678 * (i + 1) for i in range(13)}} for _ in range(40)]
     table = Table("wide_table_x", "A 15-column table: 100% of 5 & more", columns, rows,
-                  notes=["mean \u00b1 t(0.975, n \u2212 1) \u00b7 SD / \u221an", "\u03b8 = 0.1 rad"])
+                  notes=["mean \u00b1 t(0.975, n \u2212 1) \u00b7 SD / \u221an",
+                         "\u03b8 = 0.1 rad"])
     tex = to_latex(table)
     assert tex.isascii() and "landscape" in tex and "(part 2 of" in tex
     assert r"\label{tab:wide-table-x-part1}" in tex
