@@ -210,3 +210,22 @@ def test_the_index_has_contents_and_run_links(tmp_path):
     assert len(links) == 2
     for link in links:  # relative to the report, resolving to the run folders
         assert not link.startswith("/") and (out / link / "manifest.json").is_file()
+
+
+def test_every_figure_of_a_report_has_its_title_moved_to_the_caption():
+    from hebbrun.core.published import DEFAULT_SUITES_DIR, References, load_suites
+    from hebbrun.report.build import build_sections
+    from hebbrun.report.load import collect
+    from hebbrun.report.pool import group_runs
+
+    sections = build_sections(group_runs(collect([RESULTS]).runs),
+                              References(load_suites(DEFAULT_SUITES_DIR)))
+    entries = [entry for section in sections for entry in section.figures]
+    assert len(entries) >= 13
+    for entry in entries:
+        entry.title = take_titles(entry.figure)  # what save_figure does (without the files)
+        assert entry.title, entry.name  # every figure's title went through figure_title
+        assert entry.full_caption.startswith(entry.title.rstrip("."))
+        shown = [t.get_text() for t in [entry.figure._suptitle,
+                                        *(ax.title for ax in entry.figure.axes)] if t]
+        assert all(" ".join(text.split()) != entry.title for text in shown), entry.name

@@ -93,9 +93,10 @@ def figure_title(target, text: str, fontsize: float | str | None = None):
     artist = target.suptitle(text, **kw) if isinstance(target, Figure) \
         else target.set_title(text, **kw)
     artist.set_gid(FIGURE_TITLE)
-    # the room it has: the figure's width, or its axes' (before the layout: a bit more)
+    # the room it has: the figure's width, or its axes' (the constrained layout widens the
+    # axes beyond their default position by about a sixth)
     room = figure.get_figwidth() * 72.0 * (
-        0.96 if isinstance(target, Figure) else target.get_position().width)
+        0.96 if isinstance(target, Figure) else min(target.get_position().width * 1.15, 0.96))
     longest = max(text.split("\n"), key=len)
     width, _, _ = TextToPath().get_text_width_height_descent(
         longest, artist.get_fontproperties(), ismath=False)  # in points

@@ -409,7 +409,7 @@ def ppo_checkpoint_comparison(
         ax.set_yscale("log")
         plain_log_axis(ax.yaxis)
     ax.set_ylabel(ylabel)
-    ax.set_title(title)
+    figure_title(ax, title)
     ax.grid(alpha=0.3, which="both")
     if ours.empty and thesis.empty:
         no_data(ax, "no data")
