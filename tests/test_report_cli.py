@@ -86,9 +86,15 @@ def test_index_html_is_self_contained_and_every_target_exists(report):
     markdown = (report / "index.md").read_text()
     assert parser.images == re.findall(r"!\[[^\]]*\]\((figures/[^)]+\.png)\)", markdown)
     assert len(parser.targets) > 20
+    ids = set(re.findall(r' id="([^"]+)"', page))
     for target in [*parser.images, *parser.targets]:
-        assert not target.startswith(("/", "file:")), target
-        assert (report / target).is_file(), target
+        if target.startswith("#"):  # the contents: a section of this page
+            assert target[1:] in ids, target
+        elif target.endswith("/"):  # a run folder (absolute when outside the results tree)
+            assert (report / target).is_dir() and (report / target / "runs.csv").is_file()
+        else:  # a file of the report itself
+            assert not target.startswith(("/", "file:")), target
+            assert (report / target).is_file(), target
     # the same tables as the Markdown, with their notes
     assert page.count("<table>") == markdown.count("\n| ---") + markdown.count("\n|---")
     assert "Student t interval" in page and "Clopper-Pearson" in page

@@ -278,7 +278,7 @@ def test_writers(tmp_path):
     assert "| raahn |  |" in markdown and "- a note" in markdown
     latex = to_latex(table)
     assert r"\toprule" in latex and r"hebbian\_1 & 9.26 \\" in latex
-    assert r"laps\_x \& 50\%" in latex
+    assert r"laps\_x \& 50\%" in latex.replace(r"\allowbreak{}", "")  # breaks after _ allowed
     paths = write_table(table, tmp_path)
     frame = pd.read_csv(paths["csv"])
     assert list(frame.columns) == ["arm", "value"] and frame["value"][0] == 9.256
