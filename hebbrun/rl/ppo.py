@@ -1,0 +1,719 @@
+"""PPO for S independent seeds at once: stable-baselines3's algorithm with a seed axis.
+
+Proximal Policy Optimization, clipped surrogate objective (Schulman et al. 2017), with
+Generalized Advantage Estimation (GAE, Schulman et al. 2016), computed as SB3's ``PPO``
+computes it (``stable_baselines3/ppo/ppo.py``, ``common/buffers.py``,
+``common/on_policy_algorithm.py``, ``common/policies.py``), for S seeds that step in lockstep:
+
+- actor and critic: separate MLPs (``net_arch_pi``, ``net_arch_vf``, tanh or relu), SB3's
+  orthogonal initialisation (or PyTorch's default), one ``torch.Generator`` per seed;
+- continuous actions: a diagonal Gaussian with a state-independent ``log_std`` per seed; the
+  stored action and its log-probability are the unclipped sample, the env gets it clipped to
+  the action box (:meth:`BatchedPPO.env_actions`); discrete actions: a categorical;
+- rollout (S, n_steps, n_envs, ...); a truncated episode's last reward gets
+  ``gamma * V(terminal observation)`` (SB3's ``TimeLimit.truncated`` bootstrap);
+- update: ``n_epochs`` passes of minibatches, each seed with its own permutation; per-seed
+  advantage normalisation, clipped surrogate, value loss (optionally clipped), entropy loss,
+  ``loss = pg + ent_coef * ent + vf_coef * vf``, per-seed gradient clipping, Adam;
+  ``target_kl`` stops a seed's update at its own minibatch (the seed's parameters, Adam moments
+  and step count are frozen from then on, see :class:`~hebbrun.rl.batched_nets.BatchedAdam`).
+
+A step of the online loop::
+
+    actions, values, log_probs = agent.act(obs)            # (S, n_envs, ...) numpy
+    next_obs, rewards, terminated, truncated, terminal_obs = env.step(agent.env_actions(actions))
+    agent.store(obs, actions, rewards, episode_starts, values, log_probs, truncated, terminal_obs)
+    episode_starts = terminated | truncated
+    obs = next_obs
+    if agent.rollout_full:
+        stats = agent.update(obs, episode_starts)           # per-seed (S,) arrays
+
+Randomness. Every draw comes from ``rng`` (:class:`hebbrun.rng.BatchRNG`, one counter-based
+stream per seed, drawn for every seed in lockstep), in this order, so a seed's numbers never
+depend on its batch-mates:
+
+- :meth:`BatchedPPO.act` (``deterministic=False``): one ``rng.normal((n_envs, action_dim))``
+  (the Gaussian's standard-normal noise) or one ``rng.random((n_envs,))`` (the uniform of the
+  categorical's inverse CDF);
+- :meth:`BatchedPPO.update`: one ``rng.random((n_epochs, n_steps * n_envs))``; epoch e's
+  minibatch order of a seed is the stable argsort of its row e (samples indexed
+  environment-major, ``env * n_steps + step``, as SB3's ``swap_and_flatten``).
+
+The initial parameters of seed s come from ``torch.Generator().manual_seed(init_seeds[s])``,
+drawn in SB3's construction order, so they equal those of SB3's ``PPO(..., seed=init_seeds[s])``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from hebbrun.rl.batched_nets import (
+    Activation,
+    BatchedAdam,
+    BatchedMLP,
+    ParameterBank,
+    clip_grad_norm_per_seed,
+    mlp_shapes,
+    orthogonal_linear,
+    pytorch_default_linear,
+)
+from hebbrun.rng import BatchRNG
+
+_LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+
+
+@dataclass
+class PPOHyperparameters:
+    """PPO's hyperparameters, under SB3's names and with SB3's defaults.
+
+    Attributes:
+        learning_rate: Adam's learning rate (at the start of a ``linear`` schedule).
+        lr_schedule: ``constant``, or ``linear``: from ``learning_rate`` to ``learning_rate *
+            lr_final_fraction`` over ``schedule_timesteps`` env steps per seed, then constant.
+        n_steps: steps per env in a rollout (the rollout holds n_steps * n_envs samples).
+        batch_size: minibatch size.
+        n_epochs: passes over the rollout per update.
+        gamma: discount factor.
+        gae_lambda: GAE's lambda.
+        clip_range: the surrogate's clipping epsilon.
+        clip_range_vf: clipping of the value change (None: no value clipping).
+        normalize_advantage: normalise advantages per minibatch (per seed).
+        ent_coef, vf_coef: weights of the entropy and value losses.
+        max_grad_norm: per-seed gradient-norm clipping.
+        target_kl: stop a seed's update when its approximate KL exceeds 1.5 * target_kl.
+        net_arch_pi, net_arch_vf: hidden layers of the actor and the critic.
+        activation: hidden activation, ``tanh`` or ``relu``.
+        ortho_init: SB3's orthogonal initialisation (False: PyTorch's default).
+        log_std_init: initial log standard deviation (continuous actions).
+        adam_eps: Adam's epsilon (SB3's PPO: 1e-5).
+    """
+
+    learning_rate: float = 3e-4
+    n_steps: int = 2048
+    batch_size: int = 64
+    n_epochs: int = 10
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    clip_range_vf: float | None = None
+    normalize_advantage: bool = True
+    ent_coef: float = 0.0
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    target_kl: float | None = None
+    net_arch_pi: list[int] = field(default_factory=lambda: [64, 64])
+    net_arch_vf: list[int] = field(default_factory=lambda: [64, 64])
+    activation: Activation = "tanh"
+    ortho_init: bool = True
+    log_std_init: float = 0.0
+    adam_eps: float = 1e-5
+    lr_schedule: Literal["constant", "linear"] = "constant"
+    lr_final_fraction: float = 0.0
+    schedule_timesteps: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.n_steps < 1 or self.batch_size < 1 or self.n_epochs < 1:
+            raise ValueError("n_steps, batch_size and n_epochs must be >= 1")
+        if self.normalize_advantage and self.batch_size < 2:
+            raise ValueError("normalize_advantage needs batch_size > 1 (as SB3)")
+        if self.clip_range_vf is not None and self.clip_range_vf <= 0:
+            raise ValueError("clip_range_vf must be positive (None: no value clipping)")
+        if self.activation not in ("tanh", "relu"):
+            raise ValueError(f"activation: tanh or relu, got {self.activation!r}")
+        if self.lr_schedule not in ("constant", "linear"):
+            raise ValueError(f"lr_schedule: constant or linear, got {self.lr_schedule!r}")
+        if self.lr_schedule == "linear" and not self.schedule_timesteps:
+            raise ValueError("lr_schedule linear needs schedule_timesteps (env steps per seed)")
+
+
+# --- action distributions (SB3's DiagGaussianDistribution / CategoricalDistribution) -----
+
+def gaussian_log_prob(actions: torch.Tensor, mean: torch.Tensor,
+                      log_std: torch.Tensor) -> torch.Tensor:
+    """Log-density of a diagonal Gaussian, summed over the action axis.
+
+    Args:
+        actions, mean: (S, N, A).
+        log_std: (S, A), state independent.
+
+    Returns:
+        (S, N) log-probabilities.
+    """
+    log_std = log_std.unsqueeze(1)
+    var = torch.exp(log_std) ** 2
+    log_prob = -((actions - mean) ** 2) / (2 * var) - log_std - _LOG_SQRT_2PI
+    return log_prob.sum(-1)
+
+
+def gaussian_entropy(log_std: torch.Tensor) -> torch.Tensor:
+    """Entropy of a diagonal Gaussian with log standard deviations ``log_std`` (S, A) -> (S,)."""
+    return (0.5 + 0.5 * math.log(2 * math.pi) + log_std).sum(-1)
+
+
+def categorical_log_prob_entropy(logits: torch.Tensor,
+                                 actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Log-probabilities of ``actions`` (S, N) int64 under the categoricals of ``logits``
+    (S, N, n) and the categoricals' entropies, both (S, N)."""
+    log_p = torch.log_softmax(logits, dim=-1)
+    log_prob = log_p.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+    entropy = -(log_p * torch.exp(log_p)).sum(-1)
+    return log_prob, entropy
+
+
+# --- Generalized Advantage Estimation (Schulman et al. 2016) -----------------------------
+
+def compute_gae(rewards: np.ndarray, values: np.ndarray, episode_starts: np.ndarray,
+                last_values: np.ndarray, last_dones: np.ndarray, gamma: float,
+                gae_lambda: float) -> tuple[np.ndarray, np.ndarray]:
+    """GAE(lambda) advantages and TD(lambda) returns, SB3's ``compute_returns_and_advantage``.
+
+    ``delta_t = r_t + gamma * V_{t+1} * (1 - start_{t+1}) - V_t``,
+    ``A_t = delta_t + gamma * lambda * (1 - start_{t+1}) * A_{t+1}``, ``R_t = A_t + V_t``,
+    where after the last step ``V_{t+1}`` is ``last_values`` and ``start_{t+1}`` is
+    ``last_dones``. Computed in float32 with SB3's operations in SB3's order.
+
+    Args:
+        rewards, values, episode_starts: (S, n_steps, n_envs); ``episode_starts[:, t]`` says
+            that step t is the first of an episode.
+        last_values: (S, n_envs) values of the observations after the rollout.
+        last_dones: (S, n_envs) whether the rollout's last step ended an episode.
+        gamma, gae_lambda: discount and GAE's lambda.
+
+    Returns:
+        (advantages, returns), both (S, n_steps, n_envs) float32.
+    """
+    rewards = np.asarray(rewards, dtype=np.float32)
+    values = np.asarray(values, dtype=np.float32)
+    episode_starts = np.asarray(episode_starts, dtype=np.float32)
+    last_values = np.asarray(last_values, dtype=np.float32)
+    n_steps = rewards.shape[1]
+    advantages = np.zeros_like(rewards)
+    last_gae_lam: Any = 0
+    for step in reversed(range(n_steps)):
+        if step == n_steps - 1:
+            next_non_terminal = 1.0 - np.asarray(last_dones).astype(np.float32)
+            next_values = last_values
+        else:
+            next_non_terminal = 1.0 - episode_starts[:, step + 1]
+            next_values = values[:, step + 1]
+        delta = rewards[:, step] + gamma * next_values * next_non_terminal - values[:, step]
+        last_gae_lam = delta + gamma * gae_lambda * next_non_terminal * last_gae_lam
+        advantages[:, step] = last_gae_lam
+    return advantages, advantages + values
+
+
+def explained_variance(y_pred: np.ndarray, y_true: np.ndarray) -> np.ndarray:
+    """SB3's ``explained_variance`` per seed: ``1 - Var[y_true - y_pred] / Var[y_true]`` over
+    each row of (S, n) arrays; NaN where Var[y_true] is 0."""
+    var_y = np.var(y_true, axis=1)
+    var_residual = np.var(y_true - y_pred, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ev = 1.0 - var_residual.astype(np.float64) / var_y
+    return np.where(var_y == 0, np.nan, ev)
+
+
+@dataclass
+class Rollout:
+    """The rollout of S seeds: arrays (S, n_steps, n_envs, ...) filled step by step."""
+
+    observations: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    episode_starts: np.ndarray
+    values: np.ndarray
+    log_probs: np.ndarray
+    pos: int = 0
+
+    @classmethod
+    def empty(cls, n_seeds: int, n_steps: int, n_envs: int, observation_dim: int,
+              action_dim: int, discrete: bool) -> Rollout:
+        """Zeroed storage."""
+        shape = (n_seeds, n_steps, n_envs)
+        actions = (np.zeros(shape, dtype=np.int64) if discrete
+                   else np.zeros((*shape, action_dim), dtype=np.float32))
+        return cls(np.zeros((*shape, observation_dim), dtype=np.float32), actions,
+                   np.zeros(shape, np.float32), np.zeros(shape, np.float32),
+                   np.zeros(shape, np.float32), np.zeros(shape, np.float32))
+
+    @property
+    def full(self) -> bool:
+        return self.pos == self.rewards.shape[1]
+
+    ARRAYS = ("observations", "actions", "rewards", "episode_starts", "values", "log_probs")
+
+
+class BatchedPPO:
+    """S independent PPO agents (SB3's ``PPO`` with ``MlpPolicy``) stepping in lockstep.
+
+    Args:
+        observation_dim: length of an observation vector.
+        action_space: ``gym.spaces.Box`` (1-D, continuous) or ``gym.spaces.Discrete``.
+        hyperparameters: :class:`PPOHyperparameters`.
+        rng: the seeds' random streams (S = ``rng.batch_size``); see the module docstring for
+            the draws. The caller owns it (and its counter, for checkpoints).
+        init_seeds: one integer per seed for its initial parameters.
+        n_envs: envs per seed.
+
+    All arrays in and out have the seed axis first: observations (S, n_envs, obs_dim),
+    actions (S, n_envs, action_dim) float32 or (S, n_envs) int64, values / log-probabilities /
+    rewards / flags (S, n_envs). Every method acts on all seeds together.
+    """
+
+    def __init__(self, observation_dim: int, action_space: gym.spaces.Space,
+                 hyperparameters: PPOHyperparameters, rng: BatchRNG,
+                 init_seeds: Sequence[int], n_envs: int = 1) -> None:
+        hp = hyperparameters
+        self.hp = hp
+        self.rng = rng
+        self.n_seeds = S = rng.batch_size
+        if len(init_seeds) != S:
+            raise ValueError(f"{len(init_seeds)} init_seeds for {S} seeds")
+        self.n_envs = int(n_envs)
+        self.observation_dim = int(observation_dim)
+        if isinstance(action_space, gym.spaces.Discrete):
+            self.discrete = True
+            self.action_dim = int(action_space.n)
+            self.action_low = self.action_high = None
+        elif isinstance(action_space, gym.spaces.Box) and len(action_space.shape) == 1:
+            self.discrete = False
+            self.action_dim = int(action_space.shape[0])
+            self.action_low = action_space.low.astype(np.float32)
+            self.action_high = action_space.high.astype(np.float32)
+        else:
+            raise ValueError(f"action space must be Discrete or a 1-D Box, got {action_space}")
+
+        # Parameters: actor MLP (its last layer is SB3's action_net), critic MLP (its last
+        # layer is value_net), log_std; one bank, as SB3 has one optimizer for all of them.
+        pi_sizes = [self.observation_dim, *hp.net_arch_pi, self.action_dim]
+        vf_sizes = [self.observation_dim, *hp.net_arch_vf, 1]
+        shapes = {**mlp_shapes("actor", pi_sizes), **mlp_shapes("critic", vf_sizes)}
+        if not self.discrete:
+            shapes["log_std"] = (self.action_dim,)
+        self.params = ParameterBank(S, shapes)
+        self.actor = BatchedMLP.from_bank(self.params, "actor", hp.activation)
+        self.critic = BatchedMLP.from_bank(self.params, "critic", hp.activation)
+        self.log_std = None if self.discrete else self.params["log_std"]
+        self._initialise(pi_sizes, vf_sizes, [int(seed) for seed in init_seeds])
+        self.optimizer = BatchedAdam(self.params.flat, eps=hp.adam_eps)
+
+        self.rollout = Rollout.empty(S, hp.n_steps, self.n_envs, self.observation_dim,
+                                     self.action_dim, self.discrete)
+        self.num_timesteps = 0  # env steps per seed so far (n_envs per store)
+        # epochs of updates per seed (SB3's _n_updates; fewer for a seed stopped by target_kl)
+        self.n_updates = np.zeros(S, dtype=np.int64)
+
+    def _sb3_layer_names(self) -> list[tuple[str, str, float]]:
+        """(our layer, SB3's module, orthogonal gain) in SB3's construction order: the actor's
+        hidden layers, the critic's, then the action head and the value head."""
+        n_pi = len(self.hp.net_arch_pi)
+        n_vf = len(self.hp.net_arch_vf)
+        hidden_gain = math.sqrt(2)
+        return ([(f"actor.{i}", f"mlp_extractor.policy_net.{2 * i}", hidden_gain)
+                 for i in range(n_pi)]
+                + [(f"critic.{i}", f"mlp_extractor.value_net.{2 * i}", hidden_gain)
+                   for i in range(n_vf)]
+                + [(f"actor.{n_pi}", "action_net", 0.01), (f"critic.{n_vf}", "value_net", 1.0)])
+
+    def _initialise(self, pi_sizes: list[int], vf_sizes: list[int],
+                    init_seeds: list[int]) -> None:
+        """Each seed's parameters from its own generator, drawn as SB3 draws them: every
+        ``nn.Linear`` gets PyTorch's default init when SB3 builds it (this consumes the
+        generator even where the orthogonal init overwrites it), then, with ortho_init, the
+        orthogonal init in the same order (gains sqrt(2) hidden, 0.01 policy head, 1 value)."""
+        sizes = {"actor": pi_sizes, "critic": vf_sizes}
+
+        def dims(layer: str) -> tuple[int, int]:
+            net, index = layer.split(".")
+            return sizes[net][int(index)], sizes[net][int(index) + 1]
+
+        layers = self._sb3_layer_names()
+        for seed, init_seed in enumerate(init_seeds):
+            generator = torch.Generator().manual_seed(init_seed)
+            drawn = {name: pytorch_default_linear(*dims(name), generator)
+                     for name, _, _ in layers}
+            if self.hp.ortho_init:
+                drawn = {name: orthogonal_linear(*dims(name), gain, generator)
+                         for name, _, gain in layers}
+            for name, (weight, bias) in drawn.items():
+                self.params.set_linear(name, seed, weight, bias)
+        if self.log_std is not None:
+            with torch.no_grad():
+                self.log_std.fill_(self.hp.log_std_init)
+
+    # --- acting ---------------------------------------------------------------------------
+
+    def _observations(self, observations: np.ndarray) -> torch.Tensor:
+        obs = np.ascontiguousarray(observations, dtype=np.float32)
+        if obs.shape != (self.n_seeds, self.n_envs, self.observation_dim):
+            raise ValueError(f"observations: shape {obs.shape}, expected "
+                             f"{(self.n_seeds, self.n_envs, self.observation_dim)}")
+        return torch.from_numpy(obs)
+
+    @torch.no_grad()
+    def act(self, observations: np.ndarray,
+            deterministic: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Actions, values and log-probabilities of every seed's policy (SB3's policy
+        ``forward``); the actions are what :meth:`store` takes (continuous: unclipped),
+        :meth:`env_actions` makes them the env's.
+
+        Args:
+            observations: (S, n_envs, obs_dim).
+            deterministic: the mode (mean / most probable action) instead of a sample; draws
+                nothing from the streams.
+
+        Returns:
+            actions (S, n_envs, action_dim) float32 or (S, n_envs) int64; values and
+            log-probabilities (S, n_envs) float32.
+        """
+        obs = self._observations(observations)
+        values = self.critic(obs).squeeze(-1)
+        out = self.actor(obs)
+        if self.discrete:
+            probs = torch.softmax(out, dim=-1)
+            if deterministic:
+                actions = torch.argmax(probs, dim=-1)
+            else:
+                # inverse CDF of the seed's uniform: the first action whose CDF reaches it
+                uniform = torch.from_numpy(
+                    self.rng.random((self.n_envs,)).astype(np.float32)).unsqueeze(-1)
+                cdf = torch.cumsum(probs, dim=-1)
+                actions = (cdf < uniform).sum(-1).clamp_(max=self.action_dim - 1)
+            log_probs, _ = categorical_log_prob_entropy(out, actions)
+        else:
+            if deterministic:
+                actions = out
+            else:
+                noise = torch.from_numpy(
+                    self.rng.normal((self.n_envs, self.action_dim)).astype(np.float32))
+                # SB3's rsample: loc + eps * scale
+                actions = out + noise * torch.exp(self.log_std).unsqueeze(1)
+            log_probs = gaussian_log_prob(actions, out, self.log_std)
+        return actions.numpy(), values.numpy(), log_probs.numpy()
+
+    def env_actions(self, actions: np.ndarray) -> np.ndarray:
+        """The actions the env gets: continuous ones clipped to the action box (as SB3's
+        ``collect_rollouts`` clips them), discrete ones unchanged."""
+        if self.discrete:
+            return actions
+        return np.clip(actions, self.action_low, self.action_high)
+
+    @torch.no_grad()
+    def predict_values(self, observations: np.ndarray) -> np.ndarray:
+        """The critic's values V(observations), (S, n_envs) float32."""
+        return self.critic(self._observations(observations)).squeeze(-1).numpy()
+
+    @torch.no_grad()
+    def evaluate(self, observations: np.ndarray,
+                 actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """SB3's ``evaluate_actions``: values, log-probabilities and entropies, (S, n_envs)
+        each, of given actions."""
+        obs = self._observations(observations)
+        values = self.critic(obs).squeeze(-1)
+        log_probs, entropy = self._log_prob_entropy(self.actor(obs), self._actions(actions))
+        if entropy.dim() == 1:
+            entropy = entropy.unsqueeze(1).expand_as(log_probs)
+        return values.numpy(), log_probs.numpy(), entropy.numpy()
+
+    def _actions(self, actions: np.ndarray) -> torch.Tensor:
+        if self.discrete:
+            return torch.from_numpy(np.ascontiguousarray(actions, dtype=np.int64))
+        return torch.from_numpy(np.ascontiguousarray(actions, dtype=np.float32))
+
+    def _log_prob_entropy(self, out: torch.Tensor,
+                          actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(S, N) log-probabilities; entropies (S, N) (categorical) or (S,) (Gaussian)."""
+        if self.discrete:
+            return categorical_log_prob_entropy(out, actions)
+        return gaussian_log_prob(actions, out, self.log_std), gaussian_entropy(self.log_std)
+
+    # --- rollout --------------------------------------------------------------------------
+
+    @property
+    def rollout_full(self) -> bool:
+        """The rollout holds n_steps steps: time for :meth:`update`."""
+        return self.rollout.full
+
+    def store(self, observations: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
+              episode_starts: np.ndarray, values: np.ndarray, log_probs: np.ndarray,
+              truncated: np.ndarray | None = None,
+              terminal_observations: np.ndarray | None = None) -> None:
+        """Add one step of every seed to the rollout (SB3's ``RolloutBuffer.add``).
+
+        Args:
+            observations: (S, n_envs, obs_dim) the observations acted on.
+            actions, values, log_probs: what :meth:`act` returned for them.
+            rewards: (S, n_envs) the env's rewards.
+            episode_starts: (S, n_envs) whether ``observations`` start an episode (SB3's
+                ``_last_episode_starts``: True at the first step and after every done).
+            truncated: (S, n_envs) whether the step ended its episode by truncation (time
+                limit, the protocol's end) without a termination. As SB3 does for
+                ``TimeLimit.truncated``, the reward then gets ``gamma * V(terminal obs)``.
+            terminal_observations: (S, n_envs, obs_dim) the observations that ended the
+                truncated episodes (other rows are ignored); needed when any is truncated.
+        """
+        rollout = self.rollout
+        if rollout.full:
+            raise RuntimeError("the rollout is full: call update() first")
+        rewards = np.asarray(rewards, dtype=np.float32)
+        if truncated is not None and np.any(truncated):
+            if terminal_observations is None:
+                raise ValueError("truncated episodes need their terminal_observations")
+            # the values of every seed's terminal row are computed (lockstep), only truncated
+            # ones are used, so a seed's reward does not depend on its batch-mates
+            terminal_values = self.predict_values(terminal_observations)
+            rewards = np.where(np.asarray(truncated, dtype=bool),
+                               rewards + np.float32(self.hp.gamma) * terminal_values, rewards)
+        t = rollout.pos
+        rollout.observations[:, t] = observations
+        rollout.actions[:, t] = actions
+        rollout.rewards[:, t] = rewards
+        rollout.episode_starts[:, t] = episode_starts
+        rollout.values[:, t] = values
+        rollout.log_probs[:, t] = log_probs
+        rollout.pos += 1
+        self.num_timesteps += self.n_envs
+
+    # --- update ---------------------------------------------------------------------------
+
+    def learning_rate_now(self) -> float:
+        """The learning rate of the next update (constant, or the linear schedule at
+        ``num_timesteps``)."""
+        hp = self.hp
+        if hp.lr_schedule == "constant":
+            return float(hp.learning_rate)
+        done = min(1.0, self.num_timesteps / float(hp.schedule_timesteps))
+        final = hp.learning_rate * hp.lr_final_fraction
+        return float(hp.learning_rate + (final - hp.learning_rate) * done)
+
+    def _losses(self, obs: torch.Tensor, actions: torch.Tensor, old_values: torch.Tensor,
+                old_log_probs: torch.Tensor, advantages: torch.Tensor,
+                returns: torch.Tensor) -> dict[str, torch.Tensor]:
+        """PPO's losses of one minibatch, (S,) per seed (SB3's ``train`` loop body)."""
+        hp = self.hp
+        values = self.critic(obs).squeeze(-1)
+        log_probs, entropy = self._log_prob_entropy(self.actor(obs), actions)
+        if hp.normalize_advantage and advantages.shape[1] > 1:
+            # per seed, over its minibatch (torch's std: unbiased, as SB3)
+            advantages = ((advantages - advantages.mean(1, keepdim=True))
+                          / (advantages.std(1, keepdim=True) + 1e-8))
+        # clipped surrogate objective (Schulman et al. 2017)
+        ratio = torch.exp(log_probs - old_log_probs)
+        policy_loss_1 = advantages * ratio
+        policy_loss_2 = advantages * torch.clamp(ratio, 1 - hp.clip_range, 1 + hp.clip_range)
+        pg_loss = -torch.min(policy_loss_1, policy_loss_2).mean(1)
+        if hp.clip_range_vf is None:
+            values_pred = values
+        else:
+            values_pred = old_values + torch.clamp(values - old_values, -hp.clip_range_vf,
+                                                   hp.clip_range_vf)
+        value_loss = ((returns - values_pred) ** 2).mean(1)
+        entropy_loss = -(entropy.mean(1) if entropy.dim() == 2 else entropy)
+        loss = pg_loss + hp.ent_coef * entropy_loss + hp.vf_coef * value_loss
+        with torch.no_grad():
+            # the "k3" estimator of KL(old || new) (SB3's approx_kl)
+            log_ratio = log_probs - old_log_probs
+            approx_kl = ((torch.exp(log_ratio) - 1) - log_ratio).mean(1)
+            clip_fraction = ((ratio - 1).abs() > hp.clip_range).float().mean(1)
+        return {"loss": loss, "pg_loss": pg_loss, "value_loss": value_loss,
+                "entropy_loss": entropy_loss, "approx_kl": approx_kl,
+                "clip_fraction": clip_fraction}
+
+    def update(self, last_observations: np.ndarray,
+               last_dones: np.ndarray) -> dict[str, np.ndarray]:
+        """Returns and advantages of the full rollout, then PPO's update of every seed (SB3's
+        ``compute_returns_and_advantage`` and ``train``); empties the rollout.
+
+        Args:
+            last_observations: (S, n_envs) the observations after the rollout's last step.
+            last_dones: (S, n_envs) whether that step ended its episode.
+
+        Returns:
+            Per-seed (S,) float64 statistics, SB3's logger values: ``pg_loss``,
+            ``value_loss``, ``entropy_loss``, ``clip_fraction`` (means over the minibatches
+            the seed trained on), ``approx_kl`` (mean over its last epoch), ``loss`` (its last
+            minibatch), ``explained_variance``; and ``grad_norm`` (mean norm before clipping
+            over the seed's steps), ``n_minibatch_steps`` (steps taken, fewer with
+            ``target_kl``), ``learning_rate``.
+        """
+        hp = self.hp
+        rollout = self.rollout
+        if not rollout.full:
+            raise RuntimeError(f"the rollout holds {rollout.pos} of {hp.n_steps} steps")
+        S = self.n_seeds
+        N = hp.n_steps * self.n_envs
+
+        # 1. Generalized Advantage Estimation over the rollout (Schulman et al. 2016)
+        last_values = self.predict_values(last_observations)
+        advantages, returns = compute_gae(rollout.rewards, rollout.values,
+                                          rollout.episode_starts, last_values, last_dones,
+                                          hp.gamma, hp.gae_lambda)
+
+        # 2. one sample axis per seed, environment-major (SB3's swap_and_flatten)
+        def samples(array: np.ndarray) -> torch.Tensor:
+            swapped = np.ascontiguousarray(array.swapaxes(1, 2))
+            return torch.from_numpy(swapped.reshape(S, N, *array.shape[3:]))
+
+        data = [samples(rollout.observations), samples(rollout.actions),
+                samples(rollout.values), samples(rollout.log_probs), samples(advantages),
+                samples(returns)]
+        # every epoch's minibatch order from one lockstep draw: always n_epochs orders, so
+        # that the number of draws does not depend on early stops (target_kl)
+        orders = np.argsort(self.rng.random((hp.n_epochs, N)), axis=-1, kind="stable")
+        seed_rows = torch.arange(S).unsqueeze(1)
+        lr = self.learning_rate_now()
+
+        # 3. n_epochs of minibatch steps; `active`: seeds whose update goes on (target_kl)
+        active = np.ones(S, dtype=bool)
+        names = ("pg_loss", "value_loss", "entropy_loss", "clip_fraction")
+        sums = {name: np.zeros(S) for name in names}
+        n_minibatches = np.zeros(S)
+        kl_sum, kl_count = np.zeros(S), np.zeros(S)
+        last_loss = np.full(S, np.nan)
+        grad_norm_sum, n_steps_taken = np.zeros(S), np.zeros(S)
+        for epoch in range(hp.n_epochs):
+            in_epoch = active.copy()
+            kl_sum[active] = 0.0
+            kl_count[active] = 0.0
+            for start in range(0, N, hp.batch_size):
+                index = torch.from_numpy(orders[:, epoch, start:start + hp.batch_size])
+                minibatch = [tensor[seed_rows, index] for tensor in data]
+                losses = self._losses(*minibatch)
+                # SB3 logs a minibatch's numbers before its target_kl check
+                numbers = {name: value.detach().numpy().astype(np.float64)
+                           for name, value in losses.items()}
+                for name in names:
+                    sums[name][active] += numbers[name][active]
+                n_minibatches[active] += 1
+                kl_sum[active] += numbers["approx_kl"][active]
+                kl_count[active] += 1
+                last_loss[active] = numbers["loss"][active]
+                if hp.target_kl is not None:
+                    active = active & ~(numbers["approx_kl"] > 1.5 * hp.target_kl)
+                if not active.any():
+                    break
+                grads = torch.autograd.grad(losses["loss"].sum(), self.params.parameters)
+                grad = self.params.flatten(grads)
+                grad_norm = clip_grad_norm_per_seed(grad, hp.max_grad_norm).numpy()
+                self.optimizer.step(grad, lr, active)
+                grad_norm_sum[active] += grad_norm[active]
+                n_steps_taken[active] += 1
+            self.n_updates[in_epoch] += 1
+            if not active.any():
+                break
+
+        flat_values = rollout.values.reshape(S, -1)
+        stats = {name: sums[name] / n_minibatches for name in names}
+        with np.errstate(invalid="ignore", divide="ignore"):
+            stats["approx_kl"] = kl_sum / kl_count
+            stats["grad_norm"] = grad_norm_sum / n_steps_taken
+        stats["loss"] = last_loss
+        stats["explained_variance"] = explained_variance(flat_values, returns.reshape(S, -1))
+        stats["n_minibatch_steps"] = n_steps_taken
+        stats["learning_rate"] = np.full(S, lr)
+        rollout.pos = 0
+        return stats
+
+    # --- policies and state ---------------------------------------------------------------
+
+    def policy(self, seed_index: int) -> Callable[[np.ndarray], np.ndarray]:
+        """Seed ``seed_index``'s deterministic policy as a numpy function: observation(s)
+        (obs_dim,) or (N, obs_dim) -> the mean action clipped to the box (A,) / (N, A), or
+        the most probable discrete action. A snapshot: later updates do not change it."""
+        actor = self.actor.seed_copy(int(seed_index))
+        discrete, low, high = self.discrete, self.action_low, self.action_high
+        observation_dim = self.observation_dim
+
+        def act(observation: np.ndarray) -> np.ndarray:
+            obs = np.asarray(observation, dtype=np.float32)
+            single = obs.ndim == 1
+            x = torch.from_numpy(np.ascontiguousarray(obs.reshape(1, -1, observation_dim)))
+            with torch.no_grad():
+                out = actor(x)[0]
+            if discrete:
+                action = torch.argmax(torch.softmax(out, dim=-1), dim=-1).numpy()
+            else:
+                action = np.clip(out.numpy(), low, high)
+            return action[0] if single else action
+
+        return act
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Everything that continues training, as plain numpy arrays with the seed axis first:
+        ``params.<name>`` (S, ...), ``adam.exp_avg`` / ``adam.exp_avg_sq`` (S, P),
+        ``adam.steps`` (S,), ``rollout.<array>`` (S, n_steps, n_envs, ...), ``rollout.pos``,
+        ``num_timesteps``, ``n_updates`` (S,). The random streams belong to the caller."""
+        S = self.n_seeds
+        state = self.params.numpy_state("params.")
+        state.update(self.optimizer.numpy_state("adam."))
+        for name in Rollout.ARRAYS:
+            state[f"rollout.{name}"] = getattr(self.rollout, name).copy()
+        state["rollout.pos"] = np.full(S, self.rollout.pos, dtype=np.int64)
+        state["num_timesteps"] = np.full(S, self.num_timesteps, dtype=np.int64)
+        state["n_updates"] = self.n_updates.copy()
+        return state
+
+    def load_state_dict(self, state: Mapping[str, np.ndarray]) -> None:
+        """Inverse of :meth:`state_dict` (same seeds, architecture and n_envs)."""
+        expected = set(self.state_dict())
+        if set(state) != expected:
+            raise ValueError(f"state keys differ: missing {sorted(expected - set(state))}, "
+                             f"unexpected {sorted(set(state) - expected)}")
+        self.params.load_numpy_state(state, "params.")
+        self.optimizer.load_numpy_state(state, "adam.")
+        for name in Rollout.ARRAYS:
+            target = getattr(self.rollout, name)
+            value = np.asarray(state[f"rollout.{name}"])
+            if value.shape != target.shape:
+                raise ValueError(f"rollout.{name}: shape {value.shape}, expected {target.shape}")
+            target[...] = value
+        self.rollout.pos = _lockstep(state["rollout.pos"], "rollout.pos")
+        self.num_timesteps = _lockstep(state["num_timesteps"], "num_timesteps")
+        n_updates = np.asarray(state["n_updates"], dtype=np.int64)
+        if n_updates.shape != self.n_updates.shape:
+            raise ValueError(f"n_updates: shape {n_updates.shape}, expected {self.n_updates.shape}")
+        self.n_updates = n_updates.copy()
+
+    # --- stable-baselines3 interchange ----------------------------------------------------
+
+    def load_sb3(self, models: Sequence[Any]) -> None:
+        """Copy the policy parameters of SB3 ``PPO`` models into the seeds (seed s <-
+        ``models[s]``; same architecture). Adam's state is not copied."""
+        if len(models) != self.n_seeds:
+            raise ValueError(f"{len(models)} models for {self.n_seeds} seeds")
+        for seed, model in enumerate(models):
+            sb3 = model.policy.state_dict()
+            for name, module, _ in self._sb3_layer_names():
+                self.params.set_linear(name, seed, sb3[f"{module}.weight"], sb3[f"{module}.bias"])
+            if self.log_std is not None:
+                with torch.no_grad():
+                    self.log_std[seed].copy_(sb3["log_std"])
+
+    def sb3_policy_state(self, seed_index: int) -> dict[str, torch.Tensor]:
+        """Seed ``seed_index``'s parameters as SB3's ``model.policy.state_dict()``."""
+        state: dict[str, torch.Tensor] = {}
+        for name, module, _ in self._sb3_layer_names():
+            state[f"{module}.weight"] = self.params[f"{name}.weight"][seed_index].detach().t()
+            state[f"{module}.bias"] = self.params[f"{name}.bias"][seed_index].detach()
+        if self.log_std is not None:
+            state["log_std"] = self.log_std[seed_index].detach()
+        return {key: value.clone() for key, value in state.items()}
+
+    def to_sb3(self, seed_index: int, model: Any) -> None:
+        """Write seed ``seed_index``'s parameters into an SB3 ``PPO`` model (same
+        architecture), e.g. to save it as SB3's zip."""
+        model.policy.load_state_dict(self.sb3_policy_state(seed_index), strict=True)
+
+
+def _lockstep(values: np.ndarray, name: str) -> int:
+    """The one value every seed shares (counters of lockstep seeds)."""
+    unique = np.unique(np.asarray(values))
+    if unique.size != 1:
+        raise ValueError(f"{name}: seeds step in lockstep, got different values {unique}")
+    return int(unique[0])
