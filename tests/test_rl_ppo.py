@@ -234,7 +234,7 @@ def test_act_samples_sb3_distribution_with_stream_noise():
     obs = np.array([[[0.3, -0.9, 1.5], [-1.0, 0.1, -4.0]]], dtype=np.float32)
     twin = BatchRNG(keys(1))
     actions, values, log_probs = agent.act(obs)
-    noise = twin.normal((2, 1)).astype(np.float32)[0]
+    noise = twin.normal((hp.n_steps, 2, 1)).astype(np.float32)[0, 0]  # the block's first row
     with torch.no_grad():
         dist = model.policy.get_distribution(torch.from_numpy(obs[0]))
         sb3_values = model.policy.predict_values(torch.from_numpy(obs[0]))[:, 0]
@@ -460,7 +460,7 @@ def test_continuous_actions_clipped_for_env_only():
     assert np.any(actions != env_actions)  # std e^1.5: samples outside the box
     assert np.array_equal(env_actions, np.clip(actions, space.low, space.high))
     _, sampled_log_probs, _ = agent.evaluate(obs, actions)
-    assert np.array_equal(log_probs, sampled_log_probs)
+    np.testing.assert_allclose(log_probs, sampled_log_probs, rtol=1e-6, atol=1e-6)
     _, clipped_log_probs, _ = agent.evaluate(obs, env_actions)
     assert not np.allclose(log_probs, clipped_log_probs)
     mean, _, _ = agent.act(obs, deterministic=True)
@@ -493,12 +493,16 @@ def test_deterministic_policy_matches_act():
 
 
 def test_batched_adam_equals_torch_adam_and_masks_seeds():
+    """Per seed: torch.optim.Adam(fused=True) bit for bit, torch's default Adam (SB3's) to
+    float rounding; a masked seed keeps its parameters, moments and step count."""
     generator = torch.Generator().manual_seed(3)
     bank = ParameterBank(2, {"w": (3, 4), "b": (4,)})
     with torch.no_grad():
         bank.flat.copy_(torch.randn(2, 16, generator=generator))
-    reference = [bank.flat[s].clone().requires_grad_(True) for s in range(2)]
-    torch_adams = [torch.optim.Adam([p], lr=1e-2, eps=1e-5) for p in reference]
+    fused = [bank.flat[s].clone().requires_grad_(True) for s in range(2)]
+    default = [bank.flat[s].clone().requires_grad_(True) for s in range(2)]
+    optimizers = ([torch.optim.Adam([p], lr=1e-2, eps=1e-5, fused=True) for p in fused]
+                  + [torch.optim.Adam([p], lr=1e-2, eps=1e-5) for p in default])
     adam = BatchedAdam(bank.flat, eps=1e-5)
     for k in range(5):
         grad = torch.randn(2, 16, generator=generator)
@@ -506,10 +510,15 @@ def test_batched_adam_equals_torch_adam_and_masks_seeds():
         adam.step(grad.clone(), 1e-2, active)
         for s in range(2):
             if active[s]:
-                reference[s].grad = grad[s].clone()
-                torch_adams[s].step()
+                for p, optimizer in ((fused[s], optimizers[s]), (default[s], optimizers[2 + s])):
+                    p.grad = grad[s].clone()
+                    optimizer.step()
     for s in range(2):
-        assert torch.equal(bank.flat[s], reference[s].detach())
+        assert torch.equal(bank.flat[s], fused[s].detach())
+        torch.testing.assert_close(bank.flat[s], default[s].detach(), rtol=1e-6, atol=1e-7)
+        state = optimizers[s].state[fused[s]]
+        assert torch.equal(adam.exp_avg[s], state["exp_avg"])
+        assert torch.equal(adam.exp_avg_sq[s], state["exp_avg_sq"])
     assert list(adam.steps) == [5, 2]
 
 

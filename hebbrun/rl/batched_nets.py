@@ -24,14 +24,15 @@ with one torch thread):
   bits do not depend on S.
 - reductions are taken over axes inside a seed (never over the seed axis); elementwise
   operations (tanh, exp, log, Adam's arithmetic) are per element.
-- random numbers come from counter-based per-seed streams or per-seed generators.
+- random numbers come from counter-based per-seed streams or per-seed generators
+  (:class:`StreamBlock` draws them many uses at a time: a draw of the per-seed streams costs
+  tens of microseconds of numpy calls whatever its size).
 
 Adam. ``torch.optim.Adam`` is elementwise, so on batched tensors it is per seed as long as
 every seed steps together; but its step count (for the bias corrections) is one per tensor.
 PPO's ``target_kl`` stops seeds at different minibatches, after which a stopped seed must
-neither move nor count steps, so :class:`BatchedAdam` keeps one step count per seed and takes a
-mask of the seeds that step. With every seed stepping it computes torch's single-tensor Adam
-(same operations in the same order, the per-seed bias corrections as (S, 1) factors).
+neither move nor count steps, so :class:`BatchedAdam` makes each seed's row its own tensor
+of torch's fused Adam (its own step count) and steps only the rows of the seeds in a mask.
 """
 
 from __future__ import annotations
@@ -42,6 +43,8 @@ from typing import Literal
 
 import numpy as np
 import torch
+
+from hebbrun.rng import BatchRNG
 
 Activation = Literal["tanh", "relu"]
 
@@ -165,36 +168,42 @@ class ParameterBank:
 
 
 class BatchedMLP:
-    """S multilayer perceptrons: linear layers with an activation between them (none after
-    the last), the layout of SB3's ``mlp_extractor`` net followed by its output head.
+    """S multilayer perceptrons: linear layers with an activation between them, the layout of
+    SB3's ``mlp_extractor`` net followed by its output head (``activate_output=False``) or of
+    a latent net such as SAC's ``latent_pi`` (``activate_output=True``).
 
     Args:
         weights, biases: per layer, (S, in, out) and (S, out) tensors (views of a
             :class:`ParameterBank`, or detached copies).
         activation: hidden activation name (``tanh`` or ``relu``).
+        activate_output: apply the activation after the last layer too.
     """
 
     def __init__(self, weights: Sequence[torch.Tensor], biases: Sequence[torch.Tensor],
-                 activation: Activation) -> None:
+                 activation: Activation, activate_output: bool = False) -> None:
         self.weights = list(weights)
         self.biases = list(biases)
         self.activation_name = activation
         self.activation = ACTIVATIONS[activation]
+        self.activate_output = activate_output
 
     @classmethod
-    def from_bank(cls, bank: ParameterBank, prefix: str, activation: Activation) -> BatchedMLP:
+    def from_bank(cls, bank: ParameterBank, prefix: str, activation: Activation,
+                  activate_output: bool = False) -> BatchedMLP:
         """The MLP whose layers are the bank's ``{prefix}.{i}.weight/bias``."""
-        n_layers = sum(1 for name in bank.names if name.startswith(prefix + ".")
-                       and name.endswith(".weight"))
+        n_layers = 0
+        while f"{prefix}.{n_layers}.weight" in bank:
+            n_layers += 1
         return cls([bank[f"{prefix}.{i}.weight"] for i in range(n_layers)],
-                   [bank[f"{prefix}.{i}.bias"] for i in range(n_layers)], activation)
+                   [bank[f"{prefix}.{i}.bias"] for i in range(n_layers)], activation,
+                   activate_output)
 
     def __call__(self, x: torch.Tensor) -> torch.Tensor:
         """(S, N, in) -> (S, N, out)."""
         last = len(self.weights) - 1
         for i, (weight, bias) in enumerate(zip(self.weights, self.biases)):
             x = batched_linear(x, weight, bias)
-            if i < last:
+            if i < last or self.activate_output:
                 x = self.activation(x)
         return x
 
@@ -202,7 +211,58 @@ class BatchedMLP:
         """A detached copy of seed ``seed``'s network (S = 1), unaffected by later updates."""
         return BatchedMLP([w[seed:seed + 1].detach().clone() for w in self.weights],
                           [b[seed:seed + 1].detach().clone() for b in self.biases],
-                          self.activation_name)
+                          self.activation_name, self.activate_output)
+
+
+class StreamBlock:
+    """Draws of the seeds' streams made ``rows`` uses at a time.
+
+    Args:
+        rng: the seeds' streams (:class:`hebbrun.rng.BatchRNG`).
+        kind: ``normal`` (``rng.normal``) or ``random`` (uniform [0, 1), ``rng.random``).
+        row_shape: shape of one use, without the seed axis.
+        rows: uses per block.
+        dtype: dtype the draws are cast to.
+
+    :meth:`next` returns the next (S, *row_shape) row; when the block is used up it draws a
+    new one with one lockstep call ``rng.<kind>((rows, *row_shape))``. The call sequence of the
+    streams therefore depends only on how many rows were used, the same for every seed.
+    """
+
+    def __init__(self, rng: BatchRNG, kind: Literal["normal", "random"],
+                 row_shape: tuple[int, ...], rows: int, dtype: type = np.float32) -> None:
+        if kind not in ("normal", "random"):
+            raise ValueError(f"kind: normal or random, got {kind!r}")
+        self.rng, self.kind, self.rows = rng, kind, int(rows)
+        self.row_shape = tuple(int(d) for d in row_shape)
+        self.block = np.zeros((rng.batch_size, self.rows, *self.row_shape), dtype=dtype)
+        self.pos = self.rows  # used up: the first use draws
+
+    def next(self) -> np.ndarray:
+        """The next row, (S, *row_shape)."""
+        if self.pos == self.rows:
+            draw = self.rng.normal if self.kind == "normal" else self.rng.random
+            self.block[...] = draw((self.rows, *self.row_shape))
+            self.pos = 0
+        row = self.block[:, self.pos]
+        self.pos += 1
+        return row
+
+    def numpy_state(self, prefix: str) -> dict[str, np.ndarray]:
+        """The block (S, rows, ...) and the position in it (S,), as arrays (copies)."""
+        return {f"{prefix}block": self.block.copy(),
+                f"{prefix}pos": np.full(self.block.shape[0], self.pos, dtype=np.int64)}
+
+    def load_numpy_state(self, state: Mapping[str, np.ndarray], prefix: str) -> None:
+        """Inverse of :meth:`numpy_state`."""
+        block = np.asarray(state[prefix + "block"])
+        if block.shape != self.block.shape:
+            raise ValueError(f"{prefix}block: shape {block.shape}, expected {self.block.shape}")
+        positions = np.unique(np.asarray(state[prefix + "pos"]))
+        if positions.size != 1:
+            raise ValueError(f"{prefix}pos: the seeds draw in lockstep, got {positions}")
+        self.block[...] = block
+        self.pos = int(positions[0])
 
 
 def pytorch_default_linear(n_in: int, n_out: int,
@@ -257,55 +317,59 @@ class BatchedAdam:
         betas: (beta1, beta2).
         eps: added to the denominator (SB3's PPO uses 1e-5, torch's default is 1e-8).
 
-    :meth:`step` computes, for every seed that steps, torch's single-tensor Adam:
-    ``m = lerp(m, g, 1 - beta1)``, ``v = beta2 v + (1 - beta2) g^2``,
-    ``p -= lr / (1 - beta1^t) * m / (sqrt(v) / sqrt(1 - beta2^t) + eps)``; a seed outside the
-    mask keeps its parameters, moments and step count.
+    Each seed's row is one tensor of torch's fused Adam kernel (``torch._fused_adam_``, what
+    ``torch.optim.Adam(fused=True)`` runs): one pass over the parameters for all seeds, with
+    each row's own step count in its bias corrections. :meth:`step` passes only the rows of
+    the seeds that step, so a seed outside the mask keeps its parameters, moments and step
+    count. Per seed this is ``torch.optim.Adam(fused=True)`` on that seed alone, bit for bit;
+    SB3's default (single-tensor) Adam computes the same formula with other roundings.
     """
 
     def __init__(self, params: torch.Tensor, betas: tuple[float, float] = (0.9, 0.999),
                  eps: float = 1e-8) -> None:
+        if params.dim() != 2 or not params.is_contiguous():
+            raise ValueError("params must be a contiguous (S, P) tensor")
         self.params = params
         self.beta1, self.beta2 = float(betas[0]), float(betas[1])
         self.eps = float(eps)
         self.exp_avg = torch.zeros_like(params)
         self.exp_avg_sq = torch.zeros_like(params)
-        self.steps = np.zeros(params.shape[0], dtype=np.int64)
+        # per-seed rows (contiguous views) and step counts, as torch's optimizer state holds
+        # them per parameter tensor (float32 step tensors)
+        self._rows = (list(params.unbind(0)), list(self.exp_avg.unbind(0)),
+                      list(self.exp_avg_sq.unbind(0)))
+        self._steps = [torch.zeros((), dtype=torch.float32) for _ in range(params.shape[0])]
+
+    @property
+    def steps(self) -> np.ndarray:
+        """(S,) step counts."""
+        return np.array([int(step.item()) for step in self._steps], dtype=np.int64)
 
     @torch.no_grad()
     def step(self, grad: torch.Tensor, lr: float, active: np.ndarray | None = None) -> None:
         """One Adam step with gradient ``grad`` (S, P) for the seeds where ``active``."""
-        n_seeds = self.params.shape[0]
-        active = np.ones(n_seeds, dtype=bool) if active is None else np.asarray(active, bool)
-        steps = self.steps + active
-        # bias corrections in float64 from the integer step count, as torch does from its
-        # step (then cast to the parameters' dtype as torch casts its Python scalars)
-        t = np.maximum(steps, 1).astype(np.float64)
-        step_size = lr / (1.0 - self.beta1 ** t)
-        bias_correction2_sqrt = (1.0 - self.beta2 ** t) ** 0.5
-        neg_step_size = torch.from_numpy((-step_size).astype(np.float32)).unsqueeze(1)
-        bc2_sqrt = torch.from_numpy(bias_correction2_sqrt.astype(np.float32)).unsqueeze(1)
-
-        exp_avg = self.exp_avg.lerp(grad, 1.0 - self.beta1)
-        exp_avg_sq = self.exp_avg_sq.mul(self.beta2).addcmul_(grad, grad, value=1.0 - self.beta2)
-        denom = (exp_avg_sq.sqrt() / bc2_sqrt).add_(self.eps)
-        params = self.params.addcdiv(exp_avg * neg_step_size, denom)
-        if active.all():
-            self.exp_avg.copy_(exp_avg)
-            self.exp_avg_sq.copy_(exp_avg_sq)
-            self.params.copy_(params)
-        else:
-            mask = torch.from_numpy(active).unsqueeze(1)
-            self.exp_avg.copy_(torch.where(mask, exp_avg, self.exp_avg))
-            self.exp_avg_sq.copy_(torch.where(mask, exp_avg_sq, self.exp_avg_sq))
-            self.params.copy_(torch.where(mask, params, self.params))
-        self.steps = steps
+        if grad.shape != self.params.shape:
+            raise ValueError(f"grad: shape {tuple(grad.shape)}, expected "
+                             f"{tuple(self.params.shape)}")
+        grads = list(grad.contiguous().unbind(0))
+        params, exp_avgs, exp_avg_sqs = self._rows
+        steps = self._steps
+        if active is not None and not np.all(active):
+            seeds = np.flatnonzero(active)
+            if seeds.size == 0:
+                return
+            params, exp_avgs, exp_avg_sqs, steps, grads = (
+                [rows[s] for s in seeds] for rows in (params, exp_avgs, exp_avg_sqs, steps, grads))
+        torch._foreach_add_(steps, 1)
+        torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, lr=float(lr),
+                           beta1=self.beta1, beta2=self.beta2, weight_decay=0.0, eps=self.eps,
+                           amsgrad=False, maximize=False)
 
     def numpy_state(self, prefix: str) -> dict[str, np.ndarray]:
         """Moments (S, P) and step counts (S,) as arrays (copies)."""
         return {f"{prefix}exp_avg": self.exp_avg.numpy().copy(),
                 f"{prefix}exp_avg_sq": self.exp_avg_sq.numpy().copy(),
-                f"{prefix}steps": self.steps.copy()}
+                f"{prefix}steps": self.steps}
 
     @torch.no_grad()
     def load_numpy_state(self, state: Mapping[str, np.ndarray], prefix: str) -> None:
@@ -317,6 +381,8 @@ class BatchedAdam:
                                  f"{tuple(self.params.shape)}")
             getattr(self, name).copy_(torch.from_numpy(value))
         steps = np.asarray(state[prefix + "steps"], dtype=np.int64)
-        if steps.shape != self.steps.shape:
-            raise ValueError(f"{prefix}steps: shape {steps.shape}, expected {self.steps.shape}")
-        self.steps = steps.copy()
+        if steps.shape != (len(self._steps),):
+            raise ValueError(f"{prefix}steps: shape {steps.shape}, expected "
+                             f"{(len(self._steps),)}")
+        for tensor, value in zip(self._steps, steps):
+            tensor.fill_(float(value))

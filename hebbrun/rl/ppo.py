@@ -32,9 +32,11 @@ Randomness. Every draw comes from ``rng`` (:class:`hebbrun.rng.BatchRNG`, one co
 stream per seed, drawn for every seed in lockstep), in this order, so a seed's numbers never
 depend on its batch-mates:
 
-- :meth:`BatchedPPO.act` (``deterministic=False``): one ``rng.normal((n_envs, action_dim))``
-  (the Gaussian's standard-normal noise) or one ``rng.random((n_envs,))`` (the uniform of the
-  categorical's inverse CDF);
+- :meth:`BatchedPPO.act` (``deterministic=False``) uses one row of a noise block: the
+  Gaussian's standard-normal noise or the uniform of the categorical's inverse CDF. A block
+  of n_steps rows is one ``rng.normal((n_steps, n_envs, action_dim))`` or
+  ``rng.random((n_steps, n_envs))``, drawn when the previous block is used up (the first
+  stochastic act, then every n_steps stochastic acts); deterministic acts draw nothing;
 - :meth:`BatchedPPO.update`: one ``rng.random((n_epochs, n_steps * n_envs))``; epoch e's
   minibatch order of a seed is the stable argsort of its row e (samples indexed
   environment-major, ``env * n_steps + step``, as SB3's ``swap_and_flatten``).
@@ -59,6 +61,7 @@ from hebbrun.rl.batched_nets import (
     BatchedAdam,
     BatchedMLP,
     ParameterBank,
+    StreamBlock,
     clip_grad_norm_per_seed,
     mlp_shapes,
     orthogonal_linear,
@@ -67,6 +70,7 @@ from hebbrun.rl.batched_nets import (
 from hebbrun.rng import BatchRNG
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+_LOSS_NAMES = ("loss", "pg_loss", "value_loss", "entropy_loss", "approx_kl", "clip_fraction")
 
 
 @dataclass
@@ -305,6 +309,11 @@ class BatchedPPO:
 
         self.rollout = Rollout.empty(S, hp.n_steps, self.n_envs, self.observation_dim,
                                      self.action_dim, self.discrete)
+        # sampling noise, drawn n_steps acts at a time
+        if self.discrete:
+            self.noise = StreamBlock(rng, "random", (self.n_envs,), hp.n_steps)
+        else:
+            self.noise = StreamBlock(rng, "normal", (self.n_envs, self.action_dim), hp.n_steps)
         self.num_timesteps = 0  # env steps per seed so far (n_envs per store)
         # epochs of updates per seed (SB3's _n_updates; fewer for a seed stopped by target_kl)
         self.n_updates = np.zeros(S, dtype=np.int64)
@@ -365,15 +374,15 @@ class BatchedPPO:
 
         Args:
             observations: (S, n_envs, obs_dim).
-            deterministic: the mode (mean / most probable action) instead of a sample; draws
-                nothing from the streams.
+            deterministic: the mode (mean / most probable action) instead of a sample; uses
+                no noise.
 
         Returns:
             actions (S, n_envs, action_dim) float32 or (S, n_envs) int64; values and
             log-probabilities (S, n_envs) float32.
         """
         obs = self._observations(observations)
-        values = self.critic(obs).squeeze(-1)
+        values = self.critic(obs).squeeze(-1).numpy()
         out = self.actor(obs)
         if self.discrete:
             probs = torch.softmax(out, dim=-1)
@@ -381,21 +390,24 @@ class BatchedPPO:
                 actions = torch.argmax(probs, dim=-1)
             else:
                 # inverse CDF of the seed's uniform: the first action whose CDF reaches it
-                uniform = torch.from_numpy(
-                    self.rng.random((self.n_envs,)).astype(np.float32)).unsqueeze(-1)
+                uniform = torch.from_numpy(self.noise.next()).unsqueeze(-1)
                 cdf = torch.cumsum(probs, dim=-1)
                 actions = (cdf < uniform).sum(-1).clamp_(max=self.action_dim - 1)
             log_probs, _ = categorical_log_prob_entropy(out, actions)
+            return actions.numpy(), values, log_probs.numpy()
+        # diagonal Gaussian, in numpy on these few numbers (cheaper than torch calls)
+        mean = out.numpy()
+        log_std = self.log_std.detach().numpy()[:, None, :]
+        if deterministic:
+            noise = np.zeros_like(mean)
+            actions = mean
         else:
-            if deterministic:
-                actions = out
-            else:
-                noise = torch.from_numpy(
-                    self.rng.normal((self.n_envs, self.action_dim)).astype(np.float32))
-                # SB3's rsample: loc + eps * scale
-                actions = out + noise * torch.exp(self.log_std).unsqueeze(1)
-            log_probs = gaussian_log_prob(actions, out, self.log_std)
-        return actions.numpy(), values.numpy(), log_probs.numpy()
+            noise = self.noise.next()
+            std = torch.exp(self.log_std.detach()).numpy()[:, None, :]
+            actions = mean + noise * std  # SB3's rsample: loc + eps * scale
+        # the density at the sample, from its standard-normal noise ((a - mean) / std)
+        log_probs = (-0.5 * noise * noise - log_std - np.float32(_LOG_SQRT_2PI)).sum(-1)
+        return actions, values, log_probs
 
     def env_actions(self, actions: np.ndarray) -> np.ndarray:
         """The actions the env gets: continuous ones clipped to the action box (as SB3's
@@ -581,13 +593,15 @@ class BatchedPPO:
             in_epoch = active.copy()
             kl_sum[active] = 0.0
             kl_count[active] = 0.0
+            # each seed's samples in its epoch order; minibatches are slices of it
+            order = torch.from_numpy(orders[:, epoch])
+            shuffled = [tensor[seed_rows, order] for tensor in data]
             for start in range(0, N, hp.batch_size):
-                index = torch.from_numpy(orders[:, epoch, start:start + hp.batch_size])
-                minibatch = [tensor[seed_rows, index] for tensor in data]
+                minibatch = [tensor[:, start:start + hp.batch_size] for tensor in shuffled]
                 losses = self._losses(*minibatch)
                 # SB3 logs a minibatch's numbers before its target_kl check
-                numbers = {name: value.detach().numpy().astype(np.float64)
-                           for name, value in losses.items()}
+                stacked = torch.stack([losses[name] for name in _LOSS_NAMES]).detach()
+                numbers = dict(zip(_LOSS_NAMES, stacked.numpy().astype(np.float64)))
                 for name in names:
                     sums[name][active] += numbers[name][active]
                 n_minibatches[active] += 1
@@ -648,13 +662,15 @@ class BatchedPPO:
         """Everything that continues training, as plain numpy arrays with the seed axis first:
         ``params.<name>`` (S, ...), ``adam.exp_avg`` / ``adam.exp_avg_sq`` (S, P),
         ``adam.steps`` (S,), ``rollout.<array>`` (S, n_steps, n_envs, ...), ``rollout.pos``,
-        ``num_timesteps``, ``n_updates`` (S,). The random streams belong to the caller."""
+        ``noise.block`` (the sampling noise drawn ahead), ``noise.pos``, ``num_timesteps``,
+        ``n_updates`` (S,). The random streams belong to the caller (save its counter)."""
         S = self.n_seeds
         state = self.params.numpy_state("params.")
         state.update(self.optimizer.numpy_state("adam."))
         for name in Rollout.ARRAYS:
             state[f"rollout.{name}"] = getattr(self.rollout, name).copy()
         state["rollout.pos"] = np.full(S, self.rollout.pos, dtype=np.int64)
+        state.update(self.noise.numpy_state("noise."))
         state["num_timesteps"] = np.full(S, self.num_timesteps, dtype=np.int64)
         state["n_updates"] = self.n_updates.copy()
         return state
@@ -674,6 +690,7 @@ class BatchedPPO:
                 raise ValueError(f"rollout.{name}: shape {value.shape}, expected {target.shape}")
             target[...] = value
         self.rollout.pos = _lockstep(state["rollout.pos"], "rollout.pos")
+        self.noise.load_numpy_state(state, "noise.")
         self.num_timesteps = _lockstep(state["num_timesteps"], "num_timesteps")
         n_updates = np.asarray(state["n_updates"], dtype=np.int64)
         if n_updates.shape != self.n_updates.shape:
