@@ -220,9 +220,11 @@ def test_target_kl_stops_where_sb3_stops(monkeypatch):
 
 
 def test_discrete_equals_sb3(monkeypatch):
+    """CartPole-v1; max_grad_norm above every gradient norm: the unclipped path."""
     hp = PPOHyperparameters(n_steps=128, batch_size=32, n_epochs=2, learning_rate=1e-3,
-                            ent_coef=0.01)
-    check_against_sb3("CartPole-v1", hp, monkeypatch)
+                            ent_coef=0.01, max_grad_norm=1e4)
+    stats = check_against_sb3("CartPole-v1", hp, monkeypatch)
+    assert np.all(stats["grad_norm"] < hp.max_grad_norm)
 
 
 def test_act_samples_sb3_distribution_with_stream_noise():

@@ -1,0 +1,654 @@
+"""SAC for S independent seeds at once: stable-baselines3's algorithm with a seed axis.
+
+Soft Actor-Critic (Haarnoja et al. 2018, "Soft Actor-Critic: Off-Policy Maximum Entropy Deep
+Reinforcement Learning with a Stochastic Actor", and "Soft Actor-Critic Algorithms and
+Applications" for the automatic entropy tuning), computed as SB3's ``SAC`` computes it
+(``stable_baselines3/sac/sac.py``, ``sac/policies.py``, ``common/policies.py``,
+``common/distributions.py``, ``common/buffers.py``), for S seeds that step in lockstep:
+
+- actor: an MLP latent (``net_arch``, activation after every layer) with two linear heads,
+  the Gaussian's mean and its log standard deviation (clamped to [-20, 2]); actions
+  ``tanh(mean + std * noise)`` in [-1, 1] with the tanh log-probability correction
+  ``log pi(a|s) = log N(u) - sum log(1 - tanh(u)^2 + 1e-6)``; the env gets them rescaled to
+  the action box (:meth:`BatchedSAC.env_actions`);
+- twin Q critics on (observation, action) and their Polyak-averaged targets (``tau``);
+- entropy coefficient: fixed, or ``auto`` (log alpha per seed, target entropy
+  -action_dim by default) learned with its own Adam;
+- replay buffer per seed (S, buffer_size, n_envs, ...) as numpy arrays, sampled with each
+  seed's own indices; ``learning_starts`` steps of uniform random actions first;
+  ``train_freq`` / ``gradient_steps`` as SB3 (:attr:`BatchedSAC.update_due`).
+
+Only SB3's defaults for what is not listed (``use_sde=False``, no action noise, one-step
+returns, ``n_critics=2``, separate feature extractors, constant learning rate).
+
+A step of the online loop::
+
+    actions = agent.act(obs)                                  # (S, n_envs, A) in [-1, 1]
+    next_obs, rewards, terminated, truncated, terminal_obs = env.step(agent.env_actions(actions))
+    done = terminated | truncated
+    agent.store(obs, actions, rewards, np.where(done[..., None], terminal_obs, next_obs),
+                terminated)                                   # a truncation is not a "done"
+    if agent.update_due:
+        stats = agent.update()                                # per-seed (S,) arrays
+    obs = next_obs
+
+Randomness. Every draw comes from ``rng`` (:class:`hebbrun.rng.BatchRNG`, one counter-based
+stream per seed, drawn for every seed in lockstep) through blocks of
+:data:`BatchedSAC.BLOCK_ROWS` uses (:class:`~hebbrun.rl.batched_nets.StreamBlock`), so a
+seed's numbers never depend on its batch-mates:
+
+- :meth:`BatchedSAC.act` before ``learning_starts`` steps: one row of a uniform block
+  ``rng.random((BLOCK_ROWS, n_envs, A))`` (the action ``2u - 1``); after: one row of a
+  normal block ``rng.normal((BLOCK_ROWS, n_envs, A))``; deterministic acts draw nothing;
+- every gradient step: one row of ``rng.random((BLOCK_ROWS, batch_size))`` (float64: the
+  replay indices ``floor(u * filled * n_envs)``, position-major, env-minor) and one row of
+  ``rng.normal((BLOCK_ROWS, 2, batch_size, A))`` (the actor's noise at the observations, then
+  at the next observations).
+
+The initial parameters of seed s come from ``torch.Generator().manual_seed(init_seeds[s])``,
+drawn in SB3's construction order, so they equal those of SB3's ``SAC(..., seed=init_seeds[s])``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from hebbrun.rl.batched_nets import (
+    Activation,
+    BatchedAdam,
+    BatchedMLP,
+    ParameterBank,
+    StreamBlock,
+    batched_linear,
+    mlp_shapes,
+    pytorch_default_linear,
+)
+from hebbrun.rng import BatchRNG
+
+_LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+#: SB3's caps of the actor's log standard deviation
+LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
+#: SB3's epsilon in the tanh log-probability correction
+TANH_EPSILON = 1e-6
+
+
+@dataclass
+class SACHyperparameters:
+    """SAC's hyperparameters, under SB3's names and with SB3's defaults.
+
+    Attributes:
+        learning_rate: Adam's learning rate (actor, critics and entropy coefficient).
+        buffer_size: replay capacity per env (per seed).
+        learning_starts: env steps of uniform random actions before learning.
+        batch_size: replay minibatch size.
+        tau: Polyak coefficient of the target critics.
+        gamma: discount factor.
+        train_freq: env steps (per env) between trainings.
+        gradient_steps: gradient steps per training; -1: as many as env steps collected.
+        ent_coef: a float, ``auto`` (learned from 1) or ``auto_<initial value>``.
+        target_update_interval: gradient steps between target updates.
+        target_entropy: ``auto`` (-action_dim) or a float.
+        net_arch: hidden layers of the actor and of each critic.
+        activation: hidden activation, ``relu`` (SB3's SAC default) or ``tanh``.
+        adam_eps: Adam's epsilon of the actor and the critics (SB3: torch's 1e-8).
+        use_sde: must be False (generalised state-dependent exploration is not supported).
+    """
+
+    learning_rate: float = 3e-4
+    buffer_size: int = 1_000_000
+    learning_starts: int = 100
+    batch_size: int = 256
+    tau: float = 0.005
+    gamma: float = 0.99
+    train_freq: int = 1
+    gradient_steps: int = 1
+    ent_coef: str | float = "auto"
+    target_update_interval: int = 1
+    target_entropy: str | float = "auto"
+    net_arch: list[int] = field(default_factory=lambda: [256, 256])
+    activation: Activation = "relu"
+    adam_eps: float = 1e-8
+    use_sde: bool = False
+
+    def __post_init__(self) -> None:
+        if self.use_sde:
+            raise ValueError("use_sde=True is not supported (only SB3's default exploration)")
+        if self.buffer_size < 1 or self.batch_size < 1 or self.train_freq < 1:
+            raise ValueError("buffer_size, batch_size and train_freq must be >= 1")
+        if self.gradient_steps < -1:
+            raise ValueError("gradient_steps must be >= -1")
+        if self.activation not in ("tanh", "relu"):
+            raise ValueError(f"activation: tanh or relu, got {self.activation!r}")
+        if isinstance(self.ent_coef, str):
+            if self.ent_coef != "auto" and not self.ent_coef.startswith("auto_"):
+                raise ValueError(f"ent_coef: a float, auto or auto_<value>, got "
+                                 f"{self.ent_coef!r}")
+            if self.ent_coef.startswith("auto_") and float(self.ent_coef[5:]) <= 0:
+                raise ValueError("the initial value of ent_coef must be positive")
+
+
+def squashed_gaussian(mean: torch.Tensor, log_std: torch.Tensor,
+                      noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """A tanh-squashed Gaussian sample and its log-probability (SB3's
+    ``SquashedDiagGaussianDistribution.log_prob_from_params``), reparameterised.
+
+    Args:
+        mean, log_std, noise: (S, N, A); ``noise`` standard normal.
+
+    Returns:
+        actions ``tanh(mean + exp(log_std) * noise)`` (S, N, A) and log-probabilities (S, N):
+        the Gaussian's log-density at the pre-tanh sample minus ``sum log(1 - a^2 + 1e-6)``.
+    """
+    std = torch.exp(log_std)
+    gaussian = mean + noise * std  # SB3's rsample: loc + eps * scale
+    actions = torch.tanh(gaussian)
+    log_prob = (-((gaussian - mean) ** 2) / (2 * std ** 2) - log_std - _LOG_SQRT_2PI).sum(-1)
+    log_prob = log_prob - torch.log(1 - actions ** 2 + TANH_EPSILON).sum(-1)
+    return actions, log_prob
+
+
+@dataclass
+class ReplayBuffer:
+    """S seeds' replay buffers: numpy arrays (S, buffer_size, n_envs, ...), one shared write
+    position (the seeds store in lockstep)."""
+
+    observations: np.ndarray
+    next_observations: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    dones: np.ndarray
+    pos: int = 0
+    full: bool = False
+
+    ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones")
+
+    @classmethod
+    def empty(cls, n_seeds: int, buffer_size: int, n_envs: int, observation_dim: int,
+              action_dim: int) -> ReplayBuffer:
+        """Zeroed storage (np.zeros: pages are committed only when written)."""
+        shape = (n_seeds, buffer_size, n_envs)
+        return cls(np.zeros((*shape, observation_dim), np.float32),
+                   np.zeros((*shape, observation_dim), np.float32),
+                   np.zeros((*shape, action_dim), np.float32),
+                   np.zeros(shape, np.float32), np.zeros(shape, np.float32))
+
+    @property
+    def size(self) -> int:
+        """Filled positions (per env)."""
+        return self.rewards.shape[1] if self.full else self.pos
+
+
+class BatchedSAC:
+    """S independent SAC agents (SB3's ``SAC`` with ``MlpPolicy``) stepping in lockstep.
+
+    Args:
+        observation_dim: length of an observation vector.
+        action_space: a 1-D ``gym.spaces.Box`` with finite bounds.
+        hyperparameters: :class:`SACHyperparameters`.
+        rng: the seeds' random streams (S = ``rng.batch_size``); see the module docstring for
+            the draws. The caller owns it (and its counter, for checkpoints).
+        init_seeds: one integer per seed for its initial parameters.
+        n_envs: envs per seed.
+
+    All arrays in and out have the seed axis first: observations (S, n_envs, obs_dim),
+    actions (S, n_envs, A) in [-1, 1] (the policy's squashed actions, what the replay buffer
+    keeps), rewards / flags (S, n_envs).
+    """
+
+    #: uses per block of stream draws (see the module docstring)
+    BLOCK_ROWS = 64
+
+    def __init__(self, observation_dim: int, action_space: gym.spaces.Box,
+                 hyperparameters: SACHyperparameters, rng: BatchRNG,
+                 init_seeds: Sequence[int], n_envs: int = 1) -> None:
+        hp = hyperparameters
+        self.hp = hp
+        self.rng = rng
+        self.n_seeds = S = rng.batch_size
+        if len(init_seeds) != S:
+            raise ValueError(f"{len(init_seeds)} init_seeds for {S} seeds")
+        if not (isinstance(action_space, gym.spaces.Box) and len(action_space.shape) == 1
+                and np.all(np.isfinite(action_space.low))
+                and np.all(np.isfinite(action_space.high))):
+            raise ValueError(f"action space must be a bounded 1-D Box, got {action_space}")
+        self.n_envs = int(n_envs)
+        self.observation_dim = int(observation_dim)
+        self.action_dim = A = int(action_space.shape[0])
+        self.action_low = action_space.low.astype(np.float32)
+        self.action_high = action_space.high.astype(np.float32)
+
+        # Parameters. Actor: latent MLP (activation after every layer), heads mu and log_std.
+        # Critics qf0 and qf1 on [observation, action], in one bank (one critic optimizer);
+        # their targets in a bank of the same layout.
+        latent = hp.net_arch[-1] if hp.net_arch else self.observation_dim
+        actor_shapes = {**mlp_shapes("latent", [self.observation_dim, *hp.net_arch]),
+                        **mlp_shapes("mu", [latent, A]), **mlp_shapes("log_std", [latent, A])}
+        q_sizes = [self.observation_dim + A, *hp.net_arch, 1]
+        critic_shapes = {**mlp_shapes("qf0", q_sizes), **mlp_shapes("qf1", q_sizes)}
+        self.actor_params = ParameterBank(S, actor_shapes)
+        self.critic_params = ParameterBank(S, critic_shapes)
+        self.target_params = ParameterBank(S, critic_shapes)
+        self.latent = BatchedMLP.from_bank(self.actor_params, "latent", hp.activation,
+                                           activate_output=True)
+        self.q_nets = [BatchedMLP.from_bank(self.critic_params, f"qf{i}", hp.activation)
+                       for i in range(2)]
+        self.q_targets = [BatchedMLP.from_bank(self.target_params, f"qf{i}", hp.activation)
+                          for i in range(2)]
+        self._initialise([self.observation_dim, *hp.net_arch], q_sizes,
+                         [int(seed) for seed in init_seeds])
+        self.target_params.copy_from(self.critic_params)
+        self.actor_optimizer = BatchedAdam(self.actor_params.flat, eps=hp.adam_eps)
+        self.critic_optimizer = BatchedAdam(self.critic_params.flat, eps=hp.adam_eps)
+
+        # Entropy coefficient: log alpha per seed and its Adam (torch's default eps, as SB3)
+        self.target_entropy = (float(-A) if hp.target_entropy == "auto"
+                               else float(hp.target_entropy))
+        self.learn_ent_coef = isinstance(hp.ent_coef, str)
+        if self.learn_ent_coef:
+            initial = float(hp.ent_coef[5:]) if hp.ent_coef.startswith("auto_") else 1.0
+            self.ent_params = ParameterBank(S, {"log_ent_coef": (1,)})
+            with torch.no_grad():
+                self.ent_params.flat.fill_(math.log(initial))
+            self.ent_optimizer = BatchedAdam(self.ent_params.flat)
+        else:
+            self.ent_coef_value = float(hp.ent_coef)
+
+        self.replay = ReplayBuffer.empty(S, hp.buffer_size, self.n_envs, self.observation_dim,
+                                         A)
+        rows = self.BLOCK_ROWS
+        self.warmup_noise = StreamBlock(rng, "random", (self.n_envs, A), rows)
+        self.action_noise = StreamBlock(rng, "normal", (self.n_envs, A), rows)
+        self.batch_uniforms = StreamBlock(rng, "random", (hp.batch_size,), rows, np.float64)
+        self.batch_noise = StreamBlock(rng, "normal", (2, hp.batch_size, A), rows)
+        self.num_timesteps = 0  # env steps per seed (n_envs per store)
+        self.n_stores = 0  # store() calls (SB3's vec-env steps, for train_freq)
+        self.n_updates = 0  # gradient steps so far (SB3's _n_updates)
+
+    def _sb3_layer_names(self) -> list[tuple[str, str, str]]:
+        """(bank, our layer, SB3's module) in SB3's construction order: the actor's latent
+        layers, mu, log_std, then critic qf0's and qf1's layers."""
+        n_hidden = len(self.hp.net_arch)
+        names = [("actor", f"latent.{i}", f"actor.latent_pi.{2 * i}") for i in range(n_hidden)]
+        names += [("actor", "mu.0", "actor.mu"), ("actor", "log_std.0", "actor.log_std")]
+        for q in range(2):
+            names += [("critic", f"qf{q}.{i}", f"critic.qf{q}.{2 * i}")
+                      for i in range(n_hidden + 1)]
+        return names
+
+    def _initialise(self, latent_sizes: list[int], q_sizes: list[int],
+                    init_seeds: list[int]) -> None:
+        """Each seed's parameters from its own generator, with PyTorch's default
+        ``nn.Linear`` init in SB3's construction order (SAC has no orthogonal init)."""
+        latent = latent_sizes[-1]
+        dims = {f"latent.{i}": (latent_sizes[i], latent_sizes[i + 1])
+                for i in range(len(latent_sizes) - 1)}
+        dims["mu.0"] = dims["log_std.0"] = (latent, self.action_dim)
+        for q in range(2):
+            dims.update({f"qf{q}.{i}": (q_sizes[i], q_sizes[i + 1])
+                         for i in range(len(q_sizes) - 1)})
+        banks = {"actor": self.actor_params, "critic": self.critic_params}
+        for seed, init_seed in enumerate(init_seeds):
+            generator = torch.Generator().manual_seed(init_seed)
+            for bank, name, _ in self._sb3_layer_names():
+                weight, bias = pytorch_default_linear(*dims[name], generator)
+                banks[bank].set_linear(name, seed, weight, bias)
+
+    # --- networks -------------------------------------------------------------------------
+
+    def _actor(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The Gaussian's mean and clamped log standard deviation, (S, N, A) each."""
+        latent = self.latent(obs)
+        params = self.actor_params
+        mean = batched_linear(latent, params["mu.0.weight"], params["mu.0.bias"])
+        log_std = batched_linear(latent, params["log_std.0.weight"], params["log_std.0.bias"])
+        return mean, torch.clamp(log_std, LOG_STD_MIN, LOG_STD_MAX)
+
+    def _q_values(self, nets: list[BatchedMLP], obs: torch.Tensor,
+                  actions: torch.Tensor) -> list[torch.Tensor]:
+        """Each critic's Q(obs, actions), (S, N) each."""
+        x = torch.cat([obs, actions], dim=-1)
+        return [net(x).squeeze(-1) for net in nets]
+
+    def ent_coef(self) -> torch.Tensor:
+        """(S, 1) entropy coefficients alpha (detached)."""
+        if self.learn_ent_coef:
+            return torch.exp(self.ent_params["log_ent_coef"].detach())
+        return torch.full((self.n_seeds, 1), self.ent_coef_value)
+
+    # --- acting ---------------------------------------------------------------------------
+
+    def _observations(self, observations: np.ndarray) -> torch.Tensor:
+        obs = np.ascontiguousarray(observations, dtype=np.float32)
+        if obs.shape != (self.n_seeds, self.n_envs, self.observation_dim):
+            raise ValueError(f"observations: shape {obs.shape}, expected "
+                             f"{(self.n_seeds, self.n_envs, self.observation_dim)}")
+        return torch.from_numpy(obs)
+
+    @torch.no_grad()
+    def act(self, observations: np.ndarray, deterministic: bool = False) -> np.ndarray:
+        """Every seed's action in [-1, 1] (what :meth:`store` takes; :meth:`env_actions`
+        makes it the env's): before ``learning_starts`` env steps a uniform random action
+        (unless deterministic), then a sample of the squashed Gaussian, or ``tanh(mean)`` when
+        deterministic.
+
+        Args:
+            observations: (S, n_envs, obs_dim).
+            deterministic: the policy's mode; uses no noise.
+
+        Returns:
+            (S, n_envs, A) float32 actions.
+        """
+        obs = self._observations(observations)
+        if not deterministic and self.num_timesteps < self.hp.learning_starts:
+            return 2.0 * self.warmup_noise.next() - 1.0
+        mean, log_std = self._actor(obs)
+        if deterministic:
+            return torch.tanh(mean).numpy()
+        noise = torch.from_numpy(self.action_noise.next())
+        return torch.tanh(mean + noise * torch.exp(log_std)).numpy()
+
+    def env_actions(self, actions: np.ndarray) -> np.ndarray:
+        """Actions in [-1, 1] rescaled to the action box (SB3's ``unscale_action``)."""
+        low, high = self.action_low, self.action_high
+        return low + (0.5 * (np.asarray(actions, dtype=np.float32) + 1.0) * (high - low))
+
+    def policy(self, seed_index: int) -> Callable[[np.ndarray], np.ndarray]:
+        """Seed ``seed_index``'s deterministic policy as a numpy function: observation(s)
+        (obs_dim,) or (N, obs_dim) -> ``tanh(mean)`` rescaled to the box, (A,) / (N, A). A
+        snapshot: later updates do not change it."""
+        seed = int(seed_index)
+        latent = self.latent.seed_copy(seed)
+        params = self.actor_params
+        mu_weight = params["mu.0.weight"][seed:seed + 1].detach().clone()
+        mu_bias = params["mu.0.bias"][seed:seed + 1].detach().clone()
+        observation_dim = self.observation_dim
+
+        def act(observation: np.ndarray) -> np.ndarray:
+            obs = np.asarray(observation, dtype=np.float32)
+            single = obs.ndim == 1
+            x = torch.from_numpy(np.ascontiguousarray(obs.reshape(1, -1, observation_dim)))
+            with torch.no_grad():
+                mean = batched_linear(latent(x), mu_weight, mu_bias)[0]
+            action = self.env_actions(torch.tanh(mean).numpy())
+            return action[0] if single else action
+
+        return act
+
+    # --- replay and update ----------------------------------------------------------------
+
+    def store(self, observations: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
+              next_observations: np.ndarray, terminated: np.ndarray) -> None:
+        """Add one transition of every seed and env to the replay buffers (SB3's
+        ``_store_transition`` + ``ReplayBuffer.add``).
+
+        Args:
+            observations: (S, n_envs, obs_dim) the observations acted on.
+            actions: (S, n_envs, A) what :meth:`act` returned (in [-1, 1]).
+            rewards: (S, n_envs).
+            next_observations: (S, n_envs, obs_dim) the observations after the step: where an
+                episode ended, its terminal observation (not the reset one).
+            terminated: (S, n_envs) whether the episode terminated; a truncation (time limit)
+                is not a termination, so its target still bootstraps (SB3's
+                ``handle_timeout_termination``).
+        """
+        replay = self.replay
+        t = replay.pos
+        replay.observations[:, t] = observations
+        replay.next_observations[:, t] = next_observations
+        replay.actions[:, t] = actions
+        replay.rewards[:, t] = rewards
+        replay.dones[:, t] = terminated
+        replay.pos += 1
+        if replay.pos == self.hp.buffer_size:
+            replay.full = True
+            replay.pos = 0
+        self.num_timesteps += self.n_envs
+        self.n_stores += 1
+
+    @property
+    def update_due(self) -> bool:
+        """Time for :meth:`update`: ``train_freq`` steps since the last training and more
+        than ``learning_starts`` env steps (SB3's ``learn`` loop)."""
+        return (self.n_stores % self.hp.train_freq == 0
+                and self.num_timesteps > self.hp.learning_starts)
+
+    def _sample(self) -> list[torch.Tensor]:
+        """A replay minibatch of every seed, its own indices: observations, actions,
+        next observations, dones, rewards, (S, batch_size, ...) each."""
+        replay = self.replay
+        n_slots = replay.size * self.n_envs
+        slots = np.minimum((self.batch_uniforms.next() * n_slots).astype(np.int64), n_slots - 1)
+        positions, envs = np.divmod(slots, self.n_envs)
+        seeds = np.arange(self.n_seeds)[:, None]
+        return [torch.from_numpy(getattr(replay, name)[seeds, positions, envs])
+                for name in ("observations", "actions", "next_observations", "dones",
+                             "rewards")]
+
+    def update(self, gradient_steps: int | None = None) -> dict[str, np.ndarray]:
+        """SB3's ``SAC.train``: ``gradient_steps`` (default: the hyperparameter's) gradient
+        steps of every seed on its own replay minibatches.
+
+        Each step, as SB3 and in its order: the entropy coefficient's loss and Adam step
+        (with alpha taken before it), the soft TD target from the target critics at the next
+        observations, the critics' loss ``0.5 * sum_i MSE(Q_i, target)`` and Adam step, the
+        actor's loss ``mean(alpha log pi - min_i Q_i)`` with the updated critics and Adam
+        step, the targets' Polyak update every ``target_update_interval`` steps.
+
+        Returns:
+            Per-seed (S,) float64 means over the steps: ``critic_loss``, ``actor_loss``,
+            ``ent_coef`` and (with a learned coefficient) ``ent_coef_loss``.
+        """
+        hp = self.hp
+        if gradient_steps is None:
+            gradient_steps = (hp.gradient_steps if hp.gradient_steps >= 0
+                              else hp.train_freq * self.n_envs)
+        if self.replay.size == 0:
+            raise RuntimeError("the replay buffers are empty")
+        S = self.n_seeds
+        sums = {name: np.zeros(S) for name in ("critic_loss", "actor_loss", "ent_coef",
+                                                "ent_coef_loss")}
+        for step in range(gradient_steps):
+            obs, actions, next_obs, dones, rewards = self._sample()
+            noise = torch.from_numpy(self.batch_noise.next())
+            losses = self.gradient_step(obs, actions, next_obs, dones, rewards, noise[:, 0],
+                                        noise[:, 1], update_target=step
+                                        % hp.target_update_interval == 0)
+            for name, value in losses.items():
+                sums[name] += value
+        self.n_updates += gradient_steps
+        stats = {name: value / max(gradient_steps, 1) for name, value in sums.items()}
+        if not self.learn_ent_coef:
+            del stats["ent_coef_loss"]
+        return stats
+
+    def gradient_step(self, obs: torch.Tensor, actions: torch.Tensor, next_obs: torch.Tensor,
+                      dones: torch.Tensor, rewards: torch.Tensor, noise: torch.Tensor,
+                      next_noise: torch.Tensor, update_target: bool = True
+                      ) -> dict[str, np.ndarray]:
+        """One SAC gradient step of every seed on a given minibatch (see :meth:`update`).
+
+        Args:
+            obs, next_obs: (S, B, obs_dim); actions: (S, B, A) in [-1, 1];
+                dones, rewards: (S, B).
+            noise, next_noise: (S, B, A) standard normals of the actor's samples at ``obs``
+                and at ``next_obs``.
+            update_target: Polyak-average the target critics after the step.
+
+        Returns:
+            Per-seed (S,) float64 ``critic_loss``, ``actor_loss``, ``ent_coef`` and
+            ``ent_coef_loss`` (0 with a fixed coefficient).
+        """
+        hp = self.hp
+        lr = float(hp.learning_rate)
+        # the actor's sample at the observations (reparameterised: kept for the actor loss)
+        mean, log_std = self._actor(obs)
+        actions_pi, log_prob = squashed_gaussian(mean, log_std, noise)
+
+        # entropy coefficient (Haarnoja et al. 2018b): alpha before its step is used below
+        ent_coef = self.ent_coef()
+        if self.learn_ent_coef:
+            log_ent_coef = self.ent_params["log_ent_coef"]
+            ent_coef_loss = -(log_ent_coef * (log_prob + self.target_entropy).detach()).mean(1)
+            (grad,) = torch.autograd.grad(ent_coef_loss.sum(), [log_ent_coef])
+            self.ent_optimizer.step(self.ent_params.flatten([grad]), lr)
+        else:
+            ent_coef_loss = torch.zeros(self.n_seeds)
+
+        # soft TD target from the target critics at the next observations
+        with torch.no_grad():
+            next_mean, next_log_std = self._actor(next_obs)
+            next_actions, next_log_prob = squashed_gaussian(next_mean, next_log_std, next_noise)
+            next_q = torch.min(*self._q_values(self.q_targets, next_obs, next_actions))
+            next_q = next_q - ent_coef * next_log_prob
+            target_q = rewards + (1 - dones) * hp.gamma * next_q
+
+        # critics: 0.5 * sum of the two MSEs, per seed
+        q_values = self._q_values(self.q_nets, obs, actions)
+        critic_loss = 0.5 * sum(((q - target_q) ** 2).mean(1) for q in q_values)
+        grads = torch.autograd.grad(critic_loss.sum(), self.critic_params.parameters)
+        self.critic_optimizer.step(self.critic_params.flatten(grads), lr)
+
+        # actor: with the updated critics, gradients into the actor's parameters only
+        min_q_pi = torch.min(*self._q_values(self.q_nets, obs, actions_pi))
+        actor_loss = (ent_coef * log_prob - min_q_pi).mean(1)
+        grads = torch.autograd.grad(actor_loss.sum(), self.actor_params.parameters)
+        self.actor_optimizer.step(self.actor_params.flatten(grads), lr)
+
+        if update_target:
+            # Polyak averaging, SB3's polyak_update: target = (1 - tau) target + tau critic
+            with torch.no_grad():
+                self.target_params.flat.mul_(1 - hp.tau).add_(self.critic_params.flat,
+                                                              alpha=hp.tau)
+        numbers = torch.stack([critic_loss, actor_loss, ent_coef[:, 0], ent_coef_loss])
+        values = numbers.detach().numpy().astype(np.float64)
+        return dict(zip(("critic_loss", "actor_loss", "ent_coef", "ent_coef_loss"), values))
+
+    # --- state ----------------------------------------------------------------------------
+
+    def state_dict(self, include_replay: bool = True) -> dict[str, np.ndarray]:
+        """Everything that continues training, as plain numpy arrays with the seed axis first:
+        ``actor.*``, ``critic.*``, ``critic_target.*`` parameters, ``log_ent_coef`` (S, 1),
+        Adam states (``*_adam.exp_avg`` ...), the stream blocks, counters (S,), and with
+        ``include_replay`` the filled part of the replay buffers ``replay.<array>`` (S, size,
+        n_envs, ...) with ``replay.pos`` / ``replay.full``. The random streams belong to the
+        caller (save its counter)."""
+        S = self.n_seeds
+        state = self.actor_params.numpy_state("actor.")
+        state.update(self.critic_params.numpy_state("critic."))
+        state.update(self.target_params.numpy_state("critic_target."))
+        state.update(self.actor_optimizer.numpy_state("actor_adam."))
+        state.update(self.critic_optimizer.numpy_state("critic_adam."))
+        if self.learn_ent_coef:
+            state.update(self.ent_params.numpy_state())
+            state.update(self.ent_optimizer.numpy_state("ent_coef_adam."))
+        for name, block in self._blocks().items():
+            state.update(block.numpy_state(f"{name}."))
+        for name in ("num_timesteps", "n_stores", "n_updates"):
+            state[name] = np.full(S, getattr(self, name), dtype=np.int64)
+        if include_replay:
+            size = self.replay.size
+            for name in ReplayBuffer.ARRAYS:
+                state[f"replay.{name}"] = getattr(self.replay, name)[:, :size].copy()
+            state["replay.pos"] = np.full(S, self.replay.pos, dtype=np.int64)
+            state["replay.full"] = np.full(S, self.replay.full)
+        return state
+
+    def load_state_dict(self, state: Mapping[str, np.ndarray]) -> None:
+        """Inverse of :meth:`state_dict` (same seeds, architecture, buffer size, n_envs);
+        without replay arrays the replay buffers are emptied."""
+        with_replay = "replay.pos" in state
+        expected = set(self.state_dict(include_replay=with_replay))
+        if set(state) != expected:
+            raise ValueError(f"state keys differ: missing {sorted(expected - set(state))}, "
+                             f"unexpected {sorted(set(state) - expected)}")
+        self.actor_params.load_numpy_state(state, "actor.")
+        self.critic_params.load_numpy_state(state, "critic.")
+        self.target_params.load_numpy_state(state, "critic_target.")
+        self.actor_optimizer.load_numpy_state(state, "actor_adam.")
+        self.critic_optimizer.load_numpy_state(state, "critic_adam.")
+        if self.learn_ent_coef:
+            self.ent_params.load_numpy_state(state)
+            self.ent_optimizer.load_numpy_state(state, "ent_coef_adam.")
+        for name, block in self._blocks().items():
+            block.load_numpy_state(state, f"{name}.")
+        for name in ("num_timesteps", "n_stores", "n_updates"):
+            setattr(self, name, _lockstep(state[name], name))
+        replay = self.replay
+        if with_replay:
+            replay.pos = _lockstep(state["replay.pos"], "replay.pos")
+            replay.full = bool(_lockstep(state["replay.full"], "replay.full"))
+            size = replay.size
+            for name in ReplayBuffer.ARRAYS:
+                target = getattr(replay, name)
+                value = np.asarray(state[f"replay.{name}"])
+                if value.shape != (target.shape[0], size, *target.shape[2:]):
+                    raise ValueError(f"replay.{name}: shape {value.shape} does not match the "
+                                     f"buffer {target.shape} filled to {size}")
+                target[:, :size] = value
+        else:
+            replay.pos, replay.full = 0, False
+
+    def _blocks(self) -> dict[str, StreamBlock]:
+        return {"warmup_noise": self.warmup_noise, "action_noise": self.action_noise,
+                "batch_uniforms": self.batch_uniforms, "batch_noise": self.batch_noise}
+
+    # --- stable-baselines3 interchange ----------------------------------------------------
+
+    def load_sb3(self, models: Sequence[Any]) -> None:
+        """Copy the parameters of SB3 ``SAC`` models into the seeds (seed s <- ``models[s]``;
+        same architecture): actor, critics, target critics and the entropy coefficient.
+        Adam's state is not copied."""
+        if len(models) != self.n_seeds:
+            raise ValueError(f"{len(models)} models for {self.n_seeds} seeds")
+        for seed, model in enumerate(models):
+            sb3 = model.policy.state_dict()
+            for bank, name, module in self._sb3_layer_names():
+                self._bank(bank).set_linear(name, seed, sb3[f"{module}.weight"],
+                                            sb3[f"{module}.bias"])
+                if bank == "critic":
+                    target = module.replace("critic.", "critic_target.", 1)
+                    self.target_params.set_linear(name, seed, sb3[f"{target}.weight"],
+                                                  sb3[f"{target}.bias"])
+            if self.learn_ent_coef:
+                with torch.no_grad():
+                    self.ent_params["log_ent_coef"][seed].copy_(model.log_ent_coef.detach())
+
+    def _bank(self, name: str) -> ParameterBank:
+        return {"actor": self.actor_params, "critic": self.critic_params,
+                "critic_target": self.target_params}[name]
+
+    def sb3_policy_state(self, seed_index: int) -> dict[str, torch.Tensor]:
+        """Seed ``seed_index``'s parameters as SB3's ``model.policy.state_dict()``."""
+        state: dict[str, torch.Tensor] = {}
+        for bank, name, module in self._sb3_layer_names():
+            banks = [(bank, module)]
+            if bank == "critic":
+                banks.append(("critic_target", module.replace("critic.", "critic_target.", 1)))
+            for bank_name, module_name in banks:
+                params = self._bank(bank_name)
+                state[f"{module_name}.weight"] = params[f"{name}.weight"][seed_index].detach().t()
+                state[f"{module_name}.bias"] = params[f"{name}.bias"][seed_index].detach()
+        return {key: value.clone() for key, value in state.items()}
+
+    def to_sb3(self, seed_index: int, model: Any) -> None:
+        """Write seed ``seed_index``'s parameters (and entropy coefficient) into an SB3
+        ``SAC`` model of the same architecture, e.g. to save it as SB3's zip."""
+        model.policy.load_state_dict(self.sb3_policy_state(seed_index), strict=True)
+        if self.learn_ent_coef:
+            with torch.no_grad():
+                model.log_ent_coef.copy_(self.ent_params["log_ent_coef"][seed_index].detach())
+
+
+def _lockstep(values: np.ndarray, name: str) -> int:
+    """The one value every seed shares (counters of lockstep seeds)."""
+    unique = np.unique(np.asarray(values))
+    if unique.size != 1:
+        raise ValueError(f"{name}: seeds step in lockstep, got different values {unique}")
+    return int(unique[0])
