@@ -78,16 +78,6 @@ def record_steps(monkeypatch, optimizers: dict, params: dict, records: dict) -> 
         monkeypatch.setattr(optimizer, "step", recording)
 
 
-def ours_by_sb3_name(agent: BatchedSAC, bank: str, flat: torch.Tensor) -> dict[str, torch.Tensor]:
-    parts = agent._bank(bank).split(flat)
-    named = {}
-    for layer_bank, name, module in agent._sb3_layer_names():
-        if layer_bank == bank:
-            named[f"{module}.weight"] = parts[f"{name}.weight"][0].t()
-            named[f"{module}.bias"] = parts[f"{name}.bias"][0]
-    return named
-
-
 @pytest.mark.parametrize("ent_coef, activation", [("auto", "relu"), ("auto_0.3", "tanh"),
                                                   (0.2, "relu")])
 def test_gradient_steps_equal_sb3(monkeypatch, ent_coef, activation):
@@ -109,9 +99,9 @@ def test_gradient_steps_equal_sb3(monkeypatch, ent_coef, activation):
     agent.load_sb3([model])
     fill_both(model, agent, 60)
     replay = agent.replay
-    q0, q1 = agent._q_values(agent.q_nets, torch.from_numpy(replay.observations[:, :60, 0]),
-                             torch.from_numpy(replay.actions[:, :60, 0]))
-    assert 0.05 < float((q0 < q1).float().mean()) < 0.95
+    q = agent._q_values(agent.critic, torch.from_numpy(replay.observations[:, :60, 0]),
+                        torch.from_numpy(replay.actions[:, :60, 0]))
+    assert 0.05 < float((q[:, 0] < q[:, 1]).float().mean()) < 0.95
     steps = 2
     # the minibatches and the actor noise the agent will draw (see the module docstring)
     twin = BatchRNG(keys(1))
@@ -141,7 +131,7 @@ def test_gradient_steps_equal_sb3(monkeypatch, ent_coef, activation):
         original = optimizer.step
 
         def recording(grad, lr, active=None, _bank=bank, _original=original):
-            ours_grads.setdefault(_bank, []).append(ours_by_sb3_name(agent, _bank, grad.clone()))
+            ours_grads.setdefault(_bank, []).append(agent.sb3_named(_bank, grad.clone(), 0))
             return _original(grad, lr, active)
 
         optimizer.step = recording
@@ -304,11 +294,10 @@ def test_truncation_bootstraps_termination_does_not():
                             ent_coef=0.0)
     agent = BatchedSAC(3, SPACE, hp, BatchRNG(keys(1)), [0])
     with torch.no_grad():
-        for q in range(2):
-            agent.critic_params[f"qf{q}.1.weight"].zero_()
-            agent.critic_params[f"qf{q}.1.bias"].zero_()
-            agent.target_params[f"qf{q}.1.weight"].zero_()
-            agent.target_params[f"qf{q}.1.bias"].fill_(3.0)
+        agent.critic_params["q.1.weight"].zero_()  # both critics' output layers
+        agent.critic_params["q.1.bias"].zero_()
+        agent.target_params["q.1.weight"].zero_()
+        agent.target_params["q.1.bias"].fill_(3.0)
     obs = np.zeros((1, 1, 3), np.float32)
     action = np.zeros((1, 1, 2), np.float32)
     agent.store(obs, action, [[1.0]], obs, np.array([[True]]))  # terminated

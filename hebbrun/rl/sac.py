@@ -6,12 +6,14 @@ Applications" for the automatic entropy tuning), computed as SB3's ``SAC`` compu
 (``stable_baselines3/sac/sac.py``, ``sac/policies.py``, ``common/policies.py``,
 ``common/distributions.py``, ``common/buffers.py``), for S seeds that step in lockstep:
 
-- actor: an MLP latent (``net_arch``, activation after every layer) with two linear heads,
-  the Gaussian's mean and its log standard deviation (clamped to [-20, 2]); actions
+- actor: an MLP latent (``net_arch``, activation after every layer) with two linear heads
+  (one layer here), the Gaussian's mean and its log standard deviation (clamped to
+  [-20, 2]); actions
   ``tanh(mean + std * noise)`` in [-1, 1] with the tanh log-probability correction
   ``log pi(a|s) = log N(u) - sum log(1 - tanh(u)^2 + 1e-6)``; the env gets them rescaled to
   the action box (:meth:`BatchedSAC.env_actions`);
-- twin Q critics on (observation, action) and their Polyak-averaged targets (``tau``);
+- twin Q critics on (observation, action) and their Polyak-averaged targets (``tau``); the
+  two critics of every seed run as one batched MLP (2S rows);
 - entropy coefficient: fixed, or ``auto`` (log alpha per seed, target entropy
   -action_dim by default) learned with its own Adam;
 - replay buffer per seed (S, buffer_size, n_envs, ...) as numpy arrays, sampled with each
@@ -224,25 +226,28 @@ class BatchedSAC:
         self.action_low = action_space.low.astype(np.float32)
         self.action_high = action_space.high.astype(np.float32)
 
-        # Parameters. Actor: latent MLP (activation after every layer), heads mu and log_std.
-        # Critics qf0 and qf1 on [observation, action], in one bank (one critic optimizer);
-        # their targets in a bank of the same layout.
+        # Parameters. Actor: latent MLP (activation after every layer) and one linear layer
+        # for both heads, the mean (columns :A) and the log std (A:). Critics: both Q nets of
+        # every seed as rows of one bank, row 2s + q = critic q of seed s, so that the twin
+        # critics run as one batched MLP over 2S rows; their targets in a bank of the same
+        # layout.
         latent = hp.net_arch[-1] if hp.net_arch else self.observation_dim
         actor_shapes = {**mlp_shapes("latent", [self.observation_dim, *hp.net_arch]),
-                        **mlp_shapes("mu", [latent, A]), **mlp_shapes("log_std", [latent, A])}
+                        **mlp_shapes("head", [latent, 2 * A])}
         q_sizes = [self.observation_dim + A, *hp.net_arch, 1]
-        critic_shapes = {**mlp_shapes("qf0", q_sizes), **mlp_shapes("qf1", q_sizes)}
         self.actor_params = ParameterBank(S, actor_shapes)
-        self.critic_params = ParameterBank(S, critic_shapes)
-        self.target_params = ParameterBank(S, critic_shapes)
+        self.critic_params = ParameterBank(2 * S, mlp_shapes("q", q_sizes))
+        self.target_params = ParameterBank(2 * S, mlp_shapes("q", q_sizes))
         self.latent = BatchedMLP.from_bank(self.actor_params, "latent", hp.activation,
                                            activate_output=True)
-        self.q_nets = [BatchedMLP.from_bank(self.critic_params, f"qf{i}", hp.activation)
-                       for i in range(2)]
-        self.q_targets = [BatchedMLP.from_bank(self.target_params, f"qf{i}", hp.activation)
-                          for i in range(2)]
-        self._initialise([self.observation_dim, *hp.net_arch], q_sizes,
-                         [int(seed) for seed in init_seeds])
+        self.critic = BatchedMLP.from_bank(self.critic_params, "q", hp.activation)
+        self.critic_target = BatchedMLP.from_bank(self.target_params, "q", hp.activation)
+        self._layer_dims = {f"latent.{i}": (n_in, n_out) for i, (n_in, n_out) in
+                            enumerate(zip([self.observation_dim, *hp.net_arch], hp.net_arch))}
+        self._layer_dims["head.0"] = (latent, A)  # per head
+        self._layer_dims.update({f"q.{i}": (n_in, n_out) for i, (n_in, n_out) in
+                                 enumerate(zip(q_sizes[:-1], q_sizes[1:]))})
+        self._initialise([int(seed) for seed in init_seeds])
         self.target_params.copy_from(self.critic_params)
         self.actor_optimizer = BatchedAdam(self.actor_params.flat, eps=hp.adam_eps)
         self.critic_optimizer = BatchedAdam(self.critic_params.flat, eps=hp.adam_eps)
@@ -271,50 +276,75 @@ class BatchedSAC:
         self.n_stores = 0  # store() calls (SB3's vec-env steps, for train_freq)
         self.n_updates = 0  # gradient steps so far (SB3's _n_updates)
 
-    def _sb3_layer_names(self) -> list[tuple[str, str, str]]:
-        """(bank, our layer, SB3's module) in SB3's construction order: the actor's latent
-        layers, mu, log_std, then critic qf0's and qf1's layers."""
+    def _sb3_layout(self) -> list[_Sb3Layer]:
+        """Where SB3's linear layers live here, in SB3's construction order: the actor's
+        latent layers, mu, log_std, critic qf0's and qf1's layers (then the targets')."""
+        A = self.action_dim
         n_hidden = len(self.hp.net_arch)
-        names = [("actor", f"latent.{i}", f"actor.latent_pi.{2 * i}") for i in range(n_hidden)]
-        names += [("actor", "mu.0", "actor.mu"), ("actor", "log_std.0", "actor.log_std")]
-        for q in range(2):
-            names += [("critic", f"qf{q}.{i}", f"critic.qf{q}.{2 * i}")
-                      for i in range(n_hidden + 1)]
-        return names
+        layout = [_Sb3Layer(f"actor.latent_pi.{2 * i}", "actor", f"latent.{i}")
+                  for i in range(n_hidden)]
+        layout += [_Sb3Layer("actor.mu", "actor", "head.0", columns=slice(0, A)),
+                   _Sb3Layer("actor.log_std", "actor", "head.0", columns=slice(A, 2 * A))]
+        for bank in ("critic", "critic_target"):
+            layout += [_Sb3Layer(f"{bank}.qf{q}.{2 * i}", bank, f"q.{i}", member=q)
+                       for q in range(2) for i in range(n_hidden + 1)]
+        return layout
 
-    def _initialise(self, latent_sizes: list[int], q_sizes: list[int],
-                    init_seeds: list[int]) -> None:
+    def _bank(self, name: str) -> ParameterBank:
+        return {"actor": self.actor_params, "critic": self.critic_params,
+                "critic_target": self.target_params}[name]
+
+    @torch.no_grad()
+    def _write_linear(self, layer: _Sb3Layer, seed: int, weight: torch.Tensor,
+                      bias: torch.Tensor) -> None:
+        """Write an ``nn.Linear``-layout weight (out, in) and bias into seed ``seed``."""
+        bank = self._bank(layer.bank)
+        row = layer.row(seed)
+        bank[f"{layer.layer}.weight"][row][:, layer.columns].copy_(weight.detach().t())
+        bank[f"{layer.layer}.bias"][row][layer.columns].copy_(bias.detach())
+
+    def sb3_named(self, bank: str, flat: torch.Tensor, seed_index: int
+                  ) -> dict[str, torch.Tensor]:
+        """A tensor laid out like bank ``bank``'s ``flat`` (``actor``, ``critic`` or
+        ``critic_target``; parameters, gradients, Adam moments) -> seed ``seed_index``'s part
+        under SB3's parameter names (``nn.Linear`` layouts)."""
+        parts = self._bank(bank).split(flat)
+        named = {}
+        for layer in self._sb3_layout():
+            if layer.bank == bank:
+                row = layer.row(seed_index)
+                weight = parts[f"{layer.layer}.weight"][row][:, layer.columns]
+                named[f"{layer.module}.weight"] = weight.t()
+                named[f"{layer.module}.bias"] = parts[f"{layer.layer}.bias"][row][layer.columns]
+        return named
+
+    def _initialise(self, init_seeds: list[int]) -> None:
         """Each seed's parameters from its own generator, with PyTorch's default
         ``nn.Linear`` init in SB3's construction order (SAC has no orthogonal init)."""
-        latent = latent_sizes[-1]
-        dims = {f"latent.{i}": (latent_sizes[i], latent_sizes[i + 1])
-                for i in range(len(latent_sizes) - 1)}
-        dims["mu.0"] = dims["log_std.0"] = (latent, self.action_dim)
-        for q in range(2):
-            dims.update({f"qf{q}.{i}": (q_sizes[i], q_sizes[i + 1])
-                         for i in range(len(q_sizes) - 1)})
-        banks = {"actor": self.actor_params, "critic": self.critic_params}
         for seed, init_seed in enumerate(init_seeds):
             generator = torch.Generator().manual_seed(init_seed)
-            for bank, name, _ in self._sb3_layer_names():
-                weight, bias = pytorch_default_linear(*dims[name], generator)
-                banks[bank].set_linear(name, seed, weight, bias)
+            for layer in self._sb3_layout():
+                if layer.bank != "critic_target":  # SB3 copies the targets from the critics
+                    weight, bias = pytorch_default_linear(*self._layer_dims[layer.layer],
+                                                          generator)
+                    self._write_linear(layer, seed, weight, bias)
 
     # --- networks -------------------------------------------------------------------------
 
     def _actor(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The Gaussian's mean and clamped log standard deviation, (S, N, A) each."""
-        latent = self.latent(obs)
         params = self.actor_params
-        mean = batched_linear(latent, params["mu.0.weight"], params["mu.0.bias"])
-        log_std = batched_linear(latent, params["log_std.0.weight"], params["log_std.0.bias"])
+        heads = batched_linear(self.latent(obs), params["head.0.weight"], params["head.0.bias"])
+        mean, log_std = heads.split(self.action_dim, dim=-1)
         return mean, torch.clamp(log_std, LOG_STD_MIN, LOG_STD_MAX)
 
-    def _q_values(self, nets: list[BatchedMLP], obs: torch.Tensor,
-                  actions: torch.Tensor) -> list[torch.Tensor]:
-        """Each critic's Q(obs, actions), (S, N) each."""
+    def _q_values(self, critic: BatchedMLP, obs: torch.Tensor,
+                  actions: torch.Tensor) -> torch.Tensor:
+        """Both critics' Q(obs, actions), (S, 2, N): each seed's input goes to its two rows."""
         x = torch.cat([obs, actions], dim=-1)
-        return [net(x).squeeze(-1) for net in nets]
+        S, N, n_in = x.shape
+        x = x.unsqueeze(1).expand(S, 2, N, n_in).reshape(2 * S, N, n_in)
+        return critic(x).view(S, 2, N)
 
     def ent_coef(self) -> torch.Tensor:
         """(S, 1) entropy coefficients alpha (detached)."""
@@ -365,9 +395,9 @@ class BatchedSAC:
         snapshot: later updates do not change it."""
         seed = int(seed_index)
         latent = self.latent.seed_copy(seed)
-        params = self.actor_params
-        mu_weight = params["mu.0.weight"][seed:seed + 1].detach().clone()
-        mu_bias = params["mu.0.bias"][seed:seed + 1].detach().clone()
+        params, A = self.actor_params, self.action_dim
+        mu_weight = params["head.0.weight"][seed:seed + 1, :, :A].detach().clone()
+        mu_bias = params["head.0.bias"][seed:seed + 1, :A].detach().clone()
         observation_dim = self.observation_dim
 
         def act(observation: np.ndarray) -> np.ndarray:
@@ -505,18 +535,18 @@ class BatchedSAC:
         with torch.no_grad():
             next_mean, next_log_std = self._actor(next_obs)
             next_actions, next_log_prob = squashed_gaussian(next_mean, next_log_std, next_noise)
-            next_q = torch.min(*self._q_values(self.q_targets, next_obs, next_actions))
+            next_q = self._q_values(self.critic_target, next_obs, next_actions).min(1).values
             next_q = next_q - ent_coef * next_log_prob
             target_q = rewards + (1 - dones) * hp.gamma * next_q
 
         # critics: 0.5 * sum of the two MSEs, per seed
-        q_values = self._q_values(self.q_nets, obs, actions)
-        critic_loss = 0.5 * sum(((q - target_q) ** 2).mean(1) for q in q_values)
+        q_values = self._q_values(self.critic, obs, actions)
+        critic_loss = 0.5 * ((q_values - target_q.unsqueeze(1)) ** 2).mean(-1).sum(-1)
         grads = torch.autograd.grad(critic_loss.sum(), self.critic_params.parameters)
         self.critic_optimizer.step(self.critic_params.flatten(grads), lr)
 
         # actor: with the updated critics, gradients into the actor's parameters only
-        min_q_pi = torch.min(*self._q_values(self.q_nets, obs, actions_pi))
+        min_q_pi = self._q_values(self.critic, obs, actions_pi).min(1).values
         actor_loss = (ent_coef * log_prob - min_q_pi).mean(1)
         grads = torch.autograd.grad(actor_loss.sum(), self.actor_params.parameters)
         self.actor_optimizer.step(self.actor_params.flatten(grads), lr)
@@ -534,17 +564,22 @@ class BatchedSAC:
 
     def state_dict(self, include_replay: bool = True) -> dict[str, np.ndarray]:
         """Everything that continues training, as plain numpy arrays with the seed axis first:
-        ``actor.*``, ``critic.*``, ``critic_target.*`` parameters, ``log_ent_coef`` (S, 1),
+        ``actor.*`` parameters (S, ...), ``critic.*`` and ``critic_target.*`` parameters
+        (S, 2, ...: the seed's two critics), ``log_ent_coef`` (S, 1),
         Adam states (``*_adam.exp_avg`` ...), the stream blocks, counters (S,), and with
         ``include_replay`` the filled part of the replay buffers ``replay.<array>`` (S, size,
         n_envs, ...) with ``replay.pos`` / ``replay.full``. The random streams belong to the
         caller (save its counter)."""
         S = self.n_seeds
         state = self.actor_params.numpy_state("actor.")
-        state.update(self.critic_params.numpy_state("critic."))
-        state.update(self.target_params.numpy_state("critic_target."))
         state.update(self.actor_optimizer.numpy_state("actor_adam."))
-        state.update(self.critic_optimizer.numpy_state("critic_adam."))
+        # critic rows 2s + q -> a member axis after the seed axis: (S, 2, ...)
+        for prefix, bank in (("critic.", self.critic_params),
+                             ("critic_target.", self.target_params)):
+            state.update({name: _by_seed(value) for name, value
+                          in bank.numpy_state(prefix).items()})
+        state.update({name: _by_seed(value) for name, value
+                      in self.critic_optimizer.numpy_state("critic_adam.").items()})
         if self.learn_ent_coef:
             state.update(self.ent_params.numpy_state())
             state.update(self.ent_optimizer.numpy_state("ent_coef_adam."))
@@ -569,10 +604,12 @@ class BatchedSAC:
             raise ValueError(f"state keys differ: missing {sorted(expected - set(state))}, "
                              f"unexpected {sorted(set(state) - expected)}")
         self.actor_params.load_numpy_state(state, "actor.")
-        self.critic_params.load_numpy_state(state, "critic.")
-        self.target_params.load_numpy_state(state, "critic_target.")
         self.actor_optimizer.load_numpy_state(state, "actor_adam.")
-        self.critic_optimizer.load_numpy_state(state, "critic_adam.")
+        rows = {name: _by_row(np.asarray(value)) for name, value in state.items()
+                if name.startswith(("critic.", "critic_target.", "critic_adam."))}
+        self.critic_params.load_numpy_state(rows, "critic.")
+        self.target_params.load_numpy_state(rows, "critic_target.")
+        self.critic_optimizer.load_numpy_state(rows, "critic_adam.")
         if self.learn_ent_coef:
             self.ent_params.load_numpy_state(state)
             self.ent_optimizer.load_numpy_state(state, "ent_coef_adam.")
@@ -609,33 +646,19 @@ class BatchedSAC:
             raise ValueError(f"{len(models)} models for {self.n_seeds} seeds")
         for seed, model in enumerate(models):
             sb3 = model.policy.state_dict()
-            for bank, name, module in self._sb3_layer_names():
-                self._bank(bank).set_linear(name, seed, sb3[f"{module}.weight"],
-                                            sb3[f"{module}.bias"])
-                if bank == "critic":
-                    target = module.replace("critic.", "critic_target.", 1)
-                    self.target_params.set_linear(name, seed, sb3[f"{target}.weight"],
-                                                  sb3[f"{target}.bias"])
+            for layer in self._sb3_layout():
+                self._write_linear(layer, seed, sb3[f"{layer.module}.weight"],
+                                   sb3[f"{layer.module}.bias"])
             if self.learn_ent_coef:
                 with torch.no_grad():
                     self.ent_params["log_ent_coef"][seed].copy_(model.log_ent_coef.detach())
 
-    def _bank(self, name: str) -> ParameterBank:
-        return {"actor": self.actor_params, "critic": self.critic_params,
-                "critic_target": self.target_params}[name]
-
     def sb3_policy_state(self, seed_index: int) -> dict[str, torch.Tensor]:
         """Seed ``seed_index``'s parameters as SB3's ``model.policy.state_dict()``."""
         state: dict[str, torch.Tensor] = {}
-        for bank, name, module in self._sb3_layer_names():
-            banks = [(bank, module)]
-            if bank == "critic":
-                banks.append(("critic_target", module.replace("critic.", "critic_target.", 1)))
-            for bank_name, module_name in banks:
-                params = self._bank(bank_name)
-                state[f"{module_name}.weight"] = params[f"{name}.weight"][seed_index].detach().t()
-                state[f"{module_name}.bias"] = params[f"{name}.bias"][seed_index].detach()
-        return {key: value.clone() for key, value in state.items()}
+        for bank in ("actor", "critic", "critic_target"):
+            state.update(self.sb3_named(bank, self._bank(bank).flat, seed_index))
+        return {key: value.detach().clone() for key, value in state.items()}
 
     def to_sb3(self, seed_index: int, model: Any) -> None:
         """Write seed ``seed_index``'s parameters (and entropy coefficient) into an SB3
@@ -644,6 +667,31 @@ class BatchedSAC:
         if self.learn_ent_coef:
             with torch.no_grad():
                 model.log_ent_coef.copy_(self.ent_params["log_ent_coef"][seed_index].detach())
+
+
+@dataclass(frozen=True)
+class _Sb3Layer:
+    """An SB3 ``nn.Linear`` (``module``) and where it lives here: bank, layer name, the
+    critic member (rows 2s + member) and the columns (the actor's two heads)."""
+
+    module: str
+    bank: str
+    layer: str
+    member: int | None = None
+    columns: slice = field(default_factory=lambda: slice(None))
+
+    def row(self, seed: int) -> int:
+        return seed if self.member is None else 2 * seed + self.member
+
+
+def _by_seed(rows: np.ndarray) -> np.ndarray:
+    """(2S, ...) critic rows -> (S, 2, ...)."""
+    return rows.reshape(rows.shape[0] // 2, 2, *rows.shape[1:])
+
+
+def _by_row(by_seed: np.ndarray) -> np.ndarray:
+    """(S, 2, ...) -> (2S, ...) critic rows."""
+    return by_seed.reshape(by_seed.shape[0] * 2, *by_seed.shape[2:])
 
 
 def _lockstep(values: np.ndarray, name: str) -> int:
