@@ -546,3 +546,41 @@ def test_state_dict_round_trip_continues_identically():
     clone.update(obs, np.zeros((2, 2), bool))
     for name, value in agent.state_dict().items():
         assert np.array_equal(clone.state_dict()[name], value), name
+
+
+def test_to_sb3_round_trip_and_linear_schedule():
+    """A trained seed written into an SB3 model predicts as policy(s); load_sb3 reads it
+    back bit for bit; the linear learning-rate schedule falls to its final fraction."""
+    hp = PPOHyperparameters(n_steps=8, batch_size=8, n_epochs=2, learning_rate=1e-2,
+                            lr_schedule="linear", lr_final_fraction=0.1,
+                            schedule_timesteps=32, net_arch_pi=[8], net_arch_vf=[8])
+    agent, _, stats = run_ppo([0, 1], hp, False, ticks=40, n_envs=2)
+    assert [float(s["learning_rate"][0]) for s in stats] == pytest.approx(
+        [1e-2 - 0.9e-2 * min(1.0, t / 32) for t in (16, 32, 48, 64, 80)])
+    space = gym.spaces.Box(-0.5, 0.5, (2,), np.float32)
+    model = PPO("MlpPolicy", DummyVecEnv([lambda: _SpacesEnv(4, space)]), n_steps=8,
+                batch_size=8, device="cpu", policy_kwargs={
+                    "net_arch": {"pi": [8], "vf": [8]}, "activation_fn": torch.nn.Tanh})
+    agent.to_sb3(1, model)
+    obs = np.random.default_rng(3).normal(size=(5, 4)).astype(np.float32)
+    sb3_actions, _ = model.predict(obs, deterministic=True)
+    assert_close(agent.policy(1)(obs), sb3_actions, "SB3's predict after to_sb3")
+    fresh = BatchedPPO(4, space, hp, BatchRNG(keys(1)), [99])
+    fresh.load_sb3([model])
+    for name, value in fresh.params.numpy_state().items():
+        assert np.array_equal(value[0], agent.params.numpy_state()[name][1]), name
+
+
+class _SpacesEnv(gym.Env):
+    """Only the spaces, for building an SB3 model."""
+
+    def __init__(self, observation_dim: int, action_space: gym.Space) -> None:
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (observation_dim,),
+                                                np.float32)
+        self.action_space = action_space
+
+    def reset(self, *, seed=None, options=None):
+        return np.zeros(self.observation_space.shape, np.float32), {}
+
+    def step(self, action):
+        return np.zeros(self.observation_space.shape, np.float32), 0.0, False, False, {}

@@ -328,3 +328,52 @@ def test_state_dict_round_trip_continues_identically():
             x.update()
     for name, value in agent.state_dict().items():
         assert np.array_equal(clone.state_dict()[name], value), name
+
+
+def test_update_schedule_follows_sb3_learn_loop():
+    """SB3 trains after every train_freq env steps once more than learning_starts steps
+    were taken: with learning_starts 5 and train_freq 3, after steps 6, 9, 12, ..."""
+    hp = SACHyperparameters(net_arch=[8], batch_size=4, learning_starts=5, train_freq=3,
+                            gradient_steps=-1)
+    agent = BatchedSAC(3, SPACE, hp, BatchRNG(keys(1)), [0])
+    obs = np.zeros((1, 1, 3), np.float32)
+    due = []
+    for step in range(1, 16):
+        agent.store(obs, agent.act(obs), np.zeros((1, 1)), obs, np.zeros((1, 1), bool))
+        if agent.update_due:
+            due.append(step)
+            agent.update()
+    assert due == [6, 9, 12, 15]
+    assert agent.n_updates == 4 * 3  # gradient_steps -1: as many as steps collected
+
+
+def test_to_sb3_round_trip():
+    """A trained seed written into an SB3 model predicts as policy(s); load_sb3 reads it
+    back bit for bit (actor, critics, targets, log alpha)."""
+    hp = SACHyperparameters(net_arch=[8, 8], batch_size=6, buffer_size=30, learning_starts=5,
+                            learning_rate=1e-2)
+    agent, _, _ = run_sac([0, 1], hp, ticks=15)
+
+    class SpacesEnv(gym.Env):
+        observation_space = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
+        action_space = SPACE
+
+        def reset(self, *, seed=None, options=None):
+            return np.zeros(3, np.float32), {}
+
+        def step(self, action):
+            return np.zeros(3, np.float32), 0.0, False, False, {}
+
+    model = SAC("MlpPolicy", SpacesEnv(), device="cpu", policy_kwargs={"net_arch": [8, 8]})
+    agent.to_sb3(1, model)
+    obs = np.random.default_rng(3).normal(size=(5, 3)).astype(np.float32)
+    sb3_actions, _ = model.predict(obs, deterministic=True)
+    assert_close(agent.policy(1)(obs), sb3_actions, "SB3's predict after to_sb3")
+    fresh = BatchedSAC(3, SPACE, hp, BatchRNG(keys(1)), [99])
+    fresh.load_sb3([model])
+    for bank in ("actor", "critic", "critic_target"):
+        ours = agent.sb3_named(bank, agent._bank(bank).flat, 1)
+        back = fresh.sb3_named(bank, fresh._bank(bank).flat, 0)
+        for name, value in ours.items():
+            assert torch.equal(back[name], value), name
+    assert torch.equal(fresh.ent_params.flat[0], agent.ent_params.flat[1])
