@@ -2,10 +2,11 @@
 
 Layout. All parameters of one model (for PPO: actor, critic and log_std together, as SB3's
 single optimizer sees them) live in one :class:`ParameterBank`: a (S, P) float32 tensor, one
-contiguous row of P numbers per seed. Each named parameter is a view of that row, shaped
-(S, *shape), and is what the forward pass uses; gradients are gathered back into a (S, P)
-tensor, so Adam and the gradient-norm clipping are a handful of operations on one tensor
-whatever the number of layers.
+contiguous row of P numbers per seed (SAC's twin critics: a bank of 2S rows, one per seed and
+critic, so that both critics run as one batched network). Each named parameter is a view
+of that row, shaped (S, *shape), and is what the forward pass uses; gradients are gathered
+back into a (S, P) tensor, so Adam and the gradient-norm clipping are a handful of
+operations on one tensor whatever the number of layers.
 
 Linear layers store their weights transposed with respect to ``torch.nn.Linear``:
 ``weight`` is (S, in, out) and ``bias`` (S, out), so that ``y[s] = x[s] @ weight[s] + bias[s]``
@@ -14,8 +15,9 @@ for inputs x of shape (S, N, in) is one ``torch.baddbmm``.
 Independence and batch-size invariance. Seed ``s``'s numbers must not depend on which seeds
 share its batch (the runner promises byte-identical CSVs whatever the batch size). Every
 operation here acts on each seed's slice alone, and the kernels are chosen so that the bits of
-seed ``s`` do not depend on S either (checked by ``tests/test_rl_*.py`` with ``torch.equal``,
-with one torch thread):
+seed ``s`` do not depend on S either (checked by ``tests/test_rl_*.py`` with ``torch.equal``
+with one torch thread, the setting the runner uses; with more threads torch may split a
+kernel's work differently and that is not checked):
 
 - ``baddbmm``/``bmm`` on CPU in float32 run one GEMM per seed with the same shapes whatever
   S, except for a one-column output (a value or Q head: a matrix-vector product), where

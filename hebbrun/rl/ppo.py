@@ -543,7 +543,8 @@ class BatchedPPO:
         ``compute_returns_and_advantage`` and ``train``); empties the rollout.
 
         Args:
-            last_observations: (S, n_envs) the observations after the rollout's last step.
+            last_observations: (S, n_envs, obs_dim) the observations after the rollout's
+                last step.
             last_dones: (S, n_envs) whether that step ended its episode.
 
         Returns:
@@ -600,8 +601,8 @@ class BatchedPPO:
                 minibatch = [tensor[:, start:start + hp.batch_size] for tensor in shuffled]
                 losses = self._losses(*minibatch)
                 # SB3 logs a minibatch's numbers before its target_kl check
-                stacked = torch.stack([losses[name] for name in _LOSS_NAMES]).detach()
-                numbers = dict(zip(_LOSS_NAMES, stacked.numpy().astype(np.float64)))
+                stacked = torch.stack([losses[name] for name in _LOSS_NAMES]).detach().numpy()
+                numbers = dict(zip(_LOSS_NAMES, stacked.astype(np.float64)))
                 for name in names:
                     sums[name][active] += numbers[name][active]
                 n_minibatches[active] += 1
@@ -609,7 +610,9 @@ class BatchedPPO:
                 kl_count[active] += 1
                 last_loss[active] = numbers["loss"][active]
                 if hp.target_kl is not None:
-                    active = active & ~(numbers["approx_kl"] > 1.5 * hp.target_kl)
+                    # compared in float32, as SB3 compares its float32 approx_kl
+                    approx_kl = stacked[_LOSS_NAMES.index("approx_kl")]
+                    active = active & ~(approx_kl > np.float32(1.5 * hp.target_kl))
                 if not active.any():
                     break
                 grads = torch.autograd.grad(losses["loss"].sum(), self.params.parameters)
