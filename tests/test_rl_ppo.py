@@ -42,6 +42,12 @@ def _one_thread():
     torch.set_num_threads(threads)
 
 
+def same_bits(a, b) -> bool:
+    """Byte-for-byte equality (stricter than ==: tells -0.0 from 0.0, NaN equals itself)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
 def keys(n: int, offset: int = 0) -> np.ndarray:
     return (np.arange(n, dtype=np.uint64) + np.uint64(offset + 1)) * np.uint64(0x9E3779B1)
 
@@ -320,13 +326,12 @@ def test_batch_size_invariance(discrete, target_kl):
     steps_taken = set()
     for s in range(5):
         alone, alone_actions, alone_stats = run_ppo([s], hp, discrete, ticks)
-        assert np.array_equal(batch_actions[s], alone_actions[0])
+        assert same_bits(batch_actions[s], alone_actions[0])
         for name, value in alone.state_dict().items():
-            assert np.array_equal(state[name][s], value[0]), name
+            assert same_bits(state[name][s], value[0]), name
         for update_batch, update_alone in zip(batch_stats, alone_stats):
             for name in update_alone:
-                assert np.array_equal(update_batch[name][s], update_alone[name][0],
-                                      equal_nan=True), name
+                assert same_bits(update_batch[name][s], update_alone[name][0]), name
             steps_taken.add(int(update_alone["n_minibatch_steps"][0]))
     if target_kl is not None:
         assert len(steps_taken) > 1, "target_kl should stop seeds at different steps"
@@ -400,7 +405,7 @@ def test_huge_loss_seed_does_not_change_its_batch_mates():
     batch, stats = trained(k, [1, 2], np.array([1.0, 1e6]))
     alone, _ = trained(k[:1], [1], np.array([1.0]))
     for name, value in alone.items():
-        assert np.array_equal(batch[name][0], value[0]), name
+        assert same_bits(batch[name][0], value[0]), name
     assert stats["grad_norm"][1] > 1e3 * stats["grad_norm"][0]
 
 

@@ -32,6 +32,12 @@ def _one_thread():
     torch.set_num_threads(threads)
 
 
+def same_bits(a, b) -> bool:
+    """Byte-for-byte equality (stricter than ==: tells -0.0 from 0.0, NaN equals itself)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
 def keys(n: int, offset: int = 0) -> np.ndarray:
     return (np.arange(n, dtype=np.uint64) + np.uint64(offset + 1)) * np.uint64(0x9E3779B1)
 
@@ -240,12 +246,12 @@ def test_batch_size_invariance():
     state = batch.state_dict()
     for s in range(5):
         alone, alone_actions, alone_stats = run_sac([s], hp, ticks)
-        assert np.array_equal(batch_actions[s], alone_actions[0])
+        assert same_bits(batch_actions[s], alone_actions[0])
         for name, value in alone.state_dict().items():
-            assert np.array_equal(state[name][s], value[0]), name
+            assert same_bits(state[name][s], value[0]), name
         for update_batch, update_alone in zip(batch_stats, alone_stats):
             for name in update_alone:
-                assert np.array_equal(update_batch[name][s], update_alone[name][0]), name
+                assert same_bits(update_batch[name][s], update_alone[name][0]), name
 
 
 # --- building blocks ------------------------------------------------------------------------
