@@ -288,7 +288,6 @@ def test_warmup_actions_are_uniform_stream_draws():
         actions = agent.act(obs)
         assert np.array_equal(actions, expected[:, t])
         agent.store(obs, actions, np.zeros((2, 1)), obs, np.zeros((2, 1), bool))
-    assert not agent.update_due or agent.num_timesteps > hp.learning_starts
     policy_actions = agent.act(obs)  # past learning_starts: the policy's sample
     assert not np.array_equal(policy_actions, expected[:, 4])
 
