@@ -2,11 +2,17 @@
 
 Layout. All parameters of one model (for PPO: actor, critic and log_std together, as SB3's
 single optimizer sees them) live in one :class:`ParameterBank`: a (S, P) float32 tensor, one
-contiguous row of P numbers per seed (SAC's twin critics: a bank of 2S rows, one per seed and
-critic, so that both critics run as one batched network). Each named parameter is a view
-of that row, shaped (S, *shape), and is what the forward pass uses; gradients are gathered
-back into a (S, P) tensor, so Adam and the gradient-norm clipping are a handful of
-operations on one tensor whatever the number of layers.
+contiguous row of P numbers per seed. Each named parameter is a view of that row, shaped
+(S, *shape). Networks that run as one batched network over several rows per seed (SAC's twin
+critics; PPO's actor and critic when their hidden layers have the same sizes) lay each seed's
+row out as equal blocks, one per member, so that the bank viewed as (k S, P / k) rows gives
+every layer as one (k S, in, out) tensor (row k s + m = member m of seed s); padding entries
+(names starting with ``_``) keep the blocks equal and are not parameters.
+
+Forward and backward passes are written by hand (:class:`BackpropMLP`, no autograd): a layer is
+one ``baddbmm``, its backward two ``bmm`` and a sum; the gradients land in contiguous buffers
+that one ``torch.cat`` gathers into a (S, P) tensor laid out like the bank, so Adam and the
+gradient-norm clipping are a handful of operations on one tensor whatever the number of layers.
 
 Linear layers store their weights transposed with respect to ``torch.nn.Linear``:
 ``weight`` is (S, in, out) and ``bias`` (S, out), so that ``y[s] = x[s] @ weight[s] + bias[s]``
@@ -19,13 +25,17 @@ seed ``s`` do not depend on S either (checked by ``tests/test_rl_*.py`` with ``t
 with one torch thread, the setting the runner uses; with more threads torch may split a
 kernel's work differently and that is not checked):
 
-- ``baddbmm``/``bmm`` on CPU in float32 run one GEMM per seed with the same shapes whatever
-  S, except for a one-column output (a value or Q head: a matrix-vector product), where
-  S = 1 takes a different kernel than S > 1 and the last bits differ. :func:`batched_linear`
-  therefore computes one-output layers as a multiply and a sum over the input axis, whose
-  bits do not depend on S.
+- ``bmm``/``baddbmm`` on CPU in float32 (MKL) compute each matrix of a batch of two or more
+  with the same kernel whatever the batch size; a batch of one matrix whose result has a
+  single row or column (a value or Q head, a matrix-vector product) takes another kernel and
+  the last bits differ. Every matrix product here therefore runs on at least two matrices: a
+  single one is expanded to two (a stride-0 view, :func:`batch_of_two`) and the first result
+  kept.
 - reductions are taken over axes inside a seed (never over the seed axis); elementwise
-  operations (tanh, exp, log, Adam's arithmetic) are per element.
+  operations (tanh, exp, log, Adam's arithmetic; torch computes tanh, exp and log with MKL's
+  vector library, whose result for an element does not depend on the array's length) are per
+  element. ``sigmoid`` and ``softplus`` are avoided: their vectorised and scalar (array tail)
+  code paths round differently.
 - random numbers come from counter-based per-seed streams or per-seed generators
   (:class:`StreamBlock` draws them many uses at a time: a draw of the per-seed streams costs
   tens of microseconds of numpy calls whatever its size).
@@ -57,8 +67,18 @@ ACTIVATIONS: dict[str, Callable[[torch.Tensor], torch.Tensor]] = {
 }
 
 
+def batch_of_two(tensor: torch.Tensor) -> torch.Tensor:
+    """``tensor`` with a leading axis of one expanded to two (a stride-0 view; longer axes
+    unchanged): ``bmm`` on one matrix takes another kernel than on a batch (see the module
+    docstring), so a single matrix is multiplied as a batch of two equal ones."""
+    if tensor.shape[0] == 1:
+        return tensor.expand(2, *tensor.shape[1:])
+    return tensor
+
+
 def batched_linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
-    """``x[s] @ weight[s] + bias[s]`` for every seed s.
+    """``x[s] @ weight[s] + bias[s]`` for every seed s (one ``baddbmm``; a single seed is
+    computed as a batch of two, :func:`batch_of_two`, so that its bits do not depend on S).
 
     Args:
         x: (S, N, in) inputs.
@@ -68,11 +88,9 @@ def batched_linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) ->
     Returns:
         (S, N, out) outputs.
     """
-    if weight.shape[-1] == 1:
-        # matrix-vector product: bmm's kernel for it differs between S = 1 and S > 1 in the
-        # last bits; a multiply and a sum over the input axis does not depend on S
-        return (x * weight.transpose(1, 2)).sum(-1, keepdim=True) + bias.unsqueeze(1)
-    return torch.baddbmm(bias.unsqueeze(1), x, weight)
+    rows = x.shape[0]
+    return torch.baddbmm(batch_of_two(bias.unsqueeze(1)), batch_of_two(x),
+                         batch_of_two(weight))[:rows]
 
 
 def mlp_shapes(prefix: str, sizes: Sequence[int]) -> dict[str, tuple[int, ...]]:
@@ -90,29 +108,34 @@ class ParameterBank:
 
     Args:
         n_seeds: S.
-        shapes: parameter name -> shape without the seed axis, in storage order.
+        shapes: entry name -> shape without the seed axis, in storage order. Entries whose
+            name starts with ``_`` are padding (storage only, not parameters).
+        aliases: name -> (entry, index): a parameter that is part of an entry, the view
+            ``entry_view[(slice(None), *index)]`` (e.g. the first column of a padded head).
 
-    ``bank[name]`` is the (S, *shape) view of that parameter; the views are autograd leaves
-    (``requires_grad``), so ``torch.autograd.grad(loss, bank.parameters)`` gives their
-    gradients, which :meth:`flatten` gathers into a (S, P) tensor. Updates go to
-    :attr:`flat` (in place, under ``torch.no_grad``) and show in every view.
+    ``bank[name]`` is the (S, *shape) view of that parameter. Updates go to :attr:`flat` (in
+    place) or to the views and show in both.
     """
 
-    def __init__(self, n_seeds: int, shapes: Mapping[str, tuple[int, ...]]) -> None:
+    def __init__(self, n_seeds: int, shapes: Mapping[str, tuple[int, ...]],
+                 aliases: Mapping[str, tuple[str, tuple[slice, ...]]] | None = None,
+                 requires_grad: bool = False) -> None:
         self.n_seeds = int(n_seeds)
-        self.shapes = {name: tuple(int(d) for d in shape) for name, shape in shapes.items()}
+        self.entry_shapes = {name: tuple(int(d) for d in shape) for name, shape in shapes.items()}
         self.offsets: dict[str, tuple[int, int]] = {}
         start = 0
-        for name, shape in self.shapes.items():
+        for name, shape in self.entry_shapes.items():
             size = int(np.prod(shape, dtype=np.int64))
             self.offsets[name] = (start, start + size)
             start += size
         self.size = start
+        self.aliases = dict(aliases or {})
         self.flat = torch.zeros(self.n_seeds, self.size, dtype=torch.float32)
-        self._views: dict[str, torch.Tensor] = {}
-        for name, (begin, end) in self.offsets.items():
-            view = self.flat[:, begin:end].view(self.n_seeds, *self.shapes[name])
-            self._views[name] = view.requires_grad_(True)
+        self._views = self.split(self.flat)
+        if requires_grad:  # autograd leaves (see flatten)
+            for view in self._views.values():
+                view.requires_grad_(True)
+        self.shapes = {name: tuple(view.shape[1:]) for name, view in self._views.items()}
 
     def __getitem__(self, name: str) -> torch.Tensor:
         return self._views[name]
@@ -122,22 +145,38 @@ class ParameterBank:
 
     @property
     def names(self) -> list[str]:
-        """Parameter names in storage order."""
-        return list(self.shapes)
+        """Parameter names (storage order, then aliases)."""
+        return list(self._views)
 
     @property
     def parameters(self) -> list[torch.Tensor]:
-        """The (S, *shape) parameter views in storage order."""
+        """The (S, *shape) parameter views (order of :attr:`names`)."""
         return list(self._views.values())
 
     def flatten(self, tensors: Sequence[torch.Tensor]) -> torch.Tensor:
-        """Per-parameter tensors (S, *shape) in storage order -> one (S, P) tensor."""
+        """Per-parameter tensors (S, *shape) in the order of :attr:`parameters` -> one (S, P)
+        tensor (a bank without padding or aliases)."""
         return torch.cat([t.reshape(self.n_seeds, -1) for t in tensors], dim=1)
 
+    def rows(self, members: int) -> torch.Tensor:
+        """:attr:`flat` as (members S, P / members): each seed's row cut into equal blocks."""
+        if self.size % members:
+            raise ValueError(f"a row of {self.size} does not split into {members} blocks")
+        return self.flat.view(self.n_seeds * members, self.size // members)
+
     def split(self, flat: torch.Tensor) -> dict[str, torch.Tensor]:
-        """A (S, P) tensor laid out like :attr:`flat` -> name -> (S, *shape) views."""
-        return {name: flat[:, begin:end].reshape(self.n_seeds, *self.shapes[name])
-                for name, (begin, end) in self.offsets.items()}
+        """A (S, P) tensor laid out like :attr:`flat` (parameters, gradients, moments) ->
+        parameter name -> (S, *shape) view."""
+        entries = {name: flat[:, begin:end].view(flat.shape[0], *self.entry_shapes[name])
+                   for name, (begin, end) in self.offsets.items()}
+        views = {name: view for name, view in entries.items() if not name.startswith("_")}
+        for name, (entry, index) in self.aliases.items():
+            views[name] = entries[entry][(slice(None), *index)]
+        return views
+
+    def offset(self, name: str) -> int:
+        """Where entry ``name`` starts in a row."""
+        return self.offsets[name][0]
 
     @torch.no_grad()
     def set_linear(self, prefix: str, seed: int, weight: torch.Tensor,
@@ -150,7 +189,7 @@ class ParameterBank:
     @torch.no_grad()
     def copy_from(self, other: ParameterBank) -> None:
         """Copy another bank's numbers (same layout) into this one."""
-        if other.shapes != self.shapes or other.n_seeds != self.n_seeds:
+        if other.entry_shapes != self.entry_shapes or other.n_seeds != self.n_seeds:
             raise ValueError("parameter banks differ in layout")
         self.flat.copy_(other.flat)
 
@@ -214,6 +253,122 @@ class BatchedMLP:
         return BatchedMLP([w[seed:seed + 1].detach().clone() for w in self.weights],
                           [b[seed:seed + 1].detach().clone() for b in self.biases],
                           self.activation_name, self.activate_output)
+
+
+_TANH_BACKWARD = torch.ops.aten.tanh_backward.grad_input
+_THRESHOLD_BACKWARD = torch.ops.aten.threshold_backward.grad_input
+
+
+class BackpropMLP:
+    """R multilayer perceptrons (rows of a bank: one per seed, or one per seed and member) with
+    a hand-written backward pass: autograd's numbers without its graph.
+
+    Args:
+        weights, biases: per layer, (R, in, out) and (R, out) views of a parameter bank (any
+            strides with contiguous last axes); updates of the bank show in the network.
+        activation: hidden activation name (``tanh`` or ``relu``).
+        activate_output: apply the activation after the last layer too.
+
+    :meth:`forward` keeps what :meth:`backward` needs (inputs and activations) in buffers that
+    are allocated once per number of samples N and reused; outputs and gradients are such
+    buffers too, valid until the next call with the same N. Products run on at least two
+    matrices (:func:`batch_of_two`): with R = 1 each product is computed twice, as a batch of
+    two equal matrices, so that a row's bits do not depend on R. Per layer, forward: one
+    ``baddbmm`` and the activation; backward: the activation's backward (torch's
+    ``tanh_backward`` / ``threshold_backward``, what autograd runs), ``bmm`` for the weight
+    gradient, a sum for the bias gradient, ``bmm`` for the input gradient.
+    """
+
+    def __init__(self, weights: Sequence[torch.Tensor], biases: Sequence[torch.Tensor],
+                 activation: Activation, activate_output: bool = False) -> None:
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"activation: tanh or relu, got {activation!r}")
+        self.rows = int(weights[0].shape[0])
+        self.mm_rows = max(self.rows, 2)
+        self.sizes = [int(weights[0].shape[1])] + [int(w.shape[2]) for w in weights]
+        n_layers = len(weights)
+        self.activation = activation
+        self.activated = [i < n_layers - 1 or activate_output for i in range(n_layers)]
+        self._weights = [batch_of_two(w) for w in weights]
+        self._weights_t = [w.transpose(1, 2) for w in self._weights]
+        self._biases = [batch_of_two(b.unsqueeze(1)) for b in biases]
+        #: per layer, the weight gradient (mm_rows, in, out) and bias gradient (R, out) of the
+        #: last backward (contiguous)
+        self.weight_grads = [torch.zeros(self.mm_rows, n_in, n_out)
+                             for n_in, n_out in zip(self.sizes[:-1], self.sizes[1:])]
+        self.bias_grads = [torch.zeros(self.rows, n_out) for n_out in self.sizes[1:]]
+        self._buffers: dict[tuple[int, bool], dict[str, list[torch.Tensor]]] = {}
+        self._input: torch.Tensor | None = None
+        self._n: int | None = None
+
+    def _buffers_for(self, n: int, train: bool) -> dict[str, list[torch.Tensor]]:
+        key = (n, train)
+        buffers = self._buffers.get(key)
+        if buffers is None:
+            rows = self.mm_rows
+            buffers = {"out": [torch.empty(rows, n, k) for k in self.sizes[1:]]}
+            if train:
+                buffers["dz"] = [torch.empty(rows, n, k) for k in self.sizes[1:]]
+                buffers["dx"] = [torch.empty(rows, n, k) for k in self.sizes[:-1]]
+            self._buffers[key] = buffers
+        return buffers
+
+    def forward(self, x: torch.Tensor, train: bool = True) -> torch.Tensor:
+        """(R, N, in) -> (R, N, out). With ``train``, keeps what :meth:`backward` needs (the
+        inference buffers are separate, so acting between a forward and its backward is
+        safe)."""
+        n = int(x.shape[1])
+        outputs = self._buffers_for(n, train)["out"]
+        h = batch_of_two(x)
+        if train:
+            self._input, self._n = h, n
+        for i, out in enumerate(outputs):
+            torch.baddbmm(self._biases[i], h, self._weights[i], out=out)
+            if self.activated[i]:
+                if self.activation == "tanh":
+                    torch.tanh(out, out=out)
+                else:
+                    torch.relu_(out)
+            h = out
+        return h[:self.rows]
+
+    def backward(self, d_out: torch.Tensor, weight_grads: bool = True,
+                 input_grad: bool = False) -> torch.Tensor | None:
+        """Gradients of a loss with respect to the parameters (into :attr:`weight_grads`,
+        :attr:`bias_grads`) and, with ``input_grad``, to the input of the last training
+        :meth:`forward`, given its gradient ``d_out`` (R, N, out) with respect to the output.
+
+        Returns:
+            The input gradient (R, N, in) (a buffer), or None.
+        """
+        if self._input is None:
+            raise RuntimeError("backward() needs a forward(train=True) first")
+        buffers = self._buffers_for(self._n, True)
+        outputs, dz_buffers, dx_buffers = buffers["out"], buffers["dz"], buffers["dx"]
+        d = batch_of_two(d_out)
+        for i in reversed(range(len(outputs))):
+            if self.activated[i]:
+                if self.activation == "tanh":
+                    dz = _TANH_BACKWARD(d, outputs[i], grad_input=dz_buffers[i])
+                else:
+                    dz = _THRESHOLD_BACKWARD(d, outputs[i], 0, grad_input=dz_buffers[i])
+            else:
+                dz = d
+            if weight_grads:
+                h = outputs[i - 1] if i > 0 else self._input
+                torch.bmm(h.transpose(1, 2), dz, out=self.weight_grads[i])
+                torch.sum(dz[:self.rows], 1, out=self.bias_grads[i])
+            if i > 0 or input_grad:
+                d = torch.bmm(dz, self._weights_t[i], out=dx_buffers[i])
+        return d[:self.rows] if input_grad else None
+
+    def grad_pieces(self) -> list[torch.Tensor]:
+        """The parameter gradients as (R, k) tensors, layer by layer (weight, bias): a bank
+        row's order when the layers are stored in sequence."""
+        pieces = []
+        for weight, bias in zip(self.weight_grads, self.bias_grads):
+            pieces += [weight[:self.rows].view(self.rows, -1), bias]
+        return pieces
 
 
 class StreamBlock:
@@ -290,7 +445,8 @@ def orthogonal_linear(n_in: int, n_out: int, gain: float,
     return weight, torch.zeros(n_out)
 
 
-def clip_grad_norm_per_seed(grad: torch.Tensor, max_norm: float) -> torch.Tensor:
+def clip_grad_norm_per_seed(grad: torch.Tensor, max_norm: float,
+                            norm_out: torch.Tensor | None = None) -> torch.Tensor:
     """Scale each seed's gradient so that its global 2-norm is at most ``max_norm``, in place.
 
     The formula of ``torch.nn.utils.clip_grad_norm_`` applied to each seed's row alone:
@@ -301,12 +457,13 @@ def clip_grad_norm_per_seed(grad: torch.Tensor, max_norm: float) -> torch.Tensor
     Args:
         grad: (S, P) gradients, one row per seed.
         max_norm: the largest norm a seed's gradient keeps.
+        norm_out: optional (S,) tensor for the norms.
 
     Returns:
         (S,) gradient norms before clipping.
     """
-    total_norm = torch.linalg.vector_norm(grad, 2, dim=1)
-    clip_coef = torch.clamp(max_norm / (total_norm + 1e-6), max=1.0)
+    total_norm = torch.linalg.vector_norm(grad, 2, dim=1, out=norm_out)
+    clip_coef = torch.clamp_(max_norm / (total_norm + 1e-6), max=1.0)
     grad.mul_(clip_coef.unsqueeze(1))
     return total_norm
 
@@ -341,6 +498,7 @@ class BatchedAdam:
         self._rows = (list(params.unbind(0)), list(self.exp_avg.unbind(0)),
                       list(self.exp_avg_sq.unbind(0)))
         self._steps = [torch.zeros((), dtype=torch.float32) for _ in range(params.shape[0])]
+        self._grad_rows: tuple[torch.Tensor, list[torch.Tensor]] | None = None
 
     @property
     def steps(self) -> np.ndarray:
@@ -353,7 +511,12 @@ class BatchedAdam:
         if grad.shape != self.params.shape:
             raise ValueError(f"grad: shape {tuple(grad.shape)}, expected "
                              f"{tuple(self.params.shape)}")
-        grads = list(grad.contiguous().unbind(0))
+        if self._grad_rows is not None and self._grad_rows[0] is grad:
+            grads = self._grad_rows[1]  # the rows of a gradient buffer stepped with before
+        else:
+            grads = list(grad.contiguous().unbind(0))
+            if grad.is_contiguous():
+                self._grad_rows = (grad, grads)
         params, exp_avgs, exp_avg_sqs = self._rows
         steps = self._steps
         if active is not None and not np.all(active):

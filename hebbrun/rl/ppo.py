@@ -53,24 +53,23 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import gymnasium as gym
+import numba
 import numpy as np
 import torch
 
+from hebbrun.rl.actor_critic import ActorCritic
 from hebbrun.rl.batched_nets import (
     Activation,
     BatchedAdam,
     BatchedMLP,
-    ParameterBank,
     StreamBlock,
     clip_grad_norm_per_seed,
-    mlp_shapes,
     orthogonal_linear,
     pytorch_default_linear,
 )
 from hebbrun.rng import BatchRNG
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
-_LOSS_NAMES = ("loss", "pg_loss", "value_loss", "entropy_loss", "approx_kl", "clip_fraction")
 
 
 @dataclass
@@ -181,7 +180,9 @@ def compute_gae(rewards: np.ndarray, values: np.ndarray, episode_starts: np.ndar
     ``delta_t = r_t + gamma * V_{t+1} * (1 - start_{t+1}) - V_t``,
     ``A_t = delta_t + gamma * lambda * (1 - start_{t+1}) * A_{t+1}``, ``R_t = A_t + V_t``,
     where after the last step ``V_{t+1}`` is ``last_values`` and ``start_{t+1}`` is
-    ``last_dones``. Computed in float32 with SB3's operations in SB3's order.
+    ``last_dones``. Computed in float32 with SB3's operations in SB3's order (the Python
+    floats gamma and gamma * lambda rounded to float32, as numpy does with them), one compiled
+    loop over the steps (numba) instead of a few numpy calls per step.
 
     Args:
         rewards, values, episode_starts: (S, n_steps, n_envs); ``episode_starts[:, t]`` says
@@ -193,24 +194,36 @@ def compute_gae(rewards: np.ndarray, values: np.ndarray, episode_starts: np.ndar
     Returns:
         (advantages, returns), both (S, n_steps, n_envs) float32.
     """
-    rewards = np.asarray(rewards, dtype=np.float32)
-    values = np.asarray(values, dtype=np.float32)
-    episode_starts = np.asarray(episode_starts, dtype=np.float32)
-    last_values = np.asarray(last_values, dtype=np.float32)
-    n_steps = rewards.shape[1]
-    advantages = np.zeros_like(rewards)
-    last_gae_lam: Any = 0
-    for step in reversed(range(n_steps)):
-        if step == n_steps - 1:
-            next_non_terminal = 1.0 - np.asarray(last_dones).astype(np.float32)
-            next_values = last_values
-        else:
-            next_non_terminal = 1.0 - episode_starts[:, step + 1]
-            next_values = values[:, step + 1]
-        delta = rewards[:, step] + gamma * next_values * next_non_terminal - values[:, step]
-        last_gae_lam = delta + gamma * gae_lambda * next_non_terminal * last_gae_lam
-        advantages[:, step] = last_gae_lam
+    rewards = np.ascontiguousarray(rewards, dtype=np.float32)
+    values = np.ascontiguousarray(values, dtype=np.float32)
+    episode_starts = np.ascontiguousarray(episode_starts, dtype=np.float32)
+    last_values = np.ascontiguousarray(last_values, dtype=np.float32)
+    last_dones = np.ascontiguousarray(np.asarray(last_dones).astype(np.float32))
+    advantages = np.empty_like(rewards)
+    _gae_kernel(rewards, values, episode_starts, last_values, last_dones,
+                np.float32(gamma), np.float32(gamma * gae_lambda), advantages)
     return advantages, advantages + values
+
+
+@numba.njit(cache=True)
+def _gae_kernel(rewards, values, episode_starts, last_values, last_dones, gamma, gamma_lambda,
+                advantages):  # pragma: no cover - compiled
+    n_seeds, n_steps, n_envs = rewards.shape
+    one = np.float32(1.0)
+    for s in range(n_seeds):
+        for e in range(n_envs):
+            last_gae_lam = np.float32(0.0)
+            for step in range(n_steps - 1, -1, -1):
+                if step == n_steps - 1:
+                    next_non_terminal = one - last_dones[s, e]
+                    next_values = last_values[s, e]
+                else:
+                    next_non_terminal = one - episode_starts[s, step + 1, e]
+                    next_values = values[s, step + 1, e]
+                delta = (rewards[s, step, e] + gamma * next_values * next_non_terminal
+                         - values[s, step, e])
+                last_gae_lam = delta + gamma_lambda * next_non_terminal * last_gae_lam
+                advantages[s, step, e] = last_gae_lam
 
 
 def explained_variance(y_pred: np.ndarray, y_true: np.ndarray) -> np.ndarray:
@@ -253,6 +266,57 @@ class Rollout:
     ARRAYS = ("observations", "actions", "rewards", "episode_starts", "values", "log_probs")
 
 
+@dataclass
+class _Minibatch:
+    """One minibatch of every seed (S, b, ...) and where its per-sample numbers are recorded."""
+
+    size: int
+    actions: torch.Tensor
+    old_values: torch.Tensor
+    old_log_probs: torch.Tensor
+    advantages: torch.Tensor
+    returns: torch.Tensor
+    onehot: torch.Tensor | None
+    log_ratio: torch.Tensor
+    surrogate: torch.Tensor
+    value_error: torch.Tensor
+    entropy: torch.Tensor
+
+
+@dataclass
+class _UpdateRecord:
+    """What an update's minibatches leave for its statistics (computed once at the end):
+    per epoch e and sample, (E, S, N): the log-ratio, the clipped surrogate's min term, the
+    value error; per minibatch k (K = E x minibatches per epoch), (K, S): the gradient norm,
+    whether the seed's numbers count (``trained``: active before the target_kl check) and
+    whether it stepped; the entropies (discrete, per sample) or the sums of log_std
+    (continuous, per minibatch)."""
+
+    log_ratio: torch.Tensor
+    surrogate: torch.Tensor
+    value_error: torch.Tensor
+    entropy: torch.Tensor
+    grad_norm: torch.Tensor
+    trained: np.ndarray
+    stepped: np.ndarray
+
+    @classmethod
+    def empty(cls, n_epochs: int, n_minibatches: int, n_seeds: int, n_samples: int,
+              discrete: bool) -> _UpdateRecord:
+        per_sample = (n_epochs, n_seeds, n_samples)
+        per_step = (n_epochs * n_minibatches, n_seeds)
+        return cls(torch.zeros(per_sample), torch.zeros(per_sample), torch.zeros(per_sample),
+                   torch.zeros(per_sample if discrete else per_step), torch.zeros(per_step),
+                   np.zeros(per_step, dtype=bool), np.zeros(per_step, dtype=bool))
+
+
+def _normalized(advantages: torch.Tensor) -> torch.Tensor:
+    """Advantages normalised over the last axis (SB3: ``(A - mean) / (std + 1e-8)``, torch's
+    unbiased std), per seed and minibatch."""
+    std, mean = torch.std_mean(advantages, dim=-1, keepdim=True)
+    return (advantages - mean).div_(std.add_(1e-8))
+
+
 class BatchedPPO:
     """S independent PPO agents (SB3's ``PPO`` with ``MlpPolicy``) stepping in lockstep.
 
@@ -268,6 +332,10 @@ class BatchedPPO:
     All arrays in and out have the seed axis first: observations (S, n_envs, obs_dim),
     actions (S, n_envs, action_dim) float32 or (S, n_envs) int64, values / log-probabilities /
     rewards / flags (S, n_envs). Every method acts on all seeds together.
+
+    The networks (:class:`~hebbrun.rl.actor_critic.ActorCritic`) run forward and backward
+    without autograd: the minibatch step computes the gradient of PPO's loss by hand (see
+    :meth:`_loss_gradients`), a few dozen torch calls for every seed at once.
     """
 
     def __init__(self, observation_dim: int, action_space: gym.spaces.Space,
@@ -297,10 +365,10 @@ class BatchedPPO:
         # layer is value_net), log_std; one bank, as SB3 has one optimizer for all of them.
         pi_sizes = [self.observation_dim, *hp.net_arch_pi, self.action_dim]
         vf_sizes = [self.observation_dim, *hp.net_arch_vf, 1]
-        shapes = {**mlp_shapes("actor", pi_sizes), **mlp_shapes("critic", vf_sizes)}
-        if not self.discrete:
-            shapes["log_std"] = (self.action_dim,)
-        self.params = ParameterBank(S, shapes)
+        self.nets = ActorCritic(S, self.observation_dim, self.action_dim, hp.net_arch_pi,
+                                hp.net_arch_vf, hp.activation, log_std=not self.discrete)
+        self.params = self.nets.params
+        # reference networks on the same parameters (forward only): policy snapshots
         self.actor = BatchedMLP.from_bank(self.params, "actor", hp.activation)
         self.critic = BatchedMLP.from_bank(self.params, "critic", hp.activation)
         self.log_std = None if self.discrete else self.params["log_std"]
@@ -314,6 +382,7 @@ class BatchedPPO:
             self.noise = StreamBlock(rng, "random", (self.n_envs,), hp.n_steps)
         else:
             self.noise = StreamBlock(rng, "normal", (self.n_envs, self.action_dim), hp.n_steps)
+        self._obs_buffer = torch.zeros(S, self.n_envs, self.observation_dim)
         self.num_timesteps = 0  # env steps per seed so far (n_envs per store)
         # epochs of updates per seed (SB3's _n_updates; fewer for a seed stopped by target_kl)
         self.n_updates = np.zeros(S, dtype=np.int64)
@@ -359,11 +428,17 @@ class BatchedPPO:
     # --- acting ---------------------------------------------------------------------------
 
     def _observations(self, observations: np.ndarray) -> torch.Tensor:
-        obs = np.ascontiguousarray(observations, dtype=np.float32)
+        """The observations in a reused float32 buffer (one numpy copy, no allocation)."""
+        obs = np.asarray(observations)
         if obs.shape != (self.n_seeds, self.n_envs, self.observation_dim):
             raise ValueError(f"observations: shape {obs.shape}, expected "
                              f"{(self.n_seeds, self.n_envs, self.observation_dim)}")
-        return torch.from_numpy(obs)
+        np.copyto(self._obs_buffer.numpy(), obs, casting="same_kind")
+        return self._obs_buffer
+
+    def _forward(self, observations: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+        """Actor output (S, n_envs, A) and values (S, n_envs) (inference buffers)."""
+        return self.nets.forward(self.nets.input(self._observations(observations)), train=False)
 
     @torch.no_grad()
     def act(self, observations: np.ndarray,
@@ -381,9 +456,8 @@ class BatchedPPO:
             actions (S, n_envs, action_dim) float32 or (S, n_envs) int64; values and
             log-probabilities (S, n_envs) float32.
         """
-        obs = self._observations(observations)
-        values = self.critic(obs).squeeze(-1).numpy()
-        out = self.actor(obs)
+        out, values_t = self._forward(observations)
+        values = values_t.numpy().copy()
         if self.discrete:
             probs = torch.softmax(out, dim=-1)
             if deterministic:
@@ -397,14 +471,13 @@ class BatchedPPO:
             return actions.numpy(), values, log_probs.numpy()
         # diagonal Gaussian, in numpy on these few numbers (cheaper than torch calls)
         mean = out.numpy()
-        log_std = self.log_std.detach().numpy()[:, None, :]
+        log_std = self.log_std.numpy()[:, None, :]
         if deterministic:
             noise = np.zeros_like(mean)
-            actions = mean
+            actions = mean.copy()
         else:
             noise = self.noise.next()
-            std = torch.exp(self.log_std.detach()).numpy()[:, None, :]
-            actions = mean + noise * std  # SB3's rsample: loc + eps * scale
+            actions = mean + noise * np.exp(log_std)  # SB3's rsample: loc + eps * scale
         # the density at the sample, from its standard-normal noise ((a - mean) / std)
         log_probs = (-0.5 * noise * noise - log_std - np.float32(_LOG_SQRT_2PI)).sum(-1)
         return actions, values, log_probs
@@ -419,19 +492,18 @@ class BatchedPPO:
     @torch.no_grad()
     def predict_values(self, observations: np.ndarray) -> np.ndarray:
         """The critic's values V(observations), (S, n_envs) float32."""
-        return self.critic(self._observations(observations)).squeeze(-1).numpy()
+        return self._forward(observations)[1].numpy().copy()
 
     @torch.no_grad()
     def evaluate(self, observations: np.ndarray,
                  actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """SB3's ``evaluate_actions``: values, log-probabilities and entropies, (S, n_envs)
         each, of given actions."""
-        obs = self._observations(observations)
-        values = self.critic(obs).squeeze(-1)
-        log_probs, entropy = self._log_prob_entropy(self.actor(obs), self._actions(actions))
+        out, values = self._forward(observations)
+        log_probs, entropy = self._log_prob_entropy(out, self._actions(actions))
         if entropy.dim() == 1:
             entropy = entropy.unsqueeze(1).expand_as(log_probs)
-        return values.numpy(), log_probs.numpy(), entropy.numpy()
+        return values.numpy().copy(), log_probs.numpy(), entropy.numpy()
 
     def _actions(self, actions: np.ndarray) -> torch.Tensor:
         if self.discrete:
@@ -473,19 +545,18 @@ class BatchedPPO:
         rollout = self.rollout
         if rollout.full:
             raise RuntimeError("the rollout is full: call update() first")
-        rewards = np.asarray(rewards, dtype=np.float32)
+        t = rollout.pos
+        rollout.rewards[:, t] = rewards
         if truncated is not None and np.any(truncated):
             if terminal_observations is None:
                 raise ValueError("truncated episodes need their terminal_observations")
             # the values of every seed's terminal row are computed (lockstep), only truncated
             # ones are used, so a seed's reward does not depend on its batch-mates
             terminal_values = self.predict_values(terminal_observations)
-            rewards = np.where(np.asarray(truncated, dtype=bool),
-                               rewards + np.float32(self.hp.gamma) * terminal_values, rewards)
-        t = rollout.pos
+            bootstrapped = rollout.rewards[:, t] + np.float32(self.hp.gamma) * terminal_values
+            np.copyto(rollout.rewards[:, t], bootstrapped, where=np.asarray(truncated, bool))
         rollout.observations[:, t] = observations
         rollout.actions[:, t] = actions
-        rollout.rewards[:, t] = rewards
         rollout.episode_starts[:, t] = episode_starts
         rollout.values[:, t] = values
         rollout.log_probs[:, t] = log_probs
@@ -504,38 +575,84 @@ class BatchedPPO:
         final = hp.learning_rate * hp.lr_final_fraction
         return float(hp.learning_rate + (final - hp.learning_rate) * done)
 
-    def _losses(self, obs: torch.Tensor, actions: torch.Tensor, old_values: torch.Tensor,
-                old_log_probs: torch.Tensor, advantages: torch.Tensor,
-                returns: torch.Tensor) -> dict[str, torch.Tensor]:
-        """PPO's losses of one minibatch, (S,) per seed (SB3's ``train`` loop body)."""
+    def _loss_gradients(self, minibatch: _Minibatch, out: torch.Tensor,
+                        values: torch.Tensor) -> torch.Tensor:
+        """The gradient of PPO's loss (SB3's ``train`` loop body) with respect to the actor's
+        output, the values and log_std, written into the networks' gradient targets, by hand;
+        the per-sample numbers of the statistics go to the minibatch's record slices.
+
+        Per seed, over its b samples, with ``lp`` the log-probability of the stored action,
+        ``r = exp(lp - lp_old)`` and A the (normalised) advantage:
+
+        - ``pg_loss = -mean(min(A r, A clip(r, 1 - eps, 1 + eps)))``: where the unclipped
+          term is the smaller (or both are equal: inside the clip range) the gradient is
+          ``d pg / d lp = -A r / b``, elsewhere 0 (torch's min and clamp backward);
+        - Gaussian: ``lp = sum_a -z_a^2 / 2 - log std_a - log sqrt(2 pi)`` with
+          ``z = (action - mean) / std``: ``d lp / d mean = z / std``,
+          ``d lp / d log_std = z^2 - 1``; the entropy loss ``-sum(log std) - const`` adds
+          ``-ent_coef`` to d/d log_std;
+        - categorical: ``d lp / d logits = onehot(action) - p``; the entropy loss
+          ``-mean(H)`` adds ``ent_coef / b * p (log p + H)``;
+        - ``value_loss = mean((R - v_pred)^2)`` (``v_pred`` the value, or the old value plus
+          the change clipped to ``clip_range_vf``, whose gradient passes only inside the
+          range): ``d / d v = 2 (v_pred - R) / b`` times ``vf_coef``.
+
+        Returns:
+            (S, b) the ratios r (for the target_kl check).
+        """
         hp = self.hp
-        values = self.critic(obs).squeeze(-1)
-        log_probs, entropy = self._log_prob_entropy(self.actor(obs), actions)
-        if hp.normalize_advantage and advantages.shape[1] > 1:
-            # per seed, over its minibatch (torch's std: unbiased, as SB3)
-            advantages = ((advantages - advantages.mean(1, keepdim=True))
-                          / (advantages.std(1, keepdim=True) + 1e-8))
-        # clipped surrogate objective (Schulman et al. 2017)
-        ratio = torch.exp(log_probs - old_log_probs)
-        policy_loss_1 = advantages * ratio
-        policy_loss_2 = advantages * torch.clamp(ratio, 1 - hp.clip_range, 1 + hp.clip_range)
-        pg_loss = -torch.min(policy_loss_1, policy_loss_2).mean(1)
+        b = minibatch.size
+        d_out, d_values = self.nets.grad_targets(b)
+        advantages = minibatch.advantages
+        if self.discrete:
+            log_p = torch.log_softmax(out, dim=-1)
+            p = torch.exp(log_p)
+            log_prob = log_p.gather(-1, minibatch.actions.unsqueeze(-1)).squeeze(-1)
+            p_log_p = p * log_p
+            entropy = torch.neg(p_log_p.sum(-1), out=minibatch.entropy)
+        else:
+            log_std = self.log_std
+            std = torch.exp(log_std)
+            z = (minibatch.actions - out).div_(std.unsqueeze(1))
+            z2 = z * z
+            log_prob = z2.sum(-1).mul_(-0.5).sub_(
+                log_std.sum(-1, keepdim=True).add_(self.action_dim * _LOG_SQRT_2PI))
+            torch.sum(log_std, -1, out=minibatch.entropy)  # the entropy up to a constant
+        log_ratio = torch.sub(log_prob, minibatch.old_log_probs, out=minibatch.log_ratio)
+        ratio = torch.exp(log_ratio)
+        surrogate = advantages * ratio
+        clipped = advantages * torch.clamp(ratio, 1 - hp.clip_range, 1 + hp.clip_range)
+        torch.minimum(surrogate, clipped, out=minibatch.surrogate)
+        # -b * d pg_loss / d lp
+        g = surrogate.mul_(surrogate <= clipped)
+        if self.discrete:
+            d_logits = torch.sub(minibatch.onehot, p).mul_(g.unsqueeze(-1)).mul_(-1.0 / b)
+            if hp.ent_coef:
+                d_entropy = (log_p + entropy.unsqueeze(-1)).mul_(p).mul_(hp.ent_coef / b)
+                d_logits.add_(d_entropy)
+            d_out.copy_(d_logits)
+        else:
+            # -b * d pg_loss / d log_std = sum_b g (z^2 - 1); the entropy loss adds -ent_coef
+            d_log_std = self.nets.d_log_std
+            torch.sub(torch.mul(z2, g.unsqueeze(-1)).sum(1), g.sum(1, keepdim=True),
+                      out=d_log_std)
+            d_log_std.mul_(-1.0 / b).sub_(hp.ent_coef)
+            # d pg_loss / d mean = -g z / (b std)
+            torch.mul(z.mul_(g.unsqueeze(-1)), std.reciprocal().mul_(-1.0 / b).unsqueeze(1),
+                      out=d_out)
         if hp.clip_range_vf is None:
             values_pred = values
+            in_range = None
         else:
-            values_pred = old_values + torch.clamp(values - old_values, -hp.clip_range_vf,
-                                                   hp.clip_range_vf)
-        value_loss = ((returns - values_pred) ** 2).mean(1)
-        entropy_loss = -(entropy.mean(1) if entropy.dim() == 2 else entropy)
-        loss = pg_loss + hp.ent_coef * entropy_loss + hp.vf_coef * value_loss
-        with torch.no_grad():
-            # the "k3" estimator of KL(old || new) (SB3's approx_kl)
-            log_ratio = log_probs - old_log_probs
-            approx_kl = ((torch.exp(log_ratio) - 1) - log_ratio).mean(1)
-            clip_fraction = ((ratio - 1).abs() > hp.clip_range).float().mean(1)
-        return {"loss": loss, "pg_loss": pg_loss, "value_loss": value_loss,
-                "entropy_loss": entropy_loss, "approx_kl": approx_kl,
-                "clip_fraction": clip_fraction}
+            change = values - minibatch.old_values
+            clamped = torch.clamp(change, -hp.clip_range_vf, hp.clip_range_vf)
+            values_pred = minibatch.old_values + clamped
+            in_range = change == clamped
+        error = torch.sub(values_pred, minibatch.returns, out=minibatch.value_error)
+        torch.mul(error, 2.0 * hp.vf_coef / b, out=d_values)
+        if in_range is not None:
+            d_values.mul_(in_range)
+        return ratio
 
     def update(self, last_observations: np.ndarray,
                last_dones: np.ndarray) -> dict[str, np.ndarray]:
@@ -561,6 +678,7 @@ class BatchedPPO:
             raise RuntimeError(f"the rollout holds {rollout.pos} of {hp.n_steps} steps")
         S = self.n_seeds
         N = hp.n_steps * self.n_envs
+        B = hp.batch_size
 
         # 1. Generalized Advantage Estimation over the rollout (Schulman et al. 2016)
         last_values = self.predict_values(last_observations)
@@ -573,68 +691,129 @@ class BatchedPPO:
             swapped = np.ascontiguousarray(array.swapaxes(1, 2))
             return torch.from_numpy(swapped.reshape(S, N, *array.shape[3:]))
 
-        data = [samples(rollout.observations), samples(rollout.actions),
-                samples(rollout.values), samples(rollout.log_probs), samples(advantages),
-                samples(returns)]
+        observations = samples(rollout.observations)
+        data = [samples(rollout.actions), samples(rollout.values), samples(rollout.log_probs),
+                samples(advantages), samples(returns)]
         # every epoch's minibatch order from one lockstep draw: always n_epochs orders, so
         # that the number of draws does not depend on early stops (target_kl)
         orders = np.argsort(self.rng.random((hp.n_epochs, N)), axis=-1, kind="stable")
         seed_rows = torch.arange(S).unsqueeze(1)
         lr = self.learning_rate_now()
+        starts = list(range(0, N, B))
+        n_minibatches = len(starts)
+        record = _UpdateRecord.empty(hp.n_epochs, n_minibatches, S, N, self.discrete)
+        # whole-epoch advantage normalisation when the minibatches tile the epoch
+        normalize_by_epoch = hp.normalize_advantage and N % B == 0 and B > 1
 
         # 3. n_epochs of minibatch steps; `active`: seeds whose update goes on (target_kl)
         active = np.ones(S, dtype=bool)
-        names = ("pg_loss", "value_loss", "entropy_loss", "clip_fraction")
-        sums = {name: np.zeros(S) for name in names}
-        n_minibatches = np.zeros(S)
-        kl_sum, kl_count = np.zeros(S), np.zeros(S)
-        last_loss = np.full(S, np.nan)
-        grad_norm_sum, n_steps_taken = np.zeros(S), np.zeros(S)
         for epoch in range(hp.n_epochs):
             in_epoch = active.copy()
-            kl_sum[active] = 0.0
-            kl_count[active] = 0.0
             # each seed's samples in its epoch order; minibatches are slices of it
             order = torch.from_numpy(orders[:, epoch])
-            shuffled = [tensor[seed_rows, order] for tensor in data]
-            for start in range(0, N, hp.batch_size):
-                minibatch = [tensor[:, start:start + hp.batch_size] for tensor in shuffled]
-                losses = self._losses(*minibatch)
+            inputs = self.nets.gather_input(observations, order)
+            actions, old_values, old_log_probs, epoch_advantages, epoch_returns = (
+                tensor[seed_rows, order] for tensor in data)
+            if normalize_by_epoch:
+                epoch_advantages = _normalized(epoch_advantages.view(S, n_minibatches, B)
+                                               ).view(S, N)
+            onehot = (torch.nn.functional.one_hot(actions, self.action_dim).float()
+                      if self.discrete else None)
+            for j, start in enumerate(starts):
+                k = epoch * n_minibatches + j
+                rows = slice(start, min(start + B, N))
+                minibatch_advantages = epoch_advantages[:, rows]
+                if (hp.normalize_advantage and not normalize_by_epoch
+                        and minibatch_advantages.shape[1] > 1):
+                    minibatch_advantages = _normalized(minibatch_advantages)
+                minibatch = _Minibatch(
+                    size=rows.stop - rows.start, actions=actions[:, rows],
+                    old_values=old_values[:, rows], old_log_probs=old_log_probs[:, rows],
+                    advantages=minibatch_advantages, returns=epoch_returns[:, rows],
+                    onehot=None if onehot is None else onehot[:, rows],
+                    log_ratio=record.log_ratio[epoch, :, rows],
+                    surrogate=record.surrogate[epoch, :, rows],
+                    value_error=record.value_error[epoch, :, rows],
+                    entropy=(record.entropy[epoch, :, rows] if self.discrete
+                             else record.entropy[k]))
+                out, values = self.nets.forward(inputs[:, rows])
+                ratio = self._loss_gradients(minibatch, out, values)
                 # SB3 logs a minibatch's numbers before its target_kl check
-                stacked = torch.stack([losses[name] for name in _LOSS_NAMES]).detach().numpy()
-                numbers = dict(zip(_LOSS_NAMES, stacked.astype(np.float64)))
-                for name in names:
-                    sums[name][active] += numbers[name][active]
-                n_minibatches[active] += 1
-                kl_sum[active] += numbers["approx_kl"][active]
-                kl_count[active] += 1
-                last_loss[active] = numbers["loss"][active]
+                record.trained[k] = active
                 if hp.target_kl is not None:
-                    # compared in float32, as SB3 compares its float32 approx_kl
-                    approx_kl = stacked[_LOSS_NAMES.index("approx_kl")]
+                    # the "k3" estimator of KL(old || new) (SB3's approx_kl), compared in
+                    # float32 as SB3 compares its float32 approx_kl
+                    approx_kl = (ratio - 1 - minibatch.log_ratio).mean(1).numpy()
                     active = active & ~(approx_kl > np.float32(1.5 * hp.target_kl))
                 if not active.any():
                     break
-                grads = torch.autograd.grad(losses["loss"].sum(), self.params.parameters)
-                grad = self.params.flatten(grads)
-                grad_norm = clip_grad_norm_per_seed(grad, hp.max_grad_norm).numpy()
+                grad = self.nets.backward()
+                clip_grad_norm_per_seed(grad, hp.max_grad_norm, norm_out=record.grad_norm[k])
                 self.optimizer.step(grad, lr, active)
-                grad_norm_sum[active] += grad_norm[active]
-                n_steps_taken[active] += 1
+                record.stepped[k] = active
             self.n_updates[in_epoch] += 1
             if not active.any():
                 break
 
-        flat_values = rollout.values.reshape(S, -1)
-        stats = {name: sums[name] / n_minibatches for name in names}
-        with np.errstate(invalid="ignore", divide="ignore"):
-            stats["approx_kl"] = kl_sum / kl_count
-            stats["grad_norm"] = grad_norm_sum / n_steps_taken
-        stats["loss"] = last_loss
-        stats["explained_variance"] = explained_variance(flat_values, returns.reshape(S, -1))
-        stats["n_minibatch_steps"] = n_steps_taken
+        stats = self._statistics(record, starts, N)
+        stats["explained_variance"] = explained_variance(rollout.values.reshape(S, -1),
+                                                         returns.reshape(S, -1))
         stats["learning_rate"] = np.full(S, lr)
         rollout.pos = 0
+        return stats
+
+    def _statistics(self, record: _UpdateRecord, starts: list[int],
+                    n_samples: int) -> dict[str, np.ndarray]:
+        """SB3's logged numbers from the per-sample record of an update, for the minibatches
+        each seed trained on (see :meth:`update`)."""
+        hp = self.hp
+        E, S = record.log_ratio.shape[:2]
+        n_minibatches = len(starts)
+        B = hp.batch_size
+        ratio = torch.exp(record.log_ratio)
+        per_sample = {"pg_loss": record.surrogate, "value_loss": record.value_error ** 2,
+                      "approx_kl": (ratio - 1) - record.log_ratio,
+                      "clip_fraction": ((ratio - 1).abs() > hp.clip_range).float()}
+        if self.discrete:
+            per_sample["entropy"] = record.entropy
+
+        def by_minibatch(tensor: torch.Tensor) -> torch.Tensor:
+            """(E, S, N) -> (K, S) means over each minibatch's samples."""
+            if n_samples % B == 0:
+                means = tensor.view(E, S, n_minibatches, B).mean(-1)
+            else:
+                means = torch.stack([tensor[:, :, start:start + B].mean(-1)
+                                     for start in starts], dim=2)
+            return means.permute(0, 2, 1).reshape(E * n_minibatches, S)
+
+        means = {name: by_minibatch(tensor) for name, tensor in per_sample.items()}
+        means["pg_loss"] = -means["pg_loss"]
+        if self.discrete:
+            means["entropy_loss"] = -means.pop("entropy")
+        else:
+            means["entropy_loss"] = -(record.entropy
+                                      + self.action_dim * (0.5 + 0.5 * math.log(2 * math.pi)))
+        means["loss"] = (means["pg_loss"] + hp.ent_coef * means["entropy_loss"]
+                         + hp.vf_coef * means["value_loss"])
+        numbers = {name: value.numpy().astype(np.float64) for name, value in means.items()}
+        trained, stepped = record.trained, record.stepped
+        count = trained.sum(0)
+        stats = {name: np.where(trained, numbers[name], 0.0).sum(0) / count
+                 for name in ("pg_loss", "value_loss", "entropy_loss", "clip_fraction")}
+        # approx_kl: mean over the seed's last epoch (the last one it trained in)
+        by_epoch = trained.reshape(E, n_minibatches, S)
+        last_epoch = E - 1 - np.argmax(by_epoch.any(1)[::-1], axis=0)
+        in_last = np.zeros_like(by_epoch)
+        in_last[last_epoch, :, np.arange(S)] = by_epoch[last_epoch, :, np.arange(S)]
+        in_last = in_last.reshape(E * n_minibatches, S)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            stats["approx_kl"] = (np.where(in_last, numbers["approx_kl"], 0.0).sum(0)
+                                  / in_last.sum(0))
+            grad_norm = record.grad_norm.numpy().astype(np.float64)
+            stats["grad_norm"] = np.where(stepped, grad_norm, 0.0).sum(0) / stepped.sum(0)
+        last = trained.shape[0] - 1 - np.argmax(trained[::-1], axis=0)
+        stats["loss"] = numbers["loss"][last, np.arange(S)]
+        stats["n_minibatch_steps"] = stepped.sum(0).astype(np.float64)
         return stats
 
     # --- policies and state ---------------------------------------------------------------

@@ -235,9 +235,9 @@ class BatchedSAC:
         actor_shapes = {**mlp_shapes("latent", [self.observation_dim, *hp.net_arch]),
                         **mlp_shapes("head", [latent, 2 * A])}
         q_sizes = [self.observation_dim + A, *hp.net_arch, 1]
-        self.actor_params = ParameterBank(S, actor_shapes)
-        self.critic_params = ParameterBank(2 * S, mlp_shapes("q", q_sizes))
-        self.target_params = ParameterBank(2 * S, mlp_shapes("q", q_sizes))
+        self.actor_params = ParameterBank(S, actor_shapes, requires_grad=True)
+        self.critic_params = ParameterBank(2 * S, mlp_shapes("q", q_sizes), requires_grad=True)
+        self.target_params = ParameterBank(2 * S, mlp_shapes("q", q_sizes), requires_grad=True)
         self.latent = BatchedMLP.from_bank(self.actor_params, "latent", hp.activation,
                                            activate_output=True)
         self.critic = BatchedMLP.from_bank(self.critic_params, "q", hp.activation)
@@ -258,7 +258,7 @@ class BatchedSAC:
         self.learn_ent_coef = isinstance(hp.ent_coef, str)
         if self.learn_ent_coef:
             initial = float(hp.ent_coef[5:]) if hp.ent_coef.startswith("auto_") else 1.0
-            self.ent_params = ParameterBank(S, {"log_ent_coef": (1,)})
+            self.ent_params = ParameterBank(S, {"log_ent_coef": (1,)}, requires_grad=True)
             with torch.no_grad():
                 self.ent_params.flat.fill_(math.log(initial))
             self.ent_optimizer = BatchedAdam(self.ent_params.flat)
