@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 import torch
 
 from hebbrun.rl.batched_nets import Activation, BackpropMLP, ParameterBank, mlp_shapes
@@ -102,22 +103,30 @@ class ActorCritic:
             self.d_log_std = torch.zeros(S, A) if log_std else None
         self.grad = torch.zeros(S, self.params.size)
         self._targets: dict[int, tuple[torch.Tensor, ...]] = {}
-        self._inputs: dict[int, torch.Tensor] = {}
+        self._inputs: dict[int, tuple[torch.Tensor, np.ndarray, torch.Tensor]] = {}
+        self._outputs: dict[tuple[int, bool], tuple[torch.Tensor, torch.Tensor]] = {}
         self._n: int | None = None
 
     # --- inputs ---------------------------------------------------------------------------
 
-    def input(self, observations: torch.Tensor) -> torch.Tensor:
-        """The networks' input for observations (S, N, obs_dim) (fused: each seed's
-        observations for its two rows, in a buffer reused per N)."""
-        if not self.fused:
-            return observations
+    def input(self, observations: torch.Tensor | np.ndarray) -> torch.Tensor:
+        """The networks' input for observations (S, N, obs_dim), torch or numpy (copied into
+        a buffer reused per N; fused: each seed's observations for its two rows)."""
         n = int(observations.shape[1])
-        buffer = self._inputs.get(n)
-        if buffer is None:
-            buffer = self._inputs[n] = torch.empty(self.n_seeds, 2, n, self.observation_dim)
-        buffer.copy_(observations.unsqueeze(1))
-        return buffer.view(2 * self.n_seeds, n, self.observation_dim)
+        buffers = self._inputs.get(n)
+        if buffers is None:
+            S = self.n_seeds
+            shape = (S, 2, n, self.observation_dim) if self.fused else (S, n, self.observation_dim)
+            tensor = torch.zeros(shape)
+            net_input = tensor.view(-1, n, self.observation_dim)
+            buffers = self._inputs[n] = (tensor, tensor.numpy(), net_input)
+        tensor, array, net_input = buffers
+        if isinstance(observations, np.ndarray):
+            source = observations[:, None] if self.fused else observations
+            np.copyto(array, source, casting="same_kind")
+        else:
+            tensor.copy_(observations.unsqueeze(1) if self.fused else observations)
+        return net_input
 
     def gather_input(self, observations: torch.Tensor, order: torch.Tensor) -> torch.Tensor:
         """The networks' input for ``observations[s, order[s]]`` of every seed s
@@ -133,13 +142,25 @@ class ActorCritic:
 
     def forward(self, x: torch.Tensor, train: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
         """The actor's output (S, N, A) (mean or logits) and the values (S, N) for an input of
-        :meth:`input` / :meth:`gather_input` (views of reused buffers)."""
+        :meth:`input` / :meth:`gather_input` (views of buffers reused per (N, train))."""
+        n = int(x.shape[1])
+        outputs = self._outputs.get((n, train))
+        if outputs is None:
+            outputs = self._outputs[(n, train)] = self._output_views(n, train)
+        if self.fused:
+            self.net.forward(x, train)
+        else:
+            self.actor.forward(x, train)
+            self.critic.forward(x, train)
+        return outputs
+
+    def _output_views(self, n: int, train: bool) -> tuple[torch.Tensor, torch.Tensor]:
         S = self.n_seeds
         if self.fused:
-            out = self.net.forward(x, train)  # (2S, N, A)
-            by_seed = out.view(S, 2, out.shape[1], self.action_dim)
+            by_seed = self.net.plan(n, train).output.view(S, 2, n, self.action_dim)
             return by_seed[:, 0], by_seed[:, 1, :, 0]
-        return self.actor.forward(x, train), self.critic.forward(x, train)[..., 0]
+        return (self.actor.plan(n, train).output,
+                self.critic.plan(n, train).output[..., 0])
 
     def grad_targets(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
         """Where the loss code writes d(loss)/d(actor output) (S, n, A) and d(loss)/d(value)

@@ -270,13 +270,16 @@ class BackpropMLP:
         activate_output: apply the activation after the last layer too.
 
     :meth:`forward` keeps what :meth:`backward` needs (inputs and activations) in buffers that
-    are allocated once per number of samples N and reused; outputs and gradients are such
-    buffers too, valid until the next call with the same N. Products run on at least two
-    matrices (:func:`batch_of_two`): with R = 1 each product is computed twice, as a batch of
-    two equal matrices, so that a row's bits do not depend on R. Per layer, forward: one
+    are allocated once per number of samples N and reused, with every view the passes use
+    (a pass is then only its compute calls); outputs and gradients are such buffers too,
+    valid until the next call with the same N. Products run on at least two matrices
+    (:func:`batch_of_two`): with R = 1 each product is computed twice, as a batch of two
+    equal matrices, so that a row's bits do not depend on R. Per layer, forward: one
     ``baddbmm`` and the activation; backward: the activation's backward (torch's
     ``tanh_backward`` / ``threshold_backward``, what autograd runs), ``bmm`` for the weight
-    gradient, a sum for the bias gradient, ``bmm`` for the input gradient.
+    gradient (for a one-output layer, ``d^T @ h``: MKL's batched matrix-vector product the
+    other way round is several times slower), a sum for the bias gradient, ``bmm`` for the
+    input gradient (one-output layer: a broadcast product, the outer product it is).
     """
 
     def __init__(self, weights: Sequence[torch.Tensor], biases: Sequence[torch.Tensor],
@@ -297,40 +300,36 @@ class BackpropMLP:
         self.weight_grads = [torch.zeros(self.mm_rows, n_in, n_out)
                              for n_in, n_out in zip(self.sizes[:-1], self.sizes[1:])]
         self.bias_grads = [torch.zeros(self.rows, n_out) for n_out in self.sizes[1:]]
-        self._buffers: dict[tuple[int, bool], dict[str, list[torch.Tensor]]] = {}
+        self._plans: dict[tuple[int, bool], _Plan] = {}
         self._input: torch.Tensor | None = None
-        self._n: int | None = None
+        self._plan: _Plan | None = None
 
-    def _buffers_for(self, n: int, train: bool) -> dict[str, list[torch.Tensor]]:
+    def plan(self, n: int, train: bool) -> _Plan:
+        """The buffers and views of passes over n samples (made once per (n, train))."""
         key = (n, train)
-        buffers = self._buffers.get(key)
-        if buffers is None:
-            rows = self.mm_rows
-            buffers = {"out": [torch.empty(rows, n, k) for k in self.sizes[1:]]}
-            if train:
-                buffers["dz"] = [torch.empty(rows, n, k) for k in self.sizes[1:]]
-                buffers["dx"] = [torch.empty(rows, n, k) for k in self.sizes[:-1]]
-            self._buffers[key] = buffers
-        return buffers
+        plan = self._plans.get(key)
+        if plan is None:
+            plan = self._plans[key] = _Plan(self, n, train)
+        return plan
 
     def forward(self, x: torch.Tensor, train: bool = True) -> torch.Tensor:
         """(R, N, in) -> (R, N, out). With ``train``, keeps what :meth:`backward` needs (the
         inference buffers are separate, so acting between a forward and its backward is
         safe)."""
-        n = int(x.shape[1])
-        outputs = self._buffers_for(n, train)["out"]
-        h = batch_of_two(x)
+        plan = self.plan(int(x.shape[1]), train)
+        h = x.expand(2, *x.shape[1:]) if self.rows == 1 else x
         if train:
-            self._input, self._n = h, n
-        for i, out in enumerate(outputs):
-            torch.baddbmm(self._biases[i], h, self._weights[i], out=out)
-            if self.activated[i]:
-                if self.activation == "tanh":
+            self._input, self._plan = h, plan
+        tanh = self.activation == "tanh"
+        for bias, weight, out, activated in plan.forward_layers:
+            torch.baddbmm(bias, h, weight, out=out)
+            if activated:
+                if tanh:
                     torch.tanh(out, out=out)
                 else:
                     torch.relu_(out)
             h = out
-        return h[:self.rows]
+        return plan.output
 
     def backward(self, d_out: torch.Tensor, weight_grads: bool = True,
                  input_grad: bool = False) -> torch.Tensor | None:
@@ -341,25 +340,33 @@ class BackpropMLP:
         Returns:
             The input gradient (R, N, in) (a buffer), or None.
         """
-        if self._input is None:
+        plan = self._plan
+        if plan is None:
             raise RuntimeError("backward() needs a forward(train=True) first")
-        buffers = self._buffers_for(self._n, True)
-        outputs, dz_buffers, dx_buffers = buffers["out"], buffers["dz"], buffers["dx"]
-        d = batch_of_two(d_out)
-        for i in reversed(range(len(outputs))):
-            if self.activated[i]:
-                if self.activation == "tanh":
-                    dz = _TANH_BACKWARD(d, outputs[i], grad_input=dz_buffers[i])
-                else:
-                    dz = _THRESHOLD_BACKWARD(d, outputs[i], 0, grad_input=dz_buffers[i])
-            else:
+        d = d_out.expand(2, *d_out.shape[1:]) if self.rows == 1 else d_out
+        tanh = self.activation == "tanh"
+        last = len(plan.backward_layers) - 1
+        for i, layer in enumerate(plan.backward_layers):
+            out, dz_buffer, h, weight_grad, bias_grad, dx, weight_t = layer
+            if dz_buffer is None:
                 dz = d
+            elif tanh:
+                dz = _TANH_BACKWARD(d, out, grad_input=dz_buffer)
+            else:
+                dz = _THRESHOLD_BACKWARD(d, out, 0, grad_input=dz_buffer)
+            if h is None:
+                h = self._input
             if weight_grads:
-                h = outputs[i - 1] if i > 0 else self._input
-                torch.bmm(h.transpose(1, 2), dz, out=self.weight_grads[i])
-                torch.sum(dz[:self.rows], 1, out=self.bias_grads[i])
-            if i > 0 or input_grad:
-                d = torch.bmm(dz, self._weights_t[i], out=dx_buffers[i])
+                if weight_t.shape[1] == 1:  # one output: (1 x N) @ (N x in)
+                    torch.bmm(dz.transpose(1, 2), h, out=weight_grad)
+                else:
+                    torch.bmm(h.transpose(1, 2), dz, out=weight_grad)
+                torch.sum(dz if self.rows > 1 else dz[:1], 1, out=bias_grad)
+            if i < last or input_grad:
+                if weight_t.shape[1] == 1:
+                    d = torch.mul(dz, weight_t, out=dx)
+                else:
+                    d = torch.bmm(dz, weight_t, out=dx)
         return d[:self.rows] if input_grad else None
 
     def grad_pieces(self) -> list[torch.Tensor]:
@@ -369,6 +376,36 @@ class BackpropMLP:
         for weight, bias in zip(self.weight_grads, self.bias_grads):
             pieces += [weight[:self.rows].view(self.rows, -1), bias]
         return pieces
+
+
+class _Plan:
+    """Buffers and views of a :class:`BackpropMLP`'s passes over n samples."""
+
+    def __init__(self, net: BackpropMLP, n: int, train: bool) -> None:
+        rows = net.mm_rows
+        outputs = [torch.empty(rows, n, k) for k in net.sizes[1:]]
+        self.forward_layers = list(zip(net._biases, net._weights, outputs, net.activated))
+        self.output = outputs[-1][:net.rows]
+        self.backward_layers = []
+        if not train:
+            return
+        n_layers = len(outputs)
+        for i in reversed(range(n_layers)):
+            n_in, n_out = net.sizes[i], net.sizes[i + 1]
+            # the activation's backward overwrites the input gradient of the layer above (a
+            # buffer of ours; the top layer's is the caller's d_out: a buffer of its own)
+            if not net.activated[i]:
+                dz = None
+            elif i == n_layers - 1:
+                dz = torch.empty(rows, n, n_out)
+            else:
+                dz = self.backward_layers[-1][5]
+            weight_grad = net.weight_grads[i]
+            if n_out == 1:
+                weight_grad = weight_grad.view(rows, 1, n_in)
+            self.backward_layers.append((
+                outputs[i], dz, outputs[i - 1] if i > 0 else None, weight_grad, net.bias_grads[i],
+                torch.empty(rows, n, n_in), net._weights_t[i]))
 
 
 class StreamBlock:

@@ -382,7 +382,6 @@ class BatchedPPO:
             self.noise = StreamBlock(rng, "random", (self.n_envs,), hp.n_steps)
         else:
             self.noise = StreamBlock(rng, "normal", (self.n_envs, self.action_dim), hp.n_steps)
-        self._obs_buffer = torch.zeros(S, self.n_envs, self.observation_dim)
         self.num_timesteps = 0  # env steps per seed so far (n_envs per store)
         # epochs of updates per seed (SB3's _n_updates; fewer for a seed stopped by target_kl)
         self.n_updates = np.zeros(S, dtype=np.int64)
@@ -427,18 +426,13 @@ class BatchedPPO:
 
     # --- acting ---------------------------------------------------------------------------
 
-    def _observations(self, observations: np.ndarray) -> torch.Tensor:
-        """The observations in a reused float32 buffer (one numpy copy, no allocation)."""
+    def _forward(self, observations: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+        """Actor output (S, n_envs, A) and values (S, n_envs) (inference buffers)."""
         obs = np.asarray(observations)
         if obs.shape != (self.n_seeds, self.n_envs, self.observation_dim):
             raise ValueError(f"observations: shape {obs.shape}, expected "
                              f"{(self.n_seeds, self.n_envs, self.observation_dim)}")
-        np.copyto(self._obs_buffer.numpy(), obs, casting="same_kind")
-        return self._obs_buffer
-
-    def _forward(self, observations: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
-        """Actor output (S, n_envs, A) and values (S, n_envs) (inference buffers)."""
-        return self.nets.forward(self.nets.input(self._observations(observations)), train=False)
+        return self.nets.forward(self.nets.input(obs), train=False)
 
     @torch.no_grad()
     def act(self, observations: np.ndarray,
