@@ -499,20 +499,25 @@ def test_deterministic_policy_matches_act():
         assert all(np.array_equal(policies[s](obs[s]), expected[s]) for s in range(3))
 
 
-def test_batched_adam_equals_torch_adam_and_masks_seeds():
+@pytest.mark.parametrize("width", [4, 40])
+def test_batched_adam_equals_torch_adam_and_masks_seeds(width):
     """Per seed: torch.optim.Adam(fused=True) bit for bit, torch's default Adam (SB3's) to
-    float rounding; a masked seed keeps its parameters, moments and step count."""
+    float rounding; a masked seed keeps its parameters, moments and step count. Rows of 16
+    floats (one kernel call per seed) and of 128 (one call for all seeds while they step
+    together, then per seed)."""
     generator = torch.Generator().manual_seed(3)
-    bank = ParameterBank(2, {"w": (3, 4), "b": (4,)})
+    bank = ParameterBank(2, {"w": (3, width), "b": (4 if width == 4 else 8,)})
+    size = bank.size
+    assert size in (16, 128)
     with torch.no_grad():
-        bank.flat.copy_(torch.randn(2, 16, generator=generator))
+        bank.flat.copy_(torch.randn(2, size, generator=generator))
     fused = [bank.flat[s].clone().requires_grad_(True) for s in range(2)]
     default = [bank.flat[s].clone().requires_grad_(True) for s in range(2)]
     optimizers = ([torch.optim.Adam([p], lr=1e-2, eps=1e-5, fused=True) for p in fused]
                   + [torch.optim.Adam([p], lr=1e-2, eps=1e-5) for p in default])
     adam = BatchedAdam(bank.flat, eps=1e-5)
     for k in range(5):
-        grad = torch.randn(2, 16, generator=generator)
+        grad = torch.randn(2, size, generator=generator)
         active = np.array([True, k < 2])  # seed 1 stops after two steps
         adam.step(grad.clone(), 1e-2, active)
         for s in range(2):

@@ -32,7 +32,13 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from hebbrun.rl.batched_nets import Activation, BackpropMLP, ParameterBank, mlp_shapes
+from hebbrun.rl.batched_nets import (
+    ADAM_ALIGN,
+    Activation,
+    BackpropMLP,
+    ParameterBank,
+    mlp_shapes,
+)
 
 
 class ActorCritic:
@@ -75,6 +81,11 @@ class ActorCritic:
             aliases = {f"critic.{last}.weight": (f"_critic.{last}.weight",
                                                  (slice(None), slice(0, 1))),
                        f"critic.{last}.bias": (f"_critic.{last}.bias", (slice(0, 1),))}
+            # blocks of a multiple of ADAM_ALIGN / 2 floats: rows of a multiple of ADAM_ALIGN
+            member = sum(int(np.prod(shape)) for shape in actor.values())
+            self._pad = -member % (ADAM_ALIGN // 2)
+            if self._pad:
+                actor["_actor.align"] = critic["_critic.align"] = (self._pad,)
             self.params = ParameterBank(S, {**actor, **critic}, aliases)
             rows = self.params.rows(2)  # (2S, M): row 2s actor, 2s + 1 critic of seed s
             weights, biases = [], []
@@ -92,7 +103,8 @@ class ActorCritic:
             shapes = {**mlp_shapes("actor", pi_sizes), **mlp_shapes("critic", vf_sizes)}
             if log_std:
                 shapes["log_std"] = (A,)
-            self.params = ParameterBank(S, shapes)
+            self.params = ParameterBank(S, shapes, align=ADAM_ALIGN)
+            self._pad = self.params.entry_shapes.get("_align", (0,))[0]
             self.actor = BackpropMLP(
                 [self.params[f"actor.{i}.weight"] for i in range(len(pi_sizes) - 1)],
                 [self.params[f"actor.{i}.bias"] for i in range(len(pi_sizes) - 1)], activation)
@@ -102,6 +114,7 @@ class ActorCritic:
             self._grad_rows_shape = (S, self.params.size)
             self.d_log_std = torch.zeros(S, A) if log_std else None
         self.grad = torch.zeros(S, self.params.size)
+        self._zeros = torch.zeros(self._grad_rows_shape[0], self._pad)  # the padding's gradient
         self._targets: dict[int, tuple[torch.Tensor, ...]] = {}
         self._inputs: dict[int, tuple[torch.Tensor, np.ndarray, torch.Tensor]] = {}
         self._outputs: dict[tuple[int, bool], tuple[torch.Tensor, torch.Tensor]] = {}
@@ -132,10 +145,12 @@ class ActorCritic:
         """The networks' input for ``observations[s, order[s]]`` of every seed s
         (observations (S, N, obs_dim), order (S, N) int64); minibatches are ``[:, a:b]``."""
         S, n = order.shape
+        index = order.unsqueeze(-1).expand(S, n, self.observation_dim)
         if not self.fused:
-            return observations[torch.arange(S).unsqueeze(1), order]
-        rows = torch.arange(S).view(S, 1, 1)
-        gathered = observations[rows, order.unsqueeze(1).expand(S, 2, n)]  # (S, 2, N, obs)
+            return torch.gather(observations, 1, index)
+        gathered = torch.empty(S, 2, n, self.observation_dim)
+        torch.gather(observations, 1, index, out=gathered[:, 0])
+        gathered[:, 1].copy_(gathered[:, 0])
         return gathered.view(2 * S, n, self.observation_dim)
 
     # --- passes ---------------------------------------------------------------------------
@@ -189,11 +204,15 @@ class ActorCritic:
             pieces = self.net.grad_pieces()
             if self._extra is not None:
                 pieces.append(self._extra)
+            if self._pad:
+                pieces.append(self._zeros)
         else:
             self.actor.backward(targets[2])
             self.critic.backward(targets[3])
             pieces = self.actor.grad_pieces() + self.critic.grad_pieces()
             if self.d_log_std is not None:
                 pieces.append(self.d_log_std)
+            if self._pad:
+                pieces.append(self._zeros)
         torch.cat(pieces, dim=1, out=self.grad.view(self._grad_rows_shape))
         return self.grad

@@ -110,6 +110,8 @@ class ParameterBank:
         n_seeds: S.
         shapes: entry name -> shape without the seed axis, in storage order. Entries whose
             name starts with ``_`` are padding (storage only, not parameters).
+        align: rows padded (entry ``_align``) to a multiple of this many floats (see
+            :class:`BatchedAdam`).
         aliases: name -> (entry, index): a parameter that is part of an entry, the view
             ``entry_view[(slice(None), *index)]`` (e.g. the first column of a padded head).
 
@@ -119,9 +121,12 @@ class ParameterBank:
 
     def __init__(self, n_seeds: int, shapes: Mapping[str, tuple[int, ...]],
                  aliases: Mapping[str, tuple[str, tuple[slice, ...]]] | None = None,
-                 requires_grad: bool = False) -> None:
+                 requires_grad: bool = False, align: int = 1) -> None:
         self.n_seeds = int(n_seeds)
         self.entry_shapes = {name: tuple(int(d) for d in shape) for name, shape in shapes.items()}
+        pad = -sum(int(np.prod(shape, dtype=np.int64)) for shape in self.entry_shapes.values())
+        if pad % align:
+            self.entry_shapes["_align"] = (pad % align,)
         self.offsets: dict[str, tuple[int, int]] = {}
         start = 0
         for name, shape in self.entry_shapes.items():
@@ -505,6 +510,11 @@ def clip_grad_norm_per_seed(grad: torch.Tensor, max_norm: float,
     return total_norm
 
 
+#: rows of a multiple of this many floats let one fused Adam call over all seeds give each
+#: seed the bits of a call on its row alone (no row ends in the kernel's scalar tail loop)
+ADAM_ALIGN = 64
+
+
 class BatchedAdam:
     """Adam (Kingma & Ba 2015) on a (S, P) parameter tensor, one step count per seed.
 
@@ -513,12 +523,18 @@ class BatchedAdam:
         betas: (beta1, beta2).
         eps: added to the denominator (SB3's PPO uses 1e-5, torch's default is 1e-8).
 
-    Each seed's row is one tensor of torch's fused Adam kernel (``torch._fused_adam_``, what
-    ``torch.optim.Adam(fused=True)`` runs): one pass over the parameters for all seeds, with
-    each row's own step count in its bias corrections. :meth:`step` passes only the rows of
-    the seeds that step, so a seed outside the mask keeps its parameters, moments and step
-    count. Per seed this is ``torch.optim.Adam(fused=True)`` on that seed alone, bit for bit;
-    SB3's default (single-tensor) Adam computes the same formula with other roundings.
+    Torch's fused Adam kernel (``torch._fused_adam_``, what ``torch.optim.Adam(fused=True)``
+    runs) does the arithmetic. Per seed this is ``torch.optim.Adam(fused=True)`` on that seed
+    alone, bit for bit; SB3's default (single-tensor) Adam computes the same formula with
+    other roundings. Two ways, with the same bits:
+
+    - every seed steps and all step counts are equal (always, unless PPO's target_kl stopped
+      some seeds) and P is a multiple of :data:`ADAM_ALIGN`: one kernel call on the whole
+      (S, P) tensor with the shared step count (the kernel's vector loop then covers every
+      element exactly as in a call on one row: rows start and end on its chunk boundaries);
+    - otherwise each seed's row is its own tensor of the kernel, with its own step count in
+      its bias corrections, and only the rows of the seeds that step are passed, so a seed
+      outside the mask keeps its parameters, moments and step count.
     """
 
     def __init__(self, params: torch.Tensor, betas: tuple[float, float] = (0.9, 0.999),
@@ -534,13 +550,23 @@ class BatchedAdam:
         # them per parameter tensor (float32 step tensors)
         self._rows = (list(params.unbind(0)), list(self.exp_avg.unbind(0)),
                       list(self.exp_avg_sq.unbind(0)))
+        self._counts = np.zeros(params.shape[0], dtype=np.int64)
         self._steps = [torch.zeros((), dtype=torch.float32) for _ in range(params.shape[0])]
+        self._shared_step = torch.zeros((), dtype=torch.float32)
+        self._whole = params.shape[1] % ADAM_ALIGN == 0
         self._grad_rows: tuple[torch.Tensor, list[torch.Tensor]] | None = None
 
     @property
     def steps(self) -> np.ndarray:
         """(S,) step counts."""
-        return np.array([int(step.item()) for step in self._steps], dtype=np.int64)
+        return self._counts.copy()
+
+    def _kernel(self, params: list[torch.Tensor], grads: list[torch.Tensor],
+                exp_avgs: list[torch.Tensor], exp_avg_sqs: list[torch.Tensor],
+                steps: list[torch.Tensor], lr: float) -> None:
+        torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, lr=float(lr),
+                           beta1=self.beta1, beta2=self.beta2, weight_decay=0.0, eps=self.eps,
+                           amsgrad=False, maximize=False)
 
     @torch.no_grad()
     def step(self, grad: torch.Tensor, lr: float, active: np.ndarray | None = None) -> None:
@@ -548,6 +574,14 @@ class BatchedAdam:
         if grad.shape != self.params.shape:
             raise ValueError(f"grad: shape {tuple(grad.shape)}, expected "
                              f"{tuple(self.params.shape)}")
+        counts = self._counts
+        everyone = active is None or bool(np.all(active))
+        if everyone and self._whole and counts.min() == counts.max():
+            counts += 1
+            self._shared_step.fill_(float(counts[0]))
+            self._kernel([self.params], [grad.contiguous()], [self.exp_avg], [self.exp_avg_sq],
+                         [self._shared_step], lr)
+            return
         if self._grad_rows is not None and self._grad_rows[0] is grad:
             grads = self._grad_rows[1]  # the rows of a gradient buffer stepped with before
         else:
@@ -555,17 +589,15 @@ class BatchedAdam:
             if grad.is_contiguous():
                 self._grad_rows = (grad, grads)
         params, exp_avgs, exp_avg_sqs = self._rows
-        steps = self._steps
-        if active is not None and not np.all(active):
-            seeds = np.flatnonzero(active)
-            if seeds.size == 0:
-                return
-            params, exp_avgs, exp_avg_sqs, steps, grads = (
-                [rows[s] for s in seeds] for rows in (params, exp_avgs, exp_avg_sqs, steps, grads))
-        torch._foreach_add_(steps, 1)
-        torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, lr=float(lr),
-                           beta1=self.beta1, beta2=self.beta2, weight_decay=0.0, eps=self.eps,
-                           amsgrad=False, maximize=False)
+        seeds = np.arange(len(counts)) if everyone else np.flatnonzero(active)
+        if seeds.size == 0:
+            return
+        counts[seeds] += 1
+        steps = [self._steps[s].fill_(float(counts[s])) for s in seeds]
+        if not everyone:
+            params, exp_avgs, exp_avg_sqs, grads = (
+                [rows[s] for s in seeds] for rows in (params, exp_avgs, exp_avg_sqs, grads))
+        self._kernel(params, grads, exp_avgs, exp_avg_sqs, steps, lr)
 
     def numpy_state(self, prefix: str) -> dict[str, np.ndarray]:
         """Moments (S, P) and step counts (S,) as arrays (copies)."""
@@ -583,8 +615,7 @@ class BatchedAdam:
                                  f"{tuple(self.params.shape)}")
             getattr(self, name).copy_(torch.from_numpy(value))
         steps = np.asarray(state[prefix + "steps"], dtype=np.int64)
-        if steps.shape != (len(self._steps),):
+        if steps.shape != self._counts.shape:
             raise ValueError(f"{prefix}steps: shape {steps.shape}, expected "
-                             f"{(len(self._steps),)}")
-        for tensor, value in zip(self._steps, steps):
-            tensor.fill_(float(value))
+                             f"{self._counts.shape}")
+        self._counts[:] = steps

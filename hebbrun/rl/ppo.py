@@ -310,6 +310,12 @@ class _UpdateRecord:
                    np.zeros(per_step, dtype=bool), np.zeros(per_step, dtype=bool))
 
 
+def _gather(samples: torch.Tensor, order: torch.Tensor) -> torch.Tensor:
+    """``samples[s, order[s]]`` for every seed s: samples (S, N, ...), order (S, N)."""
+    index = order.view(*order.shape, *([1] * (samples.dim() - 2))).expand(samples.shape)
+    return torch.gather(samples, 1, index)
+
+
 def _normalized(advantages: torch.Tensor) -> torch.Tensor:
     """Advantages normalised over the last axis (SB3: ``(A - mean) / (std + 1e-8)``, torch's
     unbiased std), per seed and minibatch."""
@@ -691,7 +697,6 @@ class BatchedPPO:
         # every epoch's minibatch order from one lockstep draw: always n_epochs orders, so
         # that the number of draws does not depend on early stops (target_kl)
         orders = np.argsort(self.rng.random((hp.n_epochs, N)), axis=-1, kind="stable")
-        seed_rows = torch.arange(S).unsqueeze(1)
         lr = self.learning_rate_now()
         starts = list(range(0, N, B))
         n_minibatches = len(starts)
@@ -707,7 +712,7 @@ class BatchedPPO:
             order = torch.from_numpy(orders[:, epoch])
             inputs = self.nets.gather_input(observations, order)
             actions, old_values, old_log_probs, epoch_advantages, epoch_returns = (
-                tensor[seed_rows, order] for tensor in data)
+                _gather(tensor, order) for tensor in data)
             if normalize_by_epoch:
                 epoch_advantages = _normalized(epoch_advantages.view(S, n_minibatches, B)
                                                ).view(S, N)
