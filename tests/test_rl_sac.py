@@ -145,7 +145,8 @@ def test_gradient_steps_equal_sb3(monkeypatch, ent_coef, activation):
         original_ent = agent.ent_optimizer.step
 
         def recording_ent(grad, lr, active=None):
-            ours_grads.setdefault("ent_coef", []).append({"log_ent_coef": grad[0].clone()})
+            log_ent_coef = agent.ent_params.split(grad)["log_ent_coef"][0]
+            ours_grads.setdefault("ent_coef", []).append({"log_ent_coef": log_ent_coef.clone()})
             return original_ent(grad, lr, active)
 
         agent.ent_optimizer.step = recording_ent

@@ -121,7 +121,7 @@ class ParameterBank:
 
     def __init__(self, n_seeds: int, shapes: Mapping[str, tuple[int, ...]],
                  aliases: Mapping[str, tuple[str, tuple[slice, ...]]] | None = None,
-                 requires_grad: bool = False, align: int = 1) -> None:
+                 align: int = 1) -> None:
         self.n_seeds = int(n_seeds)
         self.entry_shapes = {name: tuple(int(d) for d in shape) for name, shape in shapes.items()}
         pad = -sum(int(np.prod(shape, dtype=np.int64)) for shape in self.entry_shapes.values())
@@ -137,9 +137,6 @@ class ParameterBank:
         self.aliases = dict(aliases or {})
         self.flat = torch.zeros(self.n_seeds, self.size, dtype=torch.float32)
         self._views = self.split(self.flat)
-        if requires_grad:  # autograd leaves (see flatten)
-            for view in self._views.values():
-                view.requires_grad_(True)
         self.shapes = {name: tuple(view.shape[1:]) for name, view in self._views.items()}
 
     def __getitem__(self, name: str) -> torch.Tensor:
@@ -157,11 +154,6 @@ class ParameterBank:
     def parameters(self) -> list[torch.Tensor]:
         """The (S, *shape) parameter views (order of :attr:`names`)."""
         return list(self._views.values())
-
-    def flatten(self, tensors: Sequence[torch.Tensor]) -> torch.Tensor:
-        """Per-parameter tensors (S, *shape) in the order of :attr:`parameters` -> one (S, P)
-        tensor (a bank without padding or aliases)."""
-        return torch.cat([t.reshape(self.n_seeds, -1) for t in tensors], dim=1)
 
     def rows(self, members: int) -> torch.Tensor:
         """:attr:`flat` as (members S, P / members): each seed's row cut into equal blocks."""
@@ -200,7 +192,7 @@ class ParameterBank:
 
     def numpy_state(self, prefix: str = "") -> dict[str, np.ndarray]:
         """name -> (S, *shape) float32 array (a copy)."""
-        return {prefix + name: view.detach().numpy().copy() for name, view in self._views.items()}
+        return {prefix + name: view.numpy().copy() for name, view in self._views.items()}
 
     @torch.no_grad()
     def load_numpy_state(self, state: Mapping[str, np.ndarray], prefix: str = "") -> None:

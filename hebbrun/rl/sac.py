@@ -63,12 +63,13 @@ import numpy as np
 import torch
 
 from hebbrun.rl.batched_nets import (
+    ADAM_ALIGN,
     Activation,
+    BackpropMLP,
     BatchedAdam,
     BatchedMLP,
     ParameterBank,
     StreamBlock,
-    batched_linear,
     mlp_shapes,
     pytorch_default_linear,
 )
@@ -235,13 +236,32 @@ class BatchedSAC:
         actor_shapes = {**mlp_shapes("latent", [self.observation_dim, *hp.net_arch]),
                         **mlp_shapes("head", [latent, 2 * A])}
         q_sizes = [self.observation_dim + A, *hp.net_arch, 1]
-        self.actor_params = ParameterBank(S, actor_shapes, requires_grad=True)
-        self.critic_params = ParameterBank(2 * S, mlp_shapes("q", q_sizes), requires_grad=True)
-        self.target_params = ParameterBank(2 * S, mlp_shapes("q", q_sizes), requires_grad=True)
+        # rows of a multiple of ADAM_ALIGN floats: one Adam kernel call for all seeds
+        self.actor_params = ParameterBank(S, actor_shapes, align=ADAM_ALIGN)
+        self.critic_params = ParameterBank(2 * S, mlp_shapes("q", q_sizes), align=ADAM_ALIGN)
+        self.target_params = ParameterBank(2 * S, mlp_shapes("q", q_sizes), align=ADAM_ALIGN)
+        # the passes (hand-written backward): the actor as one MLP, latent then both heads
+        n_latent = len(hp.net_arch)
+        self.actor_net = BackpropMLP(
+            [self.actor_params[f"latent.{i}.weight"] for i in range(n_latent)]
+            + [self.actor_params["head.0.weight"]],
+            [self.actor_params[f"latent.{i}.bias"] for i in range(n_latent)]
+            + [self.actor_params["head.0.bias"]], hp.activation)
+        self.critic_net, self.target_net = (
+            BackpropMLP([bank[f"q.{i}.weight"] for i in range(n_latent + 1)],
+                        [bank[f"q.{i}.bias"] for i in range(n_latent + 1)], hp.activation)
+            for bank in (self.critic_params, self.target_params))
+        # reference forwards on the same parameters (tests, _q_values)
         self.latent = BatchedMLP.from_bank(self.actor_params, "latent", hp.activation,
                                            activate_output=True)
         self.critic = BatchedMLP.from_bank(self.critic_params, "q", hp.activation)
         self.critic_target = BatchedMLP.from_bank(self.target_params, "q", hp.activation)
+        # gradients laid out like the banks: the networks' pieces, zeros for the padding
+        self._actor_grad = torch.zeros_like(self.actor_params.flat)
+        self._critic_grad = torch.zeros_like(self.critic_params.flat)
+        self._actor_pieces = self.actor_net.grad_pieces() + _padding(self.actor_params)
+        self._critic_pieces = self.critic_net.grad_pieces() + _padding(self.critic_params)
+        self._step_buffers: dict[int, dict[str, torch.Tensor]] = {}
         self._layer_dims = {f"latent.{i}": (n_in, n_out) for i, (n_in, n_out) in
                             enumerate(zip([self.observation_dim, *hp.net_arch], hp.net_arch))}
         self._layer_dims["head.0"] = (latent, A)  # per head
@@ -258,12 +278,13 @@ class BatchedSAC:
         self.learn_ent_coef = isinstance(hp.ent_coef, str)
         if self.learn_ent_coef:
             initial = float(hp.ent_coef[5:]) if hp.ent_coef.startswith("auto_") else 1.0
-            self.ent_params = ParameterBank(S, {"log_ent_coef": (1,)}, requires_grad=True)
-            with torch.no_grad():
-                self.ent_params.flat.fill_(math.log(initial))
+            self.ent_params = ParameterBank(S, {"log_ent_coef": (1,)}, align=ADAM_ALIGN)
+            self.ent_params["log_ent_coef"].fill_(math.log(initial))
             self.ent_optimizer = BatchedAdam(self.ent_params.flat)
+            self._ent_grad = torch.zeros_like(self.ent_params.flat)
         else:
             self.ent_coef_value = float(hp.ent_coef)
+            self._fixed_ent_coef = torch.full((S, 1), self.ent_coef_value)
 
         self.replay = ReplayBuffer.empty(S, hp.buffer_size, self.n_envs, self.observation_dim,
                                          A)
@@ -332,15 +353,16 @@ class BatchedSAC:
     # --- networks -------------------------------------------------------------------------
 
     def _actor(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """The Gaussian's mean and clamped log standard deviation, (S, N, A) each."""
-        params = self.actor_params
-        heads = batched_linear(self.latent(obs), params["head.0.weight"], params["head.0.bias"])
-        mean, log_std = heads.split(self.action_dim, dim=-1)
-        return mean, torch.clamp(log_std, LOG_STD_MIN, LOG_STD_MAX)
+        """The Gaussian's mean and clamped log standard deviation, (S, N, A) each (the
+        inference pass: buffers reused per N)."""
+        heads = self.actor_net.forward(obs, train=False)
+        A = self.action_dim
+        return heads[..., :A], torch.clamp(heads[..., A:], LOG_STD_MIN, LOG_STD_MAX)
 
     def _q_values(self, critic: BatchedMLP, obs: torch.Tensor,
                   actions: torch.Tensor) -> torch.Tensor:
-        """Both critics' Q(obs, actions), (S, 2, N): each seed's input goes to its two rows."""
+        """Both critics' Q(obs, actions), (S, 2, N): each seed's input goes to its two rows
+        (reference forward of ``self.critic`` / ``self.critic_target``)."""
         x = torch.cat([obs, actions], dim=-1)
         S, N, n_in = x.shape
         x = x.unsqueeze(1).expand(S, 2, N, n_in).reshape(2 * S, N, n_in)
@@ -349,8 +371,46 @@ class BatchedSAC:
     def ent_coef(self) -> torch.Tensor:
         """(S, 1) entropy coefficients alpha (detached)."""
         if self.learn_ent_coef:
-            return torch.exp(self.ent_params["log_ent_coef"].detach())
-        return torch.full((self.n_seeds, 1), self.ent_coef_value)
+            return torch.exp(self.ent_params["log_ent_coef"])
+        return self._fixed_ent_coef
+
+    def _critic_input(self, buffer: torch.Tensor, obs: torch.Tensor | None,
+                      actions: torch.Tensor) -> torch.Tensor:
+        """(obs, actions) of every seed for its two critic rows, in ``buffer`` (S, 2, N,
+        obs_dim + A) (obs None: keep the observations already there); (2S, N, in) view."""
+        D = self.observation_dim
+        if obs is not None:
+            buffer[..., :D].copy_(obs.unsqueeze(1))
+        buffer[..., D:].copy_(actions.unsqueeze(1))
+        return buffer.view(2 * self.n_seeds, buffer.shape[2], buffer.shape[3])
+
+    def _buffers(self, n: int) -> dict[str, torch.Tensor]:
+        """Per-batch-size buffers of a gradient step."""
+        buffers = self._step_buffers.get(n)
+        if buffers is None:
+            S, A, D = self.n_seeds, self.action_dim, self.observation_dim
+            buffers = self._step_buffers[n] = {
+                "critic_in": torch.zeros(S, 2, n, D + A), "target_in": torch.zeros(S, 2, n, D + A),
+                "d_q": torch.zeros(2 * S, n, 1), "d_actor": torch.zeros(S, n, 2 * A),
+                "losses": torch.zeros(4, S)}
+        return buffers
+
+    def _squashed_sample(self, heads: torch.Tensor, noise: torch.Tensor
+                         ) -> tuple[torch.Tensor, ...]:
+        """SB3's reparameterised squashed Gaussian (``actions_from_params`` with
+        ``log_prob``) from the actor's heads (S, N, 2A) and standard-normal noise (S, N, A):
+        actions ``a = tanh(mean + std * noise)``, log-probabilities ``sum -noise^2 / 2 -
+        log std - log sqrt(2 pi) - log(1 - a^2 + 1e-6)`` (S, N), and what the actor's
+        gradient needs: log std (clamped), the raw log std, std, ``1 - a^2``."""
+        A = self.action_dim
+        mean, raw_log_std = heads[..., :A], heads[..., A:]
+        log_std = torch.clamp(raw_log_std, LOG_STD_MIN, LOG_STD_MAX)
+        std = torch.exp(log_std)
+        actions = torch.tanh(torch.addcmul(mean, noise, std))
+        one_minus_a2 = torch.addcmul(torch.ones_like(actions), actions, actions, value=-1.0)
+        log_prob = (torch.addcmul(log_std, noise, noise, value=0.5).add_(_LOG_SQRT_2PI)
+                    .add_(torch.log(one_minus_a2 + TANH_EPSILON))).sum(-1).neg_()
+        return actions, log_prob, log_std, raw_log_std, std, one_minus_a2
 
     # --- acting ---------------------------------------------------------------------------
 
@@ -382,7 +442,7 @@ class BatchedSAC:
         if deterministic:
             return torch.tanh(mean).numpy()
         noise = torch.from_numpy(self.action_noise.next())
-        return torch.tanh(mean + noise * torch.exp(log_std)).numpy()
+        return torch.tanh(torch.addcmul(mean, noise, torch.exp(log_std))).numpy()
 
     def env_actions(self, actions: np.ndarray) -> np.ndarray:
         """Actions in [-1, 1] rescaled to the action box (SB3's ``unscale_action``)."""
@@ -394,18 +454,19 @@ class BatchedSAC:
         (obs_dim,) or (N, obs_dim) -> ``tanh(mean)`` rescaled to the box, (A,) / (N, A). A
         snapshot: later updates do not change it."""
         seed = int(seed_index)
-        latent = self.latent.seed_copy(seed)
-        params, A = self.actor_params, self.action_dim
-        mu_weight = params["head.0.weight"][seed:seed + 1, :, :A].detach().clone()
-        mu_bias = params["head.0.bias"][seed:seed + 1, :A].detach().clone()
-        observation_dim = self.observation_dim
+        # the actor's layers of this seed (copies), run as act runs them
+        net = self.actor_net
+        weights = [w[seed:seed + 1].clone() for w in net._weights]
+        biases = [b[seed:seed + 1, 0].clone() for b in net._biases]
+        snapshot = BackpropMLP(weights, biases, self.hp.activation)
+        observation_dim, A = self.observation_dim, self.action_dim
 
         def act(observation: np.ndarray) -> np.ndarray:
             obs = np.asarray(observation, dtype=np.float32)
             single = obs.ndim == 1
             x = torch.from_numpy(np.ascontiguousarray(obs.reshape(1, -1, observation_dim)))
             with torch.no_grad():
-                mean = batched_linear(latent(x), mu_weight, mu_bias)[0]
+                mean = snapshot.forward(x, train=False)[0, :, :A]
             action = self.env_actions(torch.tanh(mean).numpy())
             return action[0] if single else action
 
@@ -502,7 +563,21 @@ class BatchedSAC:
                       dones: torch.Tensor, rewards: torch.Tensor, noise: torch.Tensor,
                       next_noise: torch.Tensor, update_target: bool = True
                       ) -> dict[str, np.ndarray]:
-        """One SAC gradient step of every seed on a given minibatch (see :meth:`update`).
+        """One SAC gradient step of every seed on a given minibatch (see :meth:`update`),
+        forward and backward passes by hand (:class:`~hebbrun.rl.batched_nets.BackpropMLP`).
+
+        Gradients, per seed over its B samples (alpha the entropy coefficient before its
+        step, Q_i the critics, a = tanh(u), u = mean + std * noise):
+
+        - critics: ``d critic_loss / d Q_i = (Q_i - target) / B``;
+        - actor, ``actor_loss = mean(alpha log pi - min_i Q_i)`` with the updated critics:
+          the min passes its gradient to the smaller critic (the first on ties, as torch's
+          ``min``), whose backward pass gives ``d Q / d a``; with
+          ``g = 2 a (1 - a^2) / (1 - a^2 + 1e-6)`` (the tanh correction's derivative) and
+          ``h = (alpha g + (d Q_min / d a)(-1) (1 - a^2)) / B`` (d loss / d u):
+          ``d / d mean = h``, ``d / d log_std = h std noise - alpha / B`` where the clamp
+          to [-20, 2] passes the gradient, 0 elsewhere;
+        - log alpha: ``d ent_coef_loss / d log alpha = -mean(log pi + target_entropy)``.
 
         Args:
             obs, next_obs: (S, B, obs_dim); actions: (S, B, A) in [-1, 1];
@@ -517,47 +592,73 @@ class BatchedSAC:
         """
         hp = self.hp
         lr = float(hp.learning_rate)
-        # the actor's sample at the observations (reparameterised: kept for the actor loss)
-        mean, log_std = self._actor(obs)
-        actions_pi, log_prob = squashed_gaussian(mean, log_std, noise)
+        S, A, D = self.n_seeds, self.action_dim, self.observation_dim
+        B = int(obs.shape[1])
+        buffers = self._buffers(B)
+        losses = buffers["losses"]
+        # the actor's sample at the observations (its activations kept for the actor's
+        # gradient) and at the next observations
+        actions_pi, log_prob, log_std, raw_log_std, std, one_minus_a2 = self._squashed_sample(
+            self.actor_net.forward(obs), noise)
+        next_actions, next_log_prob = self._squashed_sample(
+            self.actor_net.forward(next_obs, train=False), next_noise)[:2]
 
         # entropy coefficient (Haarnoja et al. 2018b): alpha before its step is used below
         ent_coef = self.ent_coef()
         if self.learn_ent_coef:
-            log_ent_coef = self.ent_params["log_ent_coef"]
-            ent_coef_loss = -(log_ent_coef * (log_prob + self.target_entropy).detach()).mean(1)
-            (grad,) = torch.autograd.grad(ent_coef_loss.sum(), [log_ent_coef])
-            self.ent_optimizer.step(self.ent_params.flatten([grad]), lr)
-        else:
-            ent_coef_loss = torch.zeros(self.n_seeds)
+            shifted = (log_prob + self.target_entropy).mean(1, keepdim=True)
+            torch.neg(shifted, out=self._ent_grad[:, :1])
+            torch.mul(self.ent_params["log_ent_coef"], shifted, out=losses[3:4].view(S, 1))
+            losses[3].neg_()
+            self.ent_optimizer.step(self._ent_grad, lr)
 
         # soft TD target from the target critics at the next observations
-        with torch.no_grad():
-            next_mean, next_log_std = self._actor(next_obs)
-            next_actions, next_log_prob = squashed_gaussian(next_mean, next_log_std, next_noise)
-            next_q = self._q_values(self.critic_target, next_obs, next_actions).min(1).values
-            next_q = next_q - ent_coef * next_log_prob
-            target_q = rewards + (1 - dones) * hp.gamma * next_q
+        next_q = self.target_net.forward(
+            self._critic_input(buffers["target_in"], next_obs, next_actions), train=False
+        ).view(S, 2, B)
+        next_q = torch.minimum(next_q[:, 0], next_q[:, 1]).sub_(ent_coef * next_log_prob)
+        target_q = torch.addcmul(rewards, 1 - dones, next_q, value=hp.gamma)
 
         # critics: 0.5 * sum of the two MSEs, per seed
-        q_values = self._q_values(self.critic, obs, actions)
-        critic_loss = 0.5 * ((q_values - target_q.unsqueeze(1)) ** 2).mean(-1).sum(-1)
-        grads = torch.autograd.grad(critic_loss.sum(), self.critic_params.parameters)
-        self.critic_optimizer.step(self.critic_params.flatten(grads), lr)
+        critic_in = buffers["critic_in"]
+        q = self.critic_net.forward(self._critic_input(critic_in, obs, actions)).view(S, 2, B)
+        error = q - target_q.unsqueeze(1)
+        torch.sum((error * error).mean(-1), -1, out=losses[0]).mul_(0.5)
+        torch.div(error, B, out=buffers["d_q"].view(S, 2, B))
+        self.critic_net.backward(buffers["d_q"])
+        torch.cat(self._critic_pieces, dim=1, out=self._critic_grad)
+        self.critic_optimizer.step(self._critic_grad, lr)
 
-        # actor: with the updated critics, gradients into the actor's parameters only
-        min_q_pi = self._q_values(self.critic, obs, actions_pi).min(1).values
-        actor_loss = (ent_coef * log_prob - min_q_pi).mean(1)
-        grads = torch.autograd.grad(actor_loss.sum(), self.actor_params.parameters)
-        self.actor_optimizer.step(self.actor_params.flatten(grads), lr)
+        # actor: with the updated critics, d(loss)/d(action) from the critics' backward pass
+        q_pi = self.critic_net.forward(self._critic_input(critic_in, None, actions_pi)
+                                       ).view(S, 2, B)
+        first = q_pi[:, 0] <= q_pi[:, 1]
+        min_q_pi = torch.minimum(q_pi[:, 0], q_pi[:, 1])
+        torch.mean(torch.sub(ent_coef * log_prob, min_q_pi), 1, out=losses[1])
+        d_q_pi = buffers["d_q"].view(S, 2, B)
+        torch.mul(first, -1.0 / B, out=d_q_pi[:, 0])
+        torch.mul(torch.logical_not(first), -1.0 / B, out=d_q_pi[:, 1])
+        d_input = self.critic_net.backward(buffers["d_q"], weight_grads=False,
+                                           input_grad=True).view(S, 2, B, D + A)
+        d_action = d_input[:, 0, :, D:] + d_input[:, 1, :, D:]
+        # d loss / d u = (alpha g - (d min Q / d a)(1 - a^2)) / B, g the tanh correction's
+        # derivative 2 a (1 - a^2) / (1 - a^2 + eps) (autograd's order of operations)
+        g = (2.0 * actions_pi).div_(one_minus_a2 + TANH_EPSILON).mul_(one_minus_a2)
+        d_u = torch.addcmul(d_action.mul_(one_minus_a2), g, ent_coef.unsqueeze(-1),
+                            value=1.0 / B)
+        d_actor = buffers["d_actor"]
+        d_actor[..., :A].copy_(d_u)
+        torch.mul(d_u.mul_(noise).mul_(std).sub_(ent_coef.unsqueeze(-1) / B),
+                  log_std == raw_log_std, out=d_actor[..., A:])
+        self.actor_net.backward(d_actor)
+        torch.cat(self._actor_pieces, dim=1, out=self._actor_grad)
+        self.actor_optimizer.step(self._actor_grad, lr)
 
         if update_target:
-            # Polyak averaging, SB3's polyak_update: target = (1 - tau) target + tau critic
-            with torch.no_grad():
-                self.target_params.flat.mul_(1 - hp.tau).add_(self.critic_params.flat,
-                                                              alpha=hp.tau)
-        numbers = torch.stack([critic_loss, actor_loss, ent_coef[:, 0], ent_coef_loss])
-        values = numbers.detach().numpy().astype(np.float64)
+            # Polyak averaging (SB3's polyak_update): target += tau (critic - target)
+            self.target_params.flat.lerp_(self.critic_params.flat, hp.tau)
+        losses[2].copy_(ent_coef[:, 0])
+        values = losses.numpy().astype(np.float64)
         return dict(zip(("critic_loss", "actor_loss", "ent_coef", "ent_coef_loss"), values))
 
     # --- state ----------------------------------------------------------------------------
@@ -682,6 +783,13 @@ class _Sb3Layer:
 
     def row(self, seed: int) -> int:
         return seed if self.member is None else 2 * seed + self.member
+
+
+def _padding(bank: ParameterBank) -> list[torch.Tensor]:
+    """The zero gradient of a bank's row padding, as a list of at most one (rows, k) piece."""
+    if "_align" not in bank.entry_shapes:
+        return []
+    return [torch.zeros(bank.flat.shape[0], bank.entry_shapes["_align"][0])]
 
 
 def _by_seed(rows: np.ndarray) -> np.ndarray:
