@@ -718,24 +718,32 @@ class BatchedPPO:
                                                ).view(S, N)
             onehot = (torch.nn.functional.one_hot(actions, self.action_dim).float()
                       if self.discrete else None)
-            for j, start in enumerate(starts):
+            # every minibatch's slices, one split per tensor
+            pieces = {name: tensor.split(B, dim=1) for name, tensor in (
+                ("inputs", inputs), ("actions", actions), ("old_values", old_values),
+                ("old_log_probs", old_log_probs), ("advantages", epoch_advantages),
+                ("returns", epoch_returns), ("log_ratio", record.log_ratio[epoch]),
+                ("surrogate", record.surrogate[epoch]),
+                ("value_error", record.value_error[epoch]))}
+            if self.discrete:
+                pieces["onehot"] = onehot.split(B, dim=1)
+                pieces["entropy"] = record.entropy[epoch].split(B, dim=1)
+            for j in range(n_minibatches):
                 k = epoch * n_minibatches + j
-                rows = slice(start, min(start + B, N))
-                minibatch_advantages = epoch_advantages[:, rows]
+                minibatch_advantages = pieces["advantages"][j]
                 if (hp.normalize_advantage and not normalize_by_epoch
                         and minibatch_advantages.shape[1] > 1):
                     minibatch_advantages = _normalized(minibatch_advantages)
                 minibatch = _Minibatch(
-                    size=rows.stop - rows.start, actions=actions[:, rows],
-                    old_values=old_values[:, rows], old_log_probs=old_log_probs[:, rows],
-                    advantages=minibatch_advantages, returns=epoch_returns[:, rows],
-                    onehot=None if onehot is None else onehot[:, rows],
-                    log_ratio=record.log_ratio[epoch, :, rows],
-                    surrogate=record.surrogate[epoch, :, rows],
-                    value_error=record.value_error[epoch, :, rows],
-                    entropy=(record.entropy[epoch, :, rows] if self.discrete
-                             else record.entropy[k]))
-                out, values = self.nets.forward(inputs[:, rows])
+                    size=int(minibatch_advantages.shape[1]), actions=pieces["actions"][j],
+                    old_values=pieces["old_values"][j],
+                    old_log_probs=pieces["old_log_probs"][j], advantages=minibatch_advantages,
+                    returns=pieces["returns"][j],
+                    onehot=pieces["onehot"][j] if self.discrete else None,
+                    log_ratio=pieces["log_ratio"][j], surrogate=pieces["surrogate"][j],
+                    value_error=pieces["value_error"][j],
+                    entropy=pieces["entropy"][j] if self.discrete else record.entropy[k])
+                out, values = self.nets.forward(pieces["inputs"][j])
                 ratio = self._loss_gradients(minibatch, out, values)
                 # SB3 logs a minibatch's numbers before its target_kl check
                 record.trained[k] = active
