@@ -289,11 +289,11 @@ class ToyTask:
 
 
 def run_ppo(seeds: list[int], hp: PPOHyperparameters, discrete: bool, ticks: int,
-            n_envs: int = 2, obs_dim: int = 4):
+            n_envs: int = 2, obs_dim: int = 4, action_dim: int = 2):
     """Seeds `seeds` (indices into one key/init-seed table) trained as one batch."""
     all_keys, env_keys = keys(8), keys(8, offset=100)
     space = (gym.spaces.Discrete(3) if discrete
-             else gym.spaces.Box(-0.5, 0.5, (2,), np.float32))
+             else gym.spaces.Box(-0.5, 0.5, (action_dim,), np.float32))
     agent = BatchedPPO(obs_dim, space, hp, BatchRNG(all_keys[seeds]),
                        [1000 + s for s in seeds], n_envs=n_envs)
     task = ToyTask(env_keys[seeds], n_envs, obs_dim, discrete)
@@ -335,6 +335,34 @@ def test_batch_size_invariance(discrete, target_kl):
             steps_taken.add(int(update_alone["n_minibatch_steps"][0]))
     if target_kl is not None:
         assert len(steps_taken) > 1, "target_kl should stop seeds at different steps"
+
+
+@pytest.mark.parametrize("discrete, action_dim, net_arch_vf, n_envs", [
+    (False, 1, [16, 16], 1),  # the car's layout: fused networks, one-column heads
+    (False, 1, [8], 2),  # separate actor and critic, one action
+    (False, 2, [12, 8], 1),  # separate, two actions
+    (True, 3, [8], 2),  # separate, discrete
+])
+def test_batch_size_invariance_layouts(discrete, action_dim, net_arch_vf, n_envs):
+    """As above for the other parameter layouts (see hebbrun.rl.actor_critic): seeds alone and
+    in a batch of 5 end with the same bytes, clipped value loss and all."""
+    hp = PPOHyperparameters(n_steps=24, batch_size=8, n_epochs=2, learning_rate=3e-3,
+                            net_arch_pi=[16, 16], net_arch_vf=net_arch_vf, ent_coef=0.01,
+                            clip_range_vf=0.3)
+    ticks = 2 * 24 + 3
+    batch, batch_actions, batch_stats = run_ppo([0, 1, 2, 3, 4], hp, discrete, ticks,
+                                                n_envs=n_envs, action_dim=action_dim)
+    assert batch.nets.fused == (net_arch_vf == [16, 16])
+    state = batch.state_dict()
+    for s in (0, 3):
+        alone, alone_actions, alone_stats = run_ppo([s], hp, discrete, ticks, n_envs=n_envs,
+                                                    action_dim=action_dim)
+        assert same_bits(batch_actions[s], alone_actions[0])
+        for name, value in alone.state_dict().items():
+            assert same_bits(state[name][s], value[0]), name
+        for update_batch, update_alone in zip(batch_stats, alone_stats):
+            for name in update_alone:
+                assert same_bits(update_batch[name][s], update_alone[name][0]), name
 
 
 @pytest.mark.parametrize("shape", [(1, 11, 64), (64, 11, 64), (64, 64, 64), (64, 64, 1),

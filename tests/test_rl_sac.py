@@ -190,8 +190,8 @@ def test_act_equals_sb3_actor():
 # --- independence and batch-size invariance -----------------------------------------------
 
 class ToyTask:
-    """S independent noisy linear systems with 2 actions: reward -|x|^2, terminated when
-    |x|_inf > 2, truncated every 9 steps."""
+    """S independent noisy linear systems with 2 actions (or 1, pushing the first and last
+    coordinates): reward -|x|^2, terminated when |x|_inf > 2, truncated every 9 steps."""
 
     def __init__(self, env_keys: np.ndarray, n_envs: int) -> None:
         self.rng = BatchRNG(env_keys)
@@ -200,8 +200,11 @@ class ToyTask:
         self.t = np.zeros((len(env_keys), n_envs), dtype=np.int64)
 
     def step(self, actions: np.ndarray):
-        x = 0.9 * self.x + 0.3 * np.concatenate([actions, actions[..., :1]], -1) \
-            + 0.2 * self.rng.normal((self.n_envs, 3))
+        if actions.shape[-1] == 1:
+            push = np.concatenate([actions, np.zeros_like(actions), actions], -1)
+        else:
+            push = np.concatenate([actions, actions[..., :1]], -1)
+        x = 0.9 * self.x + 0.3 * push + 0.2 * self.rng.normal((self.n_envs, 3))
         self.t += 1
         rewards = -(x ** 2).sum(-1)
         terminated = np.abs(x).max(-1) > 2.0
@@ -215,9 +218,10 @@ class ToyTask:
 SPACE = gym.spaces.Box(np.array([-1.0, 0.0], np.float32), np.array([1.0, 2.0], np.float32))
 
 
-def run_sac(seeds: list[int], hp: SACHyperparameters, ticks: int, n_envs: int = 2):
+def run_sac(seeds: list[int], hp: SACHyperparameters, ticks: int, n_envs: int = 2,
+            space: gym.spaces.Box = SPACE):
     all_keys, env_keys = keys(8), keys(8, offset=50)
-    agent = BatchedSAC(3, SPACE, hp, BatchRNG(all_keys[seeds]), [500 + s for s in seeds],
+    agent = BatchedSAC(3, space, hp, BatchRNG(all_keys[seeds]), [500 + s for s in seeds],
                        n_envs=n_envs)
     task = ToyTask(env_keys[seeds], n_envs)
     obs = task.x.astype(np.float32)
@@ -235,18 +239,22 @@ def run_sac(seeds: list[int], hp: SACHyperparameters, ticks: int, n_envs: int = 
     return agent, np.stack(history, axis=1), stats
 
 
-def test_batch_size_invariance():
+@pytest.mark.parametrize("space, n_envs", [
+    (SPACE, 2),
+    (gym.spaces.Box(0.0, 1.0, (1,), np.float32), 1),  # one action, one env: the car's
+])
+def test_batch_size_invariance(space, n_envs):
     """Seeds 0..4 in one batch and each alone: bit-identical actions, parameters, targets,
     log alpha, Adam states, replay buffers and losses (past the warm-up, the buffer full)."""
     hp = SACHyperparameters(net_arch=[16, 16], batch_size=12, buffer_size=40,
                             learning_starts=10, train_freq=2, gradient_steps=2,
                             learning_rate=3e-3, tau=0.1)
     ticks = 60
-    batch, batch_actions, batch_stats = run_sac([0, 1, 2, 3, 4], hp, ticks)
+    batch, batch_actions, batch_stats = run_sac([0, 1, 2, 3, 4], hp, ticks, n_envs, space)
     assert batch.replay.full and len(batch_stats) > 20
     state = batch.state_dict()
     for s in range(5):
-        alone, alone_actions, alone_stats = run_sac([s], hp, ticks)
+        alone, alone_actions, alone_stats = run_sac([s], hp, ticks, n_envs, space)
         assert same_bits(batch_actions[s], alone_actions[0])
         for name, value in alone.state_dict().items():
             assert same_bits(state[name][s], value[0]), name
