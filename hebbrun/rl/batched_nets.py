@@ -344,7 +344,7 @@ class BackpropMLP:
         tanh = self.activation == "tanh"
         last = len(plan.backward_layers) - 1
         for i, layer in enumerate(plan.backward_layers):
-            out, dz_buffer, h, weight_grad, bias_grad, dx, weight_t = layer
+            out, dz_buffer, h, weight_grad, bias_grad, dx, weight_t, one_output = layer
             if dz_buffer is None:
                 dz = d
             elif tanh:
@@ -354,13 +354,13 @@ class BackpropMLP:
             if h is None:
                 h = self._input
             if weight_grads:
-                if weight_t.shape[1] == 1:  # one output: (1 x N) @ (N x in)
+                if one_output:  # (1 x N) @ (N x in)
                     torch.bmm(dz.transpose(1, 2), h, out=weight_grad)
                 else:
                     torch.bmm(h.transpose(1, 2), dz, out=weight_grad)
                 torch.sum(dz if self.rows > 1 else dz[:1], 1, out=bias_grad)
             if i < last or input_grad:
-                if weight_t.shape[1] == 1:
+                if one_output:
                     d = torch.mul(dz, weight_t, out=dx)
                 else:
                     d = torch.bmm(dz, weight_t, out=dx)
@@ -402,7 +402,7 @@ class _Plan:
                 weight_grad = weight_grad.view(rows, 1, n_in)
             self.backward_layers.append((
                 outputs[i], dz, outputs[i - 1] if i > 0 else None, weight_grad, net.bias_grads[i],
-                torch.empty(rows, n, n_in), net._weights_t[i]))
+                torch.empty(rows, n, n_in), net._weights_t[i], n_out == 1))
 
 
 class StreamBlock:
@@ -560,9 +560,9 @@ class BatchedAdam:
                            beta1=self.beta1, beta2=self.beta2, weight_decay=0.0, eps=self.eps,
                            amsgrad=False, maximize=False)
 
-    @torch.no_grad()
     def step(self, grad: torch.Tensor, lr: float, active: np.ndarray | None = None) -> None:
-        """One Adam step with gradient ``grad`` (S, P) for the seeds where ``active``."""
+        """One Adam step with gradient ``grad`` (S, P) for the seeds where ``active`` (no
+        autograd anywhere: parameters and gradients are plain tensors)."""
         if grad.shape != self.params.shape:
             raise ValueError(f"grad: shape {tuple(grad.shape)}, expected "
                              f"{tuple(self.params.shape)}")

@@ -6,7 +6,9 @@ computes it (``stable_baselines3/ppo/ppo.py``, ``common/buffers.py``,
 ``common/on_policy_algorithm.py``, ``common/policies.py``), for S seeds that step in lockstep:
 
 - actor and critic: separate MLPs (``net_arch_pi``, ``net_arch_vf``, tanh or relu), SB3's
-  orthogonal initialisation (or PyTorch's default), one ``torch.Generator`` per seed;
+  orthogonal initialisation (or PyTorch's default), one ``torch.Generator`` per seed; when
+  their hidden layers match they run as one batched MLP over 2S rows
+  (:mod:`hebbrun.rl.actor_critic`);
 - continuous actions: a diagonal Gaussian with a state-independent ``log_std`` per seed; the
   stored action and its log-probability are the unclipped sample, the env gets it clipped to
   the action box (:meth:`BatchedPPO.env_actions`); discrete actions: a categorical;
@@ -17,6 +19,15 @@ computes it (``stable_baselines3/ppo/ppo.py``, ``common/buffers.py``,
   ``loss = pg + ent_coef * ent + vf_coef * vf``, per-seed gradient clipping, Adam;
   ``target_kl`` stops a seed's update at its own minibatch (the seed's parameters, Adam moments
   and step count are frozen from then on, see :class:`~hebbrun.rl.batched_nets.BatchedAdam`).
+
+Cost. No autograd: the networks' forward and backward passes are written by hand
+(:class:`~hebbrun.rl.batched_nets.BackpropMLP`) and so is the gradient of the loss
+(:meth:`BatchedPPO._loss_gradients`), so a minibatch step is about 75 torch calls for all seeds
+(autograd's graph: about 300): per layer a ``baddbmm`` forward, two ``bmm`` and a sum
+backward, then one ``cat`` of the gradients, the per-seed norm clipping and one fused Adam
+call. The statistics SB3 logs are computed once per update from a per-sample record. The
+numbers are SB3's to float rounding (the tests compare losses, gradients and parameters at
+1e-5).
 
 A step of the online loop::
 
@@ -440,7 +451,6 @@ class BatchedPPO:
                              f"{(self.n_seeds, self.n_envs, self.observation_dim)}")
         return self.nets.forward(self.nets.input(obs), train=False)
 
-    @torch.no_grad()
     def act(self, observations: np.ndarray,
             deterministic: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Actions, values and log-probabilities of every seed's policy (SB3's policy
@@ -489,7 +499,6 @@ class BatchedPPO:
             return actions
         return np.clip(actions, self.action_low, self.action_high)
 
-    @torch.no_grad()
     def predict_values(self, observations: np.ndarray) -> np.ndarray:
         """The critic's values V(observations), (S, n_envs) float32."""
         return self._forward(observations)[1].numpy().copy()

@@ -23,6 +23,20 @@ Applications" for the automatic entropy tuning), computed as SB3's ``SAC`` compu
 Only SB3's defaults for what is not listed (``use_sde=False``, no action noise, one-step
 returns, ``n_critics=2``, separate feature extractors, constant learning rate).
 
+Cost. The forward and backward passes and the gradients of the three losses are written by
+hand (:meth:`BatchedSAC.gradient_step`, :class:`~hebbrun.rl.batched_nets.BackpropMLP`), about
+150 torch calls per gradient step for all seeds. What remains is arithmetic: a gradient step
+is, per seed, the actor at the observations and the next observations, the target critics,
+the critics forward and backward, the critics again at the actor's actions with their input
+gradient, the actor backward: about ``4.9e6`` multiply-adds with ``net_arch`` [64, 64] and
+batch 64 (11 observations), about ``2.8e8`` with SB3's defaults ([256, 256], batch 256).
+SB3's default schedule (``train_freq`` 1, ``gradient_steps`` 1) makes that one step per env
+step, so one core (some 50-100 GFLOP/s on these small batched products) trains at most about
+5,000-10,000 seed-ticks/s at [64, 64] / batch 64 and about 100-200 at SB3's default sizes,
+whatever S. ``train_freq`` / ``gradient_steps`` (SB3's names and semantics) trade gradient
+steps for throughput: ``train_freq=4`` is 4 times fewer steps (``benchmarks/bench_rl.py``
+reports both).
+
 A step of the online loop::
 
     actions = agent.act(obs)                                  # (S, n_envs, A) in [-1, 1]
@@ -261,7 +275,8 @@ class BatchedSAC:
         self._critic_grad = torch.zeros_like(self.critic_params.flat)
         self._actor_pieces = self.actor_net.grad_pieces() + _padding(self.actor_params)
         self._critic_pieces = self.critic_net.grad_pieces() + _padding(self.critic_params)
-        self._step_buffers: dict[int, dict[str, torch.Tensor]] = {}
+        self._step_buffers: dict[int, _StepViews] = {}
+        self._ones_cache: dict[torch.Size, torch.Tensor] = {}
         self._layer_dims = {f"latent.{i}": (n_in, n_out) for i, (n_in, n_out) in
                             enumerate(zip([self.observation_dim, *hp.net_arch], hp.net_arch))}
         self._layer_dims["head.0"] = (latent, A)  # per head
@@ -374,43 +389,33 @@ class BatchedSAC:
             return torch.exp(self.ent_params["log_ent_coef"])
         return self._fixed_ent_coef
 
-    def _critic_input(self, buffer: torch.Tensor, obs: torch.Tensor | None,
-                      actions: torch.Tensor) -> torch.Tensor:
-        """(obs, actions) of every seed for its two critic rows, in ``buffer`` (S, 2, N,
-        obs_dim + A) (obs None: keep the observations already there); (2S, N, in) view."""
-        D = self.observation_dim
-        if obs is not None:
-            buffer[..., :D].copy_(obs.unsqueeze(1))
-        buffer[..., D:].copy_(actions.unsqueeze(1))
-        return buffer.view(2 * self.n_seeds, buffer.shape[2], buffer.shape[3])
+    def _views(self, n: int) -> _StepViews:
+        """The buffers of a gradient step over n samples, with their views (made once)."""
+        views = self._step_buffers.get(n)
+        if views is None:
+            views = self._step_buffers[n] = _StepViews(self, n)
+        return views
 
-    def _buffers(self, n: int) -> dict[str, torch.Tensor]:
-        """Per-batch-size buffers of a gradient step."""
-        buffers = self._step_buffers.get(n)
-        if buffers is None:
-            S, A, D = self.n_seeds, self.action_dim, self.observation_dim
-            buffers = self._step_buffers[n] = {
-                "critic_in": torch.zeros(S, 2, n, D + A), "target_in": torch.zeros(S, 2, n, D + A),
-                "d_q": torch.zeros(2 * S, n, 1), "d_actor": torch.zeros(S, n, 2 * A),
-                "losses": torch.zeros(4, S)}
-        return buffers
-
-    def _squashed_sample(self, heads: torch.Tensor, noise: torch.Tensor
-                         ) -> tuple[torch.Tensor, ...]:
+    def _squashed_sample(self, mean: torch.Tensor, raw_log_std: torch.Tensor,
+                         noise: torch.Tensor) -> tuple[torch.Tensor, ...]:
         """SB3's reparameterised squashed Gaussian (``actions_from_params`` with
-        ``log_prob``) from the actor's heads (S, N, 2A) and standard-normal noise (S, N, A):
-        actions ``a = tanh(mean + std * noise)``, log-probabilities ``sum -noise^2 / 2 -
-        log std - log sqrt(2 pi) - log(1 - a^2 + 1e-6)`` (S, N), and what the actor's
-        gradient needs: log std (clamped), the raw log std, std, ``1 - a^2``."""
-        A = self.action_dim
-        mean, raw_log_std = heads[..., :A], heads[..., A:]
+        ``log_prob``) from the actor's heads (S, N, A) each and standard-normal noise
+        (S, N, A): actions ``a = tanh(mean + std * noise)``, log-probabilities ``sum -noise^2 /
+        2 - log std - log sqrt(2 pi) - log(1 - a^2 + 1e-6)`` (S, N), and what the actor's
+        gradient needs: log std (clamped), std, ``1 - a^2``."""
         log_std = torch.clamp(raw_log_std, LOG_STD_MIN, LOG_STD_MAX)
         std = torch.exp(log_std)
         actions = torch.tanh(torch.addcmul(mean, noise, std))
-        one_minus_a2 = torch.addcmul(torch.ones_like(actions), actions, actions, value=-1.0)
+        one_minus_a2 = torch.addcmul(self._ones(actions), actions, actions, value=-1.0)
         log_prob = (torch.addcmul(log_std, noise, noise, value=0.5).add_(_LOG_SQRT_2PI)
                     .add_(torch.log(one_minus_a2 + TANH_EPSILON))).sum(-1).neg_()
-        return actions, log_prob, log_std, raw_log_std, std, one_minus_a2
+        return actions, log_prob, log_std, std, one_minus_a2
+
+    def _ones(self, like: torch.Tensor) -> torch.Tensor:
+        ones = self._ones_cache.get(like.shape)
+        if ones is None:
+            ones = self._ones_cache[like.shape] = torch.ones(like.shape)
+        return ones
 
     # --- acting ---------------------------------------------------------------------------
 
@@ -421,7 +426,6 @@ class BatchedSAC:
                              f"{(self.n_seeds, self.n_envs, self.observation_dim)}")
         return torch.from_numpy(obs)
 
-    @torch.no_grad()
     def act(self, observations: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """Every seed's action in [-1, 1] (what :meth:`store` takes; :meth:`env_actions`
         makes it the env's): before ``learning_starts`` env steps a uniform random action
@@ -592,73 +596,73 @@ class BatchedSAC:
         """
         hp = self.hp
         lr = float(hp.learning_rate)
-        S, A, D = self.n_seeds, self.action_dim, self.observation_dim
+        S, D = self.n_seeds, self.observation_dim
         B = int(obs.shape[1])
-        buffers = self._buffers(B)
-        losses = buffers["losses"]
+        v = self._views(B)
         # the actor's sample at the observations (its activations kept for the actor's
         # gradient) and at the next observations
-        actions_pi, log_prob, log_std, raw_log_std, std, one_minus_a2 = self._squashed_sample(
-            self.actor_net.forward(obs), noise)
+        self.actor_net.forward(obs)
+        actions_pi, log_prob, log_std, std, one_minus_a2 = self._squashed_sample(
+            v.mean, v.raw_log_std, noise)
+        self.actor_net.forward(next_obs, train=False)
         next_actions, next_log_prob = self._squashed_sample(
-            self.actor_net.forward(next_obs, train=False), next_noise)[:2]
+            v.next_mean, v.next_raw_log_std, next_noise)[:2]
 
         # entropy coefficient (Haarnoja et al. 2018b): alpha before its step is used below
         ent_coef = self.ent_coef()
         if self.learn_ent_coef:
             shifted = (log_prob + self.target_entropy).mean(1, keepdim=True)
             torch.neg(shifted, out=self._ent_grad[:, :1])
-            torch.mul(self.ent_params["log_ent_coef"], shifted, out=losses[3:4].view(S, 1))
-            losses[3].neg_()
+            torch.mul(self.ent_params["log_ent_coef"], shifted, out=v.ent_coef_loss).neg_()
             self.ent_optimizer.step(self._ent_grad, lr)
 
         # soft TD target from the target critics at the next observations
-        next_q = self.target_net.forward(
-            self._critic_input(buffers["target_in"], next_obs, next_actions), train=False
-        ).view(S, 2, B)
-        next_q = torch.minimum(next_q[:, 0], next_q[:, 1]).sub_(ent_coef * next_log_prob)
+        v.target_obs.copy_(next_obs.unsqueeze(1))
+        v.target_actions.copy_(next_actions.unsqueeze(1))
+        self.target_net.forward(v.target_in, train=False)
+        next_q = torch.minimum(v.next_q0, v.next_q1).sub_(ent_coef * next_log_prob)
         target_q = torch.addcmul(rewards, 1 - dones, next_q, value=hp.gamma)
 
         # critics: 0.5 * sum of the two MSEs, per seed
-        critic_in = buffers["critic_in"]
-        q = self.critic_net.forward(self._critic_input(critic_in, obs, actions)).view(S, 2, B)
-        error = q - target_q.unsqueeze(1)
-        torch.sum((error * error).mean(-1), -1, out=losses[0]).mul_(0.5)
-        torch.div(error, B, out=buffers["d_q"].view(S, 2, B))
-        self.critic_net.backward(buffers["d_q"])
+        v.critic_obs.copy_(obs.unsqueeze(1))
+        v.critic_actions.copy_(actions.unsqueeze(1))
+        self.critic_net.forward(v.critic_in)
+        error = torch.sub(v.q, target_q.unsqueeze(1), out=v.d_q_by_seed)
+        torch.sum((error * error).mean(-1), -1, out=v.losses[0]).mul_(0.5)
+        error.div_(B)  # d critic_loss / d Q_i
+        self.critic_net.backward(v.d_q)
         torch.cat(self._critic_pieces, dim=1, out=self._critic_grad)
         self.critic_optimizer.step(self._critic_grad, lr)
 
         # actor: with the updated critics, d(loss)/d(action) from the critics' backward pass
-        q_pi = self.critic_net.forward(self._critic_input(critic_in, None, actions_pi)
-                                       ).view(S, 2, B)
-        first = q_pi[:, 0] <= q_pi[:, 1]
-        min_q_pi = torch.minimum(q_pi[:, 0], q_pi[:, 1])
-        torch.mean(torch.sub(ent_coef * log_prob, min_q_pi), 1, out=losses[1])
-        d_q_pi = buffers["d_q"].view(S, 2, B)
-        torch.mul(first, -1.0 / B, out=d_q_pi[:, 0])
-        torch.mul(torch.logical_not(first), -1.0 / B, out=d_q_pi[:, 1])
-        d_input = self.critic_net.backward(buffers["d_q"], weight_grads=False,
-                                           input_grad=True).view(S, 2, B, D + A)
-        d_action = d_input[:, 0, :, D:] + d_input[:, 1, :, D:]
+        v.critic_actions.copy_(actions_pi.unsqueeze(1))
+        self.critic_net.forward(v.critic_in)
+        first = v.q0 <= v.q1
+        torch.mean(torch.sub(ent_coef * log_prob, torch.minimum(v.q0, v.q1)), 1,
+                   out=v.losses[1])
+        torch.mul(first, -1.0 / B, out=v.d_q0)
+        torch.mul(torch.logical_not(first), -1.0 / B, out=v.d_q1)
+        d_input = self.critic_net.backward(v.d_q, weight_grads=False,
+                                           input_grad=True).view(S, 2, B, -1)
+        d_action = torch.add(d_input[:, 0, :, D:], d_input[:, 1, :, D:])
         # d loss / d u = (alpha g - (d min Q / d a)(1 - a^2)) / B, g the tanh correction's
         # derivative 2 a (1 - a^2) / (1 - a^2 + eps) (autograd's order of operations)
         g = (2.0 * actions_pi).div_(one_minus_a2 + TANH_EPSILON).mul_(one_minus_a2)
-        d_u = torch.addcmul(d_action.mul_(one_minus_a2), g, ent_coef.unsqueeze(-1),
-                            value=1.0 / B)
-        d_actor = buffers["d_actor"]
-        d_actor[..., :A].copy_(d_u)
-        torch.mul(d_u.mul_(noise).mul_(std).sub_(ent_coef.unsqueeze(-1) / B),
-                  log_std == raw_log_std, out=d_actor[..., A:])
-        self.actor_net.backward(d_actor)
+        alpha = ent_coef.unsqueeze(-1)
+        d_u = torch.addcmul(d_action.mul_(one_minus_a2), g, alpha, value=1.0 / B,
+                            out=v.d_mean)
+        # d loss / d log_std = d_u std noise - alpha / B, where the clamp passes it
+        torch.mul(torch.addcmul(-alpha / B, d_u, noise * std), log_std == v.raw_log_std,
+                  out=v.d_log_std)
+        self.actor_net.backward(v.d_actor)
         torch.cat(self._actor_pieces, dim=1, out=self._actor_grad)
         self.actor_optimizer.step(self._actor_grad, lr)
 
         if update_target:
             # Polyak averaging (SB3's polyak_update): target += tau (critic - target)
             self.target_params.flat.lerp_(self.critic_params.flat, hp.tau)
-        losses[2].copy_(ent_coef[:, 0])
-        values = losses.numpy().astype(np.float64)
+        v.losses[2].copy_(ent_coef[:, 0])
+        values = v.losses.numpy().astype(np.float64)
         return dict(zip(("critic_loss", "actor_loss", "ent_coef", "ent_coef_loss"), values))
 
     # --- state ----------------------------------------------------------------------------
@@ -783,6 +787,38 @@ class _Sb3Layer:
 
     def row(self, seed: int) -> int:
         return seed if self.member is None else 2 * seed + self.member
+
+
+class _StepViews:
+    """The buffers of a SAC gradient step over n samples and the views of them it uses: the
+    critics' inputs (S, 2, n, obs_dim + A) (each seed's input for its two rows, as (2S, n, in)
+    for the networks), the networks' outputs by seed and head, the gradient targets."""
+
+    def __init__(self, agent: BatchedSAC, n: int) -> None:
+        S, A, D = agent.n_seeds, agent.action_dim, agent.observation_dim
+
+        def critic_input() -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+            buffer = torch.zeros(S, 2, n, D + A)
+            return buffer[..., :D], buffer[..., D:], buffer.view(2 * S, n, D + A)
+
+        self.critic_obs, self.critic_actions, self.critic_in = critic_input()
+        self.target_obs, self.target_actions, self.target_in = critic_input()
+        heads = agent.actor_net.plan(n, True).output
+        self.mean, self.raw_log_std = heads[..., :A], heads[..., A:]
+        heads = agent.actor_net.plan(n, False).output
+        self.next_mean, self.next_raw_log_std = heads[..., :A], heads[..., A:]
+        self.q = agent.critic_net.plan(n, True).output.view(S, 2, n)
+        self.q0, self.q1 = self.q[:, 0], self.q[:, 1]
+        next_q = agent.target_net.plan(n, False).output.view(S, 2, n)
+        self.next_q0, self.next_q1 = next_q[:, 0], next_q[:, 1]
+        self.d_q = torch.zeros(2 * S, n, 1)
+        self.d_q_by_seed = self.d_q.view(S, 2, n)
+        self.d_q0, self.d_q1 = self.d_q_by_seed[:, 0], self.d_q_by_seed[:, 1]
+        self.d_actor = torch.zeros(S, n, 2 * A)
+        self.d_mean, self.d_log_std = self.d_actor[..., :A], self.d_actor[..., A:]
+        #: critic_loss, actor_loss, ent_coef, ent_coef_loss (S,) each
+        self.losses = torch.zeros(4, S)
+        self.ent_coef_loss = self.losses[3:4].view(S, 1)
 
 
 def _padding(bank: ParameterBank) -> list[torch.Tensor]:
