@@ -9,11 +9,11 @@ import pytest
 from omegaconf import OmegaConf
 
 import hebbrun.agents.lqr  # noqa: F401  (registers the schemas used below)
-import hebbrun.agents.ppo  # noqa: F401
+import hebbrun.agents.ppo_sb3  # noqa: F401
 import hebbrun.envs.double_pendulum  # noqa: F401
 import hebbrun.modulation.none  # noqa: F401
-from hebbrun.cli import compose_group
-from hebbrun.config import ConfigError, validate_node
+from hebbrun.core.config import ConfigError, validate_node
+from hebbrun.engine.cli import compose_group
 from hebbrun.protocols.angle_sweep import AngleSweepProtocol
 from hebbrun.protocols.base import Arm, Job
 
@@ -94,15 +94,16 @@ def test_check_arm_rejects_other_agents_and_envs():
         import hebbrun.envs.car_track  # noqa: F401
         car = Arm("car", 0, validate_node("env", OmegaConf.create({"name": "car_track"})),
                   arm.agent, arm.modulation)
-        with pytest.raises(ConfigError, match="double_pendulum"):
+        with pytest.raises(ConfigError, match=r"^arms.car.env.name: protocol 'angle_sweep' "
+                           r"needs an env with a start state that can be set \(settable_start\)"):
             protocol.check_arm(car)
 
 
 def test_experiment_presets_compose():
     from hydra import compose, initialize_config_dir
 
-    from hebbrun.cli import CONFIG_DIR as conf
-    from hebbrun.experiment import build_experiment
+    from hebbrun.engine.cli import CONFIG_DIR as conf
+    from hebbrun.engine.experiment import build_experiment
 
     for preset, agent in (("ppo_angle_sweep", "ppo"), ("ppo_angle_sweep_thesis", "ppo"),
                           ("lqr_angle_sweep", "lqr")):

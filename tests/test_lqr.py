@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from hebbrun.agents.lqr import LQRConfig, LQRController, discretise, expm, solve_dare
-from hebbrun.envs.double_pendulum import DoublePendulumBatch, DoublePendulumCartEnv
-from hebbrun.protocols.evaluation import evaluate_batched
+from hebbrun.envs.double_pendulum import DoublePendulumCartEnv, DoublePendulumVectorEnv
+from hebbrun.protocols.drivers import evaluate_episodes
 
 
 def test_expm_matches_series_of_diagonalisable_matrix():
@@ -36,9 +36,9 @@ def test_closed_loop_stable_on_linear_model():
 
 
 def test_bang_bang_lqr_balances_small_start():
-    batch = DoublePendulumBatch(20, 0, theta0=0.05, phi0=0.05)
-    ctl = LQRController.for_env(batch.single, LQRConfig())
-    result = evaluate_batched(ctl.act, batch)
+    batch = DoublePendulumVectorEnv(20, autoreset_mode="Disabled", theta0=0.05, phi0=0.05)
+    ctl = LQRController.for_env(DoublePendulumCartEnv(batch.config), LQRConfig())
+    result = evaluate_episodes(ctl.act, batch, seed=0)
     assert result["balanced"].all()
     assert (result["length"] == 500).all()
 
@@ -46,11 +46,13 @@ def test_bang_bang_lqr_balances_small_start():
 def test_lqr_agent_acts_with_the_controller_of_the_envs_linear_model():
     from omegaconf import OmegaConf
 
-    from hebbrun.agents import build_learner, env_spec
-    from hebbrun.config import validate_node
-    from hebbrun.rng import BatchRNG
+    from hebbrun.core.config import validate_node
+    from hebbrun.core.declarations import env_declaration
+    from hebbrun.core.rng import BatchRNG
+    from hebbrun.engine.assembly import build_learner
 
-    env = env_spec(OmegaConf.create({"name": "double_pendulum", "theta0": 0.05, "phi0": 0.05}))
+    env = env_declaration(OmegaConf.create({"name": "double_pendulum", "theta0": 0.05,
+                                            "phi0": 0.05}))
     learner = build_learner(validate_node("agent", OmegaConf.create({"name": "lqr"})),
                             validate_node("modulation", OmegaConf.create({"name": "none"})),
                             env, 3, BatchRNG(np.arange(3, dtype=np.uint64)))

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from hebbrun.agents import env_spec
-from hebbrun.config import ConfigError, validate_node
+from hebbrun.core.config import ConfigError, validate_node
+from hebbrun.core.declarations import env_declaration
 from hebbrun.modulation import (
     DelayedCredit,
     GlobalRewardConfig,
@@ -35,7 +35,7 @@ WALLS = np.array([[0.0, 0.0, 100.0, 0.0], [0.0, 0.0, 0.0, 100.0]])
 
 def wall_avoidance(cfg, batch: int, walls=WALLS) -> WallAvoidance:
     """The scheme as a car learner gets it: built with the track's walls."""
-    env = env_spec(OmegaConf.create({"name": "car_track"})).with_data(walls=walls)
+    env = env_declaration(OmegaConf.create({"name": "car_track"})).with_data(walls=walls)
     return WallAvoidance(cfg, ModulationContext(batch, env))
 
 
@@ -222,11 +222,12 @@ def test_immediate_credit_is_the_appendix_wall_avoidance2_trailing_change():
         code_m.append(m)
         Reward = history[0]
     credit = make_credit(GlobalRewardConfig(horizon=N, gain=1.0, credit="immediate"), 1, 1, 1)
-    assert isinstance(credit, ImmediateCredit) and not credit.delayed
+    assert isinstance(credit, ImmediateCredit)
     ours = [credit.step(np.array([r]))[0][0] for r in rewards]
     assert ours[:N] == [0.0] * N  # the code's tick N-1 uses a 4-tick difference; we wait
     for k in range(N, len(rewards)):
-        assert ours[k] == pytest.approx(math.tanh((rewards[k] - rewards[k - N]) / N))
+        assert ours[k] == pytest.approx(global_reward_modulation(rewards[k], rewards[k - N], N,
+                                                                 1.0))
         assert math.atanh(ours[k]) == pytest.approx(code_m[k])
     credit.reset()
     assert credit.step(np.array([1.0]))[1].tolist() == [False]
@@ -239,7 +240,7 @@ def test_immediate_credit_is_the_appendix_wall_avoidance2_trailing_change():
 
 
 def test_episodic_modulation():
-    R = episode_global_reward(np.array([200, 50, 0]))  # eq. 5-7
+    R = episode_global_reward(np.array([200, 50, 0]), 200)  # eq. 5-7
     np.testing.assert_allclose(R, [1.0, 0.25, 0.0])
     np.testing.assert_allclose(episodic_modulation(R), [0.0, 0.75, 1.0])  # eq. 5-9
 
@@ -250,12 +251,12 @@ def test_episodic_modulation():
 def test_every_scheme_has_one_call_shape():
     """step(pre, post, feedback) -> (m, pre, post, has); end_episode(mask, returns) -> m;
     reset(mask): the same calls for every registered scheme, built by the registry."""
-    from hebbrun.agents import Feedback, Signals
+    from hebbrun.core.declarations import Feedback, Signals
     from hebbrun.modulation import MODULATIONS, build_modulation
 
     B = 3
-    car = env_spec(OmegaConf.create({"name": "car_track"})).with_data(walls=WALLS)
-    cartpole = env_spec(OmegaConf.create({"name": "cartpole"}))
+    car = env_declaration(OmegaConf.create({"name": "car_track"})).with_data(walls=WALLS)
+    cartpole = env_declaration(OmegaConf.create({"name": "cartpole"}))
     y = np.full((B, 11), 0.2)
     signals = Signals(observation=y, speed=np.full((B, 2), 3.0), heading=np.full(B, 100.0),
                       feeler_wall=np.zeros(B, dtype=np.int64))
@@ -279,12 +280,12 @@ def test_wall_avoidance_gets_the_walls_when_built():
     scheme = wall_avoidance(WallAvoidanceConfig(), 2)
     np.testing.assert_array_equal(scheme.walls, WALLS)
     with pytest.raises(ValueError, match="declares no static"):
-        env_spec(OmegaConf.create({"name": "cartpole"})).with_data(walls=WALLS)
+        env_declaration(OmegaConf.create({"name": "cartpole"})).with_data(walls=WALLS)
 
 
 def test_one_beta_function_for_the_sim_and_the_modulation():
-    """The sense kernel's feeler angle, CarTrackSim.wall_angle and the modulation's beta
-    are the one function geometry.feeler_wall_angle (bit for bit)."""
+    """The sense kernel's feeler angle and the modulation's beta are the one function
+    geometry.feeler_wall_angle (bit for bit)."""
     from hebbrun.envs.car_track import CarTrackSim
     from hebbrun.envs.geometry import feeler_wall_angle
     from hebbrun.envs.tracks import load_track
@@ -294,7 +295,6 @@ def test_one_beta_function_for_the_sim_and_the_modulation():
     for k in range(300):
         sim.step(np.full((4, 1), 0.5 + 0.3 * math.sin(k / 20)))
         wall = sim.feeler_wall
-        np.testing.assert_array_equal(sim.wall_angle(wall), sim.feeler_angle)
         for b in np.flatnonzero(wall >= 0):
             assert feeler_wall_angle(sim.heading[b], sim.track.walls, wall[b]) == \
                 sim.feeler_angle[b]

@@ -8,17 +8,17 @@ import pytest
 from omegaconf import OmegaConf
 
 import hebbrun  # noqa: F401
-from hebbrun.agents.ppo import (
+from hebbrun.agents.ppo_sb3 import (
     PPOConfig,
     PPOTrainer,
     evaluate_policy,
     policy_actor,
     train_ppo,
 )
-from hebbrun.cli import compose_group
-from hebbrun.config import ConfigError, validate_node
-from hebbrun.envs.double_pendulum import DoublePendulumBatch, DoublePendulumCartEnv
-from hebbrun.protocols.evaluation import evaluate_batched
+from hebbrun.core.config import ConfigError, validate_node
+from hebbrun.engine.cli import compose_group
+from hebbrun.envs.double_pendulum import DoublePendulumCartEnv, DoublePendulumVectorEnv
+from hebbrun.protocols.drivers import evaluate_episodes
 
 TINY = PPOConfig(n_envs=4, n_steps=32, batch_size=64, n_epochs=2, net_arch_pi=[16],
                  net_arch_vf=[16])
@@ -61,8 +61,8 @@ def test_unbatched_env_path_and_eval_helpers():
     model = train_ppo(env_fn, cfg, 0, 256)
     returns, lengths = evaluate_policy(model, env_fn, 3, seed=0)
     assert (returns == lengths).all() and (lengths >= 1).all()
-    batch = DoublePendulumBatch(5, 0, theta0=0.05, phi0=0.05)
-    result = evaluate_batched(policy_actor(model), batch)
+    batch = DoublePendulumVectorEnv(5, autoreset_mode="Disabled", theta0=0.05, phi0=0.05)
+    result = evaluate_episodes(policy_actor(model), batch, seed=0)
     assert result["length"].shape == (5,)
 
 
@@ -140,10 +140,13 @@ def test_models_get_a_logger_that_writes_nothing(tmp_path, monkeypatch):
 
 
 def test_ppo_agent_trains_per_seed_saves_a_zip_and_acts_with_the_loaded_model(tmp_path):
-    from hebbrun.agents import PPOLearner, build_learner, env_spec
-    from hebbrun.rng import BatchRNG
+    from hebbrun.agents import PPOLearner
+    from hebbrun.core.declarations import env_declaration
+    from hebbrun.core.rng import BatchRNG
+    from hebbrun.engine.assembly import build_learner
 
-    env = env_spec(OmegaConf.create({"name": "double_pendulum", "theta0": 0.05, "phi0": 0.05}))
+    env = env_declaration(OmegaConf.create({"name": "double_pendulum", "theta0": 0.05,
+                                            "phi0": 0.05}))
     agent = validate_node("agent", OmegaConf.create({"name": "ppo", **{
         k: v for k, v in TINY.__dict__.items() if k != "name"}}))
     none = validate_node("modulation", OmegaConf.create({"name": "none"}))

@@ -1,14 +1,16 @@
 """The car structure: B seeds of a Hebbian car agent (hebbian, raahn, global_reward) on any
 env it fits -- the car track (real time, continuous controls) or a discrete-action env such
-as cart-pole (eq. 5-3 preprocessing, the logistic output rounded to the action; thesis 5-2).
+as cart-pole (eq. 5-3 preprocessing, the logistic output rounded to the action; MSc thesis,
+sec. 5-2).
 
 :class:`CarStructureLearner` drives one :class:`~hebbrun.agents.hebbian_network.HebbianNetwork`
-with a built :class:`~hebbrun.modulation.base.Modulation`, in DESIGN.md's per-tick order:
+with a built :class:`~hebbrun.modulation.base.Modulation`, in this per-tick order
+(docs/model.md, "One tick, in order"):
 
 ``act`` (tick k):
 
 1. observe y_k (the rangefinders after the last move; on cart-pole the preprocessed state
-   x_p = scale (.) x + offset of ``EnvSpec.preprocessing``, eq. 5-3);
+   x_p = scale (.) x + offset of ``EnvDeclaration.preprocessing``, eq. 5-3);
 2. propagate: features x_hat_k = s(W y_k) (eq. 2-6; raahn / global_reward only), outputs
    u_k = s(w x_k) + U(-0.1, 0.1) (x_k = x_hat_k, or y_k for the pure Hebbian agent);
 3. offer y_k to the novelty buffer (and, with an episodic modulation, record the sample);
@@ -28,7 +30,7 @@ with a built :class:`~hebbrun.modulation.base.Modulation`, in DESIGN.md's per-ti
    thesis code (``agent.noise_when_unmodulated: false``: m = 0 or no sample, no update);
 7. autoencoder update on 20 distinct buffer samples (eqs. 2-6 .. 2-11).
 
-``reset`` (episode ends): with an episodic modulation, every recorded sample of the episode
+``end_episode`` (episode ends): with an episodic modulation, every recorded sample of the episode
 is learned with its m (eq. 2-12 summed over the episode, eq. 5-9, one noise draw per weight
 and episode, also when m = 0; none without ``noise_when_unmodulated``); pending samples and
 the modulation memory are dropped; weights and the novelty buffer are kept.
@@ -37,7 +39,7 @@ Learning off (per seed) skips 6 and 7; the buffer offer and the modulation memor
 advance (so a seed can resume learning seamlessly), and the output noise stays unless the
 agent config sets ``eval_output_noise: false``.
 
-Randomness: three lockstep draws per tick from the batch's :class:`~hebbrun.rng.BatchRNG`
+Randomness: three lockstep draws per tick from the batch's :class:`~hebbrun.core.rng.BatchRNG`
 (output noise in ``act``; weight noise and autoencoder sample choice in ``observe``; every
 seed consumes them whether it learns or not), so a seed's trajectory does not depend on its
 batch-mates. Episodic updates draw from per-seed event counters.
@@ -54,13 +56,24 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from hebbrun.agents.base import EnvSpec, Feedback, Learner, LearnerSpec
+from hebbrun.agents.base import Learner
 from hebbrun.agents.hebbian_network import EpisodeMemory, HebbianNetwork
 from hebbrun.agents.networks import LOGISTIC, event_counter, propagate_frozen
-from hebbrun.modulation.base import EPISODIC, REAL_TIME, UNMODULATED, Modulation
-from hebbrun.rng import BatchRNG
+from hebbrun.agents.rules import centred
+from hebbrun.core.config import typed
+from hebbrun.core.declarations import (
+    EPISODIC,
+    REAL_TIME,
+    UNMODULATED,
+    EnvDeclaration,
+    Feedback,
+    LearnerDeclaration,
+)
+from hebbrun.core.rng import BatchRNG
+from hebbrun.modulation.base import Modulation
 
-#: acceleration output used when a steering-only agent drives a controls=2 car (thesis 4-1:
+#: acceleration output used when a steering-only agent drives a controls=2 car (MSc thesis,
+#: sec. 4-1:
 #: "the acceleration control variable u_a is simply set to 0.5 (constant speed)")
 CONSTANT_ACCELERATION = 0.5
 #: the car network's rangefinders (the rewards read the front one, index 5)
@@ -94,31 +107,34 @@ class CarStructureLearner(Learner):
     role: ClassVar[str] = "steers (1 output)"
 
     @classmethod
-    def spec(cls, cfg: Any, env: EnvSpec) -> LearnerSpec | None:
+    def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration | None:
         if env.action == "continuous":
-            return LearnerSpec(
+            return LearnerDeclaration(
                 observation_dims=(CAR_OBSERVATION,), action="continuous",
                 action_dims=tuple(c for c in (1, 2) if c >= cls.n_outputs), learns="online",
                 modulations=(REAL_TIME, UNMODULATED), role=cls.role)
         if cls.n_outputs != 1:
             return None
-        # the eq. 5-3 network of thesis 5-2 on whatever state the env preprocesses (cart-pole's
-        # 4 variables, the double pendulum's 6)
-        return LearnerSpec(
+        # the eq. 5-3 network of MSc sec. 5-2 on whatever state the env preprocesses
+        # (cart-pole's 4 variables, the double pendulum's 6)
+        return LearnerDeclaration(
             observation_dims=None, action="discrete", action_dims=(2,),
             learns="online", modulations=(REAL_TIME, EPISODIC, UNMODULATED),
             env_features=("preprocessing",), role="rounds one logistic output to an action")
 
     @classmethod
-    def sample_shape(cls, cfg: Any, env: EnvSpec) -> tuple[int, int]:
-        n_in = int(cfg.features) if cls.feature_layer else env.observation_dim
+    def sample_shape(cls, cfg: Any, env: EnvDeclaration) -> tuple[int, int]:
+        n_in = cfg.features if cls.feature_layer else env.observation_dim
         return n_in, cls.n_outputs
 
-    def __init__(self, cfg: Any, modulation: Modulation, env: EnvSpec, batch_size: int,
+    def __init__(self, cfg: Any, modulation: Modulation, env: EnvDeclaration, batch_size: int,
                  rng: BatchRNG) -> None:
+        """B seeds on ``env`` with the built ``modulation``; ``cfg`` is the validated agent
+        node (or its schema instance: :func:`hebbrun.core.config.typed`)."""
         B = self.batch_size = int(batch_size)
         self.rng = rng
-        self.network = HebbianNetwork(cfg, rng, B, env.observation_dim, self.n_outputs,
+        self.config = config = typed("agent", cfg)
+        self.network = HebbianNetwork(config, rng, B, env.observation_dim, self.n_outputs,
                                       self.feature_layer)
         self.scheme = modulation
         self.episodic = modulation.kind == EPISODIC
@@ -127,7 +143,7 @@ class CarStructureLearner(Learner):
                               tuple(np.asarray(v, dtype=np.float64) for v in env.preprocessing))
         # eq. 2-12 per tick: the noise on every learning tick (not for an episodic scheme,
         # whose update is the episode's), or only with a due sample and m != 0
-        self.noise_every_tick = bool(cfg.noise_when_unmodulated) and not self.episodic
+        self.noise_every_tick = config.noise_when_unmodulated and not self.episodic
         self.diverged = np.zeros(B, dtype=bool)
         self.episodes = np.zeros(B, dtype=np.int64)
         self.episode_return = np.zeros(B)
@@ -170,7 +186,7 @@ class CarStructureLearner(Learner):
         self._pre = network.propagate(x, learning, keys, noise_counter)
         network.offer(x, alive)
         if self.episodic:
-            self.memory.record([self._pre.copy(), 2.0 * network.outputs - 1.0], learning)
+            self.memory.record([self._pre.copy(), centred(network.outputs)], learning)
         self.diverged |= ~np.isfinite(network.outputs).all(axis=1)  # weights went bad
         if self.continuous:
             self._actions[:, : self.n_outputs] = network.outputs
@@ -197,7 +213,7 @@ class CarStructureLearner(Learner):
         network.train_features(learning, keys, sample_counter)
         self.diverged |= ~network.finite()
 
-    def reset(self, mask: np.ndarray | None = None) -> None:
+    def end_episode(self, mask: np.ndarray | None = None) -> None:
         """Episode ends of the masked seeds (see the module docstring)."""
         mask = np.ones(self.batch_size, dtype=bool) if mask is None else np.asarray(mask, bool)
         if self.episodic:

@@ -34,7 +34,7 @@ Three sources, one :class:`Track` model:
 Coordinates are "units" with y growing downwards, as in the RAAHN simulation. Zero-length
 walls (the original map has three) are dropped with a warning (logged once per track on the
 ``hebbrun`` logger, a plain line on stderr); any other defect raises
-:class:`hebbrun.config.ConfigError` with one line naming the file: no walls, no centre, an
+:class:`hebbrun.core.config.ConfigError` with one line naming the file: no walls, no centre, an
 unreadable file, non-finite numbers, a start pose on or within ``START_CLEARANCE`` of a
 wall, or a map that does not make sense as a track (:mod:`hebbrun.envs.track_shape`: the
 start must lie in a closed lane, inside the outer wall loop and outside every inner one,
@@ -47,6 +47,7 @@ changed file is loaded and checked afresh.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import logging
@@ -60,7 +61,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from hebbrun.config import ConfigError
+from hebbrun.core.config import ConfigError
 from hebbrun.envs.geometry import point_segment_distance
 from hebbrun.envs.track_shape import check_track_shape
 
@@ -226,14 +227,6 @@ def parse_raahn_xml(data: bytes, name: str, source: str) -> Track:
     return _finalise(name, walls, centre, start, source)
 
 
-def load_raahn_xml(path: str | Path, source: str | None = None) -> Track:
-    """Load a RAAHN-format XML map (not cached; see :func:`load_track`); ``source`` names it
-    in messages (default: the path)."""
-    path = Path(path)
-    source = source or str(path)
-    return parse_raahn_xml(_read(path, source), path.stem, source)
-
-
 def _segments_from_polyline(points: Any, closed: bool, source: str) -> list[list[float]]:
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
@@ -283,19 +276,6 @@ def parse_plain(data: bytes, suffix: str, name: str, source: str) -> Track:
     return track_from_dict(parsed, source, name)
 
 
-def load_plain(path: str | Path) -> Track:
-    """Load a track in the project's plain YAML or JSON format (not cached)."""
-    path = Path(path)
-    return parse_plain(_read(path, str(path)), path.suffix, path.stem, str(path))
-
-
-def load_builtin(name: str) -> Track:
-    """Load one of :data:`BUILTIN_TRACKS` from the package data (cached)."""
-    if name not in BUILTIN_TRACKS:
-        raise ConfigError(f"track '{name}': unknown built-in (known: {', '.join(BUILTIN_TRACKS)})")
-    return load_track_file(name)[0]
-
-
 def track_file(spec: str, cwd: Path | None = None) -> Path | None:
     """The file a track spec names: the packaged file of a built-in (``raahn.xml``,
     ``cross.yaml``), or a map path made absolute against ``cwd`` (default: the current
@@ -308,6 +288,18 @@ def track_file(spec: str, cwd: Path | None = None) -> Path | None:
     if path.suffix.lower() not in (".xml", ".yaml", ".yml", ".json"):
         return None
     return path if path.is_absolute() else (Path.cwd() if cwd is None else Path(cwd)) / path
+
+
+def _not_a_file(path: Path) -> str:
+    """What a track path that is not a regular file is (a folder, a symlink loop, ...)."""
+    try:
+        path.stat()
+    except FileNotFoundError:
+        return ("a symlink to a missing file" if path.is_symlink() else "track file not found")
+    except OSError as err:  # ELOOP: a symlink loop; EACCES, ENOTDIR, ...
+        what = "a symlink loop" if err.errno == errno.ELOOP else "not readable as a track file"
+        return f"{what} ({err.strerror or err})"
+    return "a folder, not a track file" if path.is_dir() else "not a regular file"
 
 
 def load_track_file(spec: str, cwd: Path | None = None) -> tuple[Track, Path, str]:
@@ -331,7 +323,7 @@ def load_track_file(spec: str, cwd: Path | None = None) -> tuple[Track, Path, st
     builtin = spec in BUILTIN_TRACKS
     source = f"builtin:{spec}" if builtin else str(path)
     if not builtin and not path.is_file():
-        raise ConfigError(f"{path}: track file not found")
+        raise ConfigError(f"{path}: {_not_a_file(path)}")
     data = _read(path, source)
     digest = hashlib.sha256(data).hexdigest()
     track = _CACHE.get((digest, source))

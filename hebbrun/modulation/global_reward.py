@@ -1,4 +1,8 @@
-"""Global-reward modulation (thesis chapter 3, eqs. 3-1 .. 3-6; car defaults eq. 5-1).
+"""Global-reward modulation (MSc thesis, chapter 3, eqs. 3-1 .. 3-6).
+
+On the car (particular reward eq. 5-1) it drives the convergence experiment (secs. 5-1 and
+5-1-1, Fig. 5-1) and the global-reward arm of the crash experiment (sec. 5-1-2, Figs. 5-2
+and 5-3); on cart-pole it uses eqs. 5-5, 5-6 (sec. 5-2).
 
 The particular reward r_k is a function of the state observed at tick k. The global reward
 R_k^N = (1/N) sum_{i=k}^{k+N-1} r_i (eq. 3-1) increases from k to k+1 by (r_{k+N} - r_k)/N,
@@ -16,7 +20,7 @@ Choices (documented, tested):
   credited with r_j - r_{j-N}, in the modulation step of tick j (after the env step).
 - Pending samples at an episode end (car reset) are **discarded**: r_{k+N} would belong to
   another episode. The first N ticks of an episode therefore learn nothing.
-- ``reward: auto`` picks the env's first particular reward (``EnvSpec.rewards``): eq. 5-1
+- ``reward: auto`` picks the env's first particular reward (``EnvDeclaration.rewards``): eq. 5-1
   on the car, eqs. 5-5/5-6 on cart-pole. Both credits work on every env (on cart-pole,
   ``immediate`` takes r_{k+1} of the state after the step).
 - Eq. 5-5 prints r_k = -sqrt(w_r^T x_k), which is undefined for negative w_r^T x_k; the
@@ -28,28 +32,26 @@ Choices (documented, tested):
   (r_{k+1} - r_{k+1-N}) / N (here r_{k+1} is the reward of the state after the move of
   tick k). Its ``np.tanh(10*x)`` is overwritten by the plain x on the next line, so the
   code's m is linear with gain 1. ``credit: delayed`` (default) follows eqs. 3-1..3-4 as
-  DESIGN 4 requires; ``credit: immediate`` is the code's / Algorithm 2's credit
+  printed; ``credit: immediate`` is the code's / Algorithm 2's credit
   (:class:`ImmediateCredit`; with ``gain: 1`` it is the code's m within tanh's curvature,
   |x| < 0.3 here).
 """
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
-from hebbrun.config import ConfigError, bounded
-from hebbrun.modulation.base import (
-    REAL_TIME,
-    Credit,
-    Modulation,
-    ModulationContext,
-    register_modulation,
+from hebbrun.core.config import ConfigError, bounded
+from hebbrun.core.declarations import REAL_TIME
+from hebbrun.modulation.base import Credit, Modulation, ModulationContext, register_modulation
+from hebbrun.modulation.rewards import (
+    EQ_5_1_DISTANCE_WEIGHT,
+    EQ_5_1_SPEED_WEIGHT,
+    PARTICULAR_REWARDS,
 )
-from hebbrun.modulation.rewards import PARTICULAR_REWARDS
 
 
 @dataclass
@@ -69,9 +71,9 @@ class GlobalRewardConfig:
     #: the trailing mean, r_{k+1} - r_{k+1-N}, r measured after the move)
     credit: Literal["delayed", "immediate"] = "delayed"
     #: eq. 5-1 weight of the front distance d_k = 1 - y_k[5]
-    distance_weight: float = 1.3
+    distance_weight: float = EQ_5_1_DISTANCE_WEIGHT
     #: eq. 5-1 weight of the speed s_k = |(speed_x, speed_y)|
-    speed_weight: float = 0.3
+    speed_weight: float = EQ_5_1_SPEED_WEIGHT
     #: eq. 5-6 weights w_r of the cart-pole state (x, x_dot, theta, theta_dot)
     state_weights: list[float] = field(default_factory=lambda: [0.1, 0.1, 1.3, 0.1])
 
@@ -87,25 +89,10 @@ def global_reward_modulation(r_later: np.ndarray, r_now: np.ndarray, horizon: in
     return np.tanh(gain * (r_later - r_now) / horizon)
 
 
-def eq_5_1_weights(modulation_cfg: Any = None) -> tuple[float, float]:
-    """(w_d, w_s) of eq. 5-1: the modulation config's ``distance_weight`` / ``speed_weight``
-    when it has them (global_reward), else the global_reward schema's defaults (1.3, 0.3).
-    The car protocols' ``mean_reward`` and the convergence optimum use these too."""
-    defaults = {f.name: f.default for f in dataclasses.fields(GlobalRewardConfig)}
-
-    def weight(key: str) -> float:
-        if modulation_cfg is not None and key in modulation_cfg:
-            return float(modulation_cfg[key])
-        return float(defaults[key])
-
-    return weight("distance_weight"), weight("speed_weight")
-
-
 def resolve_reward(cfg: Any, env) -> str:
-    """The particular reward of ``cfg.reward`` on ``env`` (an EnvSpec): ``auto`` is the env's
-    first reward (eq. 5-1 on the car, eq. 5-5 on cart-pole)."""
-    reward = str(cfg.reward)
-    return env.rewards[0] if reward == "auto" else reward
+    """The particular reward of ``cfg.reward`` on ``env`` (an EnvDeclaration): ``auto`` is the
+    env's first reward (eq. 5-1 on the car, eq. 5-5 on cart-pole)."""
+    return env.rewards[0] if cfg.reward == "auto" else cfg.reward
 
 
 class DelayedCredit:
@@ -113,13 +100,15 @@ class DelayedCredit:
 
     Sample j is stored at ring slot j mod N; at tick j the slot holds sample j-N, which is
     returned (with its modulation) before sample j overwrites it.
+
+    Args:
+        cfg: the :class:`GlobalRewardConfig` (its ``horizon`` N and ``gain`` gamma).
+        batch_size: B. n_pre, n_post: the sample's presynaptic and postsynaptic sizes.
     """
 
-    delayed = True
-
-    def __init__(self, cfg, batch_size: int, n_pre: int, n_post: int) -> None:
-        self.horizon = int(cfg.horizon)
-        self.gain = float(cfg.gain)
+    def __init__(self, cfg: GlobalRewardConfig, batch_size: int, n_pre: int,
+                 n_post: int) -> None:
+        self.horizon, self.gain = cfg.horizon, cfg.gain
         n = self.horizon
         self.pre = np.zeros((n, batch_size, n_pre))
         self.post = np.zeros((n, batch_size, n_post))
@@ -169,13 +158,14 @@ class ImmediateCredit:
     m_k = tanh(gamma (r_{k+1} - r_{k+1-N}) / N), the increase of the trailing global
     reward R = mean of the last N rewards; 0 until N earlier rewards of the episode exist.
     The sample is learned at once (no pending samples).
+
+    Args:
+        cfg: the :class:`GlobalRewardConfig` (its ``horizon`` N and ``gain`` gamma).
+        batch_size: B.
     """
 
-    delayed = False
-
-    def __init__(self, cfg, batch_size: int) -> None:
-        self.horizon = int(cfg.horizon)
-        self.gain = float(cfg.gain)
+    def __init__(self, cfg: GlobalRewardConfig, batch_size: int) -> None:
+        self.horizon, self.gain = cfg.horizon, cfg.gain
         self.reward = np.zeros((self.horizon, batch_size))
         self.valid = np.zeros((self.horizon, batch_size), dtype=bool)
         self.position = 0
@@ -204,7 +194,8 @@ class ImmediateCredit:
         self.modulation[mask] = 0.0
 
 
-def make_credit(cfg, batch_size: int, n_pre: int, n_post: int):
+def make_credit(cfg: GlobalRewardConfig, batch_size: int, n_pre: int,
+                n_post: int) -> DelayedCredit | ImmediateCredit:
     """The credit assignment named by ``cfg.credit`` (delayed | immediate)."""
     if cfg.credit == "immediate":
         return ImmediateCredit(cfg, batch_size)
@@ -222,6 +213,7 @@ class GlobalRewardModulation(Modulation):
 
     def __init__(self, cfg, context: ModulationContext) -> None:
         super().__init__(cfg, context)
+        cfg = self.cfg  # the GlobalRewardConfig instance
         self.reward = PARTICULAR_REWARDS[resolve_reward(cfg, context.env)].build(cfg)
         self.credit_assignment = make_credit(cfg, self.batch_size, context.n_pre,
                                              context.n_post)

@@ -1,18 +1,20 @@
 """The shared loop of the car protocols: B cars with their learners, and per-car episodes.
 
-A :class:`CarSession` owns one batched :class:`~hebbrun.envs.car_track.CarTrackSim` and one
-batched learner (any agent whose declaration fits the car: :func:`check_car_arm`) for the
-repeats of an arm; a :class:`CarDriver` feeds the learner through the learner interface
-(act, sim step, observe with the signals before and after the move). Protocols only decide,
-per tick and per car, whether learning is on and when an episode ends; the session
-accumulates the episode's metrics (ticks, laps, crashes, blocked ticks, mean particular
-reward eq. 5-1 with the weights of the arm's modulation config, learner diagnostics) and
-turns them into CSV rows.
+A :class:`CarSession` owns one batched tick simulation (the env declaration's ``make_sim``:
+:class:`~hebbrun.envs.car_track.CarTrackSim`, read only through the
+:class:`~hebbrun.core.declarations.TickSim` interface) and one batched learner (any agent whose
+declaration fits the env: :func:`check_car_arm`) for the repeats of an arm; a :class:`CarDriver`
+feeds the learner through the learner interface (act, sim step, observe with the signals before and
+after the move). Protocols only decide, per tick and per car, whether learning is on and when an
+episode ends; the session accumulates the episode's metrics (ticks, laps, crashes, blocked ticks,
+mean particular reward eq. 5-1 with the weights of the arm's modulation config, learner diagnostics)
+and turns them into CSV rows.
 
-The protocol's reward (:class:`CarRewardConfig`, part of every car protocol's config) is what
-the driver passes in ``Feedback.reward`` to a learner that reads one (``LearnerSpec.uses_reward``:
-PPO learning online); the Hebbian agents learn from their modulation and never see it, so it is
-computed only for learners that read it. Per move from tick k to k+1:
+The protocol's reward (:class:`CarRewardConfig`, part of every car protocol's config) is
+what the driver passes in ``Feedback.reward`` to a learner that reads one
+(``LearnerDeclaration.uses_reward``: PPO learning online); the Hebbian agents learn from
+their modulation and never see it, so it is computed only for learners that read it. Per
+move from tick k to k+1:
 
 - ``distance_speed`` (crash_count, convergence): eq. 5-1, r = w_d (1 - y_{k+1}[5]) + w_s |s_{k+1}|
   of the state after the move, with the weights of the arm's modulation config (the
@@ -32,25 +34,19 @@ from typing import Any, Literal
 
 import numpy as np
 
-from hebbrun.agents.base import (
-    Feedback,
-    Learner,
-    Signals,
-    build_learner,
-    check_pairing,
-    env_spec,
-    learner_class,
-)
-from hebbrun.config import ConfigError
-from hebbrun.envs.car_track import make_car_sim
-from hebbrun.modulation.global_reward import eq_5_1_weights
-from hebbrun.modulation.rewards import distance_speed_reward
+from hebbrun.agents.base import Learner, learner_class
+from hebbrun.core.declarations import TICK_SIM, Feedback, Signals, TickSim, env_declaration
+from hebbrun.engine.assembly import build_learner, check_pairing
+from hebbrun.engine.results import RepeatResult
+from hebbrun.modulation.rewards import distance_speed_reward, eq_5_1_weights
 from hebbrun.protocols.base import Arm, Job
-from hebbrun.results import RepeatResult
 
-#: env configs the car protocols drive
-CAR_ENVS = ("car_track",)
-#: learning modes (LearnerSpec.learns) the car protocols can drive: tick by tick
+#: what the car protocols need an env to declare: a batched tick simulation whose episodes
+#: they end, the per-tick signals they pass to learners and the walls (static data)
+CAR_CAPABILITIES = (TICK_SIM,)
+CAR_SIGNALS = ("speed", "heading", "feeler_wall")
+CAR_STATICS = ("walls",)
+#: learning modes (LearnerDeclaration.learns) the car protocols can drive: tick by tick
 CAR_LEARNING = ("online", "never")
 
 CAR_EPISODE_COLUMNS = ("ticks", "laps", "crashes", "blocked_ticks", "mean_reward", "mean_speed")
@@ -59,12 +55,13 @@ DIAGNOSTIC_COLUMNS = ("mean_modulation", "sd_modulation", "weight_norm_output",
 
 
 def check_car_arm(arm: Arm, protocol: str) -> None:
-    """Raise ConfigError unless the arm's agent and modulation can drive the car track."""
-    if arm.env.name not in CAR_ENVS:
-        raise ConfigError(f"arms.{arm.name}.env.name: this protocol drives the car track; "
-                          f"env '{arm.env.name}' is not a car track")
-    check_pairing(arm.agent, arm.modulation, env_spec(arm.env, f"arms.{arm.name}.env"),
-                  learns=CAR_LEARNING, protocol=protocol, where=f"arms.{arm.name}.")
+    """Raise ConfigError unless the arm's env declares what the car protocols read (a tick
+    simulation, the car's signals and walls) and its agent and modulation can drive it."""
+    where = f"arms.{arm.name}.env"
+    env = env_declaration(arm.env, where)
+    env.require(CAR_CAPABILITIES, protocol, where, signals=CAR_SIGNALS, statics=CAR_STATICS)
+    check_pairing(arm.agent, arm.modulation, env, learns=CAR_LEARNING, protocol=protocol,
+                  where=f"arms.{arm.name}.")
 
 
 @dataclass
@@ -96,11 +93,11 @@ class CarReward:
         self.blocked_penalty = float(cfg.blocked_penalty)
         self.laps_before = np.zeros(int(batch_size))
 
-    def capture(self, sim) -> None:
+    def capture(self, sim: TickSim) -> None:
         """Remember the laps before the move (for ``lap_progress``)."""
         np.copyto(self.laps_before, sim.laps)
 
-    def __call__(self, after: Signals, sim) -> np.ndarray:
+    def __call__(self, after: Signals, sim: TickSim) -> np.ndarray:
         if self.progress:
             reward = self.lap_reward * (sim.laps - self.laps_before)
         else:
@@ -121,10 +118,10 @@ class CarDriver:
     ``speed``, ``heading``, ``feeler_wall``) are the sim's own arrays. ``feedback.reward``
     is the protocol's reward of the move (a :class:`CarReward`) when one is given, else None
     (the Hebbian agents' particular rewards belong to their modulation); ``feedback.done`` is
-    None: the car protocols decide episode ends (``Learner.reset``).
+    None: the car protocols decide episode ends (``Learner.end_episode``).
     """
 
-    def __init__(self, sim, learner: Learner, reward: CarReward | None = None) -> None:
+    def __init__(self, sim: TickSim, learner: Learner, reward: CarReward | None = None) -> None:
         self.sim = sim
         self.learner = learner
         self.reward = reward
@@ -174,10 +171,11 @@ class CarSession:
     def __init__(self, arm: Arm, jobs: list[Job], rng, reward_cfg: Any = None) -> None:
         self.arm = arm
         self.batch_size = len(jobs)
-        self.sim = make_car_sim(arm.env, self.batch_size, keys=rng.keys)
-        env = env_spec(arm.env).with_data(walls=self.sim.track.walls)
+        declared = env_declaration(arm.env)
+        self.sim: TickSim = declared.make_sim(self.batch_size, rng.keys)
+        env = declared.with_data(walls=self.sim.walls)
         self.learner = build_learner(arm.agent, arm.modulation, env, self.batch_size, rng)
-        reads_reward = learner_class(arm.agent).spec(arm.agent, env).uses_reward
+        reads_reward = learner_class(arm.agent).declaration(arm.agent, env).uses_reward
         reward = (CarReward(reward_cfg or CarRewardConfig(), arm.modulation, self.batch_size)
                   if reads_reward else None)
         self.driver = CarDriver(self.sim, self.learner, reward)
@@ -241,7 +239,7 @@ class CarSession:
         if not mask.any():
             return
         self.sim.reset(mask=mask)
-        self.learner.reset(mask)
+        self.learner.end_episode(mask)
         self.learner.reset_diagnostics(mask)
         self._reset_stats(mask)
         if self.recording is not None:  # a recording keeps the latest episode of each car

@@ -1,5 +1,5 @@
 """Render a report suite from existing results (``make reports`` runs the missing ones first:
-:mod:`hebbrun.make_reports`).
+:mod:`hebbrun.report.make_reports`).
 
 Experiment ``<name>`` of a suite at scale ``<scale>`` lives in ``results/<name>_<scale>/``;
 every complete run there is pooled (per config up to the seed). The report goes to
@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from hebbrun.core.published import ExperimentSpec, References, Suite
 from hebbrun.report.build import build_report
 from hebbrun.report.load import Inventory, ReportInputError, collect, find_run_dirs, read_run
-from hebbrun.report.published import ExperimentSpec, References, Suite
 
 
 def experiment_dir(results: Path, spec: ExperimentSpec, scale: str) -> Path:

@@ -6,11 +6,13 @@ mechanics (seeding, parts, resume, workers, CSVs) are tested independently of an
 
 from __future__ import annotations
 
+import os
+import signal
 import time
 from dataclasses import dataclass
 
-from hebbrun.protocols.base import Protocol, register_protocol
-from hebbrun.results import RepeatResult
+from hebbrun.engine.results import RepeatResult
+from hebbrun.protocols.base import Protocol, ReportContract, columns, register_protocol
 
 
 @dataclass
@@ -19,16 +21,17 @@ class CountingConfig:
     episodes: int = 3
     fail_repeat: int = -1
     sleep_s: float = 0.0
+    #: the process running this repeat kills itself (SIGKILL), as the OOM killer would
+    die_repeat: int = -1
 
 
 @register_protocol
 class CountingProtocol(Protocol):
     name = "counting"
     config_class = CountingConfig
-    episode_columns = ("value", "flag")
-    run_columns = ("total",)
-    headline = ("total",)
-    objective = "total:mean"
+    contract = ReportContract(episodes=columns("value", "flag", flag=bool),
+                              runs=columns("total"), headline=("total",),
+                              objective="total:mean")
 
     def budget(self, arm):
         return int(self.cfg.episodes)
@@ -39,6 +42,8 @@ class CountingProtocol(Protocol):
         for b, job in enumerate(jobs):
             if job.repeat == self.cfg.fail_repeat:
                 raise ValueError("scripted failure")
+            if job.repeat == self.cfg.die_repeat:
+                os.kill(os.getpid(), signal.SIGKILL)
             time.sleep(self.cfg.sleep_s)
             rows = [{"value": float(v), "flag": bool(v > 0.5)} for v in draws[b]]
             yield RepeatResult(repeat=job.repeat, episodes=rows,
@@ -63,7 +68,7 @@ class CountingModulationConfig:
     name: str = "counting_modulation"
 
 
-from hebbrun.config import register_schema  # noqa: E402
+from hebbrun.core.config import register_schema  # noqa: E402
 
 register_schema("env", "counting_env")(CountingEnvConfig)
 register_schema("agent", "counting_agent")(CountingAgentConfig)
