@@ -46,7 +46,7 @@ sys.path.insert(0, str(ROOT))
 
 from hebbrun.rl.ppo import BatchedPPO, PPOHyperparameters  # noqa: E402
 from hebbrun.rl.sac import BatchedSAC, SACHyperparameters  # noqa: E402
-from hebbrun.rng import BatchRNG  # noqa: E402
+from hebbrun.core.rng import BatchRNG  # noqa: E402
 
 OBS_DIM = 11
 ACTION_DIM = 1  # the car's steering; --action-dim changes it

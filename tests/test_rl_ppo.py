@@ -29,7 +29,7 @@ from hebbrun.rl.batched_nets import (
     clip_grad_norm_per_seed,
 )
 from hebbrun.rl.ppo import BatchedPPO, PPOHyperparameters, compute_gae
-from hebbrun.rng import BatchRNG
+from hebbrun.core.rng import BatchRNG
 
 TOL = {"rtol": 1e-5, "atol": 1e-5}
 

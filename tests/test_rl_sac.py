@@ -19,7 +19,7 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.logger import Logger
 
 from hebbrun.rl.sac import BatchedSAC, SACHyperparameters
-from hebbrun.rng import BatchRNG
+from hebbrun.core.rng import BatchRNG
 
 TOL = {"rtol": 1e-5, "atol": 1e-5}
 

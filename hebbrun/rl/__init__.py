@@ -11,7 +11,7 @@
 - :mod:`hebbrun.rl.sac`: :class:`~hebbrun.rl.sac.BatchedSAC`, stable-baselines3's SAC for S
   seeds at once.
 
-Every random number comes from the seeds' counter-based streams (:class:`hebbrun.rng.BatchRNG`)
+Every random number comes from the seeds' counter-based streams (:class:`hebbrun.core.rng.BatchRNG`)
 or from a per-seed ``torch.Generator`` (initial weights), and every operation acts on each
 seed's slice alone, so seed ``s`` computes the same bits whether it runs alone or among any
 batch-mates (one torch thread; see :mod:`hebbrun.rl.batched_nets` for the formulation).

@@ -56,7 +56,7 @@ from typing import Literal
 import numpy as np
 import torch
 
-from hebbrun.rng import BatchRNG
+from hebbrun.core.rng import BatchRNG
 
 Activation = Literal["tanh", "relu"]
 
@@ -409,7 +409,7 @@ class StreamBlock:
     """Draws of the seeds' streams made ``rows`` uses at a time.
 
     Args:
-        rng: the seeds' streams (:class:`hebbrun.rng.BatchRNG`).
+        rng: the seeds' streams (:class:`hebbrun.core.rng.BatchRNG`).
         kind: ``normal`` (``rng.normal``) or ``random`` (uniform [0, 1), ``rng.random``).
         row_shape: shape of one use, without the seed axis.
         rows: uses per block.

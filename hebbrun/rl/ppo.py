@@ -39,7 +39,7 @@ A step of the online loop::
     if agent.rollout_full:
         stats = agent.update(obs, episode_starts)           # per-seed (S,) arrays
 
-Randomness. Every draw comes from ``rng`` (:class:`hebbrun.rng.BatchRNG`, one counter-based
+Randomness. Every draw comes from ``rng`` (:class:`hebbrun.core.rng.BatchRNG`, one counter-based
 stream per seed, drawn for every seed in lockstep), in this order, so a seed's numbers never
 depend on its batch-mates:
 
@@ -78,7 +78,7 @@ from hebbrun.rl.batched_nets import (
     orthogonal_linear,
     pytorch_default_linear,
 )
-from hebbrun.rng import BatchRNG
+from hebbrun.core.rng import BatchRNG
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 

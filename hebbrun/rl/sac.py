@@ -48,7 +48,7 @@ A step of the online loop::
         stats = agent.update()                                # per-seed (S,) arrays
     obs = next_obs
 
-Randomness. Every draw comes from ``rng`` (:class:`hebbrun.rng.BatchRNG`, one counter-based
+Randomness. Every draw comes from ``rng`` (:class:`hebbrun.core.rng.BatchRNG`, one counter-based
 stream per seed, drawn for every seed in lockstep) through blocks of
 :data:`BatchedSAC.BLOCK_ROWS` uses (:class:`~hebbrun.rl.batched_nets.StreamBlock`), so a
 seed's numbers never depend on its batch-mates:
@@ -87,7 +87,7 @@ from hebbrun.rl.batched_nets import (
     mlp_shapes,
     pytorch_default_linear,
 )
-from hebbrun.rng import BatchRNG
+from hebbrun.core.rng import BatchRNG
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 #: SB3's caps of the actor's log standard deviation
