@@ -13,12 +13,13 @@ from hebbrun.agents.hebbian import HebbianConfig, HebbianLearner
 from hebbrun.agents.hebbian_network import HebbianNetwork, LearnerDiagnostics
 from hebbrun.agents.lqr import LQRConfig, LQRLearner
 from hebbrun.agents.novelty_buffer import BatchNoveltyBuffer, NoveltyBuffer
+from hebbrun.agents.ppo import BatchedPPOConfig, BatchedPPOLearner
 from hebbrun.agents.ppo_sb3 import PPOConfig, PPOLearner
 from hebbrun.agents.raahn import RaahnConfig, RaahnLearner
 from hebbrun.agents.sign_net import SignNetConfig, SignNetLearner
 
 __all__ = [
-    "AGENTS", "BatchNoveltyBuffer", "CarStructureLearner", "GlobalRewardAgentConfig",
+    "AGENTS", "BatchNoveltyBuffer", "BatchedPPOConfig", "BatchedPPOLearner", "CarStructureLearner", "GlobalRewardAgentConfig",
     "GlobalRewardLearner", "HebbianConfig", "HebbianLearner", "HebbianNetwork", "LQRConfig",
     "LQRLearner", "Learner", "LearnerDiagnostics", "NoveltyBuffer", "PPOConfig", "PPOLearner",
     "RaahnConfig", "RaahnLearner", "SignNetConfig", "SignNetLearner", "learner_class",

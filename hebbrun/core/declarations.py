@@ -283,6 +283,9 @@ class LearnerDeclaration:
         role: how messages name what it is ("steers with 2 outputs", ...).
         uses_reward: it reads ``Feedback.reward`` every step (protocols whose reward costs
             work compute it only then).
+        trains_batched: with ``learns: trainer``, its loop trains all seeds of a batch at
+            once (``train_batch``, the batched PPO) instead of one seed after the other
+            (``Learner.train``).
     """
 
     observation_dims: tuple[int, ...] | None
@@ -293,6 +296,7 @@ class LearnerDeclaration:
     env_features: tuple[str, ...] = ()
     role: str = ""
     uses_reward: bool = False
+    trains_batched: bool = False
 
 
 LEARNING_MODES = {

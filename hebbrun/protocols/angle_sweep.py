@@ -165,6 +165,9 @@ class AngleSweepProtocol(Protocol):
             yield from self._run_online(arm, jobs, progress)
             return
         learner = self._learner(arm, jobs)
+        if learns == "trainer" and self._spec(arm).trains_batched:
+            yield from self._run_trainer_batched(arm, learner, jobs, progress)
+            return
         fixed = learns == "never"
         for index, job in enumerate(jobs):
             if fixed:
@@ -284,3 +287,28 @@ class AngleSweepProtocol(Protocol):
                       desc=f"{arm.name} r{job.repeat}", schedule_steps=max_steps)
         return book.finish(learner.trained_steps(index), cumulative[0], arm.name, job.repeat,
                            learner, index)
+
+    def _run_trainer_batched(self, arm: Arm, learner, jobs: list[Job],
+                             progress: ProgressFactory) -> Iterator[RepeatResult]:
+        """Every seed trained at once in the learner's loop (``train_batch``), with the same
+        per-seed records, checkpoints and stops as :meth:`_run_trainer`."""
+        env = env_declaration(arm.env)
+        started = time.perf_counter()
+        books = [self._checkpointer(arm, env, job,
+                                    lambda b=b: learner.policy(b, deterministic=True), started)
+                 for b, job in enumerate(jobs)]
+        cumulative = np.zeros(len(jobs))
+        max_steps = self.max_steps_of(arm)
+
+        def on_episode(index: int, episode_return: float, length: int) -> bool:
+            cumulative[index] += episode_return
+            if books[index].add(episode_return, length):
+                books[index].checkpoint(learner.trained_steps(index), float(cumulative[index]))
+            return books[index].should_stop()
+
+        train_seeds = [int(_child_seed(job.seed, 0).generate_state(1)[0]) for job in jobs]
+        learner.train_batch(env.make_vector_env, train_seeds, max_steps, on_episode, progress,
+                            desc=f"{arm.name} steps", schedule_steps=max_steps)
+        for index, job in enumerate(jobs):
+            yield books[index].finish(learner.trained_steps(index), float(cumulative[index]),
+                                      arm.name, job.repeat, learner, index)

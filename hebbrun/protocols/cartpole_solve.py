@@ -136,6 +136,9 @@ class CartPoleSolveProtocol(Protocol):
         else:
             learner = build_learner(arm.agent, arm.modulation, env_declaration(arm.env), len(jobs),
                                     self.batch_rng(jobs))
+            if self._spec(arm).trains_batched:
+                yield from self._run_trainer_batched(arm, learner, jobs, progress)
+                return
             for index, job in enumerate(jobs):
                 yield self._run_trainer(arm, learner, index, job, progress)
 
@@ -214,3 +217,35 @@ class CartPoleSolveProtocol(Protocol):
         steps = int(sum(row["steps"] for row in rows[:cut]))
         return self._result(job, returns[:cut], rows[:cut], solved_at[0] if solved_at else None,
                             time.perf_counter() - started, learner, index, steps)
+
+    def _run_trainer_batched(self, arm: Arm, learner, jobs: list[Job],
+                             progress) -> Iterator[RepeatResult]:
+        """Every seed trained at once in the learner's loop (``train_batch``); a seed stops
+        once solved or out of episodes (its state frozen there), as in :meth:`_run_trainer`."""
+        started = time.perf_counter()
+        n = len(jobs)
+        returns: list[list[float]] = [[] for _ in jobs]
+        rows: list[list[dict]] = [[] for _ in jobs]
+        solved_at: list[int | None] = [None] * n
+        walls = [0.0] * n
+        max_episodes, threshold = self.settings.max_episodes, self.threshold(arm)
+
+        def on_episode(index: int, episode_return: float, length: int) -> bool:
+            returns[index].append(float(episode_return))
+            rows[index].append({"return": float(episode_return), "steps": int(length),
+                                "mean_modulation": None, "weight_norm_output": None})
+            if self._solved(arm, returns[index], threshold):
+                solved_at[index] = len(returns[index])
+            stop = solved_at[index] is not None or len(returns[index]) >= max_episodes
+            if stop:
+                walls[index] = time.perf_counter() - started
+            return stop
+
+        env = env_declaration(arm.env)
+        learner.train_batch(env.make_vector_env, [job_int_seed(job) for job in jobs],
+                            self.budget(arm), on_episode, progress, desc=f"{arm.name} steps")
+        for index, job in enumerate(jobs):
+            steps = int(sum(row["steps"] for row in rows[index]))
+            yield self._result(job, returns[index], rows[index], solved_at[index],
+                               walls[index] or time.perf_counter() - started, learner, index,
+                               steps)

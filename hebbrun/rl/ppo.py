@@ -663,8 +663,8 @@ class BatchedPPO:
             d_values.mul_(in_range)
         return ratio
 
-    def update(self, last_observations: np.ndarray,
-               last_dones: np.ndarray) -> dict[str, np.ndarray]:
+    def update(self, last_observations: np.ndarray, last_dones: np.ndarray,
+               frozen: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Returns and advantages of the full rollout, then PPO's update of every seed (SB3's
         ``compute_returns_and_advantage`` and ``train``); empties the rollout.
 
@@ -672,6 +672,9 @@ class BatchedPPO:
             last_observations: (S, n_envs, obs_dim) the observations after the rollout's
                 last step.
             last_dones: (S, n_envs) whether that step ended its episode.
+            frozen: (S,) bool, seeds that do not learn from this rollout (their parameters,
+                Adam moments and step counts stay; the draws are the same, so the others'
+                numbers do not depend on it).
 
         Returns:
             Per-seed (S,) float64 statistics, SB3's logger values: ``pg_loss``,
@@ -714,8 +717,10 @@ class BatchedPPO:
         normalize_by_epoch = hp.normalize_advantage and N % B == 0 and B > 1
 
         # 3. n_epochs of minibatch steps; `active`: seeds whose update goes on (target_kl)
-        active = np.ones(S, dtype=bool)
+        active = np.ones(S, dtype=bool) if frozen is None else ~np.asarray(frozen, dtype=bool)
         for epoch in range(hp.n_epochs):
+            if not active.any():
+                break
             in_epoch = active.copy()
             # each seed's samples in its epoch order; minibatches are slices of it
             order = torch.from_numpy(orders[:, epoch])

@@ -1,5 +1,5 @@
-"""PPO baseline on stable-baselines3 (the agent ``ppo``; ``conf/agent/ppo.yaml``,
-``ppo_seed.yaml``, ``ppo_car.yaml``).
+"""PPO baseline on stable-baselines3 (the agent ``ppo_sb3``; ``conf/agent/ppo_sb3.yaml``,
+``ppo_seed.yaml``, ``ppo_car_sb3.yaml``).
 
 The package: :mod:`~hebbrun.agents.ppo_sb3.config` (schema, SB3 model), :mod:`~.trainer` (the
 training-loop mode), :mod:`~.online` (the online mode: SB3's update driven by a protocol's

@@ -1,4 +1,4 @@
-"""The PPO agent's config schema (``conf/agent/ppo.yaml``, ``ppo_seed.yaml``, ``ppo_car.yaml``)
+"""The SB3 PPO agent's config schema (``conf/agent/ppo_sb3.yaml``, ``ppo_seed.yaml``, ``ppo_car_sb3.yaml``)
 and the stable-baselines3 model built from it (:func:`make_model`)."""
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ class PPOConfig:
     must be 1 there and the rollout is ``n_steps`` ticks.
     """
 
-    name: str = "ppo"
+    name: str = "ppo_sb3"
     learning_rate: float = bounded(1e-3, above=0.0)
     n_envs: int = bounded(8, min=1)
     #: per env

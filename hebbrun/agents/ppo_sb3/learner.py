@@ -1,26 +1,25 @@
-"""PPO baseline (stable-baselines3, CPU torch, one thread per process): the agent ``ppo``.
+"""PPO baseline (stable-baselines3, CPU torch, one thread per process): the agent ``ppo_sb3`` (the reference of the batched ``ppo``).
 
 :class:`PPOLearner` is the agent behind the learner interface (:mod:`hebbrun.agents.base`):
 on an env with a gymnasium factory it learns in its own training loop (``learns: trainer``;
 :mod:`hebbrun.agents.ppo_sb3.trainer`, on the env's natively batched vector env when it
 declares one: :mod:`hebbrun.agents.ppo_sb3.vec_env`), on the car track it learns online from
 the protocol's ticks (``learns: online``; :mod:`hebbrun.agents.ppo_sb3.online`); it acts with
-each seed's policy; its saved state is SB3's zip. The schema and the model are in
+each seed's policy; its saved state is its policy parameters as plain arrays (an npz through
+:meth:`Learner.dump` / :meth:`Learner.load`, never SB3's pickled zip). The schema and the model are in
 :mod:`hebbrun.agents.ppo_sb3.config`.
 """
 
 from __future__ import annotations
 
-import io
 from collections.abc import Callable, Mapping
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from hebbrun.agents.base import Learner, register_agent
-from hebbrun.agents.ppo_sb3.config import PPOConfig, as_ppo_config, check_sb3_kwargs, make_logger
+from hebbrun.agents.ppo_sb3.config import PPOConfig, as_ppo_config, check_sb3_kwargs, make_model
 from hebbrun.agents.ppo_sb3.online import OnlineSeed, build_online_models, sample_action
 from hebbrun.agents.ppo_sb3.trainer import EpisodeCallback, PPOTrainer, policy_actor
 from hebbrun.agents.ppo_sb3.vec_env import EnvFactory
@@ -48,12 +47,13 @@ class PPOLearner(Learner):
 
     :meth:`act` samples the policy where ``learning`` (noise from the seeds' counter-based
     streams) and takes its mode elsewhere; continuous actions are clipped to the env's
-    action box (``EnvDeclaration.action_bounds``). The saved state is SB3's zip.
+    action box (``EnvDeclaration.action_bounds``). The saved state is the policy's parameters
+    (``state_dict``: SB3's ``policy.state_dict()`` keys), loaded into a model built from the
+    run's config.
     """
 
-    name = "ppo"
+    name = "ppo_sb3"
     config_class = PPOConfig
-    artifact_suffix = ".zip"
 
     @classmethod
     def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration:
@@ -111,10 +111,21 @@ class PPOLearner(Learner):
                                            np.float32)
 
     def _model(self, index: int):
-        model = self.models[index]
-        if model is None:
-            raise RuntimeError(f"ppo seed {index} has no model yet: train() or load() it first")
-        return model
+        """Seed ``index``'s model; before training, a fresh one on the env's spaces (what
+        :meth:`load` writes a saved policy into)."""
+        if self.models[index] is None:
+            from hebbrun.agents.ppo_sb3.online import ProtocolEnv
+
+            from stable_baselines3.common.vec_env import DummyVecEnv
+
+            spaces = self._spaces()
+            venv = DummyVecEnv([lambda: ProtocolEnv(*spaces)])
+            seed = int(self.rng.keys[index] % np.uint64(2**31))
+            model = make_model(venv, self.cfg, seed, self.cfg.learning_rate,
+                               min(self.cfg.batch_size, self.cfg.n_steps))
+            model.policy.set_training_mode(False)
+            self.models[index] = model
+        return self.models[index]
 
     def train(self, index: int, make_env: EnvFactory, seed: int, total_steps: int,
               on_episode: EpisodeCallback | None = None,
@@ -192,7 +203,8 @@ class PPOLearner(Learner):
     # --- state -------------------------------------------------------------------------
 
     def state_dict(self) -> dict[str, np.ndarray]:
-        """The policy parameters of every seed, stacked (all seeds need a model)."""
+        """The policy parameters of every seed, stacked (a seed not trained yet gives those of
+        a fresh model)."""
         params = [self._model(b).policy.state_dict() for b in range(self.batch_size)]
         return {key: np.stack([p[key].detach().cpu().numpy() for p in params])
                 for key in params[0]}
@@ -204,30 +216,3 @@ class PPOLearner(Learner):
             policy = self._model(b).policy
             policy.load_state_dict({key: torch.as_tensor(np.asarray(value)[b])
                                     for key, value in state.items()})
-
-    def dump(self, index: int) -> bytes:
-        """SB3's zip of seed ``index``'s model (without the online rollout-buffer class,
-        so that SB3 loads it anywhere)."""
-        from stable_baselines3.common.utils import get_schedule_fn
-
-        model = self._model(index)
-        schedule = model.learning_rate, model.lr_schedule
-        if callable(model.learning_rate):  # a linear schedule's closure: saved as its last value
-            model.learning_rate = float(model.policy.optimizer.param_groups[0]["lr"])
-            model.lr_schedule = get_schedule_fn(model.learning_rate)
-        buffer = io.BytesIO()
-        try:
-            model.save(buffer, exclude=["rollout_buffer_class", "rollout_buffer_kwargs"])
-        finally:
-            model.learning_rate, model.lr_schedule = schedule
-        return buffer.getvalue()
-
-    def load(self, index: int, path: str | Path) -> None:
-        from stable_baselines3 import PPO
-
-        model = PPO.load(Path(path), device="cpu")
-        model.set_logger(make_logger({}, 0))
-        model.policy.set_training_mode(False)
-        self.models[index] = model
-        if self.online:
-            self.online_seeds[index] = OnlineSeed(model)

@@ -1,10 +1,11 @@
-# PPO learning online on the car track (hebbrun/agents/ppo_sb3/online.py): one SB3 model per seed
-# fed from the protocol's ticks (one env per seed: n_envs 1), SB3's train() every n_steps
-# ticks, the protocol's reward (hebbrun/protocols/car_session.py). Tuned on the `cross` track
-# (docs/versus.md): 512-tick rollouts (2048: too few updates in 100k ticks; 256: faster but
-# less stable), the Gaussian's initial SD e^-1 = 0.37 of the [0, 1] steering range.
-# Every key, its meaning and its default: the schema (PPOConfig, hebbrun/agents/ppo_sb3/config.py);
-# this file only selects it and overrides what differs.
+# PPO batched over seeds learning online on the car track (hebbrun/agents/ppo/learner.py): all
+# seeds in one set of tensors, fed from the protocol's ticks (one car per seed: n_envs 1), an
+# update every n_steps ticks, the protocol's reward (hebbrun/protocols/car_session.py); the
+# same settings as agent=ppo_car_sb3 (stable-baselines3, the reference), tuned on the `cross`
+# track (docs/versus.md): 512-tick rollouts, the Gaussian's initial SD e^-1 = 0.37 of the
+# [0, 1] steering range.
+# Every key, its meaning and its default: the schema (BatchedPPOConfig,
+# hebbrun/agents/ppo/config.py); this file only selects it and overrides what differs.
 defaults:
   - ppo_schema
   - _self_

@@ -8,9 +8,9 @@
 # Every key, its meaning and its default: the schema in the module above (PPOConfig);
 # this file only selects it and overrides what differs.
 defaults:
-  - ppo_schema
+  - ppo_sb3_schema
   - _self_
-name: ppo
+name: ppo_sb3
 learning_rate: 3.0e-4
 n_envs: 1
 n_steps: 20

@@ -1,5 +1,5 @@
 # @package _global_
-# PPO (stable-baselines3) on the cart-pole solve test, to set beside the Hebbian sign network.
+# PPO (batched over seeds; agent=ppo_sb3 is the stable-baselines3 reference) on the cart-pole solve test, to set beside the Hebbian sign network.
 defaults:
   - override /env: cartpole
   - override /agent: ppo
@@ -9,7 +9,6 @@ defaults:
 experiment_name: ppo_cartpole_solve
 repeats: 10
 agent:
-  batched_env: false
   n_envs: 4
   n_steps: 128
   batch_size: 128
