@@ -1,6 +1,7 @@
 """Agents behind one learner interface (:mod:`hebbrun.agents.base`): the Hebbian car
 structure (hebbian, raahn, global_reward; on the car track and on cart-pole), the sign network
-(sign_net), and the PPO and LQR baselines.
+(sign_net), and the PPO, SAC and LQR baselines (batched over seeds, and their
+stable-baselines3 references).
 
 Importing this package registers every agent (with its config schema). Protocols build
 learners and check pairings with :mod:`hebbrun.engine.assembly`.
@@ -16,12 +17,14 @@ from hebbrun.agents.novelty_buffer import BatchNoveltyBuffer, NoveltyBuffer
 from hebbrun.agents.ppo import BatchedPPOConfig, BatchedPPOLearner
 from hebbrun.agents.ppo_sb3 import PPOConfig, PPOLearner
 from hebbrun.agents.raahn import RaahnConfig, RaahnLearner
+from hebbrun.agents.sac import BatchedSACLearner, SACConfig, SB3SACConfig, SB3SACLearner
 from hebbrun.agents.sign_net import SignNetConfig, SignNetLearner
 
 __all__ = [
     "AGENTS", "BatchNoveltyBuffer", "BatchedPPOConfig", "BatchedPPOLearner", "CarStructureLearner", "GlobalRewardAgentConfig",
     "GlobalRewardLearner", "HebbianConfig", "HebbianLearner", "HebbianNetwork", "LQRConfig",
     "LQRLearner", "Learner", "LearnerDiagnostics", "NoveltyBuffer", "PPOConfig", "PPOLearner",
-    "RaahnConfig", "RaahnLearner", "SignNetConfig", "SignNetLearner", "learner_class",
+    "RaahnConfig", "RaahnLearner", "SACConfig", "SB3SACConfig", "SB3SACLearner",
+    "BatchedSACLearner", "SignNetConfig", "SignNetLearner", "learner_class",
     "register_agent",
 ]

@@ -68,7 +68,8 @@ drawn in SB3's construction order, so they equal those of SB3's ``SAC(..., seed=
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -736,6 +737,37 @@ class BatchedSAC:
                 target[:, :size] = value
         else:
             replay.pos, replay.full = 0, False
+
+    @contextmanager
+    def seeds_held(self, held: np.ndarray) -> Iterator[None]:
+        """Within the block, updates leave the ``held`` seeds' ((S,) bool) parameters, target
+        critics, entropy coefficient and Adam states as they were (seeds whose learning is
+        off while their batch-mates learn); the streams and counters advance for all."""
+        seeds = np.flatnonzero(np.asarray(held, dtype=bool))
+        if seeds.size == 0:
+            yield
+            return
+        pairs = np.stack([2 * seeds, 2 * seeds + 1], axis=1).reshape(-1)
+        groups = [(self.actor_params.flat, self.actor_optimizer, seeds),
+                  (self.critic_params.flat, self.critic_optimizer, pairs),
+                  (self.target_params.flat, None, pairs)]
+        if self.learn_ent_coef:
+            groups.append((self.ent_params.flat, self.ent_optimizer, seeds))
+        rows = [torch.from_numpy(index) for _, _, index in groups]
+        saved = [(flat[r].clone(), None if opt is None else
+                  (opt.exp_avg[r].clone(), opt.exp_avg_sq[r].clone(), opt._counts[index].copy()))
+                 for (flat, opt, index), r in zip(groups, rows, strict=True)]
+        try:
+            yield
+        finally:
+            with torch.no_grad():
+                for (flat, opt, index), r, (params, moments) in zip(groups, rows, saved,
+                                                                   strict=True):
+                    flat[r] = params
+                    if opt is not None:
+                        opt.exp_avg[r] = moments[0]
+                        opt.exp_avg_sq[r] = moments[1]
+                        opt._counts[index] = moments[2]
 
     def _blocks(self) -> dict[str, StreamBlock]:
         return {"warmup_noise": self.warmup_noise, "action_noise": self.action_noise,

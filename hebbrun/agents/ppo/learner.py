@@ -243,7 +243,8 @@ class BatchedPPOLearner(Learner):
         if not self.online or self._pending is None:
             return
         if feedback.reward is None:
-            raise RuntimeError("ppo learns online from Feedback.reward; the protocol passed none")
+            raise RuntimeError(f"{self.name} learns online from Feedback.reward; the protocol "
+                               "passed none")
         obs, actions, values, log_probs = self._pending
         rewards = np.asarray(feedback.reward, dtype=np.float32).reshape(self.batch_size, 1)
         self.agent.store(obs, actions, rewards, self._episode_start[:, None], values, log_probs)

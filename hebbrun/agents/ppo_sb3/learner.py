@@ -76,7 +76,7 @@ class PPOLearner(Learner):
         if cfg.n_envs != 1:
             raise ConfigError(f"{where}.n_envs: ppo learns online on env '{env.name}', from the "
                               f"protocol's one env per seed, so n_envs must be 1, got "
-                              f"{cfg.n_envs} (agent=ppo_car is set up for the car)")
+                              f"{cfg.n_envs} (agent=ppo_car_sb3 is set up for the car)")
         if cfg.lr_schedule != "constant":
             raise ConfigError(f"{where}.lr_schedule: '{cfg.lr_schedule}' needs a step budget "
                               f"known in advance; learning online on env '{env.name}' there is "
@@ -186,7 +186,8 @@ class PPOLearner(Learner):
         if not self.online:
             return
         if feedback.reward is None:
-            raise RuntimeError("ppo learns online from Feedback.reward; the protocol passed none")
+            raise RuntimeError(f"{self.name} learns online from Feedback.reward; the protocol "
+                               "passed none")
         after = feedback.after.observation
         for b, online in enumerate(self.online_seeds):
             if learning[b] and online.pending is not None:
