@@ -14,12 +14,14 @@ from hebbrun.agents.base import Learner, learner_class
 from hebbrun.core.config import ConfigError
 from hebbrun.core.declarations import (
     LEARNING_MODES,
+    UNMODULATED,
     EnvDeclaration,
     LearnerDeclaration,
     config_value,
 )
 from hebbrun.core.rng import BatchRNG
 from hebbrun.modulation.base import (
+    MODULATIONS,
     ModulationContext,
     build_modulation,
     modulation_class,
@@ -82,6 +84,8 @@ def check_pairing(agent_cfg: Any, modulation_cfg: Any, env: EnvDeclaration,
     """:func:`check_learner` and the modulation: its kind must be one the learner accepts
     and it must apply to the env (``Modulation.check``). Returns the learner's spec."""
     spec = check_learner(agent_cfg, env, learns, protocol, where)
+    if takes_no_modulation(spec):
+        return spec  # built with the unmodulated scheme, whatever the modulation group says
     cls = modulation_class(modulation_cfg, f"{where}modulation")
     if cls.kind not in spec.modulations or not cls.fits(env):
         usable = usable_modulations(spec.modulations, env)
@@ -92,6 +96,12 @@ def check_pairing(agent_cfg: Any, modulation_cfg: Any, env: EnvDeclaration,
     return spec
 
 
+def takes_no_modulation(spec: LearnerDeclaration) -> bool:
+    """A learner that declares only the unmodulated kind (PPO, SAC) runs with the unmodulated
+    scheme without the modulation group naming it (``agent=ppo_car protocol=crash_count``)."""
+    return tuple(spec.modulations) == (UNMODULATED,)
+
+
 def build_learner(agent_cfg: Any, modulation_cfg: Any, env: EnvDeclaration, batch_size: int,
                   rng: BatchRNG) -> Learner:
     """The batched learner of a validated (agent, modulation) pair on ``env`` (with its
@@ -100,7 +110,10 @@ def build_learner(agent_cfg: Any, modulation_cfg: Any, env: EnvDeclaration, batc
     Raises:
         ConfigError: the pairing does not fit (see :func:`check_pairing`).
     """
-    check_pairing(agent_cfg, modulation_cfg, env)
+    spec = check_pairing(agent_cfg, modulation_cfg, env)
+    if takes_no_modulation(spec):
+        unmodulated = MODULATIONS.lookup(usable_modulations((UNMODULATED,), env)[0], "modulation")
+        modulation_cfg = unmodulated.config_class()
     cls = learner_class(agent_cfg)
     n_pre, n_post = cls.sample_shape(agent_cfg, env)
     modulation = build_modulation(modulation_cfg, ModulationContext(int(batch_size), env, n_pre,

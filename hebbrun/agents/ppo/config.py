@@ -16,8 +16,9 @@ class BatchedPPOConfig:
 
     Attributes:
         n_envs: training envs per seed in the training-loop mode (cart-pole, the double
-            pendulum); n_steps is per env (rollout = n_envs * n_steps). Learning online on the
-            car each seed has one car: n_envs must be 1 there.
+            pendulum); n_steps is per env (rollout = n_envs * n_steps). Learning online (the
+            car) each seed has the protocol's one car: n_envs is not used there (a log line
+            says so).
         batch_size: minibatch size of the SGD epochs.
         net_arch_pi, net_arch_vf: hidden layers of the separate actor and critic networks.
         activation: ``relu`` or ``tanh`` hidden activation.

@@ -26,6 +26,7 @@ npz through :meth:`Learner.dump` / :meth:`Learner.load`), rebuilt on the run's c
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -98,10 +99,6 @@ class BatchedPPOLearner(Learner):
                               "of at least 2 samples (or agent.normalize_advantage=false)")
         if env.make_env is not None:
             return
-        if cfg.n_envs != 1:
-            raise ConfigError(f"{where}.n_envs: {cfg.name} learns online on env '{env.name}' "
-                              f"from the protocol's one car per seed, so n_envs must be 1, got "
-                              f"{cfg.n_envs}")
         if cfg.lr_schedule != "constant":
             raise ConfigError(f"{where}.lr_schedule: '{cfg.lr_schedule}' needs a step budget "
                               f"known in advance; learning online on env '{env.name}' there is "
@@ -128,6 +125,11 @@ class BatchedPPOLearner(Learner):
         self._stopped_steps: dict[int, int] = {}
         self._stopped_policy: dict[int, Callable[[np.ndarray], np.ndarray]] = {}
         if self.online:
+            if cfg.n_envs != 1:
+                logging.getLogger(__name__).info(
+                    "agent.n_envs=%d not used: %s learns online on env '%s' from the protocol's "
+                    "one env per seed (n_envs applies to its training loop)", cfg.n_envs,
+                    cfg.name, env.name)
             self._build(n_envs=1, schedule_steps=None)
             self._pending: tuple | None = None  # (obs, actions, values, log_probs) of the act
             self._episode_start = np.ones(B, dtype=bool)
