@@ -56,17 +56,15 @@ def compose_cfg(overrides: list[str]):
 
 
 @pytest.mark.parametrize("overrides,message", [
-    (["agent=ppo", "modulation=none", "protocol=laps"],
-     r"^arms\.ppo\.agent\.n_envs: ppo learns online on env 'car_track', from the protocol's one "
-     r"env per seed, so n_envs must be 1, got 8 \(agent=ppo_car is set up for the car\)$"),
+    (["agent=ppo_sb3", "protocol=laps"],
+     r"^arms\.ppo_sb3\.agent\.n_envs: ppo_sb3 learns online on env 'car_track', from the "
+     r"protocol's one env per seed, so n_envs must be 1, got 8 \(agent=ppo_car_sb3 is set up for "
+     r"the car\)$"),
     (["agent=ppo_car", "agent.lr_schedule=linear", "modulation=none", "protocol=crash_count"],
      r"^arms\.ppo\.agent\.lr_schedule: 'linear' needs a step budget known in advance; learning "
      r"online on env 'car_track' there is none \(use constant\)$"),
-    (["agent=ppo_car", "modulation=wall_avoidance", "protocol=convergence"],
-     r"^arms\.ppo\.modulation\.name: 'wall_avoidance' does not work with agent 'ppo' on env "
-     r"'car_track' \(use none\)$"),
-    (["agent=ppo_car", "modulation=none", "protocol=train_eval", "+agent.sb3_kwargs.n_step=8"],
-     r"^arms\.ppo\.agent\.sb3_kwargs\.n_step: not an argument of stable_baselines3\.PPO "
+    (["agent=ppo_car_sb3", "protocol=train_eval", "+agent.sb3_kwargs.n_step=8"],
+     r"^arms\.ppo_sb3\.agent\.sb3_kwargs\.n_step: not an argument of stable_baselines3\.PPO "
      r"\(did you mean 'n_steps'\?\)$"),
     (["agent=sign_net", "modulation=episodic", "protocol=laps"],
      r"^arms\.sign_net\.agent\.name: agent 'sign_net' produces discrete actions; env "
@@ -78,8 +76,6 @@ def compose_cfg(overrides: list[str]):
     (["agent=raahn", "modulation=wall_avoidance", "env=cartpole", "protocol=cartpole_solve"],
      r"^arms\.raahn\.modulation\.name: 'wall_avoidance' does not work with agent 'raahn' on env "
      r"'cartpole' \(use episodic, global_reward, none\)$"),
-    (["agent=ppo", "modulation=episodic", "env=cartpole", "protocol=cartpole_solve"],
-     r"'episodic' does not work with agent 'ppo' on env 'cartpole' \(use none\)"),
     (["agent=global_reward", "modulation=global_reward", "env=double_pendulum",
       "protocol=angle_sweep"],
      r"^arms\.global_reward\.agent\.name: agent 'global_reward' produces continuous controls; "

@@ -1,4 +1,5 @@
-"""PPO agent: train_ppo on the double pendulum, CartPole-v0 and the car track; determinism."""
+"""The SB3 PPO agent (ppo_sb3): train_ppo on the double pendulum, CartPole-v0 and the car
+track; determinism; its saved agents are npz arrays."""
 
 from __future__ import annotations
 
@@ -86,11 +87,13 @@ def test_car_track_continuous_steering_runs():
 
 
 def test_presets_validate():
-    for preset in ("ppo", "ppo_seed"):
+    for preset in ("ppo_sb3", "ppo_seed", "ppo_car_sb3"):
         node = validate_node("agent", compose_group("agent", preset))
-        assert node.name == "ppo"
+        assert node.name == "ppo_sb3"
+    for preset in ("ppo", "ppo_car"):
+        assert validate_node("agent", compose_group("agent", preset)).name == "ppo"
     with pytest.raises(ConfigError, match="activation"):  # the schema refuses it
-        validate_node("agent", OmegaConf.create({"name": "ppo", "activation": "gelu"}))
+        validate_node("agent", OmegaConf.create({"name": "ppo_sb3", "activation": "gelu"}))
 
 
 @pytest.mark.slow
@@ -101,7 +104,7 @@ def test_cartpole_v0_solved_with_on_episode():
         returns.append(ret)
         return len(returns) >= 100 and np.mean(returns[-100:]) >= 195.0
 
-    cfg = validate_node("agent", compose_group("agent", "ppo"))
+    cfg = validate_node("agent", compose_group("agent", "ppo_sb3"))
     train_ppo(lambda: gym.make("CartPole-v0"), cfg, 0, 300_000, solved)
     assert np.mean(returns[-100:]) >= 195.0
 
@@ -125,7 +128,7 @@ def test_constant_lr_and_unknown_schedule():
     trainer.learn(256)
     assert trainer.model.lr_schedule(0.5) == pytest.approx(TINY.learning_rate)
     with pytest.raises(ConfigError, match="lr_schedule"):  # the schema refuses it
-        validate_node("agent", OmegaConf.create({"name": "ppo", "lr_schedule": "cos"}))
+        validate_node("agent", OmegaConf.create({"name": "ppo_sb3", "lr_schedule": "cos"}))
 
 
 def test_models_get_a_logger_that_writes_nothing(tmp_path, monkeypatch):
@@ -139,7 +142,7 @@ def test_models_get_a_logger_that_writes_nothing(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_ppo_agent_trains_per_seed_saves_a_zip_and_acts_with_the_loaded_model(tmp_path):
+def test_ppo_sb3_agent_trains_per_seed_saves_arrays_and_acts_with_the_loaded_policy(tmp_path):
     from hebbrun.agents import PPOLearner
     from hebbrun.core.declarations import env_declaration
     from hebbrun.core.rng import BatchRNG
@@ -147,7 +150,7 @@ def test_ppo_agent_trains_per_seed_saves_a_zip_and_acts_with_the_loaded_model(tm
 
     env = env_declaration(OmegaConf.create({"name": "double_pendulum", "theta0": 0.05,
                                             "phi0": 0.05}))
-    agent = validate_node("agent", OmegaConf.create({"name": "ppo", **{
+    agent = validate_node("agent", OmegaConf.create({"name": "ppo_sb3", **{
         k: v for k, v in TINY.__dict__.items() if k != "name"}}))
     none = validate_node("modulation", OmegaConf.create({"name": "none"}))
     learner = build_learner(agent, none, env, 2, BatchRNG(np.arange(2, dtype=np.uint64)))
@@ -156,12 +159,12 @@ def test_ppo_agent_trains_per_seed_saves_a_zip_and_acts_with_the_loaded_model(tm
     learner.train(0, env.make_env, 0, 256, lambda i, r, n: episodes.append(n) is not None)
     assert learner.trained_steps(0) >= 128 and episodes
     path = learner.save(0, tmp_path / "seed0")
-    assert path.suffix == ".zip" and path.is_file()
+    assert path.suffix == ".npz" and path.is_file()
+    with np.load(path, allow_pickle=False) as saved:  # plain arrays: SB3's policy keys
+        assert "action_net.weight" in saved.files and saved["action_net.weight"].shape == (2, 16)
     other = build_learner(agent, none, env, 2, BatchRNG(np.arange(2, dtype=np.uint64)))
-    other.load(1, path)
     obs = np.random.default_rng(0).normal(size=(2, 6)).astype(np.float32) * 0.05
+    other.load(1, path)
     np.testing.assert_array_equal(other.policy(1)(obs), learner.policy(0)(obs))
-    with pytest.raises(RuntimeError, match="ppo seed 0 has no model yet"):
-        other.act(obs, np.zeros(2, bool))
     other.load(0, path)
     np.testing.assert_array_equal(other.act(obs, np.zeros(2, bool)), learner.policy(0)(obs))

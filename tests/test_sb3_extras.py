@@ -19,7 +19,7 @@ from hebbrun.engine.assembly import build_learner
 
 
 def ppo(**keys):
-    return validate_node("agent", OmegaConf.create({"name": "ppo", "n_envs": 1, "n_steps": 16,
+    return validate_node("agent", OmegaConf.create({"name": "ppo_sb3", "n_envs": 1, "n_steps": 16,
                                                     "batch_size": 8, "net_arch_pi": [8],
                                                     "net_arch_vf": [8], **keys}))
 

@@ -7,6 +7,7 @@ line naming the config key to change.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Iterable
 from typing import Any
 
@@ -85,7 +86,13 @@ def check_pairing(agent_cfg: Any, modulation_cfg: Any, env: EnvDeclaration,
     and it must apply to the env (``Modulation.check``). Returns the learner's spec."""
     spec = check_learner(agent_cfg, env, learns, protocol, where)
     if takes_no_modulation(spec):
-        return spec  # built with the unmodulated scheme, whatever the modulation group says
+        # built with the unmodulated scheme, whatever the modulation group says
+        named = config_value(modulation_cfg, "name")
+        if modulation_class(modulation_cfg, f"{where}modulation").kind != UNMODULATED:
+            logging.getLogger(__name__).info(
+                "%smodulation: agent '%s' takes no modulation; '%s' is not used", where,
+                config_value(agent_cfg, "name"), named)
+        return spec
     cls = modulation_class(modulation_cfg, f"{where}modulation")
     if cls.kind not in spec.modulations or not cls.fits(env):
         usable = usable_modulations(spec.modulations, env)

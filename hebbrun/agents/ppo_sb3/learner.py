@@ -74,7 +74,7 @@ class PPOLearner(Learner):
         if not online:
             return
         if cfg.n_envs != 1:
-            raise ConfigError(f"{where}.n_envs: ppo learns online on env '{env.name}', from the "
+            raise ConfigError(f"{where}.n_envs: {cls.name} learns online on env '{env.name}', from the "
                               f"protocol's one env per seed, so n_envs must be 1, got "
                               f"{cfg.n_envs} (agent=ppo_car_sb3 is set up for the car)")
         if cfg.lr_schedule != "constant":
