@@ -1,4 +1,14 @@
-"""Throughput of the seed-batched deep-RL cores (hebbrun.rl): PPO and SAC online loops.
+"""Throughput of the seed-batched deep RL: the learners against stable-baselines3, and the cores.
+
+Learners (``--suite learners``): for S in {1, 20, 100}, each batched learner and its SB3
+reference measured one after the other in the same process, through the learner interface,
+per CPU-second (the machine may be shared): PPO online on the car (conf/agent/ppo_car.yaml vs
+ppo_car_sb3.yaml; the car protocols' CarDriver and crash_count's reward on the original map),
+SAC online on the car (sac_car vs sac_car_sb3) and PPO training on the double pendulum (ppo vs
+ppo_sb3: 8 envs per seed; the batched PPO trains all seeds at once, SB3 one after the other).
+The batched row carries ``ratio`` (batched / SB3) and, at S = 20, the target.
+
+Cores (``--suite cores``, hebbrun.rl on a synthetic task):
 
 For each algorithm and S in {1, 20, 100} seeds: a synthetic task with 11-dim observations and
 ``--action-dim`` continuous actions in [0, 1] (default 1, the car's steering; a few numpy
@@ -40,6 +50,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
+from omegaconf import OmegaConf
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -180,13 +191,136 @@ def _summary(runs: list[dict]) -> dict:
     return row
 
 
+# --------------------------------------------------------------- the learners, batched vs SB3
+#: (benchmark, batched agent, SB3 agent): the conf/agent files compared side by side
+LEARNER_PAIRS = [("ppo_car_online", "ppo_car", "ppo_car_sb3"),
+                 ("sac_car_online", "sac_car", "sac_car_sb3"),
+                 ("ppo_pendulum_training", "ppo", "ppo_sb3")]
+
+
+def _ticks(bench: str, impl: str, batch: int, quick: bool) -> tuple[int, int]:
+    """(warm-up, timed) ticks per seed of a learner benchmark (training: timed env steps per
+    seed). PPO's timed ticks hold whole rollouts and their updates; SB3's sequential loops get
+    fewer at large S (their cost per seed does not depend on S)."""
+    if bench == "ppo_car_online":
+        if quick:
+            return 8, 64
+        return (16, 1024) if impl == "batched" or batch == 1 else (16, 520)
+    if bench == "sac_car_online":
+        warmup = 110  # past learning_starts (100): every timed tick trains
+        timed = {"batched": {1: 400, 20: 200, 100: 100}, "sb3": {1: 100, 20: 30, 100: 10}}
+        by_batch = timed[impl]
+        n = by_batch.get(batch, by_batch[min(by_batch, key=lambda b: abs(b - batch))])
+        return warmup, max(4, n // (8 if quick else 1))
+    return 0, 2048 if quick else 4096  # pendulum: one or two rollouts of 8 x 256 steps
+
+
+def _learner(agent: str, env_cfg: dict, batch: int, walls=None):
+    from hebbrun.core.config import validate_node
+    from hebbrun.core.declarations import env_declaration
+    from hebbrun.engine.assembly import build_learner
+    from hebbrun.engine.cli import compose_group
+
+    agent_cfg = validate_node("agent", compose_group("agent", agent))
+    none = validate_node("modulation", OmegaConf.create({"name": "none"}))
+    env = env_declaration(OmegaConf.create(env_cfg))
+    if walls is not None:
+        env = env.with_data(walls=walls)
+    return env, build_learner(agent_cfg, none, env, batch, BatchRNG(keys(batch)))
+
+
+def measure_car(bench: str, agent: str, impl: str, batch: int, quick: bool) -> dict:
+    """Seed-ticks/s of a learner online on the car (the car protocols' CarDriver, the
+    protocol reward of crash_count, learning on, the original map)."""
+    import warnings
+
+    from hebbrun.envs.car_track import CarTrackSim
+    from hebbrun.envs.tracks import load_track
+    from hebbrun.protocols.car_session import CarDriver, CarReward, CarRewardConfig
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the reference map's zero-length walls
+        track = load_track("raahn")
+    sim = CarTrackSim(track, batch, 1)
+    _, learner = _learner(agent, {"name": "car_track", "controls": 1}, batch, track.walls)
+    reward = CarReward(CarRewardConfig(crash_penalty=100.0, blocked_penalty=7.0), None, batch)
+    driver = CarDriver(sim, learner, reward)
+    learning = np.ones(batch, dtype=bool)
+    warmup, ticks = _ticks(bench, impl, batch, quick)
+    for _ in range(warmup):
+        driver.tick(learning)
+    wall, cpu = time.perf_counter(), time.process_time()
+    for _ in range(ticks):
+        driver.tick(learning)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    return _learner_row(bench, agent, impl, batch, ticks, wall, cpu, "seed-ticks/s")
+
+
+def measure_pendulum(bench: str, agent: str, impl: str, batch: int, quick: bool) -> dict:
+    """Training steps/s summed over the seeds on the double pendulum (conf/agent/ppo*.yaml:
+    8 envs per seed, 256 steps per env and rollout): the batched PPO trains all seeds at once
+    (``train_batch``), SB3's one seed after the other (``train``)."""
+    env, learner = _learner(agent, {"name": "double_pendulum", "theta0": 0.05, "phi0": 0.05},
+                            batch)
+    _, steps = _ticks(bench, impl, batch, quick)
+    seeds = [1000 + b for b in range(batch)]
+    wall, cpu = time.perf_counter(), time.process_time()
+    if impl == "batched":
+        learner.train_batch(env.make_vector_env, seeds, steps)
+    else:
+        for b in range(batch):
+            learner.train(b, env.make_env, seeds[b], steps)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    return _learner_row(bench, agent, impl, batch, steps, wall, cpu, "steps/s")
+
+
+def _learner_row(bench: str, agent: str, impl: str, batch: int, ticks: int, wall: float,
+                 cpu: float, unit: str) -> dict:
+    return {"benchmark": f"{bench}_{impl}", "suite": "learners", "agent": agent, "impl": impl,
+            "batch": batch, "ticks": ticks, "value": batch * ticks / cpu,
+            "wall_value": batch * ticks / wall, "unit": f"{unit} per CPU-second",
+            "load_average": os.getloadavg()[0]}
+
+
+#: targets at S = 20 (seed-ticks/s; pendulum: steps/s summed over >= 8 seeds)
+LEARNER_TARGETS = {"ppo_car_online": 40_000.0, "sac_car_online": 10_000.0,
+                   "ppo_pendulum_training": 50_000.0}
+
+
+def run_learners(batches: list[int], quick: bool, only: list[str]) -> list[dict]:
+    """Every learner pair at every S, batched and SB3 in the same process, with their ratio
+    (batched / SB3, by CPU time) on the batched row."""
+    rows = []
+    for bench, batched, sb3 in LEARNER_PAIRS:
+        if only and bench not in only:
+            continue
+        measure = measure_pendulum if bench == "ppo_pendulum_training" else measure_car
+        for batch in batches:
+            pair = [measure(bench, agent, impl, batch, quick)
+                    for agent, impl in ((batched, "batched"), (sb3, "sb3"))]
+            pair[0]["ratio"] = pair[0]["value"] / pair[1]["value"]
+            pair[0]["target"] = LEARNER_TARGETS[bench] if batch == 20 else None
+            rows.extend(pair)
+            print(f"{bench:<22} S={batch:<4} batched {pair[0]['value']:>10,.0f}  sb3 "
+                  f"{pair[1]['value']:>8,.0f}  ratio {pair[0]['ratio']:>6.1f}  "
+                  f"{pair[0]['unit']}", flush=True)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; returns a process exit code."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer ticks (smoke run)")
     parser.add_argument("--repeat", type=int, default=1, help="runs per configuration")
     parser.add_argument("--only", default="ppo,sac_64,sac_64_tf4,sac_256",
-                        help="comma-separated configurations")
+                        help="comma-separated configurations of the cores")
+    parser.add_argument("--suite", default="learners,cores",
+                        help="learners (batched vs SB3 through the learner interface, on the "
+                             "car and the pendulum) and/or cores (hebbrun.rl on a synthetic "
+                             "task)")
+    parser.add_argument("--learners", default="",
+                        help="comma-separated learner benchmarks (default: all of "
+                             + ", ".join(bench for bench, _, _ in LEARNER_PAIRS) + ")")
     parser.add_argument("--batches", default=",".join(str(b) for b in BATCHES))
     parser.add_argument("--action-dim", type=int, default=ACTION_DIM)
     parser.add_argument("--out", default=str(ROOT / "results" / "bench" / "rl.json"))
@@ -194,8 +328,14 @@ def main(argv: list[str] | None = None) -> int:
     globals()["ACTION_DIM"] = args.action_dim
     torch.set_num_threads(1)
     batches = [int(b) for b in args.batches.split(",")]
+    suites = args.suite.split(",")
     rows = []
-    for name in args.only.split(","):
+    if "learners" in suites:
+        print("learners online on the car / training on the pendulum, batched vs "
+              "stable-baselines3, per CPU-second (one torch thread)", flush=True)
+        rows += run_learners(batches, args.quick, [b for b in args.learners.split(",") if b])
+    cores = [] if "cores" not in suites else args.only.split(",")
+    for name in cores:
         for batch in batches:
             runs = []
             for _ in range(args.repeat):
@@ -213,6 +353,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{'per CPU-second':>24} {'act+store us':>13} {'update ms':>10} {'loads':>16} "
           f"{'target':>7}")
     for r in rows:
+        if r.get("suite") == "learners":
+            continue
         target = f"{r['loop_target']:,.0f}" if r["loop_target"] else "-"
         low, high = r["value_range"]
         cpu_low, cpu_high = r["cpu_value_range"]

@@ -31,11 +31,13 @@ def main() -> int:
             failed.append(script.name)
     lines = [f"# Benchmarks ({platform.node()}, {os.cpu_count()} cores, "
              f"Python {platform.python_version()})", "",
-             "| suite | benchmark | batch | value | unit |", "|---|---|---|---|---|"]
+             "| suite | benchmark | batch | value | unit | ratio |", "|---|---|---|---|---|---|"]
     for path in sorted(OUT.glob("*.json")):
         for row in json.loads(path.read_text()):
+            # ratio: a batched row over its reference measured in the same run (bench_rl)
+            ratio = f"{row['ratio']:.1f}x" if row.get("ratio") else ""
             lines.append(f"| {path.stem} | {row['benchmark']} | {row.get('batch', '')} | "
-                         f"{row['value']:,.0f} | {row['unit']} |")
+                         f"{row['value']:,.0f} | {row['unit']} | {ratio} |")
     (OUT / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     if failed:
