@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numba
 import numpy as np
 
 from hebbrun.envs.double_pendulum.config import DoublePendulumConfig
@@ -79,6 +80,9 @@ class DoublePendulumDynamics:
         self.j1 = m1 * a1**2 + inertia + m2 * l1**2
         self.j2 = m2 * a2**2 + inertia
         self.A, self.B = self._linearise()
+        #: the accelerations' constants, in the order integrate_batch reads them
+        self._constants = np.array([self.total_mass, self.h1, self.h2, self.k, self.j1,
+                                    self.j2, self.gravity])
 
     # ------------------------------------------------------------------ models
     def _linearise(self) -> tuple[np.ndarray, np.ndarray]:
@@ -164,9 +168,19 @@ class DoublePendulumDynamics:
     def step(self, state: np.ndarray, force, dt: float, substeps: int = 1,
              integrator: str = "rk4") -> np.ndarray:
         """Integrate state(s) (shape (..., 6)) over ``dt`` with the force held constant
-        (zero-order hold)."""
+        (zero-order hold). A batch (B, 6) of the nonlinear model with one force per cart runs
+        in a compiled loop over the carts (:func:`integrate_batch`: the same operations in the
+        same order as :func:`integrate` on numpy columns, hence the same numbers, without
+        numpy's per-call cost on small batches)."""
         s = np.asarray(state, dtype=np.float64)
         force = np.asarray(force, dtype=np.float64)
+        if (not self.linear and s.ndim == 2 and s.shape[1] == 6 and force.shape == s.shape[:1]
+                and integrator in INTEGRATORS):
+            frozen = self.frozen_angles is not None
+            theta0, phi0 = self.frozen_angles if frozen else (0.0, 0.0)
+            return integrate_batch(np.ascontiguousarray(s), np.ascontiguousarray(force),
+                                   float(dt), int(substeps), integrator == "rk4",
+                                   self._constants, frozen, float(theta0), float(phi0))
         out = integrate(self.accelerations, tuple(s[..., i] for i in range(6)), force, dt,
                         substeps, integrator, np.sin, np.cos)
         return np.stack(np.broadcast_arrays(*out), axis=-1)
@@ -223,3 +237,75 @@ def integrate(accelerations, state: tuple[Any, ...], force: Any, dt: float, subs
             raise ValueError(f"integrator: unknown '{integrator}' "
                              f"(known: {', '.join(INTEGRATORS)})")
     return (x, xd, th, thd, ph, phd)
+
+
+@numba.njit(cache=True, inline="always")
+def _accelerations(constants, xd, th, thd, ph, phd, force):
+    """:meth:`DoublePendulumDynamics.accelerations` (nonlinear) of one cart, operation for
+    operation."""
+    total_mass, h1, h2, k, j1, j2, gravity = (constants[0], constants[1], constants[2],
+                                              constants[3], constants[4], constants[5],
+                                              constants[6])
+    s1, c1, s2, c2 = math.sin(th), math.cos(th), math.sin(ph), math.cos(ph)
+    s12, c12 = math.sin(th - ph), math.cos(th - ph)
+    ma, mb, mc = total_mass, h1 * c1, h2 * c2
+    md, me, mf = j1, k * c12, j2
+    r1 = force + h1 * s1 * thd * thd + h2 * s2 * phd * phd
+    r2 = h1 * gravity * s1 - k * s12 * phd * phd
+    r3 = h2 * gravity * s2 + k * s12 * thd * thd
+    c11 = md * mf - me * me
+    c12_ = mc * me - mb * mf
+    c13 = mb * me - mc * md
+    c22 = ma * mf - mc * mc
+    c23 = mb * mc - ma * me
+    c33 = ma * md - mb * mb
+    det = ma * c11 + mb * c12_ + mc * c13
+    return ((c11 * r1 + c12_ * r2 + c13 * r3) / det, (c12_ * r1 + c22 * r2 + c23 * r3) / det,
+            (c13 * r1 + c23 * r2 + c33 * r3) / det)
+
+
+@numba.njit(cache=True)
+def integrate_batch(state, force, dt, substeps, rk4, constants, frozen, theta0, phi0):
+    """:func:`integrate` of the nonlinear model for B carts (state (B, 6), force (B,)), one
+    cart at a time: the same operations in the same order (so the same float64 numbers; numpy's
+    and libm's sin/cos agree), without one numpy call per operation. ``frozen``: the
+    accelerations at (theta0, phi0) (``thesis_bug``)."""
+    out = np.empty_like(state)
+    h = dt / substeps
+    w = h / 6.0
+    for b in range(state.shape[0]):
+        x, xd, th, thd, ph, phd = (state[b, 0], state[b, 1], state[b, 2], state[b, 3],
+                                   state[b, 4], state[b, 5])
+        f = force[b]
+        for _ in range(substeps):
+            if rk4:
+                a1 = _accelerations(constants, xd, theta0 if frozen else th, thd,
+                                    phi0 if frozen else ph, phd, f)
+                xd2, th2 = xd + 0.5 * h * a1[0], th + 0.5 * h * thd
+                thd2, ph2, phd2 = (thd + 0.5 * h * a1[1], ph + 0.5 * h * phd,
+                                   phd + 0.5 * h * a1[2])
+                a2 = _accelerations(constants, xd2, theta0 if frozen else th2, thd2,
+                                    phi0 if frozen else ph2, phd2, f)
+                xd3, th3 = xd + 0.5 * h * a2[0], th + 0.5 * h * thd2
+                thd3, ph3, phd3 = (thd + 0.5 * h * a2[1], ph + 0.5 * h * phd2,
+                                   phd + 0.5 * h * a2[2])
+                a3 = _accelerations(constants, xd3, theta0 if frozen else th3, thd3,
+                                    phi0 if frozen else ph3, phd3, f)
+                xd4, th4 = xd + h * a3[0], th + h * thd3
+                thd4, ph4, phd4 = thd + h * a3[1], ph + h * phd3, phd + h * a3[2]
+                a4 = _accelerations(constants, xd4, theta0 if frozen else th4, thd4,
+                                    phi0 if frozen else ph4, phd4, f)
+                x = x + w * (xd + 2.0 * xd2 + 2.0 * xd3 + xd4)
+                th = th + w * (thd + 2.0 * thd2 + 2.0 * thd3 + thd4)
+                ph = ph + w * (phd + 2.0 * phd2 + 2.0 * phd3 + phd4)
+                xd = xd + w * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
+                thd = thd + w * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
+                phd = phd + w * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2])
+            else:
+                a = _accelerations(constants, xd, theta0 if frozen else th, thd,
+                                   phi0 if frozen else ph, phd, f)
+                xd, thd, phd = xd + h * a[0], thd + h * a[1], phd + h * a[2]
+                x, th, ph = x + h * xd, th + h * thd, ph + h * phd
+        out[b, 0], out[b, 1], out[b, 2] = x, xd, th
+        out[b, 3], out[b, 4], out[b, 5] = thd, ph, phd
+    return out
