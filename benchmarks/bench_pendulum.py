@@ -72,7 +72,7 @@ def main() -> int:
     for batch_size in (8, 100):
         rows.append({"benchmark": "env step, vector env (rk4 x4)", "batch": batch_size,
                      "value": batch_rate(batch_size, 4, int(5_000 * scale)), "unit": "steps/s"})
-    rows.append({"benchmark": "PPO training, tuned preset (ppo)", "batch": 8,
+    rows.append({"benchmark": "PPO training, tuned preset (ppo_sb3)", "batch": 8,
                  "value": ppo_rate("ppo_sb3", int(100_000 * scale)), "unit": "steps/s"})
     rows.append({"benchmark": "PPO training, thesis preset (ppo_seed)", "batch": 1,
                  "value": ppo_rate("ppo_seed", int(10_000 * scale)), "unit": "steps/s"})
