@@ -55,9 +55,9 @@ from omegaconf import OmegaConf
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from hebbrun.core.rng import BatchRNG  # noqa: E402
 from hebbrun.rl.ppo import BatchedPPO, PPOHyperparameters  # noqa: E402
 from hebbrun.rl.sac import BatchedSAC, SACHyperparameters  # noqa: E402
-from hebbrun.core.rng import BatchRNG  # noqa: E402
 
 OBS_DIM = 11
 ACTION_DIM = 1  # the car's steering; --action-dim changes it

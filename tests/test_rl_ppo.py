@@ -22,6 +22,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnvWrapper
 
+from hebbrun.core.rng import BatchRNG
 from hebbrun.rl.batched_nets import (
     BatchedAdam,
     ParameterBank,
@@ -29,7 +30,6 @@ from hebbrun.rl.batched_nets import (
     clip_grad_norm_per_seed,
 )
 from hebbrun.rl.ppo import BatchedPPO, PPOHyperparameters, compute_gae
-from hebbrun.core.rng import BatchRNG
 
 TOL = {"rtol": 1e-5, "atol": 1e-5}
 

@@ -18,8 +18,8 @@ import torch
 from stable_baselines3 import SAC
 from stable_baselines3.common.logger import Logger
 
-from hebbrun.rl.sac import BatchedSAC, SACHyperparameters
 from hebbrun.core.rng import BatchRNG
+from hebbrun.rl.sac import BatchedSAC, SACHyperparameters
 
 TOL = {"rtol": 1e-5, "atol": 1e-5}
 

@@ -21,7 +21,8 @@ from hebbrun.agents.sac import BatchedSACLearner, SACConfig, SB3SACConfig, SB3SA
 from hebbrun.agents.sign_net import SignNetConfig, SignNetLearner
 
 __all__ = [
-    "AGENTS", "BatchNoveltyBuffer", "BatchedPPOConfig", "BatchedPPOLearner", "CarStructureLearner", "GlobalRewardAgentConfig",
+    "AGENTS", "BatchNoveltyBuffer", "BatchedPPOConfig", "BatchedPPOLearner",
+    "CarStructureLearner", "GlobalRewardAgentConfig",
     "GlobalRewardLearner", "HebbianConfig", "HebbianLearner", "HebbianNetwork", "LQRConfig",
     "LQRLearner", "Learner", "LearnerDiagnostics", "NoveltyBuffer", "PPOConfig", "PPOLearner",
     "RaahnConfig", "RaahnLearner", "SACConfig", "SB3SACConfig", "SB3SACLearner",

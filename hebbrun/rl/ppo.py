@@ -68,6 +68,7 @@ import numba
 import numpy as np
 import torch
 
+from hebbrun.core.rng import BatchRNG
 from hebbrun.rl.actor_critic import ActorCritic
 from hebbrun.rl.batched_nets import (
     Activation,
@@ -78,7 +79,6 @@ from hebbrun.rl.batched_nets import (
     orthogonal_linear,
     pytorch_default_linear,
 )
-from hebbrun.core.rng import BatchRNG
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 

@@ -77,6 +77,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from hebbrun.core.rng import BatchRNG
 from hebbrun.rl.batched_nets import (
     ADAM_ALIGN,
     Activation,
@@ -88,7 +89,6 @@ from hebbrun.rl.batched_nets import (
     mlp_shapes,
     pytorch_default_linear,
 )
-from hebbrun.core.rng import BatchRNG
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 #: SB3's caps of the actor's log standard deviation

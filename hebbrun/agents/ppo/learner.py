@@ -141,9 +141,9 @@ class BatchedPPOLearner(Learner):
             self._build(n_envs=cfg.n_envs, schedule_steps=None)
 
     def _build(self, n_envs: int, schedule_steps: int | None) -> None:
-        from hebbrun.rl.ppo import BatchedPPO
-
         import dataclasses
+
+        from hebbrun.rl.ppo import BatchedPPO
 
         cfg = self.cfg
         if schedule_steps is None and not self.online:

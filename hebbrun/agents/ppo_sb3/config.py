@@ -1,5 +1,5 @@
-"""The SB3 PPO agent's config schema (``conf/agent/ppo_sb3.yaml``, ``ppo_seed.yaml``, ``ppo_car_sb3.yaml``)
-and the stable-baselines3 model built from it (:func:`make_model`)."""
+"""The SB3 PPO agent's config schema (``conf/agent/ppo_sb3.yaml``, ``ppo_seed.yaml``,
+``ppo_car_sb3.yaml``) and the stable-baselines3 model built from it (:func:`make_model`)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""PPO baseline (stable-baselines3, CPU torch, one thread per process): the agent ``ppo_sb3`` (the reference of the batched ``ppo``).
+"""PPO baseline (stable-baselines3, CPU torch, one thread per process): the agent ``ppo_sb3``,
+the reference of the batched ``ppo``.
 
 :class:`PPOLearner` is the agent behind the learner interface (:mod:`hebbrun.agents.base`):
 on an env with a gymnasium factory it learns in its own training loop (``learns: trainer``;
@@ -6,8 +7,8 @@ on an env with a gymnasium factory it learns in its own training loop (``learns:
 declares one: :mod:`hebbrun.agents.ppo_sb3.vec_env`), on the car track it learns online from
 the protocol's ticks (``learns: online``; :mod:`hebbrun.agents.ppo_sb3.online`); it acts with
 each seed's policy; its saved state is its policy parameters as plain arrays (an npz through
-:meth:`Learner.dump` / :meth:`Learner.load`, never SB3's pickled zip). The schema and the model are in
-:mod:`hebbrun.agents.ppo_sb3.config`.
+:meth:`Learner.dump` / :meth:`Learner.load`, never SB3's pickled zip). The schema and the model
+are in :mod:`hebbrun.agents.ppo_sb3.config`.
 """
 
 from __future__ import annotations
@@ -74,8 +75,8 @@ class PPOLearner(Learner):
         if not online:
             return
         if cfg.n_envs != 1:
-            raise ConfigError(f"{where}.n_envs: {cls.name} learns online on env '{env.name}', from the "
-                              f"protocol's one env per seed, so n_envs must be 1, got "
+            raise ConfigError(f"{where}.n_envs: {cls.name} learns online on env '{env.name}', "
+                              f"from the protocol's one env per seed, so n_envs must be 1, got "
                               f"{cfg.n_envs} (agent=ppo_car_sb3 is set up for the car)")
         if cfg.lr_schedule != "constant":
             raise ConfigError(f"{where}.lr_schedule: '{cfg.lr_schedule}' needs a step budget "
@@ -114,9 +115,9 @@ class PPOLearner(Learner):
         """Seed ``index``'s model; before training, a fresh one on the env's spaces (what
         :meth:`load` writes a saved policy into)."""
         if self.models[index] is None:
-            from hebbrun.agents.ppo_sb3.online import ProtocolEnv
-
             from stable_baselines3.common.vec_env import DummyVecEnv
+
+            from hebbrun.agents.ppo_sb3.online import ProtocolEnv
 
             spaces = self._spaces()
             venv = DummyVecEnv([lambda: ProtocolEnv(*spaces)])
