@@ -1,7 +1,7 @@
 # @package _global_
-# Hebbian learning vs PPO on the car (issue 11 section 4; docs/versus.md): crash_count on the
+# Hebbian learning vs PPO on the car (docs/versus.md): crash_count on the
 # original map, 5 repeats each. Every agent learns online during the protocol's ticks: the
-# Hebbian agents from their modulation, PPO (one SB3 model per seed, steering only like
+# Hebbian agents from their modulation, PPO (batched over seeds, steering only like
 # hebbian/raahn) from the protocol's reward, eq. 5-1 of the state after each move, minus 100
 # per crash and 7 per blocked tick (a blocked tick then earns about 0: with controls=1 the
 # speed term stays; tuned on `cross`, docs/versus.md; the Hebbian agents ignore the reward).

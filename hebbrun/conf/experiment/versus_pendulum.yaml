@@ -1,5 +1,5 @@
 # @package _global_
-# Hebbian learning vs PPO on the double pendulum (issue 11 section 4; docs/versus.md):
+# Hebbian learning vs PPO on the double pendulum (docs/versus.md):
 # angle_sweep on three start pairs for PPO (the tuned agent of ppo_angle_sweep), the bang-bang
 # LQR (a ceiling: no learning) and the Hebbian car structure on the 6-dim state with the
 # eq. 5-3-style preprocessing and 2 actions: novelty-RAAHN with the real-time global reward of
