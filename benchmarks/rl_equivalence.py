@@ -12,11 +12,10 @@ per-seed outcomes are compared with distribution-free tests:
   settings: crash penalty 100, blocked penalty 7): ``total_crashes`` by Mann-Whitney U and
   ``episodes_to_success`` (censored at the episode budget) by log-rank.
 
-Medians come with distribution-free 95 % intervals from order statistics (the k-th and
-(n+1-k)-th values, k the largest with P(Binomial(n, 1/2) < k) <= 2.5 %); with censoring at one
-common budget only above the censored values, the order statistics below it are exact, and an
-interval reaching the budget says ">= budget". "Indistinguishable" here means p >= 0.05 at this
-number of seeds: the tests' power at 20 seeds detects large shifts only.
+Medians come with 95 % intervals (:mod:`hebbrun.core.comparisons`): the Kaplan-Meier median with
+its log-log interval for the censored counts (n/a where too many seeds never reached it), the
+distribution-free order-statistics interval otherwise. "Indistinguishable" here means p >= 0.05
+at this number of seeds: at 20 seeds per agent the tests detect large shifts only.
 
 The scale (``--scale reduced`` default) shortens both experiments so that the SB3 references
 (about 1,100 ticks/s on the car) fit a working session; ``--scale published`` runs the presets'
@@ -34,14 +33,13 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
-from scipy import stats
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import hebbrun  # noqa: E402
+from hebbrun.core import comparisons  # noqa: E402
 
 #: name -> the experiment (base overrides), the agents (batched, SB3), agent overrides both
 #: take, the metrics [(runs.csv column, test, censored-at key)], reduced-scale overrides and
@@ -72,21 +70,9 @@ COMPARISONS = {
 }
 
 
-def median_interval(values: np.ndarray, confidence: float = 0.95) -> tuple[float, float, float]:
-    """The median and its distribution-free interval (order statistics, binomial(n, 1/2))."""
-    x = np.sort(np.asarray(values, dtype=float))
-    n = len(x)
-    alpha = (1.0 - confidence) / 2.0
-    k = int(stats.binom.ppf(alpha, n, 0.5))  # P(B < k) <= alpha for B ~ Binomial(n, 1/2)
-    while k > 0 and stats.binom.cdf(k - 1, n, 0.5) > alpha:
-        k -= 1
-    low = x[k - 1] if k >= 1 else -np.inf
-    high = x[n - k] if k >= 1 else np.inf
-    return float(np.median(x)), float(low), float(high)
-
-
 def run_arm(name: str, agent: str, spec: dict, seeds: int, scale: str, results_dir: Path,
-            seed: int) -> tuple[pd.DataFrame, float]:
+            seed: int) -> tuple[Path, float]:
+    """One agent's run of a comparison; its run folder and wall time."""
     overrides = [*spec["base"], f"agent={agent}", *spec["agent_overrides"], f"repeats={seeds}",
                  f"seed={seed}", f"runner.results_dir={results_dir / name / agent}",
                  "runner.progress=false"]
@@ -94,65 +80,85 @@ def run_arm(name: str, agent: str, spec: dict, seeds: int, scale: str, results_d
         overrides += spec["reduced"]
     started = time.perf_counter()
     run_dir = hebbrun.run(None, overrides=overrides, progress=False)
-    return pd.read_csv(Path(run_dir) / "runs.csv"), time.perf_counter() - started
+    return Path(run_dir), time.perf_counter() - started
 
 
-def compare(name: str, spec: dict, seeds: int, scale: str, results_dir: Path,
-            seed: int) -> list[dict]:
+def newest_run(results_dir: Path, name: str, agent: str) -> Path:
+    """The newest complete run folder of one agent of a comparison (``--analyse-only``)."""
+    runs = sorted((results_dir / name / agent).glob("*/*/runs.csv"))
+    if not runs:
+        raise SystemExit(f"{results_dir / name / agent}: no run to analyse")
+    return runs[-1].parent
+
+
+def _interval(estimate: comparisons.MedianEstimate) -> dict:
+    return {"median": estimate.median, "low": estimate.low, "high": estimate.high,
+            "coverage": round(estimate.coverage, 3)}
+
+
+def compare(name: str, spec: dict, seeds: int, scale: str, results_dir: Path, seed: int,
+            analyse_only: bool = False) -> list[dict]:
+    """Both agents' runs of one comparison (or their newest runs) and the tests of each
+    metric."""
     batched, sb3 = spec["agents"]
-    runs = {}
-    walls = {}
+    runs, walls = {}, {}
     for agent in (batched, sb3):
-        runs[agent], walls[agent] = run_arm(name, agent, spec, seeds, scale, results_dir, seed)
-        print(f"{name}: {agent} {seeds} seeds in {walls[agent]:.0f} s", flush=True)
+        if analyse_only:
+            run_dir, walls[agent] = newest_run(results_dir, name, agent), None
+        else:
+            run_dir, walls[agent] = run_arm(name, agent, spec, seeds, scale, results_dir, seed)
+            print(f"{name}: {agent} {seeds} seeds in {walls[agent]:.0f} s", flush=True)
+        runs[agent] = pd.read_csv(run_dir / "runs.csv")
     budget = spec["budget"][scale]
     rows = []
     for column, test, _ in spec["metrics"]:
-        row = {"comparison": name, "metric": column, "seeds": seeds, "scale": scale}
-        samples = {}
-        for agent in (batched, sb3):
-            values = runs[agent][column]
-            if test == "logrank":
-                observed = values.notna().to_numpy()
-                times = values.fillna(budget).to_numpy(dtype=float)
-                samples[agent] = stats.CensoredData(uncensored=times[observed],
-                                                    right=times[~observed])
-                row[f"{agent}_events"] = int(observed.sum())
-            else:
-                times = values.to_numpy(dtype=float)
-                samples[agent] = times
-            median, low, high = median_interval(times)
-            row[f"{agent}_median"], row[f"{agent}_interval"] = median, [low, high]
+        row = {"comparison": name, "metric": column, "seeds": seeds, "scale": scale,
+               "agents": [batched, sb3], "wall_s": walls}
         if test == "logrank":
-            if row[f"{batched}_events"] + row[f"{sb3}_events"] == 0:
-                row["test"], row["p_value"] = "log-rank (no events: all censored)", 1.0
-            else:
-                result = stats.logrank(samples[batched], samples[sb3])
-                row["test"], row["p_value"] = "log-rank", float(result.pvalue)
+            # not reached within the budget: censored at the budget
+            data = {agent: (runs[agent][column].fillna(budget).to_numpy(dtype=float),
+                            runs[agent][column].notna().to_numpy()) for agent in (batched, sb3)}
+            reached = sum(int(events.sum()) for _, events in data.values())
+            row["test"] = "log-rank" if reached else "log-rank (no seed reached it: no test)"
+            row["p_value"] = comparisons.logrank(*data[batched], *data[sb3]) if reached else None
+            for agent, (times, events) in data.items():
+                row[agent] = {**_interval(comparisons.km_median(times, events)),
+                              "estimator": "Kaplan-Meier", "events": int(events.sum()),
+                              "n": int(times.size)}
         else:
-            result = stats.mannwhitneyu(samples[batched], samples[sb3],
-                                        alternative="two-sided")
-            row["test"], row["p_value"] = "Mann-Whitney U (two-sided)", float(result.pvalue)
-        row["wall_s"] = {agent: round(walls[agent], 1) for agent in (batched, sb3)}
+            data = {agent: runs[agent][column].to_numpy(dtype=float) for agent in (batched, sb3)}
+            result = comparisons.mann_whitney(data[batched], data[sb3])
+            row["test"] = "Mann-Whitney U (two-sided)"
+            row["p_value"] = result.p_value
+            row["probability_of_improvement"] = result.probability_of_improvement
+            for agent, values in data.items():
+                row[agent] = {**_interval(comparisons.median_interval(values)),
+                              "estimator": "order statistics", "n": int(values.size)}
         rows.append(row)
     return rows
 
 
+def _cell(value: dict) -> str:
+    def number(x):
+        return "n/a" if x is None else f"{x:g}"
+
+    events = f", {value['events']} of {value['n']} reached" if "events" in value else ""
+    return (f"{number(value['median'])} [{number(value['low'])}, {number(value['high'])}]"
+            f" ({value['estimator']}{events})")
+
+
 def markdown(rows: list[dict]) -> str:
-    lines = ["| comparison | metric | test | batched median [95 % CI] | SB3 median [95 % CI] "
+    """The table of every comparison's metrics."""
+    lines = ["| comparison | metric | test | batched: median [95 % CI] | SB3: median [95 % CI] "
              "| p | wall s (batched / SB3) |", "|---|---|---|---|---|---|---|"]
     for row in rows:
-        batched, sb3 = [key[:-7] for key in row if key.endswith("_median")]
-        cells = []
-        for agent in (batched, sb3):
-            low, high = row[f"{agent}_interval"]
-            events = f", {row[f'{agent}_events']} of {row['seeds']} events" \
-                if f"{agent}_events" in row else ""
-            cells.append(f"{agent} {row[f'{agent}_median']:g} [{low:g}, {high:g}]{events}")
-        walls = " / ".join(f"{row['wall_s'][agent]:g}" for agent in (batched, sb3))
-        lines.append(f"| {row['comparison']} ({row['scale']}, {row['seeds']} seeds) | "
-                     f"{row['metric']} | {row['test']} | {cells[0]} | {cells[1]} | "
-                     f"{row['p_value']:.3f} | {walls} |")
+        batched, sb3 = row["agents"]
+        p_value = "-" if row["p_value"] is None else f"{row['p_value']:.3f}"
+        walls = " / ".join("-" if row["wall_s"][a] is None else f"{row['wall_s'][a]:.0f}"
+                           for a in (batched, sb3))
+        lines.append(f"| {row['comparison']} ({row['scale']}, {row['seeds']} seeds; {batched} "
+                     f"vs {sb3}) | {row['metric']} | {row['test']} | {_cell(row[batched])} | "
+                     f"{_cell(row[sb3])} | {p_value} | {walls} |")
     return "\n".join(lines) + "\n"
 
 
@@ -164,6 +170,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="root seed of both agents' runs")
     parser.add_argument("--results-dir", default=str(ROOT / "results" / "rl_equivalence"))
     parser.add_argument("--out", default=str(ROOT / "results" / "bench" / "rl_equivalence"))
+    parser.add_argument("--analyse-only", action="store_true",
+                        help="test the newest runs already in --results-dir (no new runs)")
     parser.add_argument("--override", action="append", default=[],
                         help="a further override of both agents' runs (a smoke run)")
     args = parser.parse_args(argv)
@@ -172,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for name in args.only.split(","):
         rows += compare(name, COMPARISONS[name], args.seeds, args.scale,
-                        Path(args.results_dir), args.seed)
+                        Path(args.results_dir), args.seed, args.analyse_only)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps(rows, indent=1) + "\n")
