@@ -47,8 +47,7 @@ def test_every_repeat_saves_its_final_learner_state_in_the_manifest(trained):
     for arm, saved in manifest["agents"].items():
         assert sorted(saved) == ["0", "1"]
         for repeat, entry in saved.items():
-            suffix = ".zip" if arm == "ppo" else ".npz"
-            assert entry["file"] == f"artifacts/{arm}_r{repeat}_agent{suffix}"
+            assert entry["file"] == f"artifacts/{arm}_r{repeat}_agent.npz"  # arrays, PPO too
             assert hashlib.sha256((trained / entry["file"]).read_bytes()).hexdigest() == \
                 entry["sha256"]
     with np.load(trained / "artifacts" / "raahn_r1_agent.npz") as state:
@@ -78,7 +77,7 @@ def test_evaluate_drives_every_saved_agent_on_other_tracks(trained, tmp_path):
     inputs = manifest["inputs"]["oval"]
     assert inputs["protocol.agents.config"]["path"] == str(trained / "config.yaml")
     assert inputs["protocol.agents.ppo.r1"]["path"] == str(trained / "artifacts" /
-                                                           "ppo_r1_agent.zip")
+                                                           "ppo_r1_agent.npz")
     assert len([key for key in inputs if key.startswith("protocol.agents.")]) == 9
     # same seed, same numbers
     again = run_config(compose_cfg([*overrides, "runner.progress=false"]))

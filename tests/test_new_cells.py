@@ -63,12 +63,12 @@ def test_ppo_learns_online_under_every_car_protocol(tmp_path, protocol):
     assert runs.arm.tolist() == ["ppo", "ppo"] and (runs.status == "complete").all()
     episodes = pd.read_csv(run_dir / "episodes.csv")
     assert len(episodes) >= 2 and episodes.ticks.gt(0).all()
-    # the final policies are saved (SB3's zip) and recorded in the manifest
+    # the final policies are saved (plain arrays) and recorded in the manifest
     manifest = OmegaConf.load(run_dir / "manifest.json")
     saved = manifest.agents.ppo
     assert sorted(saved) == ["0", "1"]
     for entry in saved.values():
-        assert entry.file.endswith("_agent.zip") and (run_dir / entry.file).is_file()
+        assert entry.file.endswith("_agent.npz") and (run_dir / entry.file).is_file()
 
 
 def test_ppo_on_the_car_is_deterministic_and_independent_of_its_batch(tmp_path):
@@ -82,7 +82,7 @@ def test_ppo_on_the_car_is_deterministic_and_independent_of_its_batch(tmp_path):
 def car_learner(batch: int = 2, n_steps: int = 8, **agent):
     env = env_declaration(OmegaConf.create({"name": "car_track", "controls": 2}))
     cfg = validate_node("agent", OmegaConf.create({
-        "name": "ppo", "n_envs": 1, "n_steps": n_steps, "batch_size": 4, "n_epochs": 2,
+        "name": "ppo_sb3", "n_envs": 1, "n_steps": n_steps, "batch_size": 4, "n_epochs": 2,
         "net_arch_pi": [8], "net_arch_vf": [8], **agent}))
     none = validate_node("modulation", OmegaConf.create({"name": "none"}))
     return build_learner(cfg, none, env, batch, BatchRNG(np.arange(1, batch + 1,
