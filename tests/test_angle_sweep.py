@@ -105,7 +105,7 @@ def test_experiment_presets_compose():
     from hebbrun.engine.cli import CONFIG_DIR as conf
     from hebbrun.engine.experiment import build_experiment
 
-    for preset, agent in (("ppo_angle_sweep", "ppo"), ("ppo_angle_sweep_thesis", "ppo"),
+    for preset, agent in (("ppo_angle_sweep", "ppo"), ("ppo_angle_sweep_thesis", "ppo_sb3"),
                           ("lqr_angle_sweep", "lqr")):
         with initialize_config_dir(config_dir=conf, version_base=None):
             cfg = compose("config", overrides=[f"experiment={preset}"])
