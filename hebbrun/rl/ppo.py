@@ -819,8 +819,10 @@ class BatchedPPO:
         numbers = {name: value.numpy().astype(np.float64) for name, value in means.items()}
         trained, stepped = record.trained, record.stepped
         count = trained.sum(0)
-        stats = {name: np.where(trained, numbers[name], 0.0).sum(0) / count
-                 for name in ("pg_loss", "value_loss", "entropy_loss", "clip_fraction")}
+        # a seed that trained on no minibatch (frozen) gets NaN statistics, without a warning
+        with np.errstate(invalid="ignore", divide="ignore"):
+            stats = {name: np.where(trained, numbers[name], 0.0).sum(0) / count
+                     for name in ("pg_loss", "value_loss", "entropy_loss", "clip_fraction")}
         # approx_kl: mean over the seed's last epoch (the last one it trained in)
         by_epoch = trained.reshape(E, n_minibatches, S)
         last_epoch = E - 1 - np.argmax(by_epoch.any(1)[::-1], axis=0)
