@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(PIP) --upgrade pip
 	$(PIP) torch==2.13.0
-	$(PIP) -e '.[dev,tune]'
+	$(PIP) -e '.[dev,tune,rl]'
 	touch $(STAMP)
 
 install: $(STAMP)

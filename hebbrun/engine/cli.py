@@ -39,7 +39,9 @@ import traceback
 from pathlib import Path
 
 import hydra
+from hydra._internal.config_loader_impl import ConfigLoaderImpl
 from hydra.core.config_store import ConfigStore
+from hydra.core.object_type import ObjectType
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import HydraException, MissingConfigException, OverrideParseException
 from hydra.types import RunMode
@@ -81,6 +83,24 @@ ConfigStore.instance().store(group="hydra/job_logging", name="hebbrun", node=JOB
 # Optuna's storage layer (alembic) logs one INFO line per plugin it sets up when the Optuna
 # sweeper starts; they say nothing about the sweep
 logging.getLogger("alembic").setLevel(logging.WARNING)
+
+
+
+def _without_schemas(get_group_options):
+    """Hydra's group options without the ``<name>_schema`` entries: they are the schema
+    dataclasses the group YAML files build on (hebbrun.core.config), never a choice, so
+    ``--help``, shell completion and ``glob(*)`` sweeps do not offer them."""
+    def options(self, group_name, results_filter=ObjectType.CONFIG, *args, **kwargs):
+        found = get_group_options(self, group_name, results_filter, *args, **kwargs)
+        if results_filter != ObjectType.CONFIG:
+            return found
+        return [name for name in found if not name.endswith("_schema")]
+    options.__wrapped__ = get_group_options
+    return options
+
+
+if not hasattr(ConfigLoaderImpl.get_group_options, "__wrapped__"):
+    ConfigLoaderImpl.get_group_options = _without_schemas(ConfigLoaderImpl.get_group_options)
 
 #: the exception the task function raised last (anything else Hydra raises is its own:
 #: a composition error, reported as one line)
@@ -291,6 +311,14 @@ def main() -> None:
     if _plugin_error is not None:
         print(f"hebbrun: error: {one_line(str(_plugin_error))}", file=sys.stderr)
         sys.exit(2)
+    arguments = sys.argv[1:]
+    if "--version" in arguments:  # hebbrun's own version (Hydra's flag would print Hydra's)
+        from hebbrun import __version__
+
+        print(f"hebbrun {__version__}")
+        sys.exit(0)
+    if "--help" in arguments or "-h" in arguments:  # Hydra names the app after this module
+        sys.argv.append("hydra.help.app_name=hebbrun")
     # Hydra re-raises its errors (instead of printing several lines and exiting with 1), so
     # that composition errors become the promised one line. The user's own HYDRA_FULL_ERROR
     # changes nothing of that contract: bad input is one line with exit code 2 whatever it

@@ -59,6 +59,14 @@ class RunnerConfig:
         threads: BLAS/numba threads per worker process (0: the cores divided by workers).
         allow_changed_code: resume even when the code (source or package versions) differs
             from the run's; each resume is listed in the manifest with its own code state.
+        progress_interval: seconds between the progress lines logged outside a terminal
+            (hebbrun.engine.progress), where no bar is drawn.
+        loggers: experiment trackers every stored CSV row streams to: ``tensorboard``,
+            ``mlflow`` (hebbrun.engine.tracking; the ``[track]`` extra).
+        mlflow_uri: MLflow's tracking URI; null: ``sqlite:///<results_dir>/mlflow.db``.
+        save_agents: which final learner states go to ``artifacts/`` (what
+            ``protocol=evaluate`` and ``hebbrun.load_agent`` drive): ``all``, ``none``, or a
+            number N (the first N repeats of each arm).
     """
 
     results_dir: str = "results"
@@ -69,6 +77,10 @@ class RunnerConfig:
     progress: bool = True
     threads: int = bounded(0, min=0)
     allow_changed_code: bool = False
+    progress_interval: float = bounded(60.0, above=0)
+    loggers: list = field(default_factory=list)
+    mlflow_uri: str | None = None
+    save_agents: str = "all"
 
 
 @dataclass

@@ -16,6 +16,7 @@ it), then the run folder, the lock (hebbrun.engine.lock), the jobs, the CSVs. Ba
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import logging
 import math
@@ -43,16 +44,19 @@ from hebbrun.engine import requeue, results
 from hebbrun.engine.experiment import Experiment, build_experiment, job_seed
 from hebbrun.engine.lock import RunLock, check_not_live
 from hebbrun.engine.messages import MAX_LINE, one_line, seed_list, spans
+from hebbrun.engine.progress import ProgressLog, install_numba_note
+from hebbrun.engine.tracking import Tracking, check_loggers, default_mlflow_uri
 from hebbrun.engine.workers import WorkerDied, WorkerPool
 from hebbrun.protocols.base import Arm, Job
 
 log = logging.getLogger("hebbrun")
+install_numba_note()  # the first numba compile of a process says so (hebbrun.engine.progress)
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                     "NUMBA_NUM_THREADS")
 #: runner keys a resume takes from its own command line (the rest is the run's)
 RESUME_RUNNER_KEYS = ("workers", "batch_size", "progress", "threads", "dry_run",
-                      "allow_changed_code")
+                      "allow_changed_code", "progress_interval", "loggers", "mlflow_uri")
 
 
 class RunError(RuntimeError):
@@ -224,20 +228,29 @@ def _fitting_batch(arm: Arm, size: int, budget: float, memory: int, workers: int
 
 
 def run_batch(run_dir: str, protocol_cfg: dict, batch: Batch, show_progress: bool,
-              position: int = 0, notify: Callable[[int], None] | None = None) -> int:
+              position: int = 0, notify: Callable[[int], None] | None = None,
+              tracking: Tracking | None = None, save_agents: int | None = None,
+              quiet_progress: Callable[..., Any] | None = None) -> int:
     """Run one batch and store each finished repeat; returns the number stored.
 
-    ``notify(1)`` is called after each stored repeat. Raises RunError naming the arm and
-    seeds when the protocol fails, StorageError (unwrapped) when a part cannot be written.
+    ``notify(1)`` is called after each stored repeat. ``tracking`` streams the stored rows
+    to the loggers (hebbrun.engine.tracking); ``save_agents`` keeps the final learner state
+    of the first N repeats only (None: all); ``quiet_progress`` makes the bars when none is
+    drawn (hebbrun.engine.progress counts them for the log lines). Raises RunError naming
+    the arm and seeds when the protocol fails, StorageError (unwrapped) when a part cannot
+    be written.
     """
     from hebbrun.core import registry
     from hebbrun.protocols.base import PROTOCOLS
 
     registry.load_all()
+    install_numba_note()  # the first compile of this process says so
     protocol = PROTOCOLS[protocol_cfg["name"]](OmegaConf.create(protocol_cfg))
     seeds = {job.repeat: job.seed_entropy for job in batch.jobs}
 
     def progress(iterable=None, **kwargs):
+        if quiet_progress is not None and not show_progress:
+            return quiet_progress(iterable, **kwargs)
         kwargs.setdefault("leave", False)
         kwargs.setdefault("position", position)
         kwargs.setdefault("dynamic_ncols", True)
@@ -247,7 +260,12 @@ def run_batch(run_dir: str, protocol_cfg: dict, batch: Batch, show_progress: boo
     stored = 0
     try:
         for result in protocol.run(batch.arm, batch.jobs, progress):
+            if save_agents is not None and result.repeat >= save_agents:
+                result.agent_state = None  # runner.save_agents: only the first N repeats
             results.write_part(Path(run_dir), batch.arm.name, seeds[result.repeat], result)
+            if tracking is not None:
+                tracking.log_repeat(batch.arm.name, result.repeat, seeds[result.repeat],
+                                    result.episodes, result.tables)
             if result.message:
                 level = logging.INFO if result.run.get("status") == "complete" else logging.WARNING
                 logging.getLogger("hebbrun").log(
@@ -396,27 +414,39 @@ def execute(experiment: Experiment, run_dir: Path, done: dict[str, set[int]],
              total_jobs - already, total_jobs, len(batches), workers)
     overall = tqdm(total=total_jobs, initial=already, desc=f"{experiment.name} jobs",
                    unit="job", disable=not show, dynamic_ncols=True)
+    # outside a terminal: a log line per runner.progress_interval instead of the bars
+    lines = ProgressLog(total_jobs, already, runner.progress_interval) \
+        if runner.progress and not show else None
+    tracking = run_tracking(experiment, run_dir)
+    keep = save_agents_limit(runner.save_agents)
 
     def stored(n: int) -> None:
         overall.update(n)
+        if lines is not None:
+            lines.stored(n)
         on_stored(n)
 
     try:
-        if workers == 1:
-            if runner.threads:
-                numba.set_num_threads(min(runner.threads, numba.config.NUMBA_NUM_THREADS))
-            for batch in batches:
-                overall.set_postfix_str(batch.label)
-                run_batch(str(run_dir), protocol_cfg, batch, show, 1, notify=stored)
-        elif batches:
-            threads = runner.threads or max(1, (os.cpu_count() or 1) // workers)
-            tasks = [(run_batch, (str(run_dir), protocol_cfg, batch, show,
-                                  1 + i % workers)) for i, batch in enumerate(batches)]
-            with _worker_environment(threads), WorkerPool(workers) as pool:
-                try:
-                    pool.run(tasks, [batch.label for batch in batches], on_progress=stored)
-                except WorkerDied as err:
-                    raise RunError(str(err)) from err
+        with lines if lines is not None else _nothing():
+            if workers == 1:
+                if runner.threads:
+                    numba.set_num_threads(min(runner.threads, numba.config.NUMBA_NUM_THREADS))
+                for batch in batches:
+                    overall.set_postfix_str(batch.label)
+                    quiet = lines.factory(len(batch.repeats)) if lines is not None else None
+                    run_batch(str(run_dir), protocol_cfg, batch, show, 1, notify=stored,
+                              tracking=tracking, save_agents=keep, quiet_progress=quiet)
+            elif batches:
+                threads = runner.threads or max(1, (os.cpu_count() or 1) // workers)
+                task = functools.partial(run_batch, tracking=tracking, save_agents=keep)
+                tasks = [(task, (str(run_dir), protocol_cfg, batch, show, 1 + i % workers))
+                         for i, batch in enumerate(batches)]
+                with _worker_environment(threads), WorkerPool(workers) as pool:
+                    try:
+                        pool.run(tasks, [batch.label for batch in batches],
+                                 on_progress=stored)
+                    except WorkerDied as err:
+                        raise RunError(str(err)) from err
     finally:
         overall.close()
     parts = results.read_parts(run_dir, arm_seeds(experiment))
@@ -426,6 +456,47 @@ def execute(experiment: Experiment, run_dir: Path, done: dict[str, set[int]],
                                  {name: tuple(table) for name, table in contract.tables.items()})
     on_csvs(digests)
     return parts
+
+
+@contextmanager
+def _nothing() -> Iterator[None]:
+    yield
+
+
+def save_agents_limit(spec: Any) -> int | None:
+    """``runner.save_agents`` as the number of repeats per arm whose final learner state is
+    saved (None: all). ConfigError unless ``all``, ``none`` or a whole number >= 0."""
+    text = str(spec).strip().lower()
+    if text == "all":
+        return None
+    if text == "none":
+        return 0
+    if text.isdigit():
+        return int(text)
+    raise ConfigError(f"runner.save_agents: '{spec}' is not all, none or a number of repeats "
+                      "(the first N of each arm)")
+
+
+def check_runner(experiment: Experiment) -> None:
+    """The runner keys no schema can check (before anything is created): the loggers are
+    known and installed, ``save_agents`` is all / none / N."""
+    check_loggers(experiment.runner.loggers)
+    save_agents_limit(experiment.runner.save_agents)
+
+
+def run_tracking(experiment: Experiment, run_dir: Path) -> Tracking | None:
+    """The loggers of a run (None without ``runner.loggers``), tagged with the commit of
+    the code running now (the run's, or the resume's)."""
+    loggers = check_loggers(experiment.runner.loggers)
+    if not loggers:
+        return None
+    manifest = results.read_manifest(run_dir)
+    git = ((manifest.get("resumed") or [{}])[-1].get("git") if manifest.get("resumed")
+           else manifest.get("git")) or {}
+    root = run_dir.parent.parent
+    return Tracking(loggers=loggers, run_dir=str(run_dir), experiment=experiment.name,
+                    commit=str(git.get("commit") or "unknown"),
+                    mlflow_uri=experiment.runner.mlflow_uri or default_mlflow_uri(root))
 
 
 # --------------------------------------------------------------------------- checks
@@ -575,6 +646,7 @@ def start_or_resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str] | None 
     if runner_cfg.get("resume"):
         return _resume(cfg, cwd, overrides or [], echo)
     experiment = build_experiment(cfg, cwd)
+    check_runner(experiment)
     root = results_root(experiment, cwd)
     check_results_dir(root, experiment.name)
     plan = plan_run(experiment)  # ConfigError: a batch cannot fit this machine's memory
@@ -638,6 +710,7 @@ def _resume(cfg: DictConfig, cwd: Path, overrides: Sequence[str], echo: bool) ->
     saved.runner = OmegaConf.merge(saved.get("runner") or {}, how)
     saved.runner.resume = None
     experiment = build_experiment(saved, cwd)
+    check_runner(experiment)
     check_inputs(manifest, experiment, cwd)
     code = results.code_state(cwd)
     changes = code_changes(manifest, code)

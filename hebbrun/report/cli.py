@@ -80,6 +80,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--replay", type=Path, default=None, metavar="RUN_DIR",
                         help="draw trajectory plots and GIF replays of RUN_DIR/artifacts/*.npz "
                              "(default out: <results>/reports/replay/<experiment>/<run id>/)")
+    from hebbrun import __version__
+
+    parser.add_argument("--version", action="version", version=f"hebbrun {__version__}")
     return parser.parse_args(argv)
 
 
