@@ -30,7 +30,7 @@ from hydra.errors import HydraException
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from hebbrun.engine import multirun
+from hebbrun.engine import multirun, tuning
 from hebbrun.engine.messages import one_line
 
 
@@ -45,6 +45,10 @@ class HebbrunSweeperConf:
 
 ConfigStore.instance().store(group="hydra/sweeper", name="hebbrun", node=HebbrunSweeperConf,
                              provider="hebbrun")
+
+# hydra/sweeper=optuna: a resumed study draws no trial again, and its best trial is written
+# next to the run folders (hebbrun.engine.tuning)
+tuning.install()
 
 
 def contiguous(points: Sequence[tuple[int, Sequence[str]]]) -> "list[tuple[int, list]]":
