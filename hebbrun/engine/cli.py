@@ -241,14 +241,16 @@ def _task(cfg: DictConfig) -> float:
     overrides = _task_overrides(hydra_cfg)
     if in_sweep:  # the sweeper reads it should this point's worker process die
         multirun.record_point(Path(hydra_cfg.runtime.output_dir), "started")
-    value = _run_point(cfg, hydra_cfg, in_sweep, overrides)
+    value, run_dir = _run_point(cfg, hydra_cfg, in_sweep, overrides)
     if in_sweep:
-        multirun.record_point(Path(hydra_cfg.runtime.output_dir), "done")
+        multirun.record_point(Path(hydra_cfg.runtime.output_dir), "done", run_dir)
     return value
 
 
-def _run_point(cfg: DictConfig, hydra_cfg, in_sweep: bool, overrides: list[str]) -> float:
-    """The body of :func:`_task`: run the point, report its failure, return its value."""
+def _run_point(cfg: DictConfig, hydra_cfg, in_sweep: bool,
+               overrides: list[str]) -> tuple[float, Path | None]:
+    """The body of :func:`_task`: run the point, report its failure, return its value and
+    its run folder."""
     from hebbrun.engine import requeue
     from hebbrun.engine.results import StorageError
     from hebbrun.engine.runner import RunError, RunInterrupted
@@ -265,19 +267,20 @@ def _run_point(cfg: DictConfig, hydra_cfg, in_sweep: bool, overrides: list[str])
         sys.exit(143 if err.signal_name == "SIGTERM" else 130)
     except ConfigError as err:
         if in_sweep:
-            return _fail_point(str(err), bad_input=True)
+            return _fail_point(str(err), bad_input=True), None
         print(f"hebbrun: error: {one_line(str(err))}", file=sys.stderr)
         sys.exit(2)
     except (RunError, StorageError) as err:
         if in_sweep:
-            return _fail_point(str(err), bad_input=False)
+            return _fail_point(str(err), bad_input=False), None
         print(f"hebbrun: error: {one_line(str(err))}", file=sys.stderr)
         sys.exit(1)
     except Exception as err:  # a bug: show where, and in a sweep go on with the others
         if not in_sweep:
             raise
         traceback.print_exc()
-        return _fail_point(f"{type(err).__name__}: {err}".splitlines()[0], bad_input=False)
+        return _fail_point(f"{type(err).__name__}: {err}".splitlines()[0],
+                           bad_input=False), None
     if finished is not None:  # nothing ran here, so no summary was printed
         # the summary's last two lines, so a log reads the same either way
         print(f"results: {run_dir}\nnext: hebbrun-report {run_dir}")
@@ -286,7 +289,7 @@ def _run_point(cfg: DictConfig, hydra_cfg, in_sweep: bool, overrides: list[str])
         spec = cfg.get("objective") or "the protocol's default"
         raise multirun.PointFailed(f"{run_dir}: objective {spec} has no finite value (no "
                                 "complete run has one, or the run is a dry run)")
-    return value
+    return value, run_dir
 
 
 def sweep_record(hydra_cfg) -> dict:

@@ -66,12 +66,43 @@ def record_failure(job_dir: Path, number: int, overrides: list[str], message: st
         "job": number, "overrides": overrides, "error": message, "bad_input": bad_input}))
 
 
-def record_point(job_dir: Path, state: str) -> None:
-    """Record that the point of ``job_dir`` started or ended (:data:`POINT`)."""
+def record_point(job_dir: Path, state: str, run_dir: Path | None = None) -> None:
+    """Record that the point of ``job_dir`` started or ended (:data:`POINT`), with the run
+    folder it made (for the end-of-sweep summary)."""
     import os
 
     job_dir.mkdir(parents=True, exist_ok=True)
-    (job_dir / POINT).write_text(json.dumps({"state": state, "pid": os.getpid()}))
+    record = {"state": state, "pid": os.getpid()}
+    if run_dir is not None:
+        record["run_dir"] = str(run_dir)
+    (job_dir / POINT).write_text(json.dumps(record))
+
+
+def point_runs(sweep_dir: Path) -> list[Path]:
+    """The run folders the sweep's finished points recorded, by job number."""
+    runs = []
+    for path in sorted(sweep_dir.glob(f"*/{POINT}"), key=lambda p: p.parent.name.zfill(8)):
+        try:
+            run_dir = json.loads(path.read_text()).get("run_dir")
+        except (OSError, ValueError, AttributeError):
+            continue
+        if run_dir:
+            runs.append(Path(run_dir))
+    return runs
+
+
+def end_text(sweep_dir: Path, failures: list[dict[str, Any]]) -> str:
+    """The end-of-sweep lines: points run, complete and failed, and the next command (the
+    report of the experiment folders the points wrote into)."""
+    points = len([p for p in sweep_dir.iterdir() if p.is_dir() and p.name.isdigit()]) \
+        if sweep_dir.is_dir() else 0
+    runs = point_runs(sweep_dir) if sweep_dir.is_dir() else []
+    folders = list(dict.fromkeys(str(run.parent) for run in runs))
+    lines = [f"multirun: {points} point(s), {len(runs)} run(s), {len(failures)} failed; "
+             f"sweep folder {sweep_dir}"]
+    if folders:
+        lines.append(f"next: hebbrun-report {' '.join(folders)}")
+    return "\n".join(lines)
 
 
 def point_state(job_dir: Path) -> str:
@@ -140,6 +171,7 @@ class SweepSummary(Callback):
         sweep_dir = Path(str(config.hydra.sweep.dir))
         failures = _named(read_failures(sweep_dir))
         FAILED[:] = failures
+        print(end_text(sweep_dir, failures), flush=True)
         if not failures:
             return
         total = len([p for p in sweep_dir.iterdir() if p.is_dir() and p.name.isdigit()]) \
