@@ -40,7 +40,7 @@ log = logging.getLogger("hebbrun")
 #: the loggers of ``runner.loggers`` and the module each needs (the ``[track]`` extra)
 LOGGER_MODULES = {"tensorboard": "tensorboardX", "mlflow": "mlflow"}
 #: columns whose value is a row's step, in order of preference
-STEP_COLUMNS = ("episode", "checkpoint", "steps", "tick")
+STEP_COLUMNS = ("episode", "checkpoint", "episodes", "steps", "tick")
 #: columns that identify a row, never logged as a series
 KEY_COLUMNS = ("arm", "repeat", "seed", "status")
 #: MLflow's largest batch of metrics per call

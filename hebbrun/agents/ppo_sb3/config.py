@@ -104,13 +104,33 @@ _ONLINE_ARGUMENTS = {"rollout_buffer_class": "hebbrun in online mode",
                      "rollout_buffer_kwargs": "hebbrun in online mode"}
 
 
+#: the one-line refusal of a PPO agent without the optional extra
+RL_EXTRA = ("needs PyTorch and stable-baselines3, the optional extra: pip install "
+            "'hebbrun[rl]' (for PyTorch's CPU build, first: pip install torch --index-url "
+            "https://download.pytorch.org/whl/cpu)")
+
+
+def require_rl_extra(where: str) -> None:
+    """Raise ConfigError (one line) unless torch and stable-baselines3 import: the Hebbian
+    core installs without them (the ``[rl]`` extra)."""
+    from hebbrun.core.config import ConfigError
+
+    try:
+        import stable_baselines3  # noqa: F401
+        import torch  # noqa: F401
+    except ImportError as err:
+        raise ConfigError(f"{where}.name: agent 'ppo' {RL_EXTRA} ({err})") from None
+
+
 def check_sb3_kwargs(cfg: Any, where: str, online: bool = False) -> None:
     """Raise ConfigError (one line, naming the key) for an ``sb3_kwargs`` entry that
     stable-baselines3's ``PPO`` does not accept or that hebbrun sets itself; also checks
-    that ``tensorboard_log`` can work (the tensorboard package is installed)."""
+    that ``tensorboard_log`` can work (the tensorboard package is installed). Without the
+    ``[rl]`` extra: ConfigError naming it (:func:`require_rl_extra`)."""
     import importlib.util
     import inspect
 
+    require_rl_extra(where)
     from stable_baselines3 import PPO
 
     from hebbrun.core.config import ConfigError, did_you_mean
