@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 SCALE  ?= full
 ARGS   ?=
 
-.PHONY: install run test test-slow test-wheel test-cluster reports bench lint check-numbers clean
+.PHONY: install run test test-slow test-wheel test-core-install test-cluster reports bench lint check-numbers clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -28,6 +28,11 @@ test: $(STAMP)
 # A regular (non-editable) install outside the checkout runs an experiment and a report
 test-wheel:
 	bash tests/wheel/check_wheel.sh
+
+# The Hebbian core from the public index alone (no pip.conf, no local wheel folder), without
+# the [rl] extra: torch not installed, a Hebbian experiment runs, PPO is refused in one line
+test-core-install:
+	bash tests/wheel/check_core_install.sh
 
 # A single-node Slurm cluster on this machine (root, Debian 12), then the tests marked cluster
 test-cluster: $(STAMP)

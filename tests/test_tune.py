@@ -166,3 +166,44 @@ def test_without_the_tune_extra_the_message_says_how_to_get_it():
     assert composition_error(err) == (
         "hydra/sweeper: no option 'optuna' (options: basic) (the Optuna sweeper is the "
         "optional extra: pip install 'hebbrun[tune]')")
+
+
+def test_a_resumed_study_continues_without_repeating_a_trial(tmp_path):
+    """Two invocations of a 2-trial study on one storage: 4 trials, 4 distinct parameter
+    sets (the sampler is reseeded from the seed and the 2 trials stored); the best trial is
+    printed and written next to the run folders (hebbrun.engine.tuning)."""
+    from hebbrun.engine.tuning import resumed_seed
+
+    db = tmp_path / "study.db"
+    args = ["-m", "experiment=tune_global_reward", *TINY, "hydra.sweeper.n_trials=2",
+            f"hydra.sweeper.storage=sqlite:///{db}"]
+    first = hebbrun(*args, cwd=tmp_path)
+    assert first.returncode == 0, first.stderr[-3000:]
+    second = hebbrun(*args, cwd=tmp_path)
+    assert second.returncode == 0, second.stderr[-3000:]
+    assert (f"hebbrun: resuming Optuna study 'tune_global_reward' (2 trial(s) stored); "
+            f"sampler seed 0 -> {resumed_seed(0, 2)} so that no trial repeats") in second.stdout
+    trials = study_trials(db, "tune_global_reward")
+    assert [t.state.name for t in trials] == ["COMPLETE"] * 4
+    params = {tuple(sorted(t.params.items())) for t in trials}
+    assert len(params) == 4
+    folder = tmp_path / "results" / "tune_global_reward"
+    assert len(run_dirs(folder)) == 4
+    best = max(trials, key=lambda t: t.value)
+    record = yaml.safe_load((folder / "tune_global_reward_best.yaml").read_text())
+    assert record["best_value"] == pytest.approx(best.value)
+    assert record["best_params"] == pytest.approx(best.params)
+    assert record["storage"] == f"sqlite:///{db}"
+    config = yaml.safe_load((Path(record["run_dir"]) / "config.yaml").read_text())
+    assert config["agent"]["learning_rate"] == pytest.approx(best.params["agent.learning_rate"])
+    assert record["command"].startswith("hebbrun experiment=tune_global_reward repeats=1 ")
+    assert f"best trial: {best.value:.6g} at " in second.stdout
+    assert second.stdout.rstrip().endswith(f"next: hebbrun-report {folder}")
+
+
+def test_resumed_seed_keeps_a_new_study_as_it_was():
+    from hebbrun.engine.tuning import resumed_seed
+
+    assert resumed_seed(7, 0) == 7
+    seeds = {resumed_seed(7, n) for n in (1, 2, 3)} | {resumed_seed(8, 2)}
+    assert len(seeds) == 4 and all(0 <= s < 2**31 for s in seeds)

@@ -174,5 +174,5 @@ def install_numba_note() -> None:
         def on_end(self, ev):
             pass
 
-    event.install_listener("numba:compile", CompileNote())
+    event.register("numba:compile", CompileNote())
     install_numba_note.installed = True

@@ -116,7 +116,7 @@ def write_best(impl: Any) -> Path | None:
     if not isinstance(result, dict) or "best_params" not in result:
         return None  # several objectives: Hydra's file holds the Pareto front
     params = dict(result["best_params"])
-    results_dir = Path(str(_resolved(impl.config, "runner.results_dir") or "results"))
+    results_dir = Path(str(_resolved(impl.config, "runner.results_dir") or "results")).resolve()
     experiment = str(_resolved(impl.config, "experiment_name") or "")
     experiment_dir = results_dir / experiment
     run_dir = best_run_folder(experiment_dir, params)

@@ -23,7 +23,8 @@ if public_pip config list | grep -E 'find-links|index-url|no-index'; then
   echo "pip still reads a local index or wheel folder" >&2; exit 1
 fi
 started=$(date +%s)
-public_pip install -q --disable-pip-version-check --no-cache-dir "$work"/dist/hebbrun-*.whl
+# pip's download cache only spares downloads; what resolves is the public index's
+public_pip install -q --disable-pip-version-check "$work"/dist/hebbrun-*.whl
 seconds=$(( $(date +%s) - started ))
 site=$("$work/venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
 echo "installed in ${seconds} s; site-packages $(du -sh "$site" | cut -f1), venv $(du -sh "$work/venv" | cut -f1)"
@@ -35,7 +36,8 @@ if "$work/venv/bin/python" -c 'import stable_baselines3' 2>/dev/null; then
 fi
 mkdir "$work/empty"
 cd "$work/empty"
-"$work/venv/bin/hebbrun" experiment=convergence repeats=2 protocol.episodes=2 runner.progress=false
+"$work/venv/bin/hebbrun" experiment=convergence repeats=1 protocol.episodes=1 \
+  protocol.ticks_per_episode=200 runner.progress=false
 ls results/convergence/*/episodes.csv >/dev/null
 "$work/venv/bin/hebbrun-report" results/ >/dev/null
 set +e

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # A regular install works: build the wheel, install it into a fresh venv outside the
-# checkout (with the CPU torch pin), then run an experiment and a report from an empty folder.
+# checkout (with the [rl] extra and the CPU torch pin), then run an experiment and a report from an empty folder.
 #   bash tests/wheel/check_wheel.sh        (make test-wheel)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
@@ -13,7 +13,9 @@ echo "wheel check in $work"
 "$python" -m venv "$work/venv"
 pip_install torch==2.13.0
 "$work/venv/bin/pip" wheel -q --disable-pip-version-check --no-deps -w "$work/dist" "$root"
-pip_install "$work"/dist/hebbrun-*.whl
+wheel=$(ls "$work"/dist/hebbrun-*.whl)
+pip_install "$wheel[rl]"  # the PPO baseline too (the CPU torch pinned above)
+"$work/venv/bin/python" -c "import stable_baselines3, torch"
 mkdir "$work/empty"
 cd "$work/empty"
 "$work/venv/bin/hebbrun" experiment=convergence repeats=1 runner.progress=false
