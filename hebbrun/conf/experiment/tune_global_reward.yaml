@@ -33,6 +33,10 @@ hydra:
   sweeper:
     direction: maximize
     study_name: tune_global_reward
+    # storage: null keeps the study in memory; hydra.sweeper.storage=sqlite:///study.db keeps
+    # it in a file, and the same command resumes it with n_trials more trials (no trial drawn
+    # twice: the sampler is reseeded from its seed and the trials stored); the best trial is
+    # written to results/tune_global_reward/tune_global_reward_best.yaml
     # 40 trials: TPE's 10 random start-up trials, then 30 guided by them (about 10 per
     # parameter); one trial (30 repeats x 15 episodes x 1,200 ticks, batched) takes about
     # 13 s on one core, so the study takes about 10 minutes.
