@@ -71,10 +71,12 @@ def test_outside_a_terminal_the_run_logs_progress_lines(tmp_path):
     assert quiet.returncode == 0 and "progress: " not in quiet.stderr
 
 
-def test_the_first_numba_compile_of_a_process_says_so(monkeypatch, caplog):
+def test_the_first_numba_compile_of_a_run_says_so(monkeypatch, caplog):
     monkeypatch.setattr(progress, "_numba_noted", False)
-    progress.install_numba_note()
-    progress.install_numba_note()  # once is enough
+
+    @numba.njit(cache=False)
+    def once(x):
+        return x + 1
 
     @numba.njit(cache=False)
     def twice(x):
@@ -85,7 +87,10 @@ def test_the_first_numba_compile_of_a_process_says_so(monkeypatch, caplog):
         return 3 * x
 
     with caplog.at_level(logging.INFO, logger="hebbrun"):
-        assert twice(2) == 4 and thrice(2) == 6
+        assert once(1) == 2  # a compile outside a run's jobs (its checks) says nothing
+        assert not caplog.records
+        with progress.numba_note(), progress.numba_note():  # re-entrant: one listener
+            assert twice(2) == 4 and thrice(2) == 6
     assert [r.getMessage() for r in caplog.records] == [
         "compiling numba kernels (first run, ~15 s)..."]
 

@@ -156,8 +156,8 @@ def load_agent(run: str | Path, arm: str | None = None, repeat: int = 0) -> Save
     import numpy as np
     from omegaconf import OmegaConf
 
-    from hebbrun.core.config import did_you_mean
     from hebbrun.core import registry
+    from hebbrun.core.config import did_you_mean
     from hebbrun.core.declarations import env_declaration
     from hebbrun.core.rng import BatchRNG, keys_from_seeds
     from hebbrun.engine.assembly import build_learner

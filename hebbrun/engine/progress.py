@@ -13,7 +13,7 @@ extrapolates the share of the pending work done so far (finished jobs plus the r
 batch's share of its loop). With worker processes the loops run elsewhere: the line then
 has the jobs and an ETA from the jobs' pace.
 
-:func:`install_numba_note` says once per process that numba compiles its kernels when their
+:func:`numba_note` says once per process that numba compiles its kernels when their
 cache is cold (the first run after an install or a code change takes ~15 s longer).
 """
 
@@ -23,7 +23,8 @@ import logging
 import sys
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 log = logging.getLogger("hebbrun")
@@ -158,21 +159,40 @@ def _say_compiling() -> None:
         print(f"hebbrun: {NUMBA_NOTE}", file=sys.stderr, flush=True)
 
 
-def install_numba_note() -> None:
-    """Listen to numba's ``numba:compile`` event (fired only when a kernel is not in its
-    on-disk cache, so a warm cache says nothing): the first compile of the process logs
-    :data:`NUMBA_NOTE`. Idempotent."""
+def _compile_note():
+    """A numba event listener: the first compile of the process logs the note."""
     from numba.core import event
 
-    if getattr(install_numba_note, "installed", False):
-        return
-
     class CompileNote(event.Listener):
-        def on_start(self, ev):
+        def on_start(self, ev) -> None:
             _say_compiling()
 
-        def on_end(self, ev):
+        def on_end(self, ev) -> None:
             pass
 
-    event.register("numba:compile", CompileNote())
-    install_numba_note.installed = True
+    return CompileNote()
+
+
+_listening = 0
+
+
+@contextmanager
+def numba_note() -> Iterator[None]:
+    """While open (the jobs of a run): listen to numba's ``numba:compile`` event, fired only
+    when a kernel is not in its on-disk cache (a warm cache says nothing); the first compile
+    of the process logs :data:`NUMBA_NOTE`. Compiles outside (the checks before a run, which
+    print only their one-line refusals) say nothing. Re-entrant."""
+    global _listening
+    from numba.core import event
+
+    listener = None
+    if _listening == 0:
+        listener = _compile_note()
+        event.register("numba:compile", listener)
+    _listening += 1
+    try:
+        yield
+    finally:
+        _listening -= 1
+        if listener is not None:
+            event.unregister("numba:compile", listener)

@@ -44,13 +44,12 @@ from hebbrun.engine import requeue, results
 from hebbrun.engine.experiment import Experiment, build_experiment, job_seed
 from hebbrun.engine.lock import RunLock, check_not_live
 from hebbrun.engine.messages import MAX_LINE, one_line, seed_list, spans
-from hebbrun.engine.progress import ProgressLog, install_numba_note
+from hebbrun.engine.progress import ProgressLog, numba_note
 from hebbrun.engine.tracking import Tracking, check_loggers, default_mlflow_uri
 from hebbrun.engine.workers import WorkerDied, WorkerPool
 from hebbrun.protocols.base import Arm, Job
 
 log = logging.getLogger("hebbrun")
-install_numba_note()  # the first numba compile of a process says so (hebbrun.engine.progress)
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                     "NUMBA_NUM_THREADS")
@@ -244,7 +243,6 @@ def run_batch(run_dir: str, protocol_cfg: dict, batch: Batch, show_progress: boo
     from hebbrun.protocols.base import PROTOCOLS
 
     registry.load_all()
-    install_numba_note()  # the first compile of this process says so
     protocol = PROTOCOLS[protocol_cfg["name"]](OmegaConf.create(protocol_cfg))
     seeds = {job.repeat: job.seed_entropy for job in batch.jobs}
 
@@ -259,21 +257,23 @@ def run_batch(run_dir: str, protocol_cfg: dict, batch: Batch, show_progress: boo
 
     stored = 0
     try:
-        for result in protocol.run(batch.arm, batch.jobs, progress):
-            if save_agents is not None and result.repeat >= save_agents:
-                result.agent_state = None  # runner.save_agents: only the first N repeats
-            results.write_part(Path(run_dir), batch.arm.name, seeds[result.repeat], result)
-            if tracking is not None:
-                tracking.log_repeat(batch.arm.name, result.repeat, seeds[result.repeat],
-                                    result.episodes, result.tables)
-            if result.message:
-                level = logging.INFO if result.run.get("status") == "complete" else logging.WARNING
-                logging.getLogger("hebbrun").log(
-                    level, "arm '%s' repeat %d (seed %s): %s", batch.arm.name, result.repeat,
-                    seeds[result.repeat], result.message)
-            stored += 1
-            if notify is not None:
-                notify(1)
+        with numba_note():  # the first compile of this process says so
+            for result in protocol.run(batch.arm, batch.jobs, progress):
+                if save_agents is not None and result.repeat >= save_agents:
+                    result.agent_state = None  # runner.save_agents: the first N repeats only
+                results.write_part(Path(run_dir), batch.arm.name, seeds[result.repeat], result)
+                if tracking is not None:
+                    tracking.log_repeat(batch.arm.name, result.repeat, seeds[result.repeat],
+                                        result.episodes, result.tables)
+                if result.message:
+                    level = (logging.INFO if result.run.get("status") == "complete"
+                             else logging.WARNING)
+                    logging.getLogger("hebbrun").log(
+                        level, "arm '%s' repeat %d (seed %s): %s", batch.arm.name,
+                        result.repeat, seeds[result.repeat], result.message)
+                stored += 1
+                if notify is not None:
+                    notify(1)
     except results.StorageError:
         raise
     except Exception as err:  # report which arm/seeds failed, then let the caller stop
