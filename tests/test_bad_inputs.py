@@ -23,7 +23,7 @@ COUNTING = ["-cd", str(PLUGIN_CONF), "protocol=counting", "env=counting_env",
 TOP_KEYS = ("experiment_name, seed, repeats, objective, arms, env, agent, modulation, protocol, "
             "runner")
 RUNNER_KEYS = ("results_dir, workers, batch_size, resume, dry_run, progress, threads, "
-               "allow_changed_code")
+               "allow_changed_code, progress_interval, loggers, mlflow_uri, save_agents")
 
 
 def a_file(cwd: Path) -> None:
