@@ -125,11 +125,10 @@ def test_version_help_and_completion(tmp_path):
     assert not (tmp_path / "results").exists()
 
 
-@pytest.mark.parametrize("module", ["hebbrun", "hebbrun.engine.runner", "hebbrun.enjoy",
-                                    "hebbrun.report.cli"])
-def test_the_hebbian_core_never_imports_torch(module):
+def test_the_hebbian_core_never_imports_torch():
     """Every torch/SB3 import is lazy: the core (the [rl] extra absent) imports neither."""
-    code = (f"import sys, {module}; import hebbrun.agents; "
+    modules = "hebbrun, hebbrun.agents, hebbrun.engine.runner, hebbrun.enjoy, hebbrun.report.cli"
+    code = (f"import sys, {modules}; "
             "print(sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)

@@ -80,8 +80,11 @@ def test_the_preset_runs_a_three_trial_optuna_sweep(tmp_path):
     assert {m["sweep"]["dir"] for m in manifests} == {str(sweep_dir)}
     best = yaml.safe_load((sweep_dir / "optimization_results.yaml").read_text())
     assert best["best_value"] == pytest.approx(max(returned))
-    # every run ended with its summary table
-    assert done.stdout.count("next: hebbrun-report ") == 3
+    # every run ended with its summary table, the sweep with the report of all its runs
+    assert done.stdout.count("next: hebbrun-report ") == 4
+    assert done.stdout.rstrip().endswith(
+        f"next: hebbrun-report {tmp_path / 'results' / 'tune_global_reward'}")
+    assert (tmp_path / "results" / "tune_global_reward" / "tune_global_reward_best.yaml").is_file()
     # the report draws the tune figure from the sweep's run folders
     from hebbrun.report.cli import main as report
 
