@@ -12,7 +12,6 @@ import sys
 from pathlib import Path
 
 import numba
-import pytest
 
 from hebbrun.engine import progress
 from hebbrun.engine.progress import CountingBar, ProgressLog, duration
