@@ -39,6 +39,12 @@ def test_the_line_counts_jobs_and_the_running_loop(monkeypatch):
     # share done = (2 + 4 * 0.25) / 8 = 0.375 -> ETA = 50 * 0.625 / 0.375 = 83 s
     assert lines.line() == ("progress: 4/10 jobs done, raahn ticks 250/1,000 ticks at 5 "
                             "ticks/s, elapsed 50s, ETA 1m23s")
+    for _ in iterator:  # the loop ends; its jobs are being stored
+        pass
+    clock[0] = 160.0  # share (2 + 4 * 1.0) / 8 = 0.75 -> ETA = 60 * 0.25 / 0.75 = 20 s
+    assert lines.line() == "progress: 4/10 jobs done, elapsed 1m00s, ETA 20s"
+    lines.stored(3)  # 3 of the batch's 4 stored: (5 + 1) / 8 as well
+    assert lines.line() == "progress: 7/10 jobs done, elapsed 1m00s, ETA 20s"
 
 
 def test_counting_bar_is_a_quiet_tqdm():

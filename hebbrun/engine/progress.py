@@ -7,7 +7,7 @@ tty) bars would fill the log with escape codes, so :class:`ProgressLog` logs one
     progress: 3/10 jobs done, arm 'raahn' ticks 41,000/100,000 at 2,950 ticks/s, ETA 1m31s
 
 The jobs are the (arm, repeat) pairs stored so far; the bar part is the loop of the batch
-running in this process (its unit, as the protocol names it: ticks, episodes, steps), read
+running in this process (its seeds step together: a tick of a batch of 8 is 8 cars' ticks) (its unit, as the protocol names it: ticks, episodes, steps), read
 from :class:`CountingBar`, the quiet stand-in for tqdm that counts without drawing. The ETA
 extrapolates the share of the pending work done so far (finished jobs plus the running
 batch's share of its loop). With worker processes the loops run elsewhere: the line then
@@ -90,6 +90,7 @@ class ProgressLog:
         self.interval = float(interval)
         self.bar: CountingBar | None = None
         self.batch_jobs = 0
+        self.batch_start = 0
         self.started = time.perf_counter()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -102,6 +103,7 @@ class ProgressLog:
         """The progress factory of an in-process batch of ``batch_jobs`` jobs: each bar it
         makes is the one the next line reports."""
         self.batch_jobs = batch_jobs
+        self.batch_start = self.done
 
         def make(iterable=None, **kwargs):
             self.bar = CountingBar(iterable, **kwargs)
@@ -119,8 +121,10 @@ class ProgressLog:
             unit = bar.unit if bar.unit.endswith("s") else f"{bar.unit}s"
             parts.append(f"{bar.desc or 'loop'} {bar.n:,}{of} {unit} at "
                          f"{bar.rate():,.0f} {unit}/s")
-            if bar.total and pending:
-                share += self.batch_jobs * min(1.0, bar.n / bar.total) / pending
+        if bar is not None and bar.total and pending:
+            # the running batch's jobs not stored yet, done as far as its loop is
+            unstored = max(0, self.batch_jobs - (self.done - self.batch_start))
+            share += unstored * min(1.0, bar.n / bar.total) / pending
         elapsed = time.perf_counter() - self.started
         eta = (f"ETA {duration(elapsed * (1 - share) / share)}" if share > 0
                else "ETA unknown")
