@@ -4,14 +4,16 @@ In a terminal the runner draws tqdm bars. Outside one (Slurm, nohup, CI: stderr 
 tty) bars would fill the log with escape codes, so :class:`ProgressLog` logs one line every
 ``runner.progress_interval`` seconds (60 by default) instead::
 
-    progress: 3/10 jobs done, arm 'raahn' ticks 41,000/100,000 at 2,950 ticks/s, ETA 1m31s
+    progress: 3/10 jobs done, raahn ticks 41,000/100,000 ticks at 2,950 ticks/s, elapsed
+    2m05s, ETA 1m31s
 
-The jobs are the (arm, repeat) pairs stored so far; the bar part is the loop of the batch
-running in this process (its seeds step together: a tick of a batch of 8 is 8 cars' ticks) (its unit, as the protocol names it: ticks, episodes, steps), read
-from :class:`CountingBar`, the quiet stand-in for tqdm that counts without drawing. The ETA
-extrapolates the share of the pending work done so far (finished jobs plus the running
-batch's share of its loop). With worker processes the loops run elsewhere: the line then
-has the jobs and an ETA from the jobs' pace.
+The jobs are the (arm, repeat) pairs stored so far; the loop part is the loop of the batch
+running in this process, in the unit the protocol names (ticks, episodes, steps; the seeds
+of a batch step together: a tick of a batch of 8 is 8 cars' ticks), read from
+:class:`CountingBar`, the quiet stand-in for tqdm that counts without drawing. The ETA
+extrapolates the share of the pending work done so far (stored jobs plus the running
+batch's unstored jobs, done as far as its loop is). With worker processes the loops run
+elsewhere: the line then has the jobs and an ETA from the jobs' pace.
 
 :func:`numba_note` says once per process that numba compiles its kernels when their
 cache is cold (the first run after an install or a code change takes ~15 s longer).
