@@ -114,3 +114,22 @@ def test_an_unknown_logger_is_refused_before_anything_exists(tmp_path, value, me
                           text=True, timeout=300)
     assert (done.returncode, done.stderr) == (2, f"hebbrun: error: {message}\n")
     assert not (tmp_path / "results").exists()
+
+
+def test_worker_processes_log_and_keep_agents_as_one_process_does(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    small = ["protocol=laps", "agent=hebbian", "protocol.ticks=200", "repeats=2",
+             "runner.loggers=[tensorboard]", "runner.save_agents=1"]
+    one = hebbrun.run(None, small, cwd=tmp_path)
+    two = hebbrun.run(None, [*small, "runner.workers=2"], cwd=tmp_path)
+    for run_dir in (one, two):
+        episodes = pd.read_csv(run_dir / "episodes.csv")
+        for repeat in (0, 1):
+            events = EventAccumulator(str(run_dir / "tensorboard" / "hebbian" / f"r{repeat}"))
+            events.Reload()
+            assert [s.value for s in events.Scalars("episodes/crashes")] == \
+                list(episodes[episodes.repeat == repeat].crashes)
+        assert sorted(p.name for p in (run_dir / "artifacts").glob("*_agent.npz")) == \
+            ["hebbian_r0_agent.npz"]
+    assert (one / "episodes.csv").read_bytes() == (two / "episodes.csv").read_bytes()

@@ -34,6 +34,9 @@ fi
 if "$work/venv/bin/python" -c 'import stable_baselines3' 2>/dev/null; then
   echo "stable_baselines3 is importable in the core install" >&2; exit 1
 fi
+# the typing marker ships; the enjoy command is installed
+"$work/venv/bin/python" -c 'import hebbrun, pathlib; assert (pathlib.Path(hebbrun.__file__).parent / "py.typed").is_file()'
+"$work/venv/bin/hebbrun-enjoy" --version >/dev/null
 mkdir "$work/empty"
 cd "$work/empty"
 "$work/venv/bin/hebbrun" experiment=convergence repeats=1 protocol.episodes=1 \
