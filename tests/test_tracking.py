@@ -133,3 +133,14 @@ def test_worker_processes_log_and_keep_agents_as_one_process_does(tmp_path):
         assert sorted(p.name for p in (run_dir / "artifacts").glob("*_agent.npz")) == \
             ["hebbian_r0_agent.npz"]
     assert (one / "episodes.csv").read_bytes() == (two / "episodes.csv").read_bytes()
+
+
+def test_a_logger_without_its_package_names_the_extra(tmp_path, monkeypatch):
+    from hebbrun.engine import tracking
+
+    monkeypatch.setitem(tracking.LOGGER_MODULES, "mlflow", "hebbrun_no_such_module")
+    with pytest.raises(ConfigError) as err:
+        run(tmp_path, "runner.loggers=[mlflow]")
+    assert str(err.value) == ("runner.loggers: logger 'mlflow' needs hebbrun_no_such_module, "
+                              "the optional extra: pip install 'hebbrun[track]'")
+    assert not (tmp_path / "results").exists()
