@@ -39,8 +39,10 @@ import traceback
 from pathlib import Path
 
 import hydra
+from hydra._internal.config_loader_impl import ConfigLoaderImpl
 from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
+from hydra.core.object_type import ObjectType
 from hydra.errors import HydraException, MissingConfigException, OverrideParseException
 from hydra.types import RunMode
 from hydra.utils import get_original_cwd
@@ -81,6 +83,24 @@ ConfigStore.instance().store(group="hydra/job_logging", name="hebbrun", node=JOB
 # Optuna's storage layer (alembic) logs one INFO line per plugin it sets up when the Optuna
 # sweeper starts; they say nothing about the sweep
 logging.getLogger("alembic").setLevel(logging.WARNING)
+
+
+
+def _without_schemas(get_group_options):
+    """Hydra's group options without the ``<name>_schema`` entries: they are the schema
+    dataclasses the group YAML files build on (hebbrun.core.config), never a choice, so
+    ``--help``, shell completion and ``glob(*)`` sweeps do not offer them."""
+    def options(self, group_name, results_filter=ObjectType.CONFIG, *args, **kwargs):
+        found = get_group_options(self, group_name, results_filter, *args, **kwargs)
+        if results_filter != ObjectType.CONFIG:
+            return found
+        return [name for name in found if not name.endswith("_schema")]
+    options.__wrapped__ = get_group_options
+    return options
+
+
+if not hasattr(ConfigLoaderImpl.get_group_options, "__wrapped__"):
+    ConfigLoaderImpl.get_group_options = _without_schemas(ConfigLoaderImpl.get_group_options)
 
 #: the exception the task function raised last (anything else Hydra raises is its own:
 #: a composition error, reported as one line)
@@ -221,14 +241,16 @@ def _task(cfg: DictConfig) -> float:
     overrides = _task_overrides(hydra_cfg)
     if in_sweep:  # the sweeper reads it should this point's worker process die
         multirun.record_point(Path(hydra_cfg.runtime.output_dir), "started")
-    value = _run_point(cfg, hydra_cfg, in_sweep, overrides)
+    value, run_dir = _run_point(cfg, hydra_cfg, in_sweep, overrides)
     if in_sweep:
-        multirun.record_point(Path(hydra_cfg.runtime.output_dir), "done")
+        multirun.record_point(Path(hydra_cfg.runtime.output_dir), "done", run_dir)
     return value
 
 
-def _run_point(cfg: DictConfig, hydra_cfg, in_sweep: bool, overrides: list[str]) -> float:
-    """The body of :func:`_task`: run the point, report its failure, return its value."""
+def _run_point(cfg: DictConfig, hydra_cfg, in_sweep: bool,
+               overrides: list[str]) -> tuple[float, Path | None]:
+    """The body of :func:`_task`: run the point, report its failure, return its value and
+    its run folder."""
     from hebbrun.engine import requeue
     from hebbrun.engine.results import StorageError
     from hebbrun.engine.runner import RunError, RunInterrupted
@@ -245,19 +267,20 @@ def _run_point(cfg: DictConfig, hydra_cfg, in_sweep: bool, overrides: list[str])
         sys.exit(143 if err.signal_name == "SIGTERM" else 130)
     except ConfigError as err:
         if in_sweep:
-            return _fail_point(str(err), bad_input=True)
+            return _fail_point(str(err), bad_input=True), None
         print(f"hebbrun: error: {one_line(str(err))}", file=sys.stderr)
         sys.exit(2)
     except (RunError, StorageError) as err:
         if in_sweep:
-            return _fail_point(str(err), bad_input=False)
+            return _fail_point(str(err), bad_input=False), None
         print(f"hebbrun: error: {one_line(str(err))}", file=sys.stderr)
         sys.exit(1)
     except Exception as err:  # a bug: show where, and in a sweep go on with the others
         if not in_sweep:
             raise
         traceback.print_exc()
-        return _fail_point(f"{type(err).__name__}: {err}".splitlines()[0], bad_input=False)
+        return _fail_point(f"{type(err).__name__}: {err}".splitlines()[0],
+                           bad_input=False), None
     if finished is not None:  # nothing ran here, so no summary was printed
         # the summary's last two lines, so a log reads the same either way
         print(f"results: {run_dir}\nnext: hebbrun-report {run_dir}")
@@ -266,7 +289,7 @@ def _run_point(cfg: DictConfig, hydra_cfg, in_sweep: bool, overrides: list[str])
         spec = cfg.get("objective") or "the protocol's default"
         raise multirun.PointFailed(f"{run_dir}: objective {spec} has no finite value (no "
                                 "complete run has one, or the run is a dry run)")
-    return value
+    return value, run_dir
 
 
 def sweep_record(hydra_cfg) -> dict:
@@ -291,6 +314,14 @@ def main() -> None:
     if _plugin_error is not None:
         print(f"hebbrun: error: {one_line(str(_plugin_error))}", file=sys.stderr)
         sys.exit(2)
+    arguments = sys.argv[1:]
+    if "--version" in arguments:  # hebbrun's own version (Hydra's flag would print Hydra's)
+        from hebbrun import __version__
+
+        print(f"hebbrun {__version__}")
+        sys.exit(0)
+    if "--help" in arguments or "-h" in arguments:  # Hydra names the app after this module
+        sys.argv.append("hydra.help.app_name=hebbrun")
     # Hydra re-raises its errors (instead of printing several lines and exiting with 1), so
     # that composition errors become the promised one line. The user's own HYDRA_FULL_ERROR
     # changes nothing of that contract: bad input is one line with exit code 2 whatever it
