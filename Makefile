@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 SCALE  ?= full
 ARGS   ?=
 
-.PHONY: install run test test-slow test-wheel test-core-install test-cluster reports bench lint check-numbers clean
+.PHONY: install run test test-slow test-wheel test-core-install test-latex test-browser test-cluster reports bench lint check-numbers clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -33,6 +33,14 @@ test-wheel:
 # the [rl] extra: torch not installed, a Hebbian experiment runs, PPO is refused in one line
 test-core-install:
 	bash tests/wheel/check_core_install.sh
+
+# A real report's LaTeX through pdflatex (installs Debian's texlive-latex-* when missing)
+test-latex: $(STAMP)
+	bash tests/latex/check_latex.sh
+
+# A real report's index.html in headless Chromium (installs Debian's chromium when missing)
+test-browser: $(STAMP)
+	HEBBRUN_SCREENSHOT="$${HEBBRUN_SCREENSHOT:-results/report-screenshot.png}" bash tests/browser/check_report.sh
 
 # A single-node Slurm cluster on this machine (root, Debian 12), then the tests marked cluster
 test-cluster: $(STAMP)
