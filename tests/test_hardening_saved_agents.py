@@ -248,3 +248,35 @@ def test_learner_load_never_unpickles(tmp_path):
     assert str(refused.value) == ("agent.npz: output is an object array (pickled Python "
                                   "objects); a saved agent holds plain numbers only")
     assert not marker.exists()
+
+
+def test_a_novelty_buffer_index_out_of_range_is_refused(tmp_path):
+    """raahn's saved novelty-buffer indices feed compiled kernels without bounds checks: a
+    hand-made file with an index beyond the buffer is refused in one line naming it."""
+    from omegaconf import OmegaConf
+
+    from hebbrun.core.config import ConfigError, validate_node
+    from hebbrun.core.declarations import env_declaration
+    from hebbrun.core.rng import BatchRNG
+    from hebbrun.engine.assembly import build_learner
+    from hebbrun.envs.tracks import load_track
+
+    def raahn():
+        agent = validate_node("agent", OmegaConf.create({"name": "raahn", "buffer_capacity": 20}))
+        modulation = validate_node("modulation", OmegaConf.create({"name": "none"}))
+        env = env_declaration(OmegaConf.create({"name": "car_track"}))
+        return build_learner(agent, modulation, env.with_data(walls=load_track("cross").walls),
+                             1, BatchRNG(np.arange(1, 2, dtype=np.uint64)))
+
+    source = raahn()
+    state = {key: value[0] for key, value in source.state_dict().items()}
+    state["buffer_knn_index"] = state["buffer_knn_index"].copy()
+    state["buffer_knn_index"].flat[0] = 10**9
+    path = tmp_path / "agent.npz"
+    np.savez(path, **state)
+    with pytest.raises(ConfigError) as refused:
+        raahn().load(0, path)
+    assert str(refused.value) == (f"{path}: buffer_knn_index: values must lie in 0 .. 19, "
+                                  f"got 0 .. 1000000000")
+    source.save(0, tmp_path / "genuine")  # the untampered state loads
+    raahn().load(0, tmp_path / "genuine.npz")

@@ -25,6 +25,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from hebbrun.core.config import ConfigError
 from hebbrun.core.declarations import EnvDeclaration, Feedback, LearnerDeclaration, config_value
 from hebbrun.core.registry import Registry
 from hebbrun.core.saved_state import read_state_file, write_state
@@ -129,7 +130,10 @@ class Learner(ABC):
         saved = read_state_file(path, {key: value[index] for key, value in state.items()})
         for key, value in saved.items():
             state[key][index] = value
-        self.load_state_dict(state)
+        try:
+            self.load_state_dict(state)
+        except ValueError as err:  # a value the learner cannot hold (an index out of range)
+            raise ConfigError(f"{path}: {err}") from None
 
     # --- optional capabilities (declared by LearnerDeclaration.learns) -------------------------
 

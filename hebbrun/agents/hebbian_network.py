@@ -279,4 +279,20 @@ class HebbianNetwork:
             value = np.asarray(state[key])
             if value.shape != target.shape:
                 raise ValueError(f"state {key}: shape {value.shape}, expected {target.shape}")
-            np.copyto(target, value)
+        if self.encoder is not None:
+            self._check_buffer_indices(state)
+        for key, target in targets.items():
+            np.copyto(target, np.asarray(state[key]))
+
+    def _check_buffer_indices(self, state: Mapping[str, np.ndarray]) -> None:
+        """The novelty buffer's integer state indexes arrays in compiled kernels without bounds
+        checks, so a loaded state must keep every index in range: fill in 0 .. capacity,
+        neighbour counts in 0 .. the neighbour list length, neighbour slots below capacity."""
+        buffer = self.novelty_buffer
+        capacity, neighbours = buffer.knn_index.shape[1], buffer.knn_index.shape[2]
+        for key, highest in (("buffer_fill", capacity), ("buffer_knn_count", neighbours),
+                             ("buffer_knn_index", capacity - 1)):
+            value = np.asarray(state[key])
+            if value.size and (value.min() < 0 or value.max() > highest):
+                raise ValueError(f"{key}: values must lie in 0 .. {highest}, got "
+                                 f"{value.min()} .. {value.max()}")
