@@ -97,3 +97,17 @@ def test_fig_5_2_band_never_below_zero_crashes():
     highs = [p.vertices[:, 1].max() for c in bands for p in c.get_paths()]
     assert min(lows) == pytest.approx(0.0, abs=1e-12)  # uncut: -7.92
     assert max(highs) == pytest.approx(8.4 + HALF, abs=1e-9)
+
+
+def test_accuracies_and_shares_of_the_other_protocols_are_declared_in_their_range():
+    """The BSc accuracies are percentages, evaluate's balanced share a fraction; returns stay
+    unbounded (a plugin env such as Acrobot has negative rewards)."""
+    from hebbrun.protocols.angle_sweep import AngleSweepProtocol
+    from hebbrun.protocols.evaluate import EvaluateProtocol
+
+    assert AngleSweepProtocol.contract.range_of("final_eval_accuracy") == (0.0, 100.0)
+    assert AngleSweepProtocol.contract.range_of("eval_accuracy") == (0.0, 100.0)
+    assert AngleSweepProtocol.contract.range_of("return") == (None, None)
+    assert EvaluateProtocol.contract.range_of("mean_balanced_share") == (0.0, 1.0)
+    assert EvaluateProtocol.contract.range_of("mean_laps") == (0.0, None)
+    assert EvaluateProtocol.contract.range_of("mean_return") == (None, None)

@@ -46,12 +46,14 @@ from hebbrun.core.declarations import (
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
 from hebbrun.protocols.base import (
+    PERCENT,
     Arm,
     Job,
     ProgressFactory,
     Protocol,
     ReportContract,
     columns,
+    nonnegative,
     register_protocol,
 )
 from hebbrun.protocols.drivers import Checkpointer, EpisodeDriver, evaluate_episodes, vector_env
@@ -107,7 +109,10 @@ class AngleSweepProtocol(Protocol):
                                        "train_accuracy", "eval_accuracy", episodes=int,
                                        steps=int)},
         headline=("final_eval_accuracy", "steps"),
-        objective="final_eval_accuracy:mean")
+        objective="final_eval_accuracy:mean",
+        # returns are left unbounded: a plugin env's rewards may be negative
+        ranges={"final_eval_accuracy": PERCENT, "train_accuracy": PERCENT,
+                "eval_accuracy": PERCENT, **nonnegative("mean_episode_length")})
     report = "hebbrun.protocols.reports.angle_sweep:ANGLE_SWEEP"
 
     @property

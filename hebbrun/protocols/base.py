@@ -60,6 +60,8 @@ Range = tuple[float | None, float | None]
 NONNEGATIVE: Range = (0.0, None)
 #: a fraction (an accuracy, a share)
 FRACTION: Range = (0.0, 1.0)
+#: a percentage (the BSc thesis's accuracies)
+PERCENT: Range = (0.0, 100.0)
 
 
 def nonnegative(*names: str) -> dict[str, Range]:

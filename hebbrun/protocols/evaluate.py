@@ -61,12 +61,14 @@ from hebbrun.core.rng import BatchRNG, keys_from_seeds
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
 from hebbrun.protocols.base import (
+    FRACTION,
     Arm,
     Job,
     ProgressFactory,
     Protocol,
     ReportContract,
     columns,
+    nonnegative,
     register_protocol,
 )
 from hebbrun.protocols.drivers import evaluate_episodes, vector_env
@@ -307,7 +309,10 @@ class EvaluateProtocol(Protocol):
                          blocked_ticks=int, episodes=int),
         runs=columns("agents", "mean_laps", "mean_crashes", "mean_balanced_share", agents=int),
         headline=("mean_laps", "mean_crashes", "mean_balanced_share"),
-        objective="mean_laps:mean")
+        objective="mean_laps:mean",
+        # mean_return is left unbounded: a plugin env's rewards may be negative
+        ranges={**nonnegative("laps", "mean_laps", "mean_crashes"),
+                "balanced_share": FRACTION, "mean_balanced_share": FRACTION})
     report = "hebbrun.protocols.reports.evaluate:EVALUATE"
 
     def __init__(self, cfg) -> None:
