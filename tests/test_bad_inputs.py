@@ -531,19 +531,38 @@ def test_the_planned_memory_splits_a_batch_or_refuses_one_seed(tmp_path, monkeyp
     dry = in_process(monkeypatch, tmp_path, ["runner.progress=false", "agent=raahn",
                                              "repeats=50", "runner.dry_run=true"])
     assert dry["code"] == 0, dry
-    assert ("runner.batch_size: arm 'raahn': a batch of 50 seeds plans 17.8 MiB, more than "
-            "the 10.0 MiB a worker may use; lowered to 28") in dry["stdout"].splitlines()
-    assert "plan: 2 batch(es) on 1 worker(s)" in dry["stdout"]
+    # 17.8 MiB of novelty buffers and 3.8 MiB for the recorded trajectory of repeat 0
+    assert ("runner.batch_size: arm 'raahn': a batch of 50 seeds plans 21.6 MiB, more than "
+            "the 10.0 MiB a worker may use; lowered to 17") in dry["stdout"].splitlines()
+    assert "plan: 3 batch(es) on 1 worker(s)" in dry["stdout"]
     monkeypatch.setattr(runner, "machine_memory", lambda: 512 * 2**10)
     before = listing(tmp_path)
     refused = in_process(monkeypatch, tmp_path, ["runner.progress=false", "agent=raahn",
-                                                 "repeats=2"])
+                                                 "repeats=2", "protocol.record_repeats=0"])
     assert refused["code"] == 2, refused
     assert refused["stderr"].splitlines() == [
         "hebbrun: error: agent: arm 'raahn': one seed of agent 'raahn' plans 363.7 KiB, more "
         "than the 256.0 KiB a worker may use (50% of this machine's 512.0 KiB over 1 "
         "worker(s))"]
+    refused = in_process(monkeypatch, tmp_path, ["runner.progress=false", "agent=raahn",
+                                                 "repeats=2"])
+    assert refused["code"] == 2, refused
+    assert refused["stderr"].splitlines() == [
+        "hebbrun: error: protocol.record_repeats: arm 'raahn': one seed plans 4.2 MiB (agent "
+        "'raahn' 363.7 KiB, its recorded trajectory 3.8 MiB), more than the 256.0 KiB a "
+        "worker may use (50% of this machine's 512.0 KiB over 1 worker(s)); record fewer "
+        "repeats (0: none)"]
     assert listing(tmp_path) == before
+
+
+def test_recorded_trajectories_are_planned_per_tick_and_recorded_car():
+    """The car protocols plan what a recording holds: per tick three small arrays (about
+    125 bytes each) and 25 bytes per recorded car; the first record_repeats cars of a batch."""
+    from hebbrun.protocols.car_session import recording_bytes
+
+    assert recording_bytes(10_000, 1, 50) == 10_000 * (375 + 25)
+    assert recording_bytes(10_000, 3, 2) == 10_000 * (375 + 2 * 25)
+    assert recording_bytes(10_000, 0, 50) == 0
 
 
 def test_raahn_plans_what_its_novelty_buffer_allocates():

@@ -47,7 +47,7 @@ from hebbrun.engine.messages import MAX_LINE, one_line, seed_list, spans
 from hebbrun.engine.progress import ProgressLog, numba_note
 from hebbrun.engine.tracking import Tracking, check_loggers, default_mlflow_uri
 from hebbrun.engine.workers import WorkerDied, WorkerPool
-from hebbrun.protocols.base import Arm, Job
+from hebbrun.protocols.base import Arm, Job, Protocol
 
 log = logging.getLogger("hebbrun")
 
@@ -130,7 +130,7 @@ def gib(n_bytes: float) -> str:
     return f"{int(n_bytes)} bytes"
 
 
-def planned_bytes(arm: Arm, batch_size: int) -> int:
+def learner_bytes(arm: Arm, batch_size: int) -> int:
     """What the arm's learner plans to allocate for a batch of ``batch_size`` seeds
     (``Learner.planned_bytes``; 0 for a learner that does not say, and for an agent without
     a registered learner, which a protocol drives in its own way)."""
@@ -141,6 +141,13 @@ def planned_bytes(arm: Arm, batch_size: int) -> int:
     if cls is None or cls.planned_bytes.__func__ is Learner.planned_bytes.__func__:
         return 0
     return int(cls.planned_bytes(arm.agent, env_declaration(arm.env), int(batch_size)))
+
+
+def planned_bytes(arm: Arm, batch_size: int, protocol: Protocol | None = None) -> int:
+    """The planned memory of a batch: the learner's plus the protocol's own
+    (``Protocol.planned_bytes``: recorded trajectories)."""
+    held = protocol.planned_bytes(arm, int(batch_size)) if protocol is not None else 0
+    return learner_bytes(arm, batch_size) + int(held)
 
 
 def pending_repeats(experiment: Experiment, arm: Arm, done: set[int]) -> Sequence[int]:
@@ -189,10 +196,11 @@ def plan_run(experiment: Experiment, done: dict[str, set[int]] | None = None) ->
             # spread an arm over the workers rather than one huge batch on one core
             size = max(1, -(-len(repeats) // workers))
         size = min(size, len(repeats))
-        fitting = _fitting_batch(arm, size, budget, memory, workers)
+        fitting = _fitting_batch(arm, size, budget, memory, workers, experiment.protocol)
         if fitting < size:
             notes.append(f"runner.batch_size: arm '{arm.name}': a batch of {size:,} seeds "
-                         f"plans {gib(planned_bytes(arm, size))}, more than the "
+                         f"plans {gib(planned_bytes(arm, size, experiment.protocol))}, more "
+                         f"than the "
                          f"{gib(budget)} a worker may use; lowered to {fitting:,}")
             size = fitting
         for start in range(0, len(repeats), size):
@@ -205,21 +213,28 @@ def plan_run(experiment: Experiment, done: dict[str, set[int]] | None = None) ->
     return Plan(batches=batches, workers=workers, notes=notes)
 
 
-def _fitting_batch(arm: Arm, size: int, budget: float, memory: int, workers: int) -> int:
+def _fitting_batch(arm: Arm, size: int, budget: float, memory: int, workers: int,
+                   protocol: Protocol | None = None) -> int:
     """The largest batch of at most ``size`` seeds whose planned memory fits ``budget``
     (planned memory grows with the batch); ConfigError when not even one seed fits."""
-    if planned_bytes(arm, size) <= budget:
+    if planned_bytes(arm, size, protocol) <= budget:
         return size
-    one = planned_bytes(arm, 1)
+    one = planned_bytes(arm, 1, protocol)
     if one > budget:
-        raise ConfigError(
-            f"agent: arm '{arm.name}': one seed of agent '{arm.agent.name}' plans {gib(one)}, "
-            f"more than the {gib(budget)} a worker may use ({MEMORY_SHARE:.0%} of this "
-            f"machine's {gib(memory)} over {workers} worker(s))")
+        limit = (f"more than the {gib(budget)} a worker may use ({MEMORY_SHARE:.0%} of this "
+                 f"machine's {gib(memory)} over {workers} worker(s))")
+        recorded = one - learner_bytes(arm, 1)
+        if recorded > 0:
+            raise ConfigError(
+                f"protocol.record_repeats: arm '{arm.name}': one seed plans {gib(one)} "
+                f"(agent '{arm.agent.name}' {gib(one - recorded)}, its recorded trajectory "
+                f"{gib(recorded)}), {limit}; record fewer repeats (0: none)")
+        raise ConfigError(f"agent: arm '{arm.name}': one seed of agent '{arm.agent.name}' "
+                          f"plans {gib(one)}, {limit}")
     low, high = 1, size  # planned(low) fits, planned(high) does not
     while high - low > 1:
         middle = (low + high) // 2
-        if planned_bytes(arm, middle) <= budget:
+        if planned_bytes(arm, middle, protocol) <= budget:
             low = middle
         else:
             high = middle

@@ -363,6 +363,11 @@ class Protocol(ABC):
     def budget(self, arm: Arm) -> int:
         """Upper bound of env ticks (or steps) one repeat of ``arm`` simulates (dry run)."""
 
+    def planned_bytes(self, arm: Arm, batch_size: int) -> int:
+        """Memory the protocol itself holds for a batch of ``batch_size`` seeds of ``arm``
+        (recorded trajectories), in bytes, added to the learner's plan; 0 by default."""
+        return 0
+
     @abstractmethod
     def run(
         self, arm: Arm, jobs: list[Job], progress: ProgressFactory

@@ -277,6 +277,20 @@ def diverged_message(session: CarSession, car: int) -> str:
             "this seed stopped (status 'diverged')")
 
 
+#: what a recording holds per tick: three small arrays (position, heading, crashed) of the
+#: batch's recorded cars, each a numpy object with its list slot (measured: about 125 bytes)
+TRAJECTORY_TICK_BYTES = 3 * 125
+#: ... plus per recorded car and tick: position (2 x 8), heading (8), crashed (1)
+TRAJECTORY_CAR_BYTES = 25
+
+
+def recording_bytes(ticks: int, record_repeats: int, batch_size: int) -> int:
+    """Planned bytes of the trajectories a batch records over ``ticks`` ticks: at most
+    ``min(record_repeats, batch_size)`` of its cars are recorded (the first repeats)."""
+    cars = min(int(record_repeats), int(batch_size))
+    return int(ticks) * (TRAJECTORY_TICK_BYTES + TRAJECTORY_CAR_BYTES * cars) if cars > 0 else 0
+
+
 def recorded_cars(jobs: list[Job], record_repeats: int) -> np.ndarray:
     """Batch indices of the jobs whose trajectories are kept (repeat < record_repeats)."""
     return np.array([i for i, job in enumerate(jobs) if job.repeat < record_repeats], dtype=int)

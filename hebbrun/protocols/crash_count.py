@@ -40,6 +40,7 @@ from hebbrun.protocols.car_session import (
     check_car_arm,
     finish_car_run,
     recorded_cars,
+    recording_bytes,
 )
 
 
@@ -101,6 +102,9 @@ class CrashCountProtocol(Protocol):
     def budget(self, arm: Arm) -> int:
         # worst case: every episode fails right before success_ticks
         return int(self.cfg.max_episodes) * int(self.cfg.success_ticks)
+
+    def planned_bytes(self, arm: Arm, batch_size: int) -> int:
+        return recording_bytes(self.budget(arm), self.cfg.record_repeats, batch_size)
 
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()

@@ -31,6 +31,7 @@ from hebbrun.protocols.car_session import (
     check_car_arm,
     finish_car_run,
     recorded_cars,
+    recording_bytes,
 )
 
 
@@ -72,6 +73,9 @@ class LapsProtocol(Protocol):
 
     def budget(self, arm: Arm) -> int:
         return int(self.cfg.ticks)
+
+    def planned_bytes(self, arm: Arm, batch_size: int) -> int:
+        return recording_bytes(self.cfg.ticks, self.cfg.record_repeats, batch_size)
 
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()

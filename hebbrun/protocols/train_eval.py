@@ -31,6 +31,7 @@ from hebbrun.protocols.car_session import (
     check_car_arm,
     finish_car_run,
     recorded_cars,
+    recording_bytes,
 )
 
 
@@ -68,6 +69,10 @@ class TrainEvalProtocol(Protocol):
 
     def budget(self, arm: Arm) -> int:
         return int(self.cfg.train_ticks) + int(self.cfg.eval_ticks)
+
+    def planned_bytes(self, arm: Arm, batch_size: int) -> int:
+        # the evaluation phase is recorded
+        return recording_bytes(self.cfg.eval_ticks, self.cfg.record_repeats, batch_size)
 
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()
