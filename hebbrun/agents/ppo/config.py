@@ -10,15 +10,15 @@ from hebbrun.core.config import bounded, schema_instance
 
 
 @dataclass
-class BatchedPPOConfig:
-    """Schema of the batched PPO agent (:mod:`hebbrun.rl.ppo`; stable-baselines3's ``PPO``
-    hyperparameters under the same names, ``agent=ppo_sb3`` is the reference).
+class PPOSettings:
+    """stable-baselines3's ``PPO`` hyperparameters under its names, with hebbrun's defaults
+    (tuned on the double pendulum): the fields the batched PPO (:class:`BatchedPPOConfig`) and
+    the SB3 reference (:class:`~hebbrun.agents.ppo_sb3.config.PPOConfig`) share, so that both
+    agents run with the same settings unless a config says otherwise.
 
     Attributes:
         n_envs: training envs per seed in the training-loop mode (cart-pole, the double
-            pendulum); n_steps is per env (rollout = n_envs * n_steps). Learning online (the
-            car) each seed has the protocol's one car: n_envs is not used there (a log line
-            says so).
+            pendulum); n_steps is per env (rollout = n_envs * n_steps).
         batch_size: minibatch size of the SGD epochs.
         net_arch_pi, net_arch_vf: hidden layers of the separate actor and critic networks.
         activation: ``relu`` or ``tanh`` hidden activation.
@@ -27,15 +27,13 @@ class BatchedPPOConfig:
         threads: torch intra-op threads of the process (1: the bit-identity across batch
             sizes holds).
         lr_schedule: ``constant``, or ``linear``: from ``learning_rate`` to ``learning_rate *
-            lr_final_fraction`` over the protocol's step budget per seed, then constant.
-        clip_range_vf: clipping of the value change (null: none, SB3's default).
-        target_kl: a seed stops its update once its approximate KL exceeds 1.5 * target_kl
-            (null: never, SB3's default).
+            lr_final_fraction`` over the step budget per seed, then constant.
         log_std_init: initial log standard deviation of the Gaussian policy (continuous
-            actions only).
+            actions only; SB3's default 0 is a standard deviation of 1, the whole width of
+            the car's [0, 1] controls).
     """
 
-    name: str = "ppo"
+    name: str = ""
     learning_rate: float = bounded(1e-3, above=0.0)
     n_envs: int = bounded(8, min=1)
     #: per env
@@ -45,11 +43,9 @@ class BatchedPPOConfig:
     gamma: float = bounded(0.99, min=0.0, max=1.0)
     gae_lambda: float = bounded(0.95, min=0.0, max=1.0)
     clip_range: float = bounded(0.2, above=0.0)
-    clip_range_vf: float | None = None
     ent_coef: float = 0.0
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
-    target_kl: float | None = None
     normalize_advantage: bool = True
     net_arch_pi: list[int] = bounded(default_factory=lambda: [64, 64], min=1)
     net_arch_vf: list[int] = bounded(default_factory=lambda: [64, 64], min=1)
@@ -62,6 +58,23 @@ class BatchedPPOConfig:
     lr_final_fraction: float = bounded(0.0, min=0.0)
     #: initial log standard deviation of the Gaussian policy (continuous actions only)
     log_std_init: float = 0.0
+
+
+@dataclass
+class BatchedPPOConfig(PPOSettings):
+    """Schema of the batched PPO agent (:mod:`hebbrun.rl.ppo`): :class:`PPOSettings` plus two
+    of SB3's arguments the SB3 agent passes through ``sb3_kwargs``. Learning online (the car)
+    each seed has the protocol's one car: n_envs is not used there (a log line says so).
+
+    Attributes:
+        clip_range_vf: clipping of the value change (null: none, SB3's default).
+        target_kl: a seed stops its update once its approximate KL exceeds 1.5 * target_kl
+            (null: never, SB3's default).
+    """
+
+    name: str = "ppo"
+    clip_range_vf: float | None = None
+    target_kl: float | None = None
 
 
 def as_batched_ppo_config(cfg: Any) -> BatchedPPOConfig:

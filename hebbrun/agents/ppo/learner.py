@@ -35,6 +35,7 @@ import numpy as np
 
 from hebbrun.agents.base import Learner, register_agent
 from hebbrun.agents.ppo.config import BatchedPPOConfig, as_batched_ppo_config, hyperparameters
+from hebbrun.agents.rl_extra import require_rl_extra
 from hebbrun.core.declarations import (
     UNMODULATED,
     EnvDeclaration,
@@ -93,6 +94,7 @@ class BatchedPPOLearner(Learner):
         from hebbrun.core.config import ConfigError
 
         cfg = as_batched_ppo_config(cfg)
+        require_rl_extra(where, cfg.name)
         rollout = cfg.n_envs * cfg.n_steps
         if cfg.normalize_advantage and min(cfg.batch_size, rollout) < 2:
             raise ConfigError(f"{where}.batch_size: advantage normalisation needs minibatches "

@@ -5,69 +5,37 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any
 
-from hebbrun.core.config import bounded, schema_instance
+from hebbrun.agents.ppo.config import PPOSettings
+from hebbrun.agents.rl_extra import require_rl_extra
+from hebbrun.core.config import schema_instance
 
 if TYPE_CHECKING:  # pragma: no cover
     from stable_baselines3 import PPO
 
 
 @dataclass
-class PPOConfig:
-    """Schema of the PPO agent (stable-baselines3 ``PPO`` arguments + vectorisation).
+class PPOConfig(PPOSettings):
+    """Schema of the SB3 PPO agent: the shared :class:`~hebbrun.agents.ppo.config.PPOSettings`
+    (stable-baselines3 ``PPO`` arguments) plus vectorisation and SB3's own extras.
 
     Attributes:
-        n_envs: parallel training envs; n_steps is per env (rollout = n_envs * n_steps).
-        batch_size: minibatch size of the SGD epochs.
-        net_arch_pi, net_arch_vf: hidden layers of the separate actor and critic networks.
-        activation: ``relu`` or ``tanh`` hidden activation.
-        ortho_init: SB3's orthogonal initialisation (False: PyTorch's default init).
-        adam_eps: Adam epsilon.
         batched_env: train on the env's natively batched vector env when it declares one
             (``native_batch``: the double pendulum); otherwise, or when false, a DummyVecEnv
             of gymnasium envs.
-        threads: torch intra-op threads of the process.
-        lr_schedule: ``constant``, or ``linear``: the learning rate falls linearly from
-            ``learning_rate`` to ``learning_rate * lr_final_fraction`` over the step budget of
-            the trainer (``total_steps`` of the first :meth:`PPOTrainer.learn` call, or
-            ``schedule_steps``), then stays there.
-        lr_final_fraction: see ``lr_schedule``.
-        log_std_init, sb3_kwargs, tensorboard_log: see the fields.
+        sb3_kwargs, tensorboard_log: see the fields.
 
-    On an env without a gymnasium factory (the car track) the agent learns online from the
-    protocol's ticks (:mod:`hebbrun.agents.ppo_sb3.online`): one env per seed, so ``n_envs``
-    must be 1 there and the rollout is ``n_steps`` ticks.
+    The learning-rate schedule's step budget is that of the trainer (``total_steps`` of the
+    first :meth:`PPOTrainer.learn` call, or ``schedule_steps``). On an env without a gymnasium
+    factory (the car track) the agent learns online from the protocol's ticks
+    (:mod:`hebbrun.agents.ppo_sb3.online`): one env per seed, so ``n_envs`` must be 1 there
+    and the rollout is ``n_steps`` ticks.
     """
 
     name: str = "ppo_sb3"
-    learning_rate: float = bounded(1e-3, above=0.0)
-    n_envs: int = bounded(8, min=1)
-    #: per env
-    n_steps: int = bounded(256, min=1)
-    batch_size: int = bounded(256, min=1)
-    n_epochs: int = bounded(10, min=1)
-    gamma: float = bounded(0.99, min=0.0, max=1.0)
-    gae_lambda: float = bounded(0.95, min=0.0, max=1.0)
-    clip_range: float = bounded(0.2, above=0.0)
-    ent_coef: float = 0.0
-    vf_coef: float = 0.5
-    max_grad_norm: float = 0.5
-    normalize_advantage: bool = True
-    net_arch_pi: list[int] = bounded(default_factory=lambda: [64, 64], min=1)
-    net_arch_vf: list[int] = bounded(default_factory=lambda: [64, 64], min=1)
-    activation: Literal["relu", "tanh"] = "tanh"
-    ortho_init: bool = True
-    adam_eps: float = 1e-5
     #: the env's natively batched vector env when it has one (else DummyVecEnv)
     batched_env: bool = True
-    threads: int = bounded(1, min=1)
-    #: constant | linear (to learning_rate * lr_final_fraction over the step budget)
-    lr_schedule: Literal["constant", "linear"] = "constant"
-    lr_final_fraction: float = bounded(0.0, min=0.0)
-    #: initial log standard deviation of the Gaussian policy (continuous actions only; SB3's
-    #: default 0 is a standard deviation of 1, the whole width of the car's [0, 1] controls)
-    log_std_init: float = 0.0
     #: any further argument of stable_baselines3.PPO (``+agent.sb3_kwargs.target_kl=0.02``);
     #: names are checked against PPO's signature when the experiment is built
     sb3_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -104,24 +72,6 @@ _ONLINE_ARGUMENTS = {"rollout_buffer_class": "hebbrun in online mode",
                      "rollout_buffer_kwargs": "hebbrun in online mode"}
 
 
-#: the one-line refusal of a PPO agent without the optional extra
-RL_EXTRA = ("needs PyTorch and stable-baselines3, the optional extra: pip install "
-            "'hebbrun[rl]' (for PyTorch's CPU build, first: pip install torch --index-url "
-            "https://download.pytorch.org/whl/cpu)")
-
-
-def require_rl_extra(where: str) -> None:
-    """Raise ConfigError (one line) unless torch and stable-baselines3 import: the Hebbian
-    core installs without them (the ``[rl]`` extra)."""
-    from hebbrun.core.config import ConfigError
-
-    try:
-        import stable_baselines3  # noqa: F401
-        import torch  # noqa: F401
-    except ImportError as err:
-        raise ConfigError(f"{where}.name: agent 'ppo' {RL_EXTRA} ({err})") from None
-
-
 def check_sb3_kwargs(cfg: Any, where: str, online: bool = False) -> None:
     """Raise ConfigError (one line, naming the key) for an ``sb3_kwargs`` entry that
     stable-baselines3's ``PPO`` does not accept or that hebbrun sets itself; also checks
@@ -130,7 +80,7 @@ def check_sb3_kwargs(cfg: Any, where: str, online: bool = False) -> None:
     import importlib.util
     import inspect
 
-    require_rl_extra(where)
+    require_rl_extra(where, as_ppo_config(cfg).name)
     from stable_baselines3 import PPO
 
     from hebbrun.core.config import ConfigError, did_you_mean

@@ -26,6 +26,7 @@ import numpy as np
 
 from hebbrun.agents.base import Learner, register_agent
 from hebbrun.agents.ppo.learner import action_space, init_seeds
+from hebbrun.agents.rl_extra import require_rl_extra
 from hebbrun.agents.sac.config import SACConfig, as_sac_config, check_sac_config, hyperparameters
 from hebbrun.core.declarations import UNMODULATED, EnvDeclaration, Feedback, LearnerDeclaration
 from hebbrun.core.rng import BatchRNG
@@ -67,6 +68,7 @@ class BatchedSACLearner(Learner):
 
     @classmethod
     def check(cls, cfg: Any, env: EnvDeclaration, where: str) -> None:
+        require_rl_extra(where, as_sac_config(cfg).name)
         check_sac_config(as_sac_config(cfg), where)
 
     @classmethod

@@ -31,6 +31,7 @@ import numpy as np
 
 from hebbrun.agents.base import Learner, register_agent
 from hebbrun.agents.ppo.learner import action_space, init_seeds
+from hebbrun.agents.rl_extra import require_rl_extra
 from hebbrun.agents.sac.config import (
     SB3SACConfig,
     as_sac_config,
@@ -61,6 +62,7 @@ class SB3SACLearner(Learner):
 
     @classmethod
     def check(cls, cfg: Any, env: EnvDeclaration, where: str) -> None:
+        require_rl_extra(where, as_sac_config(cfg, SB3SACConfig).name)
         check_sac_config(as_sac_config(cfg, SB3SACConfig), where)
 
     @classmethod
