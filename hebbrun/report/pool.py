@@ -265,3 +265,16 @@ def pooled_line(sample: Sample) -> str:
     if len(sample.commits) > 1:
         line += f" The pooled runs span {len(sample.commits)} code commits."
     return line
+
+
+def arm_wall_time(sample: Sample, arm: str) -> float | None:
+    """The wall time (s) of an arm in ``timings.csv``: the longest ``total`` stage of its
+    repeats (the repeats of an arm run batched, so a repeat's total is the time from the
+    batch's start to its end); None without timings."""
+    timings = sample.table("timings")
+    if timings is None or timings.empty:
+        return None
+    total = timings[(timings["stage"].astype(str) == "total")
+                    & (timings["arm"].astype(str) == arm)]["wall_time_s"]
+    return float(total.max()) if len(total) else None
+

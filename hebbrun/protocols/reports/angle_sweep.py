@@ -30,7 +30,7 @@ from hebbrun.report.figures import (
     no_data,
     plain_log_axis,
 )
-from hebbrun.report.pool import Sample, completed_runs
+from hebbrun.report.pool import Sample, arm_wall_time, completed_runs
 from hebbrun.report.section import FigureEntry
 from hebbrun.report.summary_tables import context_notes
 from hebbrun.report.tables import Column, Table
@@ -462,23 +462,6 @@ def ppo_per_pair_bars(
 # --------------------------------------------------------------------------- agents compared
 
 
-def _wall(sample: Sample) -> pd.DataFrame:
-    """Per (arm, repeat) the wall time of the stage ``total`` (s)."""
-    timings = sample.table("timings")
-    if timings is None or timings.empty:
-        return pd.DataFrame(columns=["arm", "repeat", "wall_time_s"])
-    total = timings[timings["stage"].astype(str) == "total"]
-    return total[["arm", "repeat", "wall_time_s"]]
-
-
-def _arm_wall(sample: Sample, arm: str) -> float | None:
-    """The wall time of an arm: the longest repeat (the repeats of an arm run batched, so a
-    repeat's total is the time from the batch's start to its end)."""
-    wall = _wall(sample)
-    values = wall.loc[wall["arm"].astype(str) == arm, "wall_time_s"]
-    return float(values.max()) if len(values) else None
-
-
 def _agent_labels(sample: Sample) -> dict[str, str]:
     """Arm -> what it runs (agent + modulation, :func:`agent_label`): the series of the
     comparison, one per agent over the start pairs."""
@@ -538,7 +521,7 @@ def pendulum_table(sample: Sample) -> Table:
                      "accuracy_max": float(frame["final_eval_accuracy"].max()),
                      "steps": float(frame["steps"].mean()),
                      "episodes": float(frame["episodes"].mean()),
-                     "wall": _arm_wall(sample, str(arm))})
+                     "wall": arm_wall_time(sample, str(arm))})
     columns = [Column("agent", "agent"), Column("pair", "(theta0, phi0)"),
                Column("runs", "runs", 0), Column("accuracy", "final eval accuracy % (mean)", 1),
                Column("accuracy_min", "min", 1), Column("accuracy_max", "max", 1),

@@ -42,7 +42,7 @@ from hebbrun.report.figures import (
     run_box_plot,
     styles_for,
 )
-from hebbrun.report.pool import Sample, completed_episodes, completed_runs
+from hebbrun.report.pool import Sample, arm_wall_time, completed_episodes, completed_runs
 from hebbrun.report.section import FigureEntry
 from hebbrun.report.summary_tables import (
     STUCK,
@@ -415,23 +415,6 @@ def crashes_per_episode(episodes: pd.DataFrame, title: str = "",
 
 # --------------------------------------------------------------------------- vs PPO on the car
 
-def _wall(sample: Sample) -> pd.DataFrame:
-    """Per (arm, repeat) the wall time of the stage ``total`` (s)."""
-    timings = sample.table("timings")
-    if timings is None or timings.empty:
-        return pd.DataFrame(columns=["arm", "repeat", "wall_time_s"])
-    total = timings[timings["stage"].astype(str) == "total"]
-    return total[["arm", "repeat", "wall_time_s"]]
-
-
-def _arm_wall(sample: Sample, arm: str) -> float | None:
-    """The wall time of an arm: the longest repeat (the repeats of an arm run batched, so a
-    repeat's total is the time from the batch's start to its end)."""
-    wall = _wall(sample)
-    values = wall.loc[wall["arm"].astype(str) == arm, "wall_time_s"]
-    return float(values.max()) if len(values) else None
-
-
 def _ticks(sample: Sample | None, key: str) -> int | None:
     """A positive tick count of the sample's config (``protocol.success_ticks``), else None."""
     value = _config(sample, key) if sample is not None else None
@@ -556,7 +539,7 @@ def car_table(crash: Sample | None, laps: Sample | None) -> Table:
             "succeeded": f"{int(mine['ticks'].notna().sum())}/{len(mine)}" if len(mine) else "",
             "ticks_median": spread["median"], "ticks_min": spread["min"],
             "ticks_max": spread["max"], "final_laps": _spread(mine["final_laps"])["mean"],
-            "wall_crash": _arm_wall(crash, arm) if crash is not None else None}
+            "wall_crash": arm_wall_time(crash, arm) if crash is not None else None}
         seg = segments[segments["arm"] == arm]
         if len(seg):
             last = seg[seg["episode"] == seg["episode"].max()]
@@ -567,7 +550,7 @@ def car_table(crash: Sample | None, laps: Sample | None) -> Table:
                 clean = run[run["crashes"] == 0]
                 first_clean.append(float(clean["ticks_end"].iloc[0]) if len(clean) else np.nan)
             row["laps_clean"] = _spread(pd.Series(first_clean))["median"]
-            row["wall_laps"] = _arm_wall(laps, arm)
+            row["wall_laps"] = arm_wall_time(laps, arm)
         rows.append(row)
     columns = [Column("arm", "agent"), Column("runs", "runs", 0),
                Column("succeeded", f"crash-free {episode} episode"),
