@@ -167,7 +167,7 @@ experiments:
         value: 343.3
         source: "MSc thesis sec. 5-2: 'solved in an average of 343.3 episodes' (10 runs, global reward / episodic modulation)"
 
-  # Issue 14: the claim of sec. 2-2-4 about [1] as three experiments (presets
+  # Sensor degradation: the claim of sec. 2-2-4 about [1] as three experiments (presets
   # sensor_degradation, sensor_noise, sensor_dead; docs/sensor-degradation.md). The report
   # draws the degradation figure from the arms' resolved env configs (definitions.degradation).
   - name: sensor_degradation

@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 14, sweep 3 of 3: dead rangefinders (env.dead_sensors, indices reading 0): none,
+# Sensor degradation, sweep 3 of 3: dead rangefinders (env.dead_sensors, indices reading 0): none,
 # the middle one (5, straight ahead: also eq. 5-1's distance term), one side (0, left,
 # -90 degrees: the outer wall on this clockwise track) and two (4 and 6, either side of
 # straight ahead). Laps protocol (10,000 ticks, learning on), 100 runs per cell, sensor

@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 14, sweep 1 of 3: rangefinder length. MSc 2-2-4 on its reference [1] (Bowren et
+# Sensor degradation, sweep 1 of 3: rangefinder length. MSc 2-2-4 on its reference [1] (Bowren et
 # al.): "if the length of the rangefinders increases, which makes distinguishing different
 # situations more difficult, novelty-Raahn experiences fewer failures in completing laps
 # than Hebbian". Laps protocol (10,000 ticks, learning on), 100 runs per cell, for hebbian,

@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 14, sweep 2 of 3: additive Gaussian noise on the rangefinder activations
+# Sensor degradation, sweep 2 of 3: additive Gaussian noise on the rangefinder activations
 # (env.sensor_noise = its SD in activation units, clipped to [0, 1]; drawn from each run's
 # seed stream). Laps protocol (10,000 ticks, learning on), 100 runs per cell, sensor length
 # 350. Failure: fewer than 9 laps; stuck: fewer than 1. See docs/sensor-degradation.md.
