@@ -46,6 +46,9 @@ class Learner(ABC):
     config_class: ClassVar[type | None] = None
     #: file suffix of :meth:`save` (one seed's state)
     artifact_suffix: ClassVar[str] = ".npz"
+    #: declares :meth:`frozen_policy` (the protocols' frozen-policy evaluation refuses a
+    #: learner without it, in one line, before the run)
+    has_frozen_policy: ClassVar[bool] = False
 
     batch_size: int
     diverged: np.ndarray
@@ -144,6 +147,17 @@ class Learner(ABC):
         their deterministic policy, without output noise)."""
         raise NotImplementedError(f"agent '{self.name}' is driven with act(); it has no "
                                   "standalone policy")
+
+    def frozen_policy(self) -> Callable[[np.ndarray], np.ndarray]:
+        """A snapshot of every seed's current policy, batched over the seeds: observations
+        (B, n_obs), row b for seed b, -> the env's actions of seed b's policy (B, controls)
+        (or (B,) int on a discrete env), as :meth:`act` returns them with learning and
+        exploration noise off (PPO's and SAC's mean action, the Hebbian output without its
+        output noise). Calling it never changes the learner (no weight, autoencoder,
+        novelty-buffer or modulation update, no draw from its random streams), and later
+        updates of the learner do not change it. A seed's actions depend only on its own
+        row. Learners that provide it set :attr:`has_frozen_policy`."""
+        raise NotImplementedError(f"agent '{self.name}' has no frozen policy")
 
     def train(self, index: int, make_env: Callable[[], Any], seed: int, total_steps: int,
               on_episode: Callable[[int, float, int], bool] | None = None,

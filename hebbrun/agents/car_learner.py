@@ -58,7 +58,12 @@ import numpy as np
 
 from hebbrun.agents.base import Learner
 from hebbrun.agents.hebbian_network import EpisodeMemory, HebbianNetwork
-from hebbrun.agents.networks import LOGISTIC, event_counter, propagate_frozen
+from hebbrun.agents.networks import (
+    LOGISTIC,
+    event_counter,
+    propagate_frozen,
+    propagate_layer,
+)
 from hebbrun.agents.rules import centred
 from hebbrun.core.config import typed
 from hebbrun.core.declarations import (
@@ -105,6 +110,7 @@ class CarStructureLearner(Learner):
     n_outputs: ClassVar[int] = 1
     #: how pairing messages describe its outputs
     role: ClassVar[str] = "steers (1 output)"
+    has_frozen_policy: ClassVar[bool] = True
 
     @classmethod
     def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration | None:
@@ -253,6 +259,37 @@ class CarStructureLearner(Learner):
                 actions[:, :x.shape[1]] = 0.5 if diverged else x
                 return actions
             return np.zeros(n, dtype=np.int64) if diverged else output_to_action(x)
+
+        return act
+
+    def frozen_policy(self):
+        """Every seed's current network, batched (:meth:`Learner.frozen_policy`): the
+        propagation of :meth:`act` on copies of the weights, without output noise, no buffer
+        offer and no learning; diverged seeds act neutrally as in :meth:`act`."""
+        layers = [w.copy() for w in (self.network.encoder, self.network.output)
+                  if w is not None]
+        preprocessing, continuous = self.preprocessing, self.continuous
+        diverged = self.diverged.copy()
+        controls = self._actions.shape[1]
+        B = self.batch_size
+        no_noise, keys = np.zeros(B), np.zeros(B, dtype=np.uint64)
+
+        def act(observations: np.ndarray) -> np.ndarray:
+            x = np.ascontiguousarray(observations, dtype=np.float64)
+            if preprocessing is not None:
+                x = preprocess(x, *preprocessing)
+            for weights in layers:
+                out = np.zeros((B, weights.shape[1]))
+                propagate_layer(weights, x, out, LOGISTIC, no_noise, keys, np.uint64(0))
+                x = out
+            if continuous:
+                actions = np.full((B, controls), CONSTANT_ACCELERATION)
+                actions[:, :x.shape[1]] = x
+                actions[diverged, :x.shape[1]] = 0.5
+                return actions
+            actions = output_to_action(x)
+            actions[diverged] = 0
+            return actions
 
         return act
 

@@ -40,6 +40,13 @@ from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
 from hebbrun.modulation.rewards import distance_speed_reward, eq_5_1_weights
 from hebbrun.protocols.base import Arm, Job
+from hebbrun.protocols.frozen_eval import (
+    FROZEN_EVAL_TABLE,
+    FROZEN_SUCCESS,
+    FrozenEvaluator,
+    frozen_eval_on,
+    ticks_to_frozen_success,
+)
 
 #: what the car protocols need an env to declare: a batched tick simulation whose episodes
 #: they end, the per-tick signals they pass to learners and the walls (static data)
@@ -166,7 +173,14 @@ class Trajectory:
 
 
 class CarSession:
-    """Batched cars + learners for the jobs of one arm, with per-car episode statistics."""
+    """Batched cars + learners for the jobs of one arm, with per-car episode statistics.
+
+    ``run_ticks`` (B,) counts the ticks each seed's run has driven (not after it finished).
+    With frozen evaluation on in the protocol's config (``protocol.eval_every`` > 0,
+    :mod:`hebbrun.protocols.frozen_eval`), ``frozen`` drives the seeds' frozen policies at
+    the checkpoints of their run ticks (before the first tick, then after every tick that
+    reaches one); it is None otherwise.
+    """
 
     def __init__(self, arm: Arm, jobs: list[Job], rng, reward_cfg: Any = None) -> None:
         self.arm = arm
@@ -186,6 +200,11 @@ class CarSession:
         self.speed_sum = np.zeros(self.batch_size)
         self.blocked_ticks = np.zeros(self.batch_size, dtype=np.int64)
         self.recording: Trajectory | None = None
+        self.run_ticks = np.zeros(self.batch_size, dtype=np.int64)
+        self.frozen = (FrozenEvaluator(declared.make_sim, self.learner, rng.keys,
+                                       reward_cfg.eval_every, reward_cfg.eval_ticks)
+                       if frozen_eval_on(reward_cfg) else None)
+        self._started = False
 
     # --- episode statistics ------------------------------------------------------------
 
@@ -195,7 +214,12 @@ class CarSession:
         self.blocked_ticks[mask] = 0
 
     def tick(self, learning: np.ndarray) -> None:
-        """One tick of every car (learning where ``learning`` is true) and its statistics."""
+        """One tick of every car (learning where ``learning`` is true) and its statistics;
+        then the frozen drives of the seeds whose run tick is a checkpoint."""
+        running = ~self.finished
+        if self.frozen is not None and not self._started:
+            self.frozen.checkpoint(self.run_ticks, running)  # the initial policies (tick 0)
+        self._started = True
         # r_k of the state observed at tick k (eq. 5-1), before the learner moves the car
         before = self.driver.capture()
         self.reward_sum += distance_speed_reward(before.observation, before.speed,
@@ -213,6 +237,9 @@ class CarSession:
             self.recording.position.append(self.sim.position[cars].copy())
             self.recording.heading.append(self.sim.heading[cars].copy())
             self.recording.crashed.append(self.sim.crashed[cars].copy())
+        self.run_ticks += running
+        if self.frozen is not None:
+            self.frozen.checkpoint(self.run_ticks, running & ~self.finished)
 
     def episode_rows(self, cars: np.ndarray) -> list[dict]:
         """Metric rows of the current episode of each car in ``cars`` (indices)."""
@@ -303,8 +330,15 @@ def finish_car_run(session: CarSession, car: int, job: Job, rows: list[dict], ru
     diverged = bool(session.diverged[car])
     run = {"status": "diverged" if diverged else "complete", **run}
     steps = int(sum(row["ticks"] for row in rows))
-    return RepeatResult(repeat=job.repeat, episodes=rows, run=run,
-                        timing=[{"stage": "total", "wall_time_s": wall_time_s, "steps": steps}],
+    timing = [{"stage": "total", "wall_time_s": wall_time_s, "steps": steps}]
+    tables = {}
+    frozen = getattr(session, "frozen", None)
+    if frozen is not None:  # frozen evaluation on: its rows, first crash-free drive, time
+        tables[FROZEN_EVAL_TABLE] = frozen.rows[car]
+        run[FROZEN_SUCCESS] = ticks_to_frozen_success(frozen.rows[car])
+        timing.append(frozen.timing(car))
+    return RepeatResult(repeat=job.repeat, episodes=rows, run=run, timing=timing,
+                        tables=tables,
                         message=diverged_message(session, car) if diverged else "",
                         agent_state=session.learner.dump(car),
                         agent_suffix=session.learner.artifact_suffix)

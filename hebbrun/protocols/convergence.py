@@ -36,11 +36,19 @@ from hebbrun.protocols.car_session import (
     check_car_arm,
     finish_car_run,
 )
+from hebbrun.protocols.frozen_eval import (
+    FrozenEvalConfig,
+    check_frozen_eval,
+    frozen_ticks,
+    with_frozen_eval,
+)
 
 
 @dataclass
-class ConvergenceConfig(CarRewardConfig):
-    """Schema of ``conf/protocol/convergence.yaml``."""
+class ConvergenceConfig(CarRewardConfig, FrozenEvalConfig):
+    """Schema of ``conf/protocol/convergence.yaml``. ``eval_every`` / ``eval_ticks``:
+    frozen-policy evaluation (:mod:`hebbrun.protocols.frozen_eval`), off by default (0) so
+    that the thesis protocol is unchanged."""
 
     name: str = "convergence"
     #: thesis: 15
@@ -71,13 +79,22 @@ class ConvergenceProtocol(Protocol):
             "final_mean_reward", "blocked_ticks", "ticks", "stuck_blocked_share",
             "in the last episode at least {threshold:.0%} of its ticks blocked (blocked_ticks "
             "/ ticks of episodes.csv: touching a wall without moving)"),))
-    report = "hebbrun.protocols.reports.car:CONVERGENCE"
+    report = "hebbrun.protocols.reports.frozen_eval:CONVERGENCE"
+
+    def __init__(self, cfg) -> None:
+        super().__init__(cfg)
+        self.contract = with_frozen_eval(type(self).contract, cfg)
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm, self.name)
+        check_frozen_eval(arm, self.cfg)
+
+    def learning_ticks(self) -> int:
+        """Run ticks of one repeat."""
+        return int(self.cfg.episodes) * int(self.cfg.ticks_per_episode)
 
     def budget(self, arm: Arm) -> int:
-        return int(self.cfg.episodes) * int(self.cfg.ticks_per_episode)
+        return self.learning_ticks() + frozen_ticks(self.cfg, self.learning_ticks())
 
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()
@@ -85,7 +102,10 @@ class ConvergenceProtocol(Protocol):
         session = CarSession(arm, jobs, self.batch_rng(jobs), self.cfg)
         learning = np.ones(len(jobs), dtype=bool)
         rows: list[list[dict]] = [[] for _ in jobs]
+        # the frozen drives' ticks count beside the run's (batch ticks either way)
         bar = progress(total=self.budget(arm), desc=f"{arm.name} ticks", unit="tick")
+        if session.frozen is not None:
+            session.frozen.on_drive = lambda seeds, ticks: bar.update(ticks)
         for _ in range(int(self.cfg.episodes)):
             running = everyone[~session.finished]  # a diverged seed's last episode is kept
             for _ in range(int(self.cfg.ticks_per_episode)):

@@ -42,11 +42,21 @@ from hebbrun.protocols.car_session import (
     recorded_cars,
     recording_bytes,
 )
+from hebbrun.protocols.frozen_eval import (
+    FrozenEvalConfig,
+    check_frozen_eval,
+    checkpoints_in,
+    frozen_eval_on,
+    frozen_ticks,
+    with_frozen_eval,
+)
 
 
 @dataclass
-class CrashCountConfig(CarRewardConfig):
-    """Schema of ``conf/protocol/crash_count.yaml``."""
+class CrashCountConfig(CarRewardConfig, FrozenEvalConfig):
+    """Schema of ``conf/protocol/crash_count.yaml``. ``eval_every`` / ``eval_ticks``:
+    frozen-policy evaluation (:mod:`hebbrun.protocols.frozen_eval`), off by default (0) so
+    that the thesis protocol is unchanged."""
 
     name: str = "crash_count"
     #: an episode lasts at least this long; a later crash ends it at once
@@ -90,21 +100,29 @@ class CrashCountProtocol(Protocol):
                    "success", "final_laps", "no crash-free episode within the episode budget "
                    "(final_laps empty; the mean and median are over the runs that succeeded)"),
                stuck_laps("final_laps", "in the crash-free final episode")))
-    report = "hebbrun.protocols.reports.car:CRASH_COUNT"
+    report = "hebbrun.protocols.reports.frozen_eval:CRASH_COUNT"
+
+    def __init__(self, cfg) -> None:
+        super().__init__(cfg)
+        self.contract = with_frozen_eval(type(self).contract, cfg)
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm, self.name)
+        check_frozen_eval(arm, self.cfg)
         if self.cfg.min_ticks > self.cfg.success_ticks:
             from hebbrun.core.config import ConfigError
 
             raise ConfigError("protocol.min_ticks: must not exceed protocol.success_ticks")
 
-    def budget(self, arm: Arm) -> int:
-        # worst case: every episode fails right before success_ticks
+    def learning_ticks(self) -> int:
+        """Run ticks of one repeat at most: every episode fails right before success_ticks."""
         return int(self.cfg.max_episodes) * int(self.cfg.success_ticks)
 
+    def budget(self, arm: Arm) -> int:
+        return self.learning_ticks() + frozen_ticks(self.cfg, self.learning_ticks())
+
     def planned_bytes(self, arm: Arm, batch_size: int) -> int:
-        return recording_bytes(self.budget(arm), self.cfg.record_repeats, batch_size)
+        return recording_bytes(self.learning_ticks(), self.cfg.record_repeats, batch_size)
 
     def run(self, arm: Arm, jobs: list[Job], progress) -> Iterator[RepeatResult]:
         started = time.perf_counter()
@@ -115,8 +133,14 @@ class CrashCountProtocol(Protocol):
         succeeded = np.zeros(n, dtype=bool)
         emitted = np.zeros(n, dtype=bool)
         session.start_recording(recorded_cars(jobs, int(self.cfg.record_repeats)))
-        bar = progress(total=n * int(self.cfg.max_episodes), desc=f"{arm.name} episodes",
+        # frozen drives count beside the episodes (at most checkpoints_in(...) per seed)
+        drives = (checkpoints_in(self.learning_ticks(), int(self.cfg.eval_every))
+                  if frozen_eval_on(self.cfg) else 0)
+        bar = progress(total=n * (int(self.cfg.max_episodes) + drives),
+                       desc=f"{arm.name} episodes" + (" + frozen drives" if drives else ""),
                        unit="episode")
+        if drives:
+            session.frozen.on_drive = lambda seeds, ticks: bar.update(seeds)
         learning = np.ones(n, dtype=bool)
         while not emitted.all():
             session.tick(learning)
@@ -136,6 +160,8 @@ class CrashCountProtocol(Protocol):
                 wall = time.perf_counter() - started
                 for car in np.flatnonzero(done):
                     bar.update(int(self.cfg.max_episodes) - int(episodes[car]))
+                    if drives:
+                        bar.update(drives - session.frozen.drives(car))
                     yield self._result(session, car, jobs[car], rows[car],
                                        bool(succeeded[car]), wall)
                 emitted |= done

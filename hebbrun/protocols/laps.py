@@ -33,11 +33,19 @@ from hebbrun.protocols.car_session import (
     recorded_cars,
     recording_bytes,
 )
+from hebbrun.protocols.frozen_eval import (
+    FrozenEvalConfig,
+    check_frozen_eval,
+    frozen_ticks,
+    with_frozen_eval,
+)
 
 
 @dataclass
-class LapsConfig(CarRewardConfig):
-    """Schema of ``conf/protocol/laps.yaml``."""
+class LapsConfig(CarRewardConfig, FrozenEvalConfig):
+    """Schema of ``conf/protocol/laps.yaml``. ``eval_every`` / ``eval_ticks``: frozen-policy
+    evaluation (:mod:`hebbrun.protocols.frozen_eval`; run ticks count whether learning is on
+    or not), off by default (0) so that the thesis protocol is unchanged."""
 
     name: str = "laps"
     #: the reward of learners that read one (CarRewardConfig): lap progress
@@ -66,13 +74,18 @@ class LapsProtocol(Protocol):
         objective="laps:mean",
         ranges=car_ranges("laps"),
         rules=(stuck_laps("laps", "in the run"),))
-    report = "hebbrun.protocols.reports.car:LAPS"
+    report = "hebbrun.protocols.reports.frozen_eval:LAPS"
+
+    def __init__(self, cfg) -> None:
+        super().__init__(cfg)
+        self.contract = with_frozen_eval(type(self).contract, cfg)
 
     def check_arm(self, arm: Arm) -> None:
         check_car_arm(arm, self.name)
+        check_frozen_eval(arm, self.cfg)
 
     def budget(self, arm: Arm) -> int:
-        return int(self.cfg.ticks)
+        return int(self.cfg.ticks) + frozen_ticks(self.cfg, int(self.cfg.ticks))
 
     def planned_bytes(self, arm: Arm, batch_size: int) -> int:
         return recording_bytes(self.cfg.ticks, self.cfg.record_repeats, batch_size)
@@ -86,8 +99,13 @@ class LapsProtocol(Protocol):
         ticks, segment = int(self.cfg.ticks), self.cfg.segment_ticks
         segments: list[list[dict]] = [[] for _ in jobs]
         previous, angle = None, session.sim.lap_angle.copy()
-        for tick in progress(range(ticks), desc=f"{arm.name} ticks", unit="tick"):
+        # the frozen drives' ticks count beside the run's (batch ticks either way)
+        bar = progress(total=self.budget(arm), desc=f"{arm.name} ticks", unit="tick")
+        if session.frozen is not None:
+            session.frozen.on_drive = lambda seeds, frozen: bar.update(frozen)
+        for tick in range(ticks):
             session.tick(learning)
+            bar.update(1)
             if segment and ((tick + 1) % int(segment) == 0 or tick + 1 == ticks):
                 totals = session.episode_rows(everyone)
                 # laps driven in the segment, either way round (the run's laps is |total| / 360)
@@ -99,6 +117,7 @@ class LapsProtocol(Protocol):
                     segments[car].append(row)
                 previous, angle = totals, session.sim.lap_angle.copy()
                 session.learner.reset_diagnostics()
+        bar.close()
         wall = time.perf_counter() - started
         rows = previous if segment else session.episode_rows(everyone)
         for car, job in enumerate(jobs):

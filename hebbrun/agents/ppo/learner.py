@@ -77,6 +77,7 @@ class BatchedPPOLearner(Learner):
 
     name = "ppo"
     config_class = BatchedPPOConfig
+    has_frozen_policy = True
 
     @classmethod
     def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration:
@@ -211,6 +212,33 @@ class BatchedPPOLearner(Learner):
         if index in self._stopped_policy:
             return self._stopped_policy[index]
         return self.agent.policy(int(index))
+
+    def frozen_policy(self) -> Callable[[np.ndarray], np.ndarray]:
+        """Every seed's deterministic policy, batched (:meth:`Learner.frozen_policy`): the
+        mean action clipped to the box (the most probable discrete action) of copies of the
+        actor's parameters (those of the moment training stopped, for a stopped seed)."""
+        import torch
+
+        from hebbrun.rl.batched_nets import BatchedMLP
+
+        params = self.state_dict()
+        layers = sum(1 for key in params if key.startswith("params.actor.")
+                     and key.endswith(".weight"))
+        actor = BatchedMLP([torch.from_numpy(params[f"params.actor.{i}.weight"])
+                            for i in range(layers)],
+                           [torch.from_numpy(params[f"params.actor.{i}.bias"])
+                            for i in range(layers)], self.agent.hp.activation)
+        agent, B = self.agent, self.batch_size
+
+        def act(observations: np.ndarray) -> np.ndarray:
+            obs = np.ascontiguousarray(observations, dtype=np.float32).reshape(B, 1, -1)
+            with torch.no_grad():
+                out = actor(torch.from_numpy(obs))[:, 0]
+            if agent.discrete:
+                return torch.argmax(out, dim=-1).numpy()
+            return agent.env_actions(out.numpy())
+
+        return act
 
     # --- driven tick by tick (online on the car; acting anywhere) -----------------------
 

@@ -55,6 +55,7 @@ class PPOLearner(Learner):
 
     name = "ppo_sb3"
     config_class = PPOConfig
+    has_frozen_policy = True
 
     @classmethod
     def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration:
@@ -149,6 +150,30 @@ class PPOLearner(Learner):
 
     def policy(self, index: int, deterministic: bool = True) -> Callable[[np.ndarray], np.ndarray]:
         return policy_actor(self._model(index), deterministic=deterministic)
+
+    def frozen_policy(self) -> Callable[[np.ndarray], np.ndarray]:
+        """Every seed's deterministic policy (:meth:`Learner.frozen_policy`): the mode of a
+        copy of each model's policy, continuous actions clipped to the box as in
+        :meth:`act`."""
+        import copy
+
+        import torch
+
+        policies = [copy.deepcopy(self._model(b).policy) for b in range(self.batch_size)]
+        template = self._actions
+
+        def act(observations: np.ndarray) -> np.ndarray:
+            obs = torch.as_tensor(np.asarray(observations, dtype=np.float32))
+            actions = np.zeros_like(template)
+            with torch.no_grad():
+                for b, policy in enumerate(policies):
+                    mode = policy.get_distribution(obs[b:b + 1]).mode()
+                    actions[b] = mode.numpy().reshape(actions[b].shape)
+            if self.discrete:
+                return actions
+            return np.clip(actions, self.action_low, self.action_high)
+
+        return act
 
     # --- driven step by step (online learning on the car; acting anywhere) --------------
 

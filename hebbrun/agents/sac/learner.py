@@ -61,6 +61,7 @@ class BatchedSACLearner(Learner):
 
     name = "sac"
     config_class = SACConfig
+    has_frozen_policy = True
 
     @classmethod
     def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration | None:
@@ -126,6 +127,27 @@ class BatchedSACLearner(Learner):
 
     def policy(self, index: int, deterministic: bool = True) -> Callable[[np.ndarray], np.ndarray]:
         return self.agent.policy(int(index))
+
+    def frozen_policy(self) -> Callable[[np.ndarray], np.ndarray]:
+        """Every seed's deterministic policy, batched (:meth:`Learner.frozen_policy`):
+        ``tanh(mean)`` of copies of the actor's layers, rescaled to the action box."""
+        import torch
+
+        from hebbrun.rl.batched_nets import BackpropMLP
+
+        agent, B = self.agent, self.batch_size
+        net, A = agent.actor_net, agent.action_dim
+        # the actor's layers (copies of the seeds' rows), run as BatchedSAC.policy runs them
+        snapshot = BackpropMLP([w[:B].clone() for w in net._weights],
+                               [b[:B, 0].clone() for b in net._biases], agent.hp.activation)
+
+        def act(observations: np.ndarray) -> np.ndarray:
+            obs = np.ascontiguousarray(observations, dtype=np.float32).reshape(B, 1, -1)
+            with torch.no_grad():
+                mean = snapshot.forward(torch.from_numpy(obs), train=False)[:, 0, :A]
+            return agent.env_actions(torch.tanh(mean).numpy())
+
+        return act
 
     def state_dict(self) -> dict[str, np.ndarray]:
         """Every seed's actor, critics, targets and entropy coefficient (seed axis first)."""

@@ -55,6 +55,7 @@ class SB3SACLearner(Learner):
 
     name = "sac_sb3"
     config_class = SB3SACConfig
+    has_frozen_policy = True
 
     @classmethod
     def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration | None:
@@ -158,6 +159,27 @@ class SB3SACLearner(Learner):
             actions, _ = model.predict(np.asarray(observation, dtype=np.float32),
                                        deterministic=True)
             return np.asarray(actions)
+
+        return act
+
+    def frozen_policy(self) -> Callable[[np.ndarray], np.ndarray]:
+        """Every seed's deterministic policy (:meth:`Learner.frozen_policy`): ``tanh(mean)``
+        of a copy of each model's actor, rescaled to the action box as :meth:`act` does."""
+        import copy
+
+        import torch
+
+        actors = [copy.deepcopy(model.actor) for model in self.models]
+        policies = [model.policy for model in self.models]  # unscale_action: the box only
+
+        def act(observations: np.ndarray) -> np.ndarray:
+            obs = torch.as_tensor(np.asarray(observations, dtype=np.float32))
+            out = np.zeros((len(actors), self.action_dim))
+            with torch.no_grad():
+                for b, actor in enumerate(actors):
+                    mean, _, _ = actor.get_action_dist_params(obs[b:b + 1])
+                    out[b] = policies[b].unscale_action(torch.tanh(mean).numpy())[0]
+            return out
 
         return act
 
