@@ -113,8 +113,10 @@ def test_crash_count_csvs_schema_and_first_crash_free_drive(tmp_path):
         "learn_tick": "int", "laps": "float", "crashes": "int", "blocked_share": "float"}
     assert manifest["contract"]["runs"]["ticks_to_frozen_success"] == "int"
     timings = pd.read_csv(run_dir / "timings.csv")
-    frozen_rows = timings[timings.stage == "frozen_eval"]
+    frozen_rows = timings[timings.stage == "frozen_eval"].set_index(["arm", "repeat"])
     assert len(frozen_rows) == len(runs)
+    drives = frozen.groupby(["arm", "repeat"]).size()
+    assert (frozen_rows.steps == drives.reindex(frozen_rows.index) * 30).all()
     # the report reads the run: the CSVs checked against the contract and the parts
     from hebbrun.report.load import read_run
 
@@ -277,3 +279,74 @@ def test_bad_frozen_options_are_one_line_exit_2_and_create_nothing(refusals, cas
     assert len(lines) == 1, outcome["stderr"]
     assert lines[0] == "hebbrun: error: " + expected
     assert list(outcome["cwd"].iterdir()) == []
+
+
+# --------------------------------------------------------------------------- progress
+
+def _bars(overrides: list[str]):
+    from hebbrun.engine.experiment import build_experiment
+    from hebbrun.engine.progress import CountingBar
+    from hebbrun.protocols.base import Job
+
+    experiment = build_experiment(compose_cfg(overrides))
+    arm = experiment.arms[0]
+    jobs = [Job(arm, r, np.random.SeedSequence([5, r])) for r in range(2)]
+    bars = []
+
+    def progress(iterable=None, **kwargs):
+        bars.append(CountingBar(iterable, **kwargs))
+        return bars[-1]
+
+    results = list(experiment.protocol.run(arm, jobs, progress))
+    return bars, results
+
+
+def test_frozen_drives_count_in_the_progress_bar():
+    # convergence: 10 run ticks + 4 checkpoints (0, 3, 6, 9) x 4 frozen ticks (batch ticks)
+    [bar], _ = _bars(["experiment=convergence", "protocol.episodes=2",
+                      "protocol.ticks_per_episode=5", "protocol.eval_every=3",
+                      "protocol.eval_ticks=4"])
+    assert (bar.total, bar.n) == (10 + 4 * 4, 10 + 4 * 4)
+    # laps: 12 run ticks + checkpoints 0, 5, 10 of 3 ticks
+    [bar], _ = _bars(["experiment=laps_original", "protocol.ticks=12", "protocol.eval_every=5",
+                      "protocol.eval_ticks=3"])
+    assert (bar.total, bar.n) == (12 + 3 * 3, 12 + 3 * 3)
+    # crash_count: per seed, episodes and frozen drives (at most 3 x 120 / 50 + 1 = 8)
+    [bar], results = _bars([*TINY_CRASH_COUNT, *FROZEN])
+    assert bar.total == 2 * (3 + 8) and bar.n == bar.total
+    assert "frozen drives" in bar.desc
+    assert sum(len(r.tables["frozen_eval"]) for r in results) <= bar.total
+
+
+# --------------------------------------------------------------------------- report
+
+def test_the_report_draws_the_frozen_learning_curves(tmp_path):
+    from hebbrun.core.published import DEFAULT_SUITES_DIR, References, load_suites
+    from hebbrun.report.build import protocol_report
+    from hebbrun.report.context import context_for
+    from hebbrun.report.load import collect
+    from hebbrun.report.pool import group_runs
+
+    run_dir = run(tmp_path, [*TINY_CRASH_COUNT, *FROZEN])
+    (sample,) = group_runs(collect([run_dir.parent]).runs)
+    ctx = context_for(sample, References(load_suites(DEFAULT_SUITES_DIR)))
+    figures = {e.name: e for e in protocol_report(sample.protocol).figures(sample, ctx)}
+    assert "fig5-2_crashes" in figures  # the protocol's own figures stay
+    entry = figures["frozen_eval_curves"]
+    assert "wall time is not on this axis" in entry.caption
+    laps_ax, crashes_ax, runs_ax = entry.figure.axes
+    assert "run ticks" in runs_ax.get_xlabel()
+    frozen = pd.read_csv(run_dir / "frozen_eval.csv")
+    hebbian = frozen[frozen.arm == "hebbian"]
+    median = hebbian.groupby("learn_tick").crashes.median()
+    [line] = [line for line in crashes_ax.get_lines() if line.get_label().startswith("hebbian")]
+    np.testing.assert_array_equal(line.get_xdata(), median.index.to_numpy(float))
+    np.testing.assert_array_equal(line.get_ydata(), median.to_numpy(float))
+    for collection in crashes_ax.collections:  # the bands: never below 0 crashes
+        for path in collection.get_paths():
+            assert (path.vertices[:, 1] >= 0).all()
+    # a run without evaluation has no such figure
+    off = run(tmp_path / "off", TINY_CRASH_COUNT)
+    (plain,) = group_runs(collect([off.parent]).runs)
+    names = [e.name for e in protocol_report(plain.protocol).figures(plain, ctx)]
+    assert "frozen_eval_curves" not in names

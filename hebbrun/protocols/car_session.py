@@ -326,17 +326,21 @@ def recorded_cars(jobs: list[Job], record_repeats: int) -> np.ndarray:
 def finish_car_run(session: CarSession, car: int, job: Job, rows: list[dict], run: dict,
                    wall_time_s: float) -> RepeatResult:
     """RepeatResult of one car with the status (complete / diverged), timing and the
-    learner's final state (saved in ``artifacts/``) filled in."""
+    learner's final state (saved in ``artifacts/``) filled in; with frozen evaluation, its
+    frozen_eval rows, ``ticks_to_frozen_success`` and the drives' wall time (timings stage
+    ``frozen_eval``; the ``total`` stage is then the run's wall time without them)."""
     diverged = bool(session.diverged[car])
     run = {"status": "diverged" if diverged else "complete", **run}
     steps = int(sum(row["ticks"] for row in rows))
-    timing = [{"stage": "total", "wall_time_s": wall_time_s, "steps": steps}]
-    tables = {}
+    tables, frozen_timing = {}, []
     frozen = getattr(session, "frozen", None)
     if frozen is not None:  # frozen evaluation on: its rows, first crash-free drive, time
         tables[FROZEN_EVAL_TABLE] = frozen.rows[car]
         run[FROZEN_SUCCESS] = ticks_to_frozen_success(frozen.rows[car])
-        timing.append(frozen.timing(car))
+        frozen_timing = [frozen.timing(car)]
+        # "total" stays the learning run's wall time, comparable with evaluation off
+        wall_time_s -= frozen_timing[0]["wall_time_s"]
+    timing = [{"stage": "total", "wall_time_s": wall_time_s, "steps": steps}, *frozen_timing]
     return RepeatResult(repeat=job.repeat, episodes=rows, run=run, timing=timing,
                         tables=tables,
                         message=diverged_message(session, car) if diverged else "",

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from hebbrun.core.stats import UNBOUNDED, Bounds, per_group
 from hebbrun.protocols.base import ProtocolReport
@@ -80,6 +81,7 @@ def frozen_curves(frame: pd.DataFrame, eval_ticks: Any = None, title: str = "",
         counts = per_group(per_checkpoint(frame, arm, "crashes"))
         runs.step(counts["keys"], counts["n"], where="post", color=styles[arm].colour)
     runs.set_ylabel("runs")
+    runs.yaxis.set_major_locator(MaxNLocator(integer=True))
     runs.set_xlabel("run ticks before the checkpoint (env ticks of the learning run; the same "
                     "axis for every agent)")
     runs.grid(alpha=0.3)
