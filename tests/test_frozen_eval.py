@@ -124,9 +124,10 @@ def test_crash_count_csvs_schema_and_first_crash_free_drive(tmp_path):
     assert not data.edited and "frozen_eval" in data.contract.tables
 
 
-def test_the_learning_run_is_byte_identical_with_evaluation_on_or_off(tmp_path):
-    off = run(tmp_path, TINY_CRASH_COUNT)
-    on = run(tmp_path, [*TINY_CRASH_COUNT, *FROZEN])
+@pytest.mark.parametrize("env", [[], ["env.sensor_noise=0.05"]], ids=["clean", "sensor_noise"])
+def test_the_learning_run_is_byte_identical_with_evaluation_on_or_off(tmp_path, env):
+    off = run(tmp_path, [*TINY_CRASH_COUNT, *env])
+    on = run(tmp_path, [*TINY_CRASH_COUNT, *env, *FROZEN])
     assert (off / "episodes.csv").read_bytes() == (on / "episodes.csv").read_bytes()
     runs_on = pd.read_csv(on / "runs.csv").drop(columns="ticks_to_frozen_success")
     pd.testing.assert_frame_equal(pd.read_csv(off / "runs.csv"), runs_on)
@@ -135,10 +136,15 @@ def test_the_learning_run_is_byte_identical_with_evaluation_on_or_off(tmp_path):
         assert (off / "artifacts" / name).read_bytes() == (on / "artifacts" / name).read_bytes()
 
 
-def test_batch_size_leaves_the_frozen_drives_unchanged(tmp_path):
-    together = csv_bytes(run(tmp_path, [*TINY_CRASH_COUNT, *FROZEN]))
-    assert csv_bytes(run(tmp_path, [*TINY_CRASH_COUNT, *FROZEN, "runner.batch_size=1"])) \
-        == together
+TINY_PPO = ["agent=ppo_car", "modulation=none", "protocol=crash_count", "env.track=raahn",
+            "repeats=3", "protocol.min_ticks=40", "protocol.success_ticks=120",
+            "protocol.max_episodes=3", "protocol.crash_penalty=100"]
+
+
+@pytest.mark.parametrize("overrides", [TINY_CRASH_COUNT, TINY_PPO], ids=["hebbian", "ppo"])
+def test_batch_size_leaves_the_frozen_drives_unchanged(tmp_path, overrides):
+    together = csv_bytes(run(tmp_path, [*overrides, *FROZEN]))
+    assert csv_bytes(run(tmp_path, [*overrides, *FROZEN, "runner.batch_size=1"])) == together
     assert len(together) == 3
 
 
