@@ -107,3 +107,14 @@ def test_the_callers_hydra_stays_initialised(tmp_path):
         hebbrun.run(None, [*COUNTING, "repeats=1"], config_dir=PLUGIN_CONF, cwd=tmp_path)
         assert GlobalHydra.instance().is_initialized()
         assert compose("config", overrides=["repeats=4"]).repeats == 4
+
+
+def test_an_objective_may_name_a_column_its_protocol_config_switches_on(tmp_path, capsys):
+    """ticks_to_frozen_success exists in runs.csv only with protocol.eval_every > 0: it is an
+    objective then, and refused (with the columns the run has) when the evaluation is off."""
+    frozen = ["objective=ticks_to_frozen_success:median", "runner.dry_run=true"]
+    assert hebbrun.run("crash_count", [*frozen, "protocol.eval_every=2500"], cwd=tmp_path) is None
+    with pytest.raises(ConfigError, match="^objective: 'ticks_to_frozen_success' is not a "
+                                          "runs.csv column of protocol crash_count"):
+        hebbrun.run("crash_count", frozen, cwd=tmp_path)
+    assert list(tmp_path.iterdir()) == []

@@ -257,7 +257,7 @@ def build_experiment(cfg: DictConfig, cwd: Path | None = None) -> Experiment:
     runner_node = merge_into_schema(RunnerConfig, top.runner, "runner")
     protocol_cfg = validate_node("protocol", top.protocol)
     protocol = PROTOCOLS[protocol_cfg.name](protocol_cfg)
-    objective = resolve_objective(top.get("objective"), type(protocol))
+    objective = resolve_objective(top.get("objective"), protocol)
     arms = build_arms(top, cwd)
     jobs = len(arms) * int(top.repeats)
     if jobs > MAX_JOBS:

@@ -72,10 +72,12 @@ def parse_objective(text: str, columns: Sequence[str], protocol: str,
     return Objective(column, aggregate)
 
 
-def resolve_objective(text: str | None, protocol_cls: type) -> Objective | None:
+def resolve_objective(text: str | None, protocol: Any) -> Objective | None:
     """The run's objective: ``text`` (the config key), else the protocol's default; None
-    when neither names one."""
-    spec = text if text not in (None, "") else getattr(protocol_cls, "objective", "")
+    when neither names one. ``protocol`` is the protocol instance: its contract may hold
+    columns its config switched on (e.g. ``ticks_to_frozen_success`` with
+    ``protocol.eval_every`` > 0), so the columns are read from the instance's contract."""
+    spec = text if text not in (None, "") else getattr(protocol, "objective", "")
     if not spec:
         return None
-    return parse_objective(str(spec), tuple(protocol_cls.run_columns), protocol_cls.name)
+    return parse_objective(str(spec), tuple(protocol.contract.runs), protocol.name)
