@@ -55,33 +55,70 @@ def test_every_repeat_saves_its_final_learner_state_in_the_manifest(trained):
         assert state["output"].shape == (1, 5)
 
 
+TRAINED_ARMS = ["hebbian", "raahn", "global_reward", "ppo"]
+PLACES = ["raahn", "cross", "oval", "clover"]
+
+
 def test_evaluate_drives_every_saved_agent_on_other_tracks(trained, tmp_path):
+    """One arm per (trained arm, place), ``<trained arm>@<place>``; its repeats are the
+    saved agents (repeat r drives the agent repeat r saved, once): one runs.csv row each,
+    never pooling trained arms; a car run has no pendulum column."""
     results = trained.parent.parent  # results/versus_car/<run>: the default is the newest
     overrides = ["experiment=versus_generalise", "protocol.ticks=80",
                  f"runner.results_dir={results}"]
     run_dir = run_config(compose_cfg([*overrides, "runner.progress=false"]))
-    episodes = pd.read_csv(run_dir / "episodes.csv")
-    assert episodes.arm.unique().tolist() == ["raahn", "cross", "oval", "clover"]
-    per_arm = episodes[episodes.arm == "oval"]
-    assert per_arm.trained_arm.tolist() == ["hebbian"] * 2 + ["raahn"] * 2 + \
-        ["global_reward"] * 2 + ["ppo"] * 2
-    assert per_arm.trained_repeat.tolist() == [0, 1] * 4
-    assert (per_arm.trained_env == "cross").all() and (per_arm.env == "oval").all()
-    assert (episodes.steps == 80).all() and episodes.laps.ge(0).all()
-    assert episodes.balanced_share.isna().all()
     runs = pd.read_csv(run_dir / "runs.csv")
-    assert (runs.agents == 8).all()
-    np.testing.assert_allclose(runs.mean_laps, episodes.groupby("arm", sort=False).laps.mean())
-    # the trained run's config and every agent file are inputs (path and sha256)
+    arms = [f"{arm}@{place}" for place in PLACES for arm in TRAINED_ARMS]
+    assert runs.arm.unique().tolist() == arms
+    assert runs.repeat.tolist() == [0, 1] * 16  # the default repeats=10: all 2 saved agents
+    assert (runs.trained_repeat == runs.repeat).all()
+    assert runs.trained_arm.tolist() == [arm for _ in PLACES for arm in TRAINED_ARMS
+                                         for _ in range(2)]
+    assert runs.place.tolist() == [place for place in PLACES for _ in range(8)]
+    assert (runs.trained_env == "cross").all() and (runs.env == runs.place).all()
+    assert (runs.trained_run == trained.name).all() and (runs.trained_root_seed == 0).all()
+    assert (runs.steps == 80).all() and runs.laps.ge(0).all()
+    assert runs.columns.tolist() == [
+        "arm", "repeat", "seed", "status", "place", "trained_arm", "trained_repeat",
+        "trained_run", "trained_root_seed", "agent", "trained_env", "env", "steps", "laps",
+        "crashes", "blocked_ticks"]  # no balanced share or return on the car
+    episodes = pd.read_csv(run_dir / "episodes.csv")
+    assert episodes.columns.tolist() == ["arm", "repeat", "episode", "steps", "laps",
+                                         "crashes", "blocked_ticks"]
+    np.testing.assert_allclose(episodes.laps, runs.laps)
     manifest = json.loads((run_dir / "manifest.json").read_text())
-    inputs = manifest["inputs"]["oval"]
+    contract = manifest["contract"]
+    assert contract["headline"] == ["laps", "crashes"]
+    assert contract["ranges"] == {"laps": [0.0, None]}
+    # the trained run's config and every agent file are inputs (path and sha256)
+    inputs = manifest["inputs"]["raahn@oval"]
     assert inputs["protocol.agents.config"]["path"] == str(trained / "config.yaml")
     assert inputs["protocol.agents.ppo.r1"]["path"] == str(trained / "artifacts" /
                                                            "ppo_r1_agent.npz")
     assert len([key for key in inputs if key.startswith("protocol.agents.")]) == 9
+    # the end-of-run summary: per trained arm and place, n = its saved agents
+    from hebbrun.engine.summary import run_summary
+
+    summary = run_summary(run_dir, contract["headline"], contract["binary"]).splitlines()
+    assert summary[0].startswith(f"versus_generalise {run_dir.name}: 16 arm(s) x 2 repeat(s)")
+    rows = [line.split() for line in summary if line.startswith("ppo@oval ")]
+    mean = runs[runs.arm == "ppo@oval"].laps.mean()
+    assert [row[:3] for row in rows] == [["ppo@oval", "laps", f"{mean:.3f}"],
+                                         ["ppo@oval", "crashes", rows[1][2]]]
+    assert all(row[-1] == "2" for row in rows)
+    assert not any("balanced_share" in line for line in summary)
     # same seed, same numbers
     again = run_config(compose_cfg([*overrides, "runner.progress=false"]))
-    assert (again / "episodes.csv").read_text() == (run_dir / "episodes.csv").read_text()
+    for name in ("episodes.csv", "runs.csv"):
+        assert (again / name).read_text() == (run_dir / name).read_text()
+    # repeats=1: the first saved agent of each trained arm only
+    first = run_config(compose_cfg([*overrides, "runner.progress=false", "repeats=1",
+                                    "protocol.arms=[raahn]"]))
+    first_runs = pd.read_csv(first / "runs.csv")
+    assert first_runs.arm.tolist() == [f"raahn@{place}" for place in PLACES]
+    assert (first_runs.trained_repeat == 0).all()
+    np.testing.assert_allclose(first_runs.laps, runs[(runs.trained_arm == "raahn")
+                                                     & (runs.repeat == 0)].laps)
 
 
 def refused(tmp_path: Path, overrides: list[str]) -> str:
@@ -147,12 +184,19 @@ def test_pendulum_agents_are_evaluated_on_another_start_pair(tmp_path):
         "protocol.eval_episodes=3", "repeats=2", "env.theta0=0.05", "env.phi0=0.05"])
     run_dir = run(tmp_path / "results", ["protocol=evaluate", f"protocol.agents={trained}",
                                          "env=double_pendulum", "env.theta0=0.1", "env.phi0=0.0",
-                                         "protocol.episodes=4", "repeats=1"])
-    episodes = pd.read_csv(run_dir / "episodes.csv")
-    assert episodes.trained_env.tolist() == ["theta0=0.05 phi0=0.05"] * 2
-    assert episodes.env.tolist() == ["theta0=0.10 phi0=0.00"] * 2
-    assert (episodes.episodes == 4).all() and episodes.balanced_share.between(0, 1).all()
-    assert episodes.laps.isna().all()
+                                         "protocol.episodes=4"])
+    runs = pd.read_csv(run_dir / "runs.csv")
+    # the one place arm is named after the top-level agent (raahn, unused: only its env counts)
+    assert runs.arm.tolist() == ["hebbian@raahn"] * 2 and (runs.place == "raahn").all()
+    assert runs.trained_env.tolist() == ["theta0=0.05 phi0=0.05"] * 2
+    assert runs.env.tolist() == ["theta0=0.10 phi0=0.00"] * 2
+    assert (runs.episodes == 4).all() and runs.balanced_share.between(0, 1).all()
+    assert "laps" not in runs.columns
+    # a return is at most the horizon x 1 (reward 1 per balanced step): the declared range
+    contract = json.loads((run_dir / "manifest.json").read_text())["contract"]
+    horizon = int(compose_cfg(["env=double_pendulum"]).env.horizon)
+    assert contract["ranges"]["mean_return"] == [0.0, float(horizon)]
+    assert runs.mean_return.between(0, horizon).all()
 
 
 def test_a_resume_cannot_mix_saved_agents(trained, tmp_path):

@@ -82,14 +82,21 @@ def test_cartpole_solve_runs_the_plugin_env_with_its_threshold(solved_and_evalua
 
 
 def test_evaluate_drives_the_saved_agents_on_the_plugin_env(solved_and_evaluated):
-    episodes = pd.read_csv(solved_and_evaluated["evaluate"] / "episodes.csv")
-    runs = pd.read_csv(solved_and_evaluated["evaluate"] / "runs.csv")
-    assert len(episodes) == 2 * 2  # 2 saved agents per repeat, 2 repeats
-    assert (episodes.trained_env == "acrobot").all() and (episodes.env == "acrobot").all()
-    assert (episodes.episodes == 2).all()
-    assert episodes.mean_return.between(-500, 0).all()
-    assert episodes.laps.isna().all()
-    assert (runs.agents == 2).all()
+    run_dir = solved_and_evaluated["evaluate"]
+    episodes = pd.read_csv(run_dir / "episodes.csv")
+    runs = pd.read_csv(run_dir / "runs.csv")
+    # one row per saved agent: the trained arm ppo driven where the one arm ppo says
+    assert runs.arm.tolist() == ["ppo@ppo"] * 2 and runs.trained_repeat.tolist() == [0, 1]
+    assert (runs.trained_env == "acrobot").all() and (runs.env == "acrobot").all()
+    assert (runs.episodes == 2).all() and len(episodes) == 2
+    assert runs.mean_return.between(-500, 0).all()
+    assert "laps" not in runs.columns  # no car column on an episodic env
+    contract = json.loads((run_dir / "manifest.json").read_text())["contract"]
+    assert contract["headline"] == ["balanced_share", "mean_return"]
+    # the plugin env declares no reward range: its returns stay unbounded
+    assert contract["ranges"]["mean_return"] == [None, None]
+    solve = json.loads((solved_and_evaluated["solve"] / "manifest.json").read_text())
+    assert solve["contract"]["ranges"]["return"] == [None, None]
 
 
 REFUSED = [

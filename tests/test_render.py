@@ -53,9 +53,13 @@ def test_trajectory_plot_has_labelled_axes_and_marks_crashes(run, tmp_path):
     assert ax.get_ylim()[0] > ax.get_ylim()[1]  # y grows downwards
     assert any("crash (1)" in t.get_text() for t in ax.get_legend().get_texts())
     assert out.stat().st_size > 1000
+    assert ax.get_title() == ""  # no title unless asked: a report puts it in the caption
+    titled = plot_trajectory(track, pos, crash, title="trajectory on raahn")
+    assert titled.axes[0].get_title() == "trajectory on raahn"
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+    plt.close(titled)
 
 
 def test_gif_replay(run, tmp_path):

@@ -233,6 +233,32 @@ def test_replay_draws_trajectory_and_gif(tmp_path, capsys):
     assert (tmp_path / "replay" / "hebbian_r0.gif").stat().st_size > 1000
 
 
+def test_replay_titles_are_in_the_captions_unless_asked(tmp_path, capsys, monkeypatch):
+    """As the report's figures: no title in the trajectory plot by default, its title is the
+    caption in captions.md; --titles draws it into the image as well."""
+    run = make_trajectory_run(tmp_path)
+    if replay_module.render_functions() is None:
+        pytest.skip("hebbrun.envs.render not available in this checkout")
+    load_track, plot_trajectory, write_gif = replay_module.render_functions()
+    drawn = []
+
+    def plot(*args, **kwargs):
+        figure = plot_trajectory(*args, **kwargs)
+        drawn.append(figure.axes[0].get_title())
+        return figure
+
+    monkeypatch.setattr(replay_module, "render_functions",
+                        lambda: (load_track, plot, write_gif))
+    title = "laps_original hebbian_r0: trajectory on raahn"
+    for flags, out in (([], "plain"), (["--titles"], "titled")):
+        assert main(["--replay", str(run), "--out", str(tmp_path / out), *flags]) == 0
+        captions = (tmp_path / out / "captions.md").read_text()
+        assert f"![{title}](hebbian_r0_trajectory.png)" in captions
+        assert f"![{title}: replay](hebbian_r0.gif)" in captions
+    assert drawn == ["", title]
+    capsys.readouterr()
+
+
 def test_replay_without_render_functions_says_so(tmp_path, capsys, monkeypatch):
     run = make_trajectory_run(tmp_path)
     monkeypatch.setattr(replay_module, "render_functions", lambda: None)

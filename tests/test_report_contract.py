@@ -86,16 +86,15 @@ def evaluate_folder(root: Path) -> Path:
     (run / "manifest.json").write_text(json.dumps({"experiment": "versus_generalise",
                                                    "status": "complete", "root_seed": 0}))
     contract = EvaluateProtocol.contract
-    episode = {"arm": "hebbian", "repeat": 0, "episode": 0, "trained_arm": "hebbian",
-               "trained_repeat": 0, "agent": "hebbian", "trained_env": "raahn", "env": "oval",
-               "steps": 1000, "laps": 1.5, "crashes": 2, "blocked_ticks": 0, "episodes": 1,
+    metrics = {"steps": 1000, "laps": 1.5, "crashes": 2, "blocked_ticks": 0, "episodes": "",
                "balanced_share": "", "mean_return": ""}
-    pd.DataFrame([episode], columns=contract.columns("episodes")).to_csv(
-        run / "episodes.csv", index=False)
-    pd.DataFrame([{"arm": "hebbian", "repeat": 0, "seed": "0:0", "status": "complete",
-                   "agents": 1, "mean_laps": 1.5, "mean_crashes": 2.0,
-                   "mean_balanced_share": ""}], columns=contract.columns("runs")).to_csv(
-        run / "runs.csv", index=False)
+    pd.DataFrame([{"arm": "hebbian@oval", "repeat": 0, "episode": 0, **metrics}],
+                 columns=contract.columns("episodes")).to_csv(run / "episodes.csv", index=False)
+    pd.DataFrame([{"arm": "hebbian@oval", "repeat": 0, "seed": "0:0", "status": "complete",
+                   "place": "oval", "trained_arm": "hebbian", "trained_repeat": 0,
+                   "trained_run": "20250101-000000-00000098", "trained_root_seed": 0,
+                   "agent": "hebbian", "trained_env": "raahn", "env": "oval", **metrics}],
+                 columns=contract.columns("runs")).to_csv(run / "runs.csv", index=False)
     return run
 
 
@@ -105,8 +104,7 @@ def test_hebbrun_load_works_in_a_fresh_process(counting_run, tmp_path):
     evaluate = evaluate_folder(tmp_path)
     code = ("import sys, hebbrun\n"
             "runs = hebbrun.load(sys.argv[1])\n"
-            "print(runs['mean_laps'].tolist(), hebbrun.load(sys.argv[1], 'episodes')['env']"
-            ".tolist())\n"
+            "print(runs['laps'].tolist(), runs['env'].tolist())\n"
             "print(hebbrun.load(sys.argv[2])['total'].notna().sum())\n")
     env = {**os.environ, "HEBBRUN_PLUGINS": ""}  # the counting plugin is not loaded
     done = subprocess.run([sys.executable, "-c", code, str(evaluate), str(counting_run)],

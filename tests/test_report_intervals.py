@@ -100,14 +100,43 @@ def test_fig_5_2_band_never_below_zero_crashes():
 
 
 def test_accuracies_and_shares_of_the_other_protocols_are_declared_in_their_range():
-    """The BSc accuracies are percentages, evaluate's balanced share a fraction; returns stay
-    unbounded (a plugin env such as Acrobot has negative rewards)."""
+    """The BSc accuracies are percentages, evaluate's balanced share a fraction; returns are
+    unbounded in the registered contracts (a plugin env such as Acrobot has negative rewards):
+    a run records the range its envs declare (test_cartpole_returns_are_cut_at_the_horizon)."""
     from hebbrun.protocols.angle_sweep import AngleSweepProtocol
     from hebbrun.protocols.evaluate import EvaluateProtocol
 
     assert AngleSweepProtocol.contract.range_of("final_eval_accuracy") == (0.0, 100.0)
     assert AngleSweepProtocol.contract.range_of("eval_accuracy") == (0.0, 100.0)
     assert AngleSweepProtocol.contract.range_of("return") == (None, None)
-    assert EvaluateProtocol.contract.range_of("mean_balanced_share") == (0.0, 1.0)
-    assert EvaluateProtocol.contract.range_of("mean_laps") == (0.0, None)
+    assert EvaluateProtocol.contract.range_of("balanced_share") == (0.0, 1.0)
+    assert EvaluateProtocol.contract.range_of("laps") == (0.0, None)
     assert EvaluateProtocol.contract.range_of("mean_return") == (None, None)
+
+
+def test_cartpole_returns_are_cut_at_the_horizon(tmp_path):
+    """A run records the range of its returns from what its env declares: at most horizon x
+    the highest step reward (CartPole-v0: 200 steps of reward 1), so the report cuts the t
+    interval of returns 195 and 200 at 200 instead of 200 + 31.8."""
+    import json
+
+    from hydra import compose, initialize_config_dir
+
+    from hebbrun.engine.cli import CONFIG_DIR, run_config
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[
+            "protocol=cartpole_solve", "env=cartpole", "agent=hebbian",
+            "modulation=global_reward", "protocol.max_episodes=2", "protocol.window=1",
+            "repeats=1", f"runner.results_dir={tmp_path}", "runner.progress=false"])
+    run_dir = run_config(cfg)
+    recorded = json.loads((run_dir / "manifest.json").read_text())["contract"]
+    assert recorded["ranges"]["return"] == [0.0, 200.0]
+    assert recorded["ranges"]["best_mean_return_100"] == [0.0, 200.0]
+    contract = ReportContract.from_manifest(recorded)
+    uncut = summarize([195.0, 200.0])
+    assert uncut.ci_high == pytest.approx(197.5 + 12.706204736174707 * 2.5)
+    cut = summarize([195.0, 200.0], contract.range_of("return"))
+    assert (cut.ci_low, cut.ci_high) == (uncut.ci_low, 200.0)
+    episodes = pd.read_csv(run_dir / "episodes.csv")
+    assert episodes["return"].between(0, 200).all()

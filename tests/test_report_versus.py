@@ -67,22 +67,69 @@ def test_ticks_to_the_first_crash_free_episode_and_final_laps():
     np.testing.assert_allclose(curves.laps_per[:3], [4.0, 20.0 / 3.0, 9.5])
 
 
-def test_the_generalisation_matrix_is_the_mean_over_saved_agents():
-    episodes = pd.DataFrame({
-        "arm": ["oval"] * 4 + ["cross"] * 4, "repeat": [0] * 8, "episode": list(range(8)),
-        "trained_arm": ["hebbian", "hebbian", "ppo", "ppo"] * 2,
-        "trained_repeat": [0, 1, 0, 1] * 2, "agent": ["hebbian", "hebbian", "ppo", "ppo"] * 2,
-        "trained_env": ["raahn"] * 8, "env": ["oval"] * 4 + ["cross"] * 4,
-        "steps": [100] * 8, "laps": [1.0, 3.0, 0.0, 0.5, 2.0, 2.0, 0.1, 0.3],
-        "crashes": [0, 2, 5, 7, 1, 1, 3, 3], "balanced_share": [np.nan] * 8})
-    runs = pd.DataFrame({"arm": ["oval", "cross"], "repeat": [0, 0], "status": ["complete"] * 2})
+def generalise_runs() -> pd.DataFrame:
+    """An evaluate run's runs.csv: two trained arms (hebbian, ppo) x two places, two saved
+    agents each."""
+    places = ["oval"] * 4 + ["cross"] * 4
+    trained = ["hebbian", "hebbian", "ppo", "ppo"] * 2
+    return pd.DataFrame({
+        "arm": [f"{t}@{p}" for t, p in zip(trained, places)], "repeat": [0, 1] * 4,
+        "seed": ["0:0"] * 8, "status": ["complete"] * 8, "place": places,
+        "trained_arm": trained, "trained_repeat": [0, 1] * 4, "trained_run": ["t1"] * 8,
+        "trained_root_seed": [0] * 8, "agent": trained, "trained_env": ["raahn"] * 8,
+        "env": places, "steps": [100] * 8, "laps": [1.0, 3.0, 0.0, 0.5, 2.0, 2.0, 0.1, 0.3],
+        "crashes": [0, 2, 5, 7, 1, 1, 3, 3], "blocked_ticks": [0] * 8})
+
+
+def test_the_generalisation_matrix_is_the_mean_over_saved_agents_of_one_trained_arm():
+    from hebbrun.protocols.evaluate import evaluate_contract
+    from hebbrun.report.context import context_for
+
+    runs = generalise_runs()
+    episodes = runs[["arm", "repeat", "steps", "laps", "crashes", "blocked_ticks"]].assign(
+        episode=0)
     evaluation = sample("versus_generalise", "evaluate", {"episodes": episodes, "runs": runs})
-    [table] = evaluate.evaluate_tables(evaluation, None)
-    rows = {row["trained_arm"]: row for row in table.rows}
+    evaluation.members[0].contract = evaluate_contract(("ticks",))  # as the run records it
+    [matrix, summary] = evaluate.evaluate_tables(
+        evaluation, context_for(evaluation, References(load_suites(DEFAULT_SUITES_DIR))))
+    rows = {row["trained_arm"]: row for row in matrix.rows}
     assert rows["hebbian"]["laps_oval"] == 2.0 and rows["hebbian"]["crashes_oval"] == 1.0
     assert rows["ppo"]["laps_cross"] == 0.2 and rows["ppo"]["trained_env"] == "raahn"
-    assert [c.key for c in table.columns][3:] == ["laps_oval", "crashes_oval", "laps_cross",
-                                                  "crashes_cross"]
+    assert rows["ppo"]["agents"] == 2
+    # a car run: no balanced share or return column
+    assert [c.key for c in matrix.columns][3:] == ["laps_oval", "crashes_oval", "laps_cross",
+                                                   "crashes_cross"]
+    # the summary: per trained arm and place, n = its saved agents, never two arms pooled
+    laps = {row["arm"]: row for row in summary.rows if row["metric"] == "laps"}
+    assert list(laps) == ["hebbian@oval", "ppo@oval", "hebbian@cross", "ppo@cross"]
+    hebbian = laps["hebbian@oval"]
+    assert hebbian["n"] == 2 and hebbian["value"] == 2.0 and hebbian["median"] == 2.0
+    # t interval, 2 - 1 d.f.: 2 +- 12.706 * sqrt(2) / sqrt(2), cut at 0 laps
+    assert hebbian["ci_low"] == 0.0
+    assert abs(hebbian["ci_high"] - (2.0 + 12.706204736174707)) < 1e-9
+    # stuck: fewer than 1 lap in the drive (definitions.stuck_laps)
+    assert laps["ppo@oval"]["stuck"].startswith("2 of 2") and \
+        laps["hebbian@cross"]["stuck"].startswith("0 of 2")
+    assert any(note.startswith("Stuck: fewer than 1 lap(s) in the drive") for note in
+               summary.notes)
+
+
+def test_a_generalisation_run_that_pooled_trained_arms_still_reports_its_matrix():
+    """A run written before evaluate compared one arm per trained arm kept its saved agents
+    in episodes.csv (its arm the place) and a mean over all of them in runs.csv: its matrix
+    is drawn from episodes.csv, and no summary pools trained arms."""
+    episodes = pd.DataFrame({
+        "arm": ["oval"] * 4, "repeat": [0] * 4, "episode": list(range(4)),
+        "trained_arm": ["hebbian", "hebbian", "ppo", "ppo"], "trained_repeat": [0, 1, 0, 1],
+        "agent": ["hebbian", "hebbian", "ppo", "ppo"], "trained_env": ["raahn"] * 4,
+        "env": ["oval"] * 4, "steps": [100] * 4, "laps": [1.0, 3.0, 0.0, 0.5],
+        "crashes": [0, 2, 5, 7], "balanced_share": [np.nan] * 4})
+    runs = pd.DataFrame({"arm": ["oval"], "repeat": [0], "status": ["complete"],
+                         "agents": [4], "mean_laps": [1.125]})
+    evaluation = sample("versus_generalise", "evaluate", {"episodes": episodes, "runs": runs})
+    [matrix] = evaluate.evaluate_tables(evaluation, object())
+    rows = {row["trained_arm"]: row for row in matrix.rows}
+    assert rows["hebbian"]["laps_oval"] == 2.0 and rows["ppo"]["laps_oval"] == 0.25
 
 
 def test_build_report_adds_the_comparison_sections():

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -71,6 +72,48 @@ def test_hebbrun_enjoy_films_the_drive(trained, tmp_path):
         assert image.n_frames == 50  # a frame every 10 ticks
 
 
+def enjoy(args: list[str], **env) -> subprocess.CompletedProcess:
+    import os
+
+    return subprocess.run([sys.executable, "-m", "hebbrun.enjoy", *args], capture_output=True,
+                          text=True, timeout=300, env={**os.environ, **env})
+
+
+@pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg is not installed")
+def test_hebbrun_enjoy_films_the_drive_as_an_mp4(trained, tmp_path):
+    """--video: the replay's frames (one every 10 ticks) as H.264 through matplotlib's
+    FFMpegWriter, read back with ffprobe; --gif beside it draws the same frames."""
+    video, gif = tmp_path / "films" / "oval.mp4", tmp_path / "oval.gif"
+    done = enjoy([str(trained), "--arm", "raahn", "--track", "oval", "--ticks", "500",
+                  "--video", str(video), "--gif", str(gif), "--fps", "20"])
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.rstrip().endswith(f"crashes; gif: {gif}; video: {video}")
+    probe = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-select_streams", "v:0",
+                            "-show_entries", "stream=codec_name,nb_read_frames,r_frame_rate,"
+                            "width,height", "-of", "json", str(video)],
+                           capture_output=True, text=True, timeout=120, check=True)
+    [stream] = json.loads(probe.stdout)["streams"]
+    with Image.open(gif) as image:
+        width, height = image.size
+        assert image.n_frames == 50
+    assert stream["codec_name"] == "h264" and stream["r_frame_rate"] == "20/1"
+    assert int(stream["nb_read_frames"]) == 50
+    assert (stream["width"], stream["height"]) == (width - width % 2, height - height % 2)
+
+
+def test_enjoy_video_without_ffmpeg_is_one_line_exit_2(trained, tmp_path):
+    video = tmp_path / "oval.mp4"
+    done = enjoy([str(trained), "--video", str(video)], PATH=str(tmp_path / "no-bin"))
+    assert done.returncode == 2 and not video.exists()
+    assert done.stderr == ("hebbrun-enjoy: error: --video: writing an MP4 needs the ffmpeg "
+                           "program, which is not on the PATH (matplotlib's FFMpegWriter; e.g. "
+                           "apt-get install ffmpeg), or use --gif\n")
+    done = enjoy([str(trained), "--video", str(tmp_path / "oval.avi")])
+    assert done.returncode == 2 and not (tmp_path / "oval.avi").exists()
+    assert done.stderr == f"hebbrun-enjoy: error: --video: '{tmp_path / 'oval.avi'}' is not an " \
+                          ".mp4 file\n"
+
+
 @pytest.mark.parametrize("args, message", [
     (["--arm", "rahn"], "arm: no saved agents of arm 'rahn' in {run} (did you mean 'raahn'?) "
                         "(saved: raahn)"),
@@ -91,8 +134,6 @@ def test_enjoy_bad_input_is_one_line_exit_2(trained, tmp_path, args, message):
 
 
 def test_a_changed_agent_file_is_refused(trained, tmp_path):
-    import shutil
-
     copy = tmp_path / "run"
     shutil.copytree(trained, copy)
     path = copy / "artifacts" / "raahn_r0_agent.npz"

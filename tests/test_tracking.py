@@ -102,7 +102,9 @@ def test_rows_series_steps_and_skipped_cells():
 @pytest.mark.parametrize("value, message", [
     ("[tensorbord]", "runner.loggers: unknown logger 'tensorbord' (did you mean "
                      "'tensorboard'?) (loggers: tensorboard, mlflow)"),
-    ("[wandb]", "runner.loggers: unknown logger 'wandb' (loggers: tensorboard, mlflow)"),
+    ("[wandb]", "runner.loggers: W&B is not offered (its offline history cannot be read back "
+                "and checked; see the README's Tracking section): log to tensorboard and "
+                "import the event files into W&B (loggers: tensorboard, mlflow)"),
 ])
 def test_an_unknown_logger_is_refused_before_anything_exists(tmp_path, value, message):
     with pytest.raises(ConfigError) as err:

@@ -148,6 +148,9 @@ class EnvDeclaration:
             start pair): what an evaluation moves a saved agent to by default.
         label: short name of this variant for tables (the track, the start pair).
         horizon: the most steps of an episode (the env truncates there), or None.
+        step_reward_range: (lowest, highest) reward of one step of the env's own reward
+            (capability ``step_reward``), None on a side the env does not bound; with the
+            horizon it bounds an episode's return (:meth:`return_range`).
         solve_threshold: the mean return over a window of episodes that counts as solving
             the env (cartpole_solve's default), or None.
         data: the statics of a built env (``{"walls": (W, 4) array}``); empty at check time.
@@ -172,6 +175,7 @@ class EnvDeclaration:
     variant_keys: tuple[str, ...] = ()
     label: str = ""
     horizon: int | None = None
+    step_reward_range: tuple[float | None, float | None] = (None, None)
     solve_threshold: float | None = None
     data: Mapping[str, Any] = field(default_factory=dict)
 
@@ -195,6 +199,17 @@ class EnvDeclaration:
             raise ConfigError(f"{where}.name: protocol '{protocol}' needs an env with "
                               f"{'; '.join(missing)}; env '{self.name}' declares {offers}")
 
+    def return_range(self) -> tuple[float | None, float | None]:
+        """(lowest, highest) return of one episode: ``horizon`` x the highest step reward
+        (cart-pole: 200 on CartPole-v0, 500 on v1), 0 below when no step reward is negative;
+        None on a side the env does not bound (no declared reward range or no horizon)."""
+        lowest, highest = self.step_reward_range
+        low = (0.0 if lowest is not None and lowest >= 0 else
+               None if lowest is None or self.horizon is None else float(lowest) * self.horizon)
+        high = (None if highest is None or self.horizon is None or highest < 0
+                else float(highest) * self.horizon)
+        return (low, high)
+
     def describe_actions(self) -> str:
         if self.action == "continuous":
             return f"{self.action_dim} continuous control(s) (env.controls={self.action_dim})"
@@ -213,6 +228,16 @@ def register_env_declaration(name: str):
         return fn
 
     return decorate
+
+
+def widest_return_range(envs: Any) -> tuple[float | None, float | None]:
+    """The range that holds the return of an episode on each of ``envs`` (declarations):
+    the lowest low and highest high, None on a side one of them does not bound."""
+    ranges = [env.return_range() for env in envs]
+    lows, highs = [r[0] for r in ranges], [r[1] for r in ranges]
+    if not ranges:
+        return (None, None)
+    return (None if None in lows else min(lows), None if None in highs else max(highs))
 
 
 def env_declaration(env_cfg: Any, where: str = "env") -> EnvDeclaration:

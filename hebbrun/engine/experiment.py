@@ -267,10 +267,11 @@ def build_experiment(cfg: DictConfig, cwd: Path | None = None) -> Experiment:
     for arm in arms:
         protocol.check_arm(arm)
     protocol.check_arms(arms)
+    arms, repeats = protocol.plan(arms, int(top.repeats))
     runner = RunnerConfig(**OmegaConf.to_container(runner_node))
     with open_dict(top):
         top.runner = OmegaConf.to_container(runner_node)
         top.objective = None if objective is None else str(objective)
     return Experiment(name=str(top.experiment_name), root_seed=int(top.seed),
-                      repeats=int(top.repeats), protocol=protocol, arms=arms, runner=runner,
+                      repeats=repeats, protocol=protocol, arms=arms, runner=runner,
                       config=top, objective=objective)

@@ -20,6 +20,13 @@ commit, so runs are compared by what they are:
 
 The loggers only read what the run stores: no CSV byte changes with or without them. A
 logger that fails (a locked database) warns in run.log; the run and its CSVs go on.
+
+W&B is not offered (``runner.loggers=[wandb]`` is refused in one line, saying why): its
+offline mode keeps the history in a binary ``.wandb`` file that wandb 0.31 no longer has a
+Python reader for, so no test could read every row back as the TensorBoard and MLflow tests
+do, and its install (about 100 MB, a Go service binary, OpenTelemetry, pydantic) would add
+minutes to every CI run. The TensorBoard event files under the run folder are what W&B's
+TensorBoard import reads.
 """
 
 from __future__ import annotations
@@ -39,6 +46,10 @@ log = logging.getLogger("hebbrun")
 
 #: the loggers of ``runner.loggers`` and the module each needs (the ``[track]`` extra)
 LOGGER_MODULES = {"tensorboard": "tensorboardX", "mlflow": "mlflow"}
+#: trackers hebbrun does not offer, and why (the one-line refusal names it)
+NOT_OFFERED = {"wandb": "W&B is not offered (its offline history cannot be read back and "
+                        "checked; see the README's Tracking section): log to tensorboard and "
+                        "import the event files into W&B"}
 #: columns whose value is a row's step, in order of preference
 STEP_COLUMNS = ("episode", "checkpoint", "episodes", "steps", "tick")
 #: columns that identify a row, never logged as a series
@@ -53,6 +64,9 @@ def check_loggers(names: Sequence[str], where: str = "runner.loggers") -> tuple[
     chosen = []
     for name in names:
         name = str(name)
+        if name in NOT_OFFERED:
+            raise ConfigError(f"{where}: {NOT_OFFERED[name]} (loggers: "
+                              f"{', '.join(LOGGER_MODULES)})")
         if name not in LOGGER_MODULES:
             raise ConfigError(f"{where}: unknown logger '{name}'"
                               f"{did_you_mean(name, list(LOGGER_MODULES))} "

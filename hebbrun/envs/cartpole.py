@@ -91,7 +91,7 @@ def cartpole_linear_model(gym_id: str = "CartPole-v0") -> tuple[np.ndarray, np.n
 @register_env_declaration("cartpole")
 def cartpole_declaration(cfg: Any) -> EnvDeclaration:
     """What cart-pole offers a learner: 4 state variables, 2 discrete actions, reward 1 per
-    step (capability ``step_reward``: an episode's return exists), episodes it ends itself
+    step (capability ``step_reward``: an episode's return exists, at most the id's step limit), episodes it ends itself
     (``episodic``: the pole falls, the cart leaves, the id's step limit), particular reward
     eqs. 5-5/5-6, the eq. 5-3 preprocessing of the car structure, its linearised model (LQR:
     a ceiling), gymnasium factories (one env; B copies through ``gymnasium.make_vec``) and
@@ -104,6 +104,6 @@ def cartpole_declaration(cfg: Any) -> EnvDeclaration:
                           make_env=partial(gym_env, gym_id),
                           capabilities=frozenset({STEP_REWARD, EPISODIC}),
                           make_vector_env=partial(gym_vector_env, gym_id),
-                          horizon=gym_horizon(gym_id),
+                          horizon=gym_horizon(gym_id), step_reward_range=(1.0, 1.0),
                           solve_threshold=float(config_value(cfg, "solve_threshold",
                                                              CartPoleConfig.solve_threshold)))

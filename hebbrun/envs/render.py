@@ -4,6 +4,8 @@ Every function takes a :class:`~hebbrun.envs.tracks.Track` plus plain arrays (po
 headings, crash flags), so a report can draw a replay from saved run artifacts without a
 simulator. Frames and GIFs are drawn with Pillow (fast, no display); trajectory plots with
 matplotlib (Agg backend), axes in track units with y growing downwards as in the simulation.
+No picture has a title unless asked for one (``plot_trajectory(title=...)``): a report sets
+it in the caption, as a paper does; a GIF frame shows only its tick.
 """
 
 from __future__ import annotations
@@ -125,7 +127,7 @@ def plot_trajectory(
         positions: (T, 2) car positions, one per tick.
         crashed: optional (T,) bool, True on ticks with a crash (marked with an x).
         ax: matplotlib axes to draw into (a new figure when None).
-        title: axes title.
+        title: axes title; None draws none (a report sets it in the caption instead).
         path: when given, the figure is saved there (PNG/SVG by suffix).
 
     Returns:
@@ -166,7 +168,8 @@ def plot_trajectory(
     ax.set_aspect("equal")
     ax.set_xlabel("x (units)")
     ax.set_ylabel("y (units, downwards)")
-    ax.set_title(title or f"trajectory on {track.name}")
+    if title:
+        ax.set_title(title)
     ax.legend(loc="upper right", fontsize="small")
     if path is not None:
         fig.savefig(path, dpi=120, bbox_inches="tight")

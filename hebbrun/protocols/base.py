@@ -380,6 +380,12 @@ class Protocol(ABC):
     def check_arms(self, arms: list[Arm]) -> None:  # noqa: B027 (optional hook)
         """Raise ConfigError for a problem that involves the whole list of arms."""
 
+    def plan(self, arms: list[Arm], repeats: int) -> tuple[list[Arm], int]:
+        """The arms and the repeats per arm the runner runs, after :meth:`check_arms`: the
+        experiment's own by default. A protocol whose compared variants come from its inputs
+        returns others (evaluate: one arm per trained arm and place it drives on)."""
+        return arms, repeats
+
     @staticmethod
     def batch_rng(jobs: list[Job]) -> BatchRNG:
         """The per-seed random streams of a batch of jobs."""

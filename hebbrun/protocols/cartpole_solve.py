@@ -23,13 +23,18 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
 
 from hebbrun.core.config import ConfigError, bounded, typed
-from hebbrun.core.declarations import EPISODIC, STEP_REWARD, env_declaration
+from hebbrun.core.declarations import (
+    EPISODIC,
+    STEP_REWARD,
+    env_declaration,
+    widest_return_range,
+)
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
 from hebbrun.envs.vector import int_seed
@@ -106,6 +111,15 @@ class CartPoleSolveProtocol(Protocol):
         if self._spec(arm).learns in STEPWISE and env.make_vector_env is None:
             raise ConfigError(f"{where}.name: cartpole_solve drives learners step by step on a "
                               f"vector env; env '{env.name}' declares none (make_vector_env)")
+
+    def check_arms(self, arms: list[Arm]) -> None:
+        """Record the range of this run's returns in its contract: an episode's return is at
+        most the env's horizon x its highest step reward (200 on CartPole-v0, 500 on v1), so
+        the report cuts their intervals there; an env that declares no reward range (a
+        plugin's) leaves the return unbounded."""
+        bounds = widest_return_range(env_declaration(arm.env) for arm in arms)
+        self.contract = replace(type(self).contract, ranges={
+            **type(self).contract.ranges, "return": bounds, "best_mean_return_100": bounds})
 
     def _spec(self, arm: Arm):
         env = env_declaration(arm.env, f"arms.{arm.name}.env")

@@ -15,9 +15,18 @@ env.controls=1`` also imposes the controls. When the arm's env is another env al
 is used as it is. The arms' agent and modulation nodes are not used (each saved agent is
 rebuilt from the trained run's config); without ``arms`` the experiment's one arm is named
 after the top-level agent as always, so name the arms by where they drive
-(``+arms.oval.env.track=oval``, as versus_generalise does). Each repeat evaluates every saved
-agent once, with its own seed stream (output noise of the Hebbian agents, start noise of the
-pendulum):
+(``+arms.oval.env.track=oval``, as versus_generalise does).
+
+What the run compares is never a mix of trained arms: the runner runs one arm per (trained
+arm, place), named ``<trained arm>@<place>`` (``raahn@oval``: the agents raahn trained,
+driven where the arm ``oval`` says), with the trained agent, its modulation and the env it is
+driven on as that arm's configs. Its repeats are the trained run's saved repeats: repeat r
+drives the agent repeat r saved, once, with its own seed stream (output noise of the Hebbian
+agents, start noise of the pendulum), so each saved agent is one draw of its trained arm and
+the summary of an arm is over the saved agents of one trained arm (n = saved agents).
+``repeats`` is the most saved agents of each trained arm to drive (the first N; all of them
+when the run saved fewer, as with the default 10 on a 5-repeat run). A second drive of the
+same agent is not another draw of the trained arm, so evaluate offers none. The drive:
 
 - an env with a tick simulation (capability ``tick_sim``: the car track): one episode of
   ``ticks`` ticks from the start pose, learning off (as the evaluation phase of train_eval):
@@ -26,12 +35,14 @@ pendulum):
   plugin's gymnasium env): ``episodes`` episodes of the agent's deterministic policy on its
   vector env: the mean return and the share that lasted the whole horizon (balanced).
 
-``episodes.csv`` has one row per saved agent (``trained_arm``, ``trained_repeat``; the
-column ``trained_env`` names the track or start pair it was trained on), ``runs.csv`` one per
-(arm, repeat) with the means over the saved agents. The run records the trained run's
-config and every agent file (path, sha256) as inputs, so a resume cannot mix them. An agent
-that does not fit the env (other observation or action sizes, a modulation or agent that
-cannot run there) is refused with one line before anything runs.
+``runs.csv`` has one row per (arm, repeat): the place (``place``), the saved agent
+(``trained_arm``, ``trained_repeat``, ``trained_run``, ``trained_root_seed``; ``agent`` and
+``trained_env``: the track or start pair it was trained on; ``env``: where it drove) and the
+drive's metrics; ``episodes.csv`` the drive's metrics (one row). The metric columns are those
+of the drives the run makes: a run on the car has no pendulum columns and the reverse. The run
+records the trained run's config and every agent file (path, sha256) as inputs, so a resume
+cannot mix them. An agent that does not fit the env (other observation or action sizes, a
+modulation or agent that cannot run there) is refused with one line before anything runs.
 
 A run folder is data, whoever wrote it: every file its manifest names must lie inside it
 (:func:`inside_run`: no absolute path, no ``..``, no symlink out), and every saved agent is
@@ -45,7 +56,6 @@ from __future__ import annotations
 
 import hashlib
 import time
-import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,7 +66,13 @@ from omegaconf import OmegaConf, open_dict
 
 from hebbrun.agents.base import learner_class
 from hebbrun.core.config import ConfigError, bounded
-from hebbrun.core.declarations import EPISODIC, TICK_SIM, EnvDeclaration, env_declaration
+from hebbrun.core.declarations import (
+    EPISODIC,
+    TICK_SIM,
+    EnvDeclaration,
+    env_declaration,
+    widest_return_range,
+)
 from hebbrun.core.rng import BatchRNG, keys_from_seeds
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
@@ -66,7 +82,9 @@ from hebbrun.protocols.base import (
     Job,
     ProgressFactory,
     Protocol,
+    Range,
     ReportContract,
+    ShareRule,
     columns,
     nonnegative,
     register_protocol,
@@ -221,7 +239,8 @@ def resolve_run(spec: Any, cwd: Path, where: str = "protocol.agents") -> Path:
 @dataclass(frozen=True)
 class Evaluator:
     """How saved agents are driven on a kind of env, chosen by what the env declares:
-    ``run(cfg, arm, saved, seeds, progress)`` returns one metric row per saved agent;
+    ``run(cfg, arm, jobs, paths, progress)`` returns one metric row per job (the agent file
+    of each, driven with the job's seed stream);
     ``budget(cfg, env)`` is the ticks per agent (``env`` its EnvDeclaration)."""
 
     kind: str
@@ -229,36 +248,35 @@ class Evaluator:
     budget: Callable[[Any, EnvDeclaration], int]
 
 
-def _run_ticks(cfg: Any, arm: Arm, saved: list[tuple[int, Path]], seeds: list,
+def _run_ticks(cfg: Any, arm: Arm, jobs: list[Job], paths: list[Path],
                progress: ProgressFactory) -> list[dict[str, Any]]:
     """A tick simulation (the car track): one episode of ``ticks`` ticks from the start
     pose, learning off (as the evaluation phase of train_eval)."""
     from hebbrun.protocols.car_session import CarSession
 
-    jobs = [Job(arm=arm, repeat=repeat, seed=seed) for (repeat, _), seed in zip(saved, seeds)]
-    session = CarSession(arm, jobs, BatchRNG(keys_from_seeds(seeds)))
-    for index, (_, path) in enumerate(saved):
+    session = CarSession(arm, jobs, Protocol.batch_rng(jobs))
+    for index, path in enumerate(paths):
         session.learner.load(index, path)
-    learning = np.zeros(len(saved), dtype=bool)
+    learning = np.zeros(len(paths), dtype=bool)
     for _ in progress(range(int(cfg.ticks)), desc=f"{arm.name} ticks", unit="tick"):
         session.tick(learning)
-    rows = session.episode_rows(np.arange(len(saved)))
+    rows = session.episode_rows(np.arange(len(paths)))
     return [{"steps": row["ticks"], "laps": row["laps"], "crashes": row["crashes"],
              "blocked_ticks": row["blocked_ticks"]} for row in rows]
 
 
-def _run_episodes(cfg: Any, arm: Arm, saved: list[tuple[int, Path]], seeds: list,
+def _run_episodes(cfg: Any, arm: Arm, jobs: list[Job], paths: list[Path],
                   progress: ProgressFactory) -> list[dict[str, Any]]:
     """An episodic env: ``episodes`` episodes of each agent's deterministic policy, on a
-    vector env seeded from the agent's own stream."""
+    vector env seeded from the job's own stream."""
     env = env_declaration(arm.env)
-    learner = build_learner(arm.agent, arm.modulation, env, len(saved),
-                            BatchRNG(keys_from_seeds(seeds)))
+    learner = build_learner(arm.agent, arm.modulation, env, len(paths), Protocol.batch_rng(jobs))
     rows = []
-    for index, ((_, path), seed) in enumerate(zip(saved, seeds)):
+    for index, (path, job) in enumerate(progress(list(zip(paths, jobs)),
+                                                 desc=f"{arm.name} agents", unit="agent")):
         learner.load(index, path)
         result = evaluate_episodes(learner.policy(index, deterministic=True),
-                                   vector_env(env, int(cfg.episodes)), seed=seed)
+                                   vector_env(env, int(cfg.episodes)), seed=job.seed)
         rows.append({"steps": int(result["length"].sum()), "episodes": int(cfg.episodes),
                      "balanced_share": float(result["balanced"].mean()),
                      "mean_return": float(result["return"].mean())})
@@ -288,31 +306,67 @@ def evaluator_for(env: EnvDeclaration, where: str = "env") -> Evaluator:
 
 @dataclass
 class SavedArm:
-    """One arm of the trained run: its resolved configs and saved agents (repeat, file)."""
+    """One arm of the trained run: its resolved configs, saved agents (repeat, file), the
+    trained run's id and root seed."""
 
     name: str
     env: Any
     agent: Any
     modulation: Any
     agents: list[tuple[int, Path]]
+    run_id: str = ""
+    root_seed: int = 0
+
+
+#: separates the trained arm from the place in the name of an arm the run compares
+PLACE_SEPARATOR = "@"
+#: runs.csv columns that say which saved agent drove where
+IDENTITY = columns("place", "trained_arm", "trained_repeat", "trained_run", "trained_root_seed",
+                   "agent", "trained_env", "env", place=str, trained_arm=str,
+                   trained_repeat=int, trained_run=str, trained_root_seed=int, agent=str,
+                   trained_env=str, env=str)
+#: the metrics of a drive, by the evaluator that makes it
+METRICS = {
+    "ticks": columns("steps", "laps", "crashes", "blocked_ticks", steps=int, crashes=int,
+                     blocked_ticks=int),
+    "episodes": columns("steps", "episodes", "balanced_share", "mean_return", steps=int,
+                        episodes=int),
+}
+STUCK = ShareRule.stuck_below("laps", "stuck_laps", "fewer than {threshold:g} lap(s) in the "
+                              "drive (the car stopped moving forward around the track)")
+FAILED = ShareRule.failed_unless("balanced_share", "balanced_share", "no evaluation episode "
+                                 "lasted the whole horizon")
+
+
+def evaluate_contract(kinds: tuple[str, ...] = ("ticks", "episodes"),
+                      returns: Range = (None, None)) -> ReportContract:
+    """The contract of an evaluate run whose drives are of ``kinds`` (``ticks``, ``episodes``):
+    only their metric columns, their headline and share rules; ``returns`` is the range of an
+    episode's return on the envs driven (horizon x highest step reward, where declared)."""
+    metrics: dict[str, type] = {}
+    for kind in kinds:
+        metrics.update(METRICS[kind])
+    car, episodic = "ticks" in kinds, "episodes" in kinds
+    ranges: dict[str, Range] = {}
+    if car:
+        ranges.update(nonnegative("laps"))
+    if episodic:
+        ranges.update({"balanced_share": FRACTION, "mean_return": tuple(returns)})
+    return ReportContract(
+        episodes=metrics, runs={**IDENTITY, **metrics},
+        headline=(("laps", "crashes") if car else ()) + (
+            ("balanced_share", "mean_return") if episodic else ()),
+        objective="laps:mean" if car else "balanced_share:mean",
+        rules=((STUCK,) if car else ()) + ((FAILED,) if episodic else ()), ranges=ranges)
 
 
 @register_protocol
 class EvaluateProtocol(Protocol):
     name = "evaluate"
     config_class = EvaluateConfig
-    contract = ReportContract(
-        episodes=columns("trained_arm", "trained_repeat", "agent", "trained_env", "env",
-                         "steps", "laps", "crashes", "blocked_ticks", "episodes",
-                         "balanced_share", "mean_return", trained_arm=str, trained_repeat=int,
-                         agent=str, trained_env=str, env=str, steps=int, crashes=int,
-                         blocked_ticks=int, episodes=int),
-        runs=columns("agents", "mean_laps", "mean_crashes", "mean_balanced_share", agents=int),
-        headline=("mean_laps", "mean_crashes", "mean_balanced_share"),
-        objective="mean_laps:mean",
-        # mean_return is left unbounded: a plugin env's rewards may be negative
-        ranges={**nonnegative("laps", "mean_laps", "mean_crashes"),
-                "balanced_share": FRACTION, "mean_balanced_share": FRACTION})
+    #: every column an evaluate run can write; a run records the part its drives fill
+    #: (:func:`evaluate_contract`), a return unbounded (a plugin env's rewards may be negative)
+    contract = evaluate_contract()
     report = "hebbrun.protocols.reports.evaluate:EVALUATE"
 
     def __init__(self, cfg) -> None:
@@ -343,6 +397,44 @@ class EvaluateProtocol(Protocol):
         for trained in saved:
             check_saved_agents(trained)
 
+    def plan(self, arms: list[Arm], repeats: int) -> tuple[list[Arm], int]:
+        """One arm per (place, trained arm), ``<trained arm>@<place>``, with the trained
+        agent, its modulation and the env it drives on; its repeats are the first
+        ``repeats`` saved repeats of the trained arm (all of them when it saved fewer). Also
+        records this run's contract: the columns of the drives it makes."""
+        saved = self.saved_arms()
+        counts = {trained.name: [r for r, _ in trained.agents] for trained in saved}
+        for name, saved_repeats in counts.items():
+            if saved_repeats != list(range(len(saved_repeats))):
+                raise ConfigError(f"protocol.agents: arm '{name}' of {self.cfg.agents} saved "
+                                  f"repeats {saved_repeats}, not 0-{len(saved_repeats) - 1}; "
+                                  "evaluate drives the saved repeats 0, 1, ... of each arm")
+        if len({len(r) for r in counts.values()}) > 1:
+            raise ConfigError(f"protocol.agents: the arms of {self.cfg.agents} saved different "
+                              "numbers of agents (" + ", ".join(
+                                  f"{name} {len(r)}" for name, r in counts.items())
+                              + "); choose arms that saved as many (protocol.arms=[...])")
+        driven = min(int(repeats), len(next(iter(counts.values()))))
+        planned = []
+        for place in arms:
+            for trained in saved:
+                planned.append(Arm(name=f"{trained.name}{PLACE_SEPARATOR}{place.name}",
+                                   index=len(planned),
+                                   env=driven_env(self.cfg, trained.env, place.env),
+                                   agent=trained.agent, modulation=trained.modulation,
+                                   inputs=dict(place.inputs)))
+        names = [arm.name for arm in planned]
+        if len(set(names)) < len(names):
+            raise ConfigError("arms: the names <trained arm>@<arm> of this run repeat ("
+                              + ", ".join(sorted({n for n in names if names.count(n) > 1}))
+                              + "); rename the arms")
+        envs = [env_declaration(arm.env) for arm in planned]
+        kinds = tuple(kind for kind, evaluator in (("ticks", TICKS), ("episodes", EPISODES))
+                      if any(evaluator_for(env) is evaluator for env in envs))
+        self.contract = evaluate_contract(kinds, widest_return_range(
+            env for env in envs if evaluator_for(env) is EPISODES))
+        return planned, driven
+
     def saved_arms(self) -> list[SavedArm]:
         """The trained run's arms with saved agents (``protocol.arms`` only, when given)."""
         if self._saved is not None:
@@ -358,50 +450,50 @@ class EvaluateProtocol(Protocol):
         except ConfigError as err:
             raise ConfigError(f"protocol.agents: {run_dir}/config.yaml no longer builds: "
                               f"{err}") from None
+        root_seed = int(config.get("seed") or 0)
         self._saved = [
             SavedArm(arm.name, arm.env, arm.agent, arm.modulation,
                      [(repeat, inside_run(run_dir, entry["file"])) for repeat, entry in
-                      _saved_entries(manifest["agents"][arm.name], run_dir, "protocol.agents")])
+                      _saved_entries(manifest["agents"][arm.name], run_dir, "protocol.agents")],
+                     run_dir.name, root_seed)
             for arm in arms if arm.name in chosen]
         return self._saved
 
+    def placed(self, arm: Arm) -> tuple[SavedArm, str]:
+        """The trained arm and the place of an arm of this run (``raahn@oval``)."""
+        for trained in self.saved_arms():
+            prefix = f"{trained.name}{PLACE_SEPARATOR}"
+            if arm.name.startswith(prefix):
+                return trained, arm.name[len(prefix):]
+        raise ConfigError(f"arms.{arm.name}: not <trained arm>@<arm> of the saved arms "
+                          f"{', '.join(t.name for t in self.saved_arms())}")
+
     def budget(self, arm: Arm) -> int:
-        evaluator = evaluator_for(env_declaration(arm.env))
-        return sum(evaluator.budget(self.cfg, env_declaration(
-            driven_env(self.cfg, saved.env, arm.env))) * len(saved.agents)
-            for saved in self.saved_arms())
+        env = env_declaration(arm.env)
+        return evaluator_for(env).budget(self.cfg, env)
 
     # ------------------------------------------------------------------ run
 
     def run(self, arm: Arm, jobs: list[Job], progress: ProgressFactory) -> Iterator[RepeatResult]:
-        evaluator = evaluator_for(env_declaration(arm.env))
-        for job in jobs:
-            started = time.perf_counter()
-            rows: list[dict[str, Any]] = []
-            for trained in self.saved_arms():
-                env = driven_env(self.cfg, trained.env, arm.env)
-                _check_fit(trained, arm, env)
-                _check_files(trained, arm)
-                driven = Arm(name=trained.name, index=arm.index, env=env,
-                             agent=trained.agent, modulation=trained.modulation)
-                seeds = [_agent_seed(job.seed, trained.name, repeat)
-                         for repeat, _ in trained.agents]
-                results = evaluator.run(self.cfg, driven, trained.agents, seeds, progress)
-                trained_on = env_declaration(trained.env).label or str(trained.env.name)
-                label = env_declaration(env).label or str(env.name)
-                for (repeat, _), result in zip(trained.agents, results, strict=True):
-                    rows.append({"trained_arm": trained.name, "trained_repeat": repeat,
-                                 "agent": str(trained.agent.name), "trained_env": trained_on,
-                                 "env": label, **result})
-            wall = time.perf_counter() - started
+        trained, place = self.placed(arm)
+        _check_files(trained, arm)
+        env = env_declaration(arm.env)
+        evaluator = evaluator_for(env)
+        metrics = METRICS["ticks" if evaluator is TICKS else "episodes"]
+        started = time.perf_counter()
+        agents = [trained.agents[job.repeat] for job in jobs]
+        results = evaluator.run(self.cfg, arm, jobs, [path for _, path in agents], progress)
+        wall = time.perf_counter() - started
+        identity = {"place": place, "trained_arm": trained.name, "trained_run": trained.run_id,
+                    "trained_root_seed": trained.root_seed, "agent": str(trained.agent.name),
+                    "trained_env": env_declaration(trained.env).label or str(trained.env.name),
+                    "env": env.label or str(arm.env.name)}
+        for job, (repeat, _), result in zip(jobs, agents, results, strict=True):
+            row = {column: result.get(column) for column in metrics}
             yield RepeatResult(
-                repeat=job.repeat, episodes=rows,
-                run={"status": "complete", "agents": len(rows),
-                     "mean_laps": _mean(rows, "laps"), "mean_crashes": _mean(rows, "crashes"),
-                     "mean_balanced_share": _mean(rows, "balanced_share")},
-                timing=[{"stage": "total", "wall_time_s": wall,
-                         "steps": int(sum(row["steps"] for row in rows))}],
-                message=f"{arm.name} r{job.repeat}: {len(rows)} saved agents evaluated")
+                repeat=job.repeat, episodes=[row],
+                run={"status": "complete", **identity, "trained_repeat": repeat, **row},
+                timing=[{"stage": "total", "wall_time_s": wall, "steps": int(row["steps"])}])
 
 
 def driven_env(cfg: Any, trained_env: Any, arm_env: Any) -> Any:
@@ -417,17 +509,6 @@ def driven_env(cfg: Any, trained_env: Any, arm_env: Any) -> Any:
             raise ConfigError(f"protocol.env_keys: env '{arm_env.name}' has no key '{key}'")
         env[key] = arm_env[key]
     return env
-
-
-def _mean(rows: list[dict[str, Any]], key: str) -> float | None:
-    values = [row[key] for row in rows if row.get(key) is not None]
-    return float(np.mean(values)) if values else None
-
-
-def _agent_seed(seed: np.random.SeedSequence, arm: str, repeat: int) -> np.random.SeedSequence:
-    """The evaluation stream of one saved agent: a child of the job's seed."""
-    return np.random.SeedSequence(seed.entropy,
-                                  spawn_key=(*seed.spawn_key, zlib.crc32(arm.encode()), repeat))
 
 
 def _check_fit(trained: SavedArm, arm: Arm, env: Any) -> None:

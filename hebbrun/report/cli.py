@@ -82,7 +82,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--titles", action="store_true",
                         help="keep each figure's title in its image (by default the title is "
                              "printed in the caption of index.md/index.html instead, so the "
-                             "PNG/SVG drop into a paper whose caption names them)")
+                             "PNG/SVG drop into a paper whose caption names them; with "
+                             "--replay: the trajectory plots' titles, else in captions.md)")
     parser.add_argument("--export", choices=FORMATS, default=None,
                         help="write the complete runs' CSVs as typed Parquet files (one per "
                              "experiment and CSV, with run id and root seed columns) instead "
@@ -114,7 +115,7 @@ def _replay(args: argparse.Namespace) -> int:
     out = args.out or results_root(resolved) / "reports" / "replay" / resolved.parent.name \
         / resolved.name
     check_writable_folder(out)
-    result = replay(run_dir, out)
+    result = replay(run_dir, out, titles=args.titles)
     for message in result.messages:
         print(f"hebbrun-report: {message}")
     for path in result.written:

@@ -3,7 +3,9 @@
 The drawing itself belongs to the car env (``hebbrun/envs/render.py``: a trajectory plot
 and a GIF writer taking a Track and the arrays); this module finds the arrays and the track
 of a run and calls them. If the env's render functions are not there, it says so and draws
-nothing.
+nothing. As the report's figures, the pictures carry no title unless asked
+(``hebbrun-report --replay RUN --titles``): each one's title is its caption in
+``captions.md`` beside them (always written), which shows every picture with it.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ from hebbrun.report import configs
 from hebbrun.report.load import ReportInputError, read_run
 
 RENDER_UNAVAILABLE = "render functions not available"
+#: the file beside the pictures that shows each with its caption (its title)
+CAPTIONS = "captions.md"
 TRAJECTORY_ARRAYS = ("position", "heading", "crashed")
 
 
@@ -112,8 +116,10 @@ def _close(figure: Any) -> None:
     plt.close(figure)
 
 
-def replay(run_dir: Path, out_dir: Path) -> ReplayResult:
-    """Draw a trajectory PNG and a GIF per trajectory artifact of ``run_dir`` into ``out_dir``."""
+def replay(run_dir: Path, out_dir: Path, titles: bool = False) -> ReplayResult:
+    """Draw a trajectory PNG and a GIF per trajectory artifact of ``run_dir`` into
+    ``out_dir``, and ``captions.md`` showing each with its caption; ``titles`` also draws
+    the PNG's title into the image (default: in the caption only)."""
     result = ReplayResult()
     run = read_run(Path(run_dir))
     files = trajectory_files(run.path)
@@ -140,11 +146,21 @@ def replay(run_dir: Path, out_dir: Path) -> ReplayResult:
     out_dir = Path(out_dir)
     if drawable:
         out_dir.mkdir(parents=True, exist_ok=True)
+    captions = [f"# Replays of {run.experiment} {run.path.name}", ""]
     for path, name, (position, heading, crashed), track in drawable:
         png = out_dir / f"{path.stem}_trajectory.png"
+        title = f"{run.experiment} {path.stem}: trajectory on {name}"
         figure = plot_trajectory(track, position, crashed=crashed, path=png,
-                                 title=f"{run.experiment} {path.stem}: trajectory on {name}")
+                                 title=title if titles else None)
         _close(figure)
-        gif = write_gif(out_dir / f"{path.stem}.gif", track, position, heading, crashed=crashed)
-        result.written += [png, Path(gif)]
+        gif = Path(write_gif(out_dir / f"{path.stem}.gif", track, position, heading,
+                             crashed=crashed))
+        captions += [f"![{title}]({png.name})", "", f"{title}.", "",
+                     f"![{title}: replay]({gif.name})", "",
+                     f"{title}: replay, one frame every 10 ticks (the car ringed in orange "
+                     "after a crash).", ""]
+        result.written += [png, gif]
+    if drawable:
+        (out_dir / CAPTIONS).write_text("\n".join(captions))
+        result.written.append(out_dir / CAPTIONS)
     return result

@@ -45,7 +45,7 @@ SCALE = {
                     "protocol.accuracy_window=5", "repeats=1"],
     # drives the agents of the newest complete run it names (versus_generalise: versus_car,
     # whose cases run before it in the same results folder: the cases go alphabetically)
-    "evaluate": ["protocol.ticks=1000", "repeats=1"],
+    "evaluate": ["protocol.ticks=1000", "repeats=2"],
 }
 
 CAR_PROTOCOLS = ("laps", "train_eval", "convergence", "crash_count")

@@ -2,7 +2,10 @@
 # Generalisation (docs/versus.md): every agent versus_car trained (on the original map) driven
 # with learning off for 10,000 ticks on each track: the original map itself (the reference),
 # cross, oval and clover. Each agent keeps its own controls and sensors (protocol.env_keys:
-# track). protocol.agents: the newest complete versus_car run (or name a run folder:
+# track). The run compares one arm per trained arm and track (raahn@oval: the agents raahn
+# trained, driven on oval), each saved agent driven once (n = the saved repeats of versus_car;
+# repeats: the most saved agents per trained arm, the default 10 drives all 5).
+# protocol.agents: the newest complete versus_car run (or name a run folder:
 # protocol.agents=results/versus_car/<run id>).
 defaults:
   - override /protocol: evaluate
@@ -10,7 +13,6 @@ defaults:
   - override /modulation: none
 
 experiment_name: versus_generalise
-repeats: 1
 protocol:
   agents: ${runner.results_dir}/versus_car
   ticks: 10000

@@ -59,4 +59,5 @@ def double_pendulum_declaration(cfg: Any) -> EnvDeclaration:
         capabilities=frozenset({SETTABLE_START, STEP_REWARD, EPISODIC, NATIVE_BATCH}),
         make_vector_env=partial(_make_vector_env, config),
         start_keys=("theta0", "phi0"), variant_keys=("theta0", "phi0"),
-        label=f"theta0={config.theta0:.2f} phi0={config.phi0:.2f}", horizon=config.horizon)
+        label=f"theta0={config.theta0:.2f} phi0={config.phi0:.2f}", horizon=config.horizon,
+        step_reward_range=(0.0, 1.0))
