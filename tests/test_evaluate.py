@@ -76,12 +76,12 @@ def test_evaluate_drives_every_saved_agent_on_other_tracks(trained, tmp_path):
                                          for _ in range(2)]
     assert runs.place.tolist() == [place for place in PLACES for _ in range(8)]
     assert (runs.trained_env == "cross").all() and (runs.env == runs.place).all()
-    assert (runs.trained_run == trained.name).all() and (runs.trained_root_seed == 0).all()
+    assert (runs.trained_root_seed == 0).all()
     assert (runs.steps == 80).all() and runs.laps.ge(0).all()
     assert runs.columns.tolist() == [
         "arm", "repeat", "seed", "status", "place", "trained_arm", "trained_repeat",
-        "trained_run", "trained_root_seed", "agent", "trained_env", "env", "steps", "laps",
-        "crashes", "blocked_ticks"]  # no balanced share or return on the car
+        "trained_root_seed", "agent", "trained_env", "env", "steps", "laps", "crashes",
+        "blocked_ticks"]  # no balanced share or return on the car
     episodes = pd.read_csv(run_dir / "episodes.csv")
     assert episodes.columns.tolist() == ["arm", "repeat", "episode", "steps", "laps",
                                          "crashes", "blocked_ticks"]

@@ -48,6 +48,9 @@ def test_preset_runs_at_tiny_scale(preset, tmp_path):
     run_dir = run_config(cfg)
     runs = pd.read_csv(run_dir / "runs.csv")
     arms = list(cfg.arms) or [cfg.agent.name]
+    if protocol == "evaluate":  # one arm per (trained arm, place), one saved agent each
+        trained_arms = list(compose_preset(TRAINED_BY[preset], []).arms)
+        arms = [f"{t}@{place}" for place in arms for t in trained_arms]
     assert list(runs.arm) == arms
     assert runs.status.isin(["complete", "diverged"]).all()
     episodes = pd.read_csv(run_dir / "episodes.csv")

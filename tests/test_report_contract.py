@@ -92,7 +92,7 @@ def evaluate_folder(root: Path) -> Path:
                  columns=contract.columns("episodes")).to_csv(run / "episodes.csv", index=False)
     pd.DataFrame([{"arm": "hebbian@oval", "repeat": 0, "seed": "0:0", "status": "complete",
                    "place": "oval", "trained_arm": "hebbian", "trained_repeat": 0,
-                   "trained_run": "20250101-000000-00000098", "trained_root_seed": 0,
+                   "trained_root_seed": 0,
                    "agent": "hebbian", "trained_env": "raahn", "env": "oval", **metrics}],
                  columns=contract.columns("runs")).to_csv(run / "runs.csv", index=False)
     return run

@@ -75,7 +75,7 @@ def generalise_runs() -> pd.DataFrame:
     return pd.DataFrame({
         "arm": [f"{t}@{p}" for t, p in zip(trained, places)], "repeat": [0, 1] * 4,
         "seed": ["0:0"] * 8, "status": ["complete"] * 8, "place": places,
-        "trained_arm": trained, "trained_repeat": [0, 1] * 4, "trained_run": ["t1"] * 8,
+        "trained_arm": trained, "trained_repeat": [0, 1] * 4,
         "trained_root_seed": [0] * 8, "agent": trained, "trained_env": ["raahn"] * 8,
         "env": places, "steps": [100] * 8, "laps": [1.0, 3.0, 0.0, 0.5, 2.0, 2.0, 0.1, 0.3],
         "crashes": [0, 2, 5, 7, 1, 1, 3, 3], "blocked_ticks": [0] * 8})

@@ -91,7 +91,8 @@ def cartpole_linear_model(gym_id: str = "CartPole-v0") -> tuple[np.ndarray, np.n
 @register_env_declaration("cartpole")
 def cartpole_declaration(cfg: Any) -> EnvDeclaration:
     """What cart-pole offers a learner: 4 state variables, 2 discrete actions, reward 1 per
-    step (capability ``step_reward``: an episode's return exists, at most the id's step limit), episodes it ends itself
+    step (capability ``step_reward``: an episode's return exists, at most the id's step
+    limit: ``step_reward_range``), episodes it ends itself
     (``episodic``: the pole falls, the cart leaves, the id's step limit), particular reward
     eqs. 5-5/5-6, the eq. 5-3 preprocessing of the car structure, its linearised model (LQR:
     a ceiling), gymnasium factories (one env; B copies through ``gymnasium.make_vec``) and

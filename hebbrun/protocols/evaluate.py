@@ -36,7 +36,7 @@ same agent is not another draw of the trained arm, so evaluate offers none. The 
   vector env: the mean return and the share that lasted the whole horizon (balanced).
 
 ``runs.csv`` has one row per (arm, repeat): the place (``place``), the saved agent
-(``trained_arm``, ``trained_repeat``, ``trained_run``, ``trained_root_seed``; ``agent`` and
+(``trained_arm``, ``trained_repeat``, ``trained_root_seed``; ``agent`` and
 ``trained_env``: the track or start pair it was trained on; ``env``: where it drove) and the
 drive's metrics; ``episodes.csv`` the drive's metrics (one row). The metric columns are those
 of the drives the run makes: a run on the car has no pendulum columns and the reverse. The run
@@ -306,25 +306,25 @@ def evaluator_for(env: EnvDeclaration, where: str = "env") -> Evaluator:
 
 @dataclass
 class SavedArm:
-    """One arm of the trained run: its resolved configs, saved agents (repeat, file), the
-    trained run's id and root seed."""
+    """One arm of the trained run: its resolved configs, saved agents (repeat, file) and the
+    trained run's root seed."""
 
     name: str
     env: Any
     agent: Any
     modulation: Any
     agents: list[tuple[int, Path]]
-    run_id: str = ""
     root_seed: int = 0
 
 
 #: separates the trained arm from the place in the name of an arm the run compares
 PLACE_SEPARATOR = "@"
 #: runs.csv columns that say which saved agent drove where
-IDENTITY = columns("place", "trained_arm", "trained_repeat", "trained_run", "trained_root_seed",
-                   "agent", "trained_env", "env", place=str, trained_arm=str,
-                   trained_repeat=int, trained_run=str, trained_root_seed=int, agent=str,
-                   trained_env=str, env=str)
+#: (the trained run's id is in the manifest's inputs, not here: a CSV holds no run id, so the
+#: same agents driven again give the same bytes whatever folder they were trained in)
+IDENTITY = columns("place", "trained_arm", "trained_repeat", "trained_root_seed", "agent",
+                   "trained_env", "env", place=str, trained_arm=str, trained_repeat=int,
+                   trained_root_seed=int, agent=str, trained_env=str, env=str)
 #: the metrics of a drive, by the evaluator that makes it
 METRICS = {
     "ticks": columns("steps", "laps", "crashes", "blocked_ticks", steps=int, crashes=int,
@@ -455,7 +455,7 @@ class EvaluateProtocol(Protocol):
             SavedArm(arm.name, arm.env, arm.agent, arm.modulation,
                      [(repeat, inside_run(run_dir, entry["file"])) for repeat, entry in
                       _saved_entries(manifest["agents"][arm.name], run_dir, "protocol.agents")],
-                     run_dir.name, root_seed)
+                     root_seed)
             for arm in arms if arm.name in chosen]
         return self._saved
 
@@ -484,7 +484,7 @@ class EvaluateProtocol(Protocol):
         agents = [trained.agents[job.repeat] for job in jobs]
         results = evaluator.run(self.cfg, arm, jobs, [path for _, path in agents], progress)
         wall = time.perf_counter() - started
-        identity = {"place": place, "trained_arm": trained.name, "trained_run": trained.run_id,
+        identity = {"place": place, "trained_arm": trained.name,
                     "trained_root_seed": trained.root_seed, "agent": str(trained.agent.name),
                     "trained_env": env_declaration(trained.env).label or str(trained.env.name),
                     "env": env.label or str(arm.env.name)}
