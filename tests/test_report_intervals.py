@@ -108,7 +108,7 @@ def test_accuracies_and_shares_of_the_other_protocols_are_declared_in_their_rang
 
     assert AngleSweepProtocol.contract.range_of("final_eval_accuracy") == (0.0, 100.0)
     assert AngleSweepProtocol.contract.range_of("eval_accuracy") == (0.0, 100.0)
-    assert AngleSweepProtocol.contract.range_of("return") == (None, None)
+    assert AngleSweepProtocol.contract.range_of("return") == (None, None)  # set per run
     assert EvaluateProtocol.contract.range_of("balanced_share") == (0.0, 1.0)
     assert EvaluateProtocol.contract.range_of("laps") == (0.0, None)
     assert EvaluateProtocol.contract.range_of("mean_return") == (None, None)
@@ -140,3 +140,22 @@ def test_cartpole_returns_are_cut_at_the_horizon(tmp_path):
     assert (cut.ci_low, cut.ci_high) == (uncut.ci_low, 200.0)
     episodes = pd.read_csv(run_dir / "episodes.csv")
     assert episodes["return"].between(0, 200).all()
+
+
+def test_pendulum_returns_are_cut_at_the_horizon(tmp_path):
+    """angle_sweep records the range of an episode's return from its env: the double
+    pendulum's horizon (500 steps) x its step reward range (0, 1)."""
+    import json
+
+    from hydra import compose, initialize_config_dir
+
+    from hebbrun.engine.cli import CONFIG_DIR, run_config
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[
+            "experiment=lqr_angle_sweep", "repeats=1", "protocol.eval_episodes=1",
+            f"runner.results_dir={tmp_path}", "runner.progress=false"])
+    run_dir = run_config(cfg)
+    recorded = json.loads((run_dir / "manifest.json").read_text())["contract"]
+    assert recorded["ranges"]["return"] == [0.0, 500.0]
+    assert recorded["ranges"]["eval_accuracy"] == [0.0, 100.0]

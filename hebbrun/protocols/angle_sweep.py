@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -42,6 +42,7 @@ from hebbrun.core.declarations import (
     STEP_REWARD,
     EnvDeclaration,
     env_declaration,
+    widest_return_range,
 )
 from hebbrun.engine.assembly import build_learner, check_pairing
 from hebbrun.engine.results import RepeatResult
@@ -110,7 +111,7 @@ class AngleSweepProtocol(Protocol):
                                        steps=int)},
         headline=("final_eval_accuracy", "steps"),
         objective="final_eval_accuracy:mean",
-        # returns are left unbounded: a plugin env's rewards may be negative
+        # an episode's return: bounded by the run's env in check_arms (horizon x step reward)
         ranges={"final_eval_accuracy": PERCENT, "train_accuracy": PERCENT,
                 "eval_accuracy": PERCENT, **nonnegative("mean_episode_length")})
     report = "hebbrun.protocols.reports.angle_sweep:ANGLE_SWEEP"
@@ -122,10 +123,16 @@ class AngleSweepProtocol(Protocol):
 
     # ------------------------------------------------------------------ checks
     def check_arms(self, arms: list[Arm]) -> None:
+        """Refuse arm_max_steps keys naming no arm; record the range of an episode's return
+        in the contract (the env's horizon x its step reward range: [0, 500] on the double
+        pendulum; unbounded where a plugin env declares no reward range)."""
         unknown = sorted(set(self.cfg.arm_max_steps) - {arm.name for arm in arms})
         if unknown:
             raise ConfigError(f"protocol.arm_max_steps: no arm named {', '.join(unknown)} "
                               f"(arms: {', '.join(arm.name for arm in arms)})")
+        bounds = widest_return_range(env_declaration(arm.env) for arm in arms)
+        self.contract = replace(type(self).contract,
+                                ranges={**type(self).contract.ranges, "return": bounds})
 
     def check_arm(self, arm: Arm) -> None:
         where = f"arms.{arm.name}.env"
