@@ -16,7 +16,8 @@ computes it (``stable_baselines3/ppo/ppo.py``, ``common/buffers.py``,
   ``gamma * V(terminal observation)`` (SB3's ``TimeLimit.truncated`` bootstrap);
 - update: ``n_epochs`` passes of minibatches, each seed with its own permutation; per-seed
   advantage normalisation, clipped surrogate, value loss (optionally clipped), entropy loss,
-  ``loss = pg + ent_coef * ent + vf_coef * vf``, per-seed gradient clipping, Adam;
+  ``loss = pg + ent_coef * ent + vf_coef * vf``, per-seed gradient clipping (``clip_grad``:
+  one norm over all parameters as SB3, or the actor's and the critic's separately), Adam;
   ``target_kl`` stops a seed's update at its own minibatch (the seed's parameters, Adam moments
   and step count are frozen from then on, see :class:`~hebbrun.rl.batched_nets.BatchedAdam`).
 
@@ -101,6 +102,10 @@ class PPOHyperparameters:
         normalize_advantage: normalise advantages per minibatch (per seed).
         ent_coef, vf_coef: weights of the entropy and value losses.
         max_grad_norm: per-seed gradient-norm clipping.
+        clip_grad: ``joint`` (SB3: one norm over all of a seed's parameters) or ``separate``
+            (the actor's parameters and log_std, and the critic's, each clipped to
+            ``max_grad_norm`` by its own norm: a large value loss no longer shrinks the
+            actor's step).
         target_kl: stop a seed's update when its approximate KL exceeds 1.5 * target_kl.
         net_arch_pi, net_arch_vf: hidden layers of the actor and the critic.
         activation: hidden activation, ``tanh`` or ``relu``.
@@ -121,6 +126,7 @@ class PPOHyperparameters:
     ent_coef: float = 0.0
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
+    clip_grad: Literal["joint", "separate"] = "joint"
     target_kl: float | None = None
     net_arch_pi: list[int] = field(default_factory=lambda: [64, 64])
     net_arch_vf: list[int] = field(default_factory=lambda: [64, 64])
@@ -141,6 +147,8 @@ class PPOHyperparameters:
             raise ValueError("clip_range_vf must be positive (None: no value clipping)")
         if self.activation not in ("tanh", "relu"):
             raise ValueError(f"activation: tanh or relu, got {self.activation!r}")
+        if self.clip_grad not in ("joint", "separate"):
+            raise ValueError(f"clip_grad: joint or separate, got {self.clip_grad!r}")
         if self.lr_schedule not in ("constant", "linear"):
             raise ValueError(f"lr_schedule: constant or linear, got {self.lr_schedule!r}")
         if self.lr_schedule == "linear" and not self.schedule_timesteps:
@@ -325,6 +333,41 @@ def _gather(samples: torch.Tensor, order: torch.Tensor) -> torch.Tensor:
     """``samples[s, order[s]]`` for every seed s: samples (S, N, ...), order (S, N)."""
     index = order.view(*order.shape, *([1] * (samples.dim() - 2))).expand(samples.shape)
     return torch.gather(samples, 1, index)
+
+
+def clip_grad_norm_per_part(grad: torch.Tensor, max_norm: float, critic: slice,
+                            norm_out: torch.Tensor | None = None) -> torch.Tensor:
+    """Clip each seed's actor and critic gradients separately, in place: the critic's columns
+    ``grad[:, critic]`` by their own 2-norm, the rest (the actor and log_std) by theirs, each
+    with torch's ``clip_grad_norm_`` formula (``max_norm / (norm + 1e-6)`` clamped at 1).
+
+    Args:
+        grad: (S, P) gradients, one row per seed.
+        max_norm: the largest norm each part keeps.
+        critic: the critic's (contiguous) columns of a row.
+        norm_out: optional (S,) tensor for the joint norms before clipping.
+
+    Returns:
+        (S,) joint gradient norms before clipping (as :func:`clip_grad_norm_per_seed`).
+    """
+    parts = (grad[:, :critic.start], grad[:, critic], grad[:, critic.stop:])
+    head, critic_norm, tail = (torch.linalg.vector_norm(part, 2, dim=1) for part in parts)
+    actor_norm = torch.hypot(head, tail)
+    total_norm = torch.hypot(actor_norm, critic_norm, out=norm_out)
+    for part, norm in ((parts[0], actor_norm), (parts[1], critic_norm), (parts[2], actor_norm)):
+        part.mul_(torch.clamp_(max_norm / (norm + 1e-6), max=1.0).unsqueeze(1))
+    return total_norm
+
+
+def _critic_columns(params) -> slice:
+    """The critic's columns of a parameter-bank row (its entries are stored together in
+    either layout of :class:`~hebbrun.rl.actor_critic.ActorCritic`)."""
+    spans = [span for name, span in params.offsets.items()
+             if name.startswith(("critic.", "_critic."))]
+    start, stop = min(s for s, _ in spans), max(e for _, e in spans)
+    if sum(e - s for s, e in spans) != stop - start:
+        raise ValueError("the critic's parameters are not contiguous in the bank")
+    return slice(start, stop)
 
 
 def _normalized(advantages: torch.Tensor) -> torch.Tensor:
@@ -713,6 +756,7 @@ class BatchedPPO:
         starts = list(range(0, N, B))
         n_minibatches = len(starts)
         record = _UpdateRecord.empty(hp.n_epochs, n_minibatches, S, N, self.discrete)
+        critic = _critic_columns(self.params) if hp.clip_grad == "separate" else None
         # whole-epoch advantage normalisation when the minibatches tile the epoch
         normalize_by_epoch = hp.normalize_advantage and N % B == 0 and B > 1
 
@@ -769,7 +813,11 @@ class BatchedPPO:
                 if not active.any():
                     break
                 grad = self.nets.backward()
-                clip_grad_norm_per_seed(grad, hp.max_grad_norm, norm_out=record.grad_norm[k])
+                if critic is None:
+                    clip_grad_norm_per_seed(grad, hp.max_grad_norm, norm_out=record.grad_norm[k])
+                else:
+                    clip_grad_norm_per_part(grad, hp.max_grad_norm, critic,
+                                            norm_out=record.grad_norm[k])
                 self.optimizer.step(grad, lr, active)
                 record.stepped[k] = active
             self.n_updates[in_epoch] += 1

@@ -311,6 +311,9 @@ class BatchedSAC:
         self.batch_noise = StreamBlock(rng, "normal", (2, hp.batch_size, A), rows)
         self.num_timesteps = 0  # env steps per seed (n_envs per store)
         self.n_stores = 0  # store() calls (SB3's vec-env steps, for train_freq)
+        #: rewards (S, B) -> the rewards a minibatch trains on (reward normalisation,
+        #: :mod:`hebbrun.rl.normalize`); None: the stored rewards
+        self.reward_scale: Callable[[np.ndarray], np.ndarray] | None = None
         self.n_updates = 0  # gradient steps so far (SB3's _n_updates)
 
     def _sb3_layout(self) -> list[_Sb3Layer]:
@@ -523,9 +526,12 @@ class BatchedSAC:
         slots = np.minimum((self.batch_uniforms.next() * n_slots).astype(np.int64), n_slots - 1)
         positions, envs = np.divmod(slots, self.n_envs)
         seeds = np.arange(self.n_seeds)[:, None]
-        return [torch.from_numpy(getattr(replay, name)[seeds, positions, envs])
-                for name in ("observations", "actions", "next_observations", "dones",
-                             "rewards")]
+        batch = [getattr(replay, name)[seeds, positions, envs]
+                 for name in ("observations", "actions", "next_observations", "dones",
+                              "rewards")]
+        if self.reward_scale is not None:  # SB3's ReplayBuffer.sample(env=VecNormalize)
+            batch[4] = self.reward_scale(batch[4]).astype(np.float32)
+        return [torch.from_numpy(array) for array in batch]
 
     def update(self, gradient_steps: int | None = None) -> dict[str, np.ndarray]:
         """SB3's ``SAC.train``: ``gradient_steps`` (default: the hyperparameter's) gradient

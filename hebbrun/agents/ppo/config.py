@@ -70,11 +70,24 @@ class BatchedPPOConfig(PPOSettings):
         clip_range_vf: clipping of the value change (null: none, SB3's default).
         target_kl: a seed stops its update once its approximate KL exceeds 1.5 * target_kl
             (null: never, SB3's default).
+        clip_grad: ``joint`` (SB3: one gradient norm over actor and critic, clipped at
+            max_grad_norm) or ``separate`` (each clipped at max_grad_norm by its own norm, so
+            that a large value loss cannot shrink the actor's step).
+        normalize_reward: divide the protocol's / env's reward by the running standard
+            deviation of the discounted return, per seed, as SB3's ``VecNormalize(norm_obs=
+            False, norm_reward=True, gamma=gamma)`` does (:mod:`hebbrun.rl.normalize`);
+            false: the raw reward (SB3's PPO without a wrapper).
+        clip_reward: the normalised reward is clipped to [-clip_reward, clip_reward]
+            (VecNormalize's 10).
     """
 
     name: str = "ppo"
     clip_range_vf: float | None = None
     target_kl: float | None = None
+    #: joint (SB3) | separate: actor and critic each clipped at max_grad_norm
+    clip_grad: Literal["joint", "separate"] = "joint"
+    normalize_reward: bool = False
+    clip_reward: float = bounded(10.0, above=0.0)
 
 
 def as_batched_ppo_config(cfg: Any) -> BatchedPPOConfig:
@@ -94,7 +107,8 @@ def hyperparameters(cfg: BatchedPPOConfig, rollout_steps: int,
         batch_size=min(cfg.batch_size, rollout_steps), n_epochs=cfg.n_epochs, gamma=cfg.gamma,
         gae_lambda=cfg.gae_lambda, clip_range=cfg.clip_range, clip_range_vf=cfg.clip_range_vf,
         normalize_advantage=cfg.normalize_advantage, ent_coef=cfg.ent_coef,
-        vf_coef=cfg.vf_coef, max_grad_norm=cfg.max_grad_norm, target_kl=cfg.target_kl,
+        vf_coef=cfg.vf_coef, max_grad_norm=cfg.max_grad_norm, clip_grad=cfg.clip_grad,
+        target_kl=cfg.target_kl,
         net_arch_pi=list(cfg.net_arch_pi), net_arch_vf=list(cfg.net_arch_vf),
         activation=cfg.activation, ortho_init=cfg.ortho_init, log_std_init=cfg.log_std_init,
         adam_eps=cfg.adam_eps, lr_schedule=cfg.lr_schedule,

@@ -44,6 +44,7 @@ from hebbrun.core.declarations import (
 )
 from hebbrun.core.rng import BatchRNG
 from hebbrun.modulation.base import Modulation
+from hebbrun.rl.normalize import RunningReturnNormalizer
 
 #: (index, episode return, episode length) -> stop this seed's training
 EpisodeCallback = Callable[[int, float, int], bool]
@@ -154,6 +155,10 @@ class BatchedPPOLearner(Learner):
         hp = hyperparameters(cfg, n_envs * cfg.n_steps, schedule_steps)
         self.agent = BatchedPPO(self.env.observation_dim, self.space, hp, self.rng,
                                 init_seeds(self.rng), n_envs=n_envs)
+        #: the rewards' running return normalisation (agent.normalize_reward), or None
+        self.reward_norm = (RunningReturnNormalizer(self.batch_size, n_envs, cfg.gamma,
+                                                    cfg.clip_reward)
+                            if cfg.normalize_reward else None)
 
     # --- the training loop (trainer mode) -----------------------------------------------
 
@@ -194,7 +199,8 @@ class BatchedPPOLearner(Learner):
 
         bar = progress(total=S * int(total_steps), desc=desc, unit="step") if progress else None
         try:
-            train_lockstep(self.agent, venv, seeds, int(total_steps), on_episode, stop, bar)
+            train_lockstep(self.agent, venv, seeds, int(total_steps), on_episode, stop, bar,
+                           reward_norm=self.reward_norm)
         finally:
             venv.close()
             if bar is not None:
@@ -251,6 +257,8 @@ class BatchedPPOLearner(Learner):
                                "passed none")
         obs, actions, values, log_probs = self._pending
         rewards = np.asarray(feedback.reward, dtype=np.float32).reshape(self.batch_size, 1)
+        if self.reward_norm is not None:
+            rewards = self.reward_norm.step(rewards, mask=learning).astype(np.float32)
         self.agent.store(obs, actions, rewards, self._episode_start[:, None], values, log_probs)
         self._episode_start[:] = False
         self._open[:] = True
@@ -269,6 +277,8 @@ class BatchedPPOLearner(Learner):
             rewards[mask] += np.float32(self.cfg.gamma) * values[mask]
         self._open[mask] = False
         self._episode_start[mask] = True
+        if self.reward_norm is not None:
+            self.reward_norm.reset(mask)
 
     def end_episode(self, mask: np.ndarray | None = None) -> None:
         """Online: the masked seeds' episodes ended (a truncation, see the module docstring)."""

@@ -21,10 +21,13 @@ import numpy as np
 
 def train_lockstep(agent, venv, copy_seeds: Sequence[int], total_steps: int,
                    on_episode: Callable[[int, float, int], bool] | None,
-                   stop: Callable[[int], None], bar: Any = None) -> None:
+                   stop: Callable[[int], None], bar: Any = None,
+                   reward_norm: Any = None) -> None:
     """Train ``agent`` (a :class:`~hebbrun.rl.ppo.BatchedPPO` of S seeds x n_envs copies) on
     ``venv`` (S * n_envs copies, seed-major, autoreset DISABLED) reset with ``copy_seeds``;
-    see the module docstring."""
+    see the module docstring. ``reward_norm``: a
+    :class:`~hebbrun.rl.normalize.RunningReturnNormalizer` (S, n_envs) the stored rewards go
+    through (SB3's VecNormalize; ``on_episode`` still gets the raw returns), or None."""
     S, E = agent.n_seeds, agent.n_envs
     observations, _ = venv.reset(seed=list(copy_seeds))
     obs = np.asarray(observations, dtype=np.float32).reshape(S, E, -1)
@@ -42,7 +45,11 @@ def train_lockstep(agent, venv, copy_seeds: Sequence[int], total_steps: int,
         rewards = np.asarray(rewards, dtype=np.float32).reshape(S, E)
         truncated = np.asarray(truncated, dtype=bool).reshape(S, E)
         done = truncated | np.asarray(terminated, dtype=bool).reshape(S, E)
-        agent.store(obs, actions, rewards, episode_starts, values, log_probs,
+        stored = rewards
+        if reward_norm is not None:
+            stored = reward_norm.step(rewards, mask=running).astype(np.float32)
+            reward_norm.reset(done)
+        agent.store(obs, actions, stored, episode_starts, values, log_probs,
                     truncated, next_obs)
         returns += rewards
         lengths += 1

@@ -26,6 +26,12 @@ class SACConfig:
         net_arch: hidden layers of the actor and of each critic (SB3's default [256, 256]
             costs some 60 times the arithmetic of [64, 64] per gradient step).
         threads: torch intra-op threads of the process.
+        normalize_reward: scale the rewards of each sampled minibatch by the running standard
+            deviation of the discounted return, per seed, as SB3's ``VecNormalize(norm_obs=
+            False, norm_reward=True, gamma=gamma)`` does for SAC (the replay keeps the raw
+            reward; :mod:`hebbrun.rl.normalize`); false: the raw reward.
+        clip_reward: the normalised reward is clipped to [-clip_reward, clip_reward]
+            (VecNormalize's 10).
     """
 
     name: str = "sac"
@@ -44,6 +50,8 @@ class SACConfig:
     activation: Literal["relu", "tanh"] = "relu"
     adam_eps: float = 1e-8
     threads: int = bounded(1, min=1)
+    normalize_reward: bool = False
+    clip_reward: float = bounded(10.0, above=0.0)
 
 
 @dataclass

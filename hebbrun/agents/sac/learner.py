@@ -31,6 +31,7 @@ from hebbrun.agents.sac.config import SACConfig, as_sac_config, check_sac_config
 from hebbrun.core.declarations import UNMODULATED, EnvDeclaration, Feedback, LearnerDeclaration
 from hebbrun.core.rng import BatchRNG
 from hebbrun.modulation.base import Modulation
+from hebbrun.rl.normalize import RunningReturnNormalizer
 
 #: the parts of BatchedSAC.state_dict that are the learned agent (not streams, counters, replay)
 SAVED_PREFIXES = ("actor.", "critic.", "critic_target.", "log_ent_coef")
@@ -88,6 +89,11 @@ class BatchedSACLearner(Learner):
         self.diverged = np.zeros(B, dtype=bool)
         self.agent = BatchedSAC(env.observation_dim, action_space(env), hyperparameters(cfg),
                                 rng, init_seeds(rng))
+        #: agent.normalize_reward: the running return statistics the sampled rewards are
+        #: scaled with (the replay keeps the raw rewards, as SB3 with VecNormalize)
+        self.reward_norm = (RunningReturnNormalizer(B, 1, cfg.gamma, cfg.clip_reward)
+                            if cfg.normalize_reward else None)
+        self.agent.reward_scale = self.reward_norm.normalize if self.reward_norm else None
         self._pending: tuple[np.ndarray, np.ndarray] | None = None
 
     def act(self, observation: np.ndarray, learning: np.ndarray) -> np.ndarray:
@@ -118,11 +124,19 @@ class BatchedSACLearner(Learner):
         B = self.batch_size
         next_obs = np.asarray(feedback.after.observation, dtype=np.float32).reshape(B, 1, -1)
         rewards = np.asarray(feedback.reward, dtype=np.float32).reshape(B, 1)
+        if self.reward_norm is not None:
+            self.reward_norm.update(rewards, mask=learning)
         agent.store(obs, actions, rewards, next_obs, np.zeros((B, 1), dtype=bool))
         self._pending = None
         if agent.update_due:
             with agent.seeds_held(~np.asarray(learning, dtype=bool)):
                 agent.update()
+
+    def end_episode(self, mask: np.ndarray | None = None) -> None:
+        """The masked seeds' running returns restart (VecNormalize at an episode end)."""
+        if self.reward_norm is not None:
+            self.reward_norm.reset(np.ones(self.batch_size, dtype=bool) if mask is None
+                                   else np.asarray(mask, dtype=bool))
 
     def policy(self, index: int, deterministic: bool = True) -> Callable[[np.ndarray], np.ndarray]:
         return self.agent.policy(int(index))

@@ -64,6 +64,11 @@ class SB3SACLearner(Learner):
     def check(cls, cfg: Any, env: EnvDeclaration, where: str) -> None:
         require_rl_extra(where, as_sac_config(cfg, SB3SACConfig).name)
         check_sac_config(as_sac_config(cfg, SB3SACConfig), where)
+        if as_sac_config(cfg, SB3SACConfig).normalize_reward:
+            from hebbrun.core.config import ConfigError
+
+            raise ConfigError(f"{where}.normalize_reward: not supported by sac_sb3 (the "
+                              "batched agent=sac_car has it)")
 
     @classmethod
     def planned_bytes(cls, cfg: Any, env: EnvDeclaration, batch_size: int) -> int:

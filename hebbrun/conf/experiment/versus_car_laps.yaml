@@ -1,31 +1,46 @@
 # @package _global_
-# The laps arm of versus_car (docs/versus.md): the same four agents, each learning for the
-# tick budget crash_count allows a repeat at most (max_episodes x success_ticks = 50 x 10,000
-# = 500,000 ticks) in one laps run without a stopping rule or a reset, a row of episodes.csv
-# per 10,000 ticks (laps per 10,000 ticks along the run: a learning curve). PPO learns from
-# the laps protocol's reward: lap progress (1,000 per lap, about 1 per tick at full speed)
+# The laps arm of versus_car (docs/versus.md): the same arms, each learning for the tick
+# budget crash_count allows a repeat at most (max_episodes x success_ticks = 50 x 10,000 =
+# 500,000 ticks) in one laps run without a stopping rule or a reset, a row of episodes.csv
+# per 10,000 ticks (laps per 10,000 ticks along the run: a learning curve). PPO and SAC learn
+# from the laps protocol's reward: lap progress (1,000 per lap, about 1 per tick at full speed)
 # minus 10 per crash and 1 per blocked tick (tuned on `cross`, docs/versus.md).
+# Like for like (the reward only): global_reward (controls 2), global_reward_steering
+# (controls 1), ppo (agent=ppo_car_normalized), ppo_linear (agent=ppo_car_linear), sac
+# (agent=sac_car). Privileged information (the suffix _feeler): hebbian_feeler and
+# raahn_feeler learn from wall avoidance (MSc eq. 2-13), which reads the feeler.
 defaults:
-  - /agent@arms.hebbian.agent: hebbian
-  - /modulation@arms.hebbian.modulation: wall_avoidance
-  - /agent@arms.raahn.agent: raahn
-  - /modulation@arms.raahn.modulation: wall_avoidance
+  - /agent@arms.hebbian_feeler.agent: hebbian
+  - /modulation@arms.hebbian_feeler.modulation: wall_avoidance
+  - /agent@arms.raahn_feeler.agent: raahn
+  - /modulation@arms.raahn_feeler.modulation: wall_avoidance
   - /agent@arms.global_reward.agent: global_reward
   - /modulation@arms.global_reward.modulation: global_reward
-  - /agent@arms.ppo.agent: ppo_car
+  - /agent@arms.global_reward_steering.agent: global_reward
+  - /modulation@arms.global_reward_steering.modulation: global_reward
+  - /agent@arms.ppo.agent: ppo_car_normalized
   - /modulation@arms.ppo.modulation: none
+  - /agent@arms.ppo_linear.agent: ppo_car_linear
+  - /modulation@arms.ppo_linear.modulation: none
+  - /agent@arms.sac.agent: sac_car
+  - /modulation@arms.sac.modulation: none
   - override /protocol: laps
 
 experiment_name: versus_car_laps
 env:
   track: raahn
-repeats: 5
+repeats: 20
 protocol:
   ticks: 500000
   segment_ticks: 10000
   record_repeats: 0
   crash_penalty: 10
   blocked_penalty: 1
+  # frozen-policy evaluation every 2,500 ticks (learning and exploration noise off, on a
+  # separate simulator of the same track): enable once protocol.eval_every exists
+  # eval_every: 2500
 arms:
   global_reward:
     env: {controls: 2}
+  global_reward_steering:
+    env: {controls: 1}
