@@ -20,7 +20,15 @@ TINY_CAR = ["experiment=versus_car", "env.track=cross", "repeats=2", "protocol.m
             "protocol.success_ticks=60", "protocol.max_episodes=2", "arms.ppo.agent.n_steps=32",
             "arms.ppo.agent.batch_size=16", "arms.ppo.agent.n_epochs=1",
             "arms.ppo.agent.net_arch_pi=[8]", "arms.ppo.agent.net_arch_vf=[8]",
-            "arms.raahn.agent.buffer_capacity=20", "arms.global_reward.agent.buffer_capacity=20"]
+            "arms.ppo_linear.agent.n_steps=32", "arms.ppo_linear.agent.batch_size=16",
+            "arms.ppo_linear.agent.n_epochs=1", "arms.ppo_linear.agent.net_arch_vf=[8]",
+            "arms.sac.agent.learning_starts=20", "arms.sac.agent.net_arch=[8]",
+            "arms.raahn_feeler.agent.buffer_capacity=20",
+            "arms.global_reward.agent.buffer_capacity=20",
+            "arms.global_reward_steering.agent.buffer_capacity=20"]
+#: versus_car's arms, in its order
+ARMS = ["hebbian_feeler", "raahn_feeler", "global_reward", "global_reward_steering", "ppo",
+        "ppo_linear", "sac"]
 
 
 def compose_cfg(overrides: list[str]):
@@ -37,20 +45,20 @@ def run(results: Path, overrides: list[str]) -> Path:
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory) -> Path:
-    """A tiny versus_car run: hebbian, raahn, global_reward (controls 2) and ppo on cross."""
+    """A tiny versus_car run of every arm (ARMS) on cross."""
     return run(tmp_path_factory.mktemp("trained") / "results", TINY_CAR)
 
 
 def test_every_repeat_saves_its_final_learner_state_in_the_manifest(trained):
     manifest = json.loads((trained / "manifest.json").read_text())
-    assert list(manifest["agents"]) == ["hebbian", "raahn", "global_reward", "ppo"]
+    assert list(manifest["agents"]) == ARMS
     for arm, saved in manifest["agents"].items():
         assert sorted(saved) == ["0", "1"]
         for repeat, entry in saved.items():
             assert entry["file"] == f"artifacts/{arm}_r{repeat}_agent.npz"  # arrays, PPO too
             assert hashlib.sha256((trained / entry["file"]).read_bytes()).hexdigest() == \
                 entry["sha256"]
-    with np.load(trained / "artifacts" / "raahn_r1_agent.npz") as state:
+    with np.load(trained / "artifacts" / "raahn_feeler_r1_agent.npz") as state:
         assert {"output", "encoder", "buffer_experiences", "diverged"} <= set(state.files)
         assert state["output"].shape == (1, 5)
 
@@ -63,14 +71,13 @@ def test_evaluate_drives_every_saved_agent_on_other_tracks(trained, tmp_path):
     episodes = pd.read_csv(run_dir / "episodes.csv")
     assert episodes.arm.unique().tolist() == ["raahn", "cross", "oval", "clover"]
     per_arm = episodes[episodes.arm == "oval"]
-    assert per_arm.trained_arm.tolist() == ["hebbian"] * 2 + ["raahn"] * 2 + \
-        ["global_reward"] * 2 + ["ppo"] * 2
-    assert per_arm.trained_repeat.tolist() == [0, 1] * 4
+    assert per_arm.trained_arm.tolist() == [arm for arm in ARMS for _ in range(2)]
+    assert per_arm.trained_repeat.tolist() == [0, 1] * len(ARMS)
     assert (per_arm.trained_env == "cross").all() and (per_arm.env == "oval").all()
     assert (episodes.steps == 80).all() and episodes.laps.ge(0).all()
     assert episodes.balanced_share.isna().all()
     runs = pd.read_csv(run_dir / "runs.csv")
-    assert (runs.agents == 8).all()
+    assert (runs.agents == 2 * len(ARMS)).all()
     np.testing.assert_allclose(runs.mean_laps, episodes.groupby("arm", sort=False).laps.mean())
     # the trained run's config and every agent file are inputs (path and sha256)
     manifest = json.loads((run_dir / "manifest.json").read_text())
@@ -78,7 +85,7 @@ def test_evaluate_drives_every_saved_agent_on_other_tracks(trained, tmp_path):
     assert inputs["protocol.agents.config"]["path"] == str(trained / "config.yaml")
     assert inputs["protocol.agents.ppo.r1"]["path"] == str(trained / "artifacts" /
                                                            "ppo_r1_agent.npz")
-    assert len([key for key in inputs if key.startswith("protocol.agents.")]) == 9
+    assert len([key for key in inputs if key.startswith("protocol.agents.")]) == 1 + 2 * len(ARMS)
     # same seed, same numbers
     again = run_config(compose_cfg([*overrides, "runner.progress=false"]))
     assert (again / "episodes.csv").read_text() == (run_dir / "episodes.csv").read_text()
@@ -107,7 +114,8 @@ def test_an_agent_that_does_not_fit_the_env_is_refused_in_one_line(trained, tmp_
         "control(s) (env.controls=1); arms.raahn.env 'car_track' takes 2 continuous "
         "control(s) (env.controls=2)")
     assert refused(tmp_path, [*base, "env=double_pendulum"]) == (
-        "protocol.agents: saved arm 'hebbian' was trained on env 'car_track' with 1 continuous "
+        "protocol.agents: saved arm 'hebbian_feeler' was trained on env 'car_track' with 1 "
+        "continuous "
         "control(s) (env.controls=1); arms.raahn.env 'double_pendulum' takes one discrete "
         "action of 2")
 
@@ -121,8 +129,7 @@ def test_missing_incomplete_or_altered_runs_are_refused(trained, tmp_path):
         tmp_path, ["protocol=evaluate", f"protocol.agents={tmp_path}"])
     assert refused(tmp_path, ["protocol=evaluate", f"protocol.agents={trained}",
                               "protocol.arms=[sarsa]"]) == (
-        f"protocol.arms: no saved agents of arm sarsa in {trained} (saved: hebbian, raahn, "
-        "global_reward, ppo)")
+        f"protocol.arms: no saved agents of arm sarsa in {trained} (saved: {', '.join(ARMS)})")
     copy = tmp_path / "copy"
     copy.mkdir()
     for name in ("manifest.json", "config.yaml"):
@@ -130,9 +137,10 @@ def test_missing_incomplete_or_altered_runs_are_refused(trained, tmp_path):
     (copy / "artifacts").mkdir()
     for path in (trained / "artifacts").glob("*_agent.*"):
         (copy / "artifacts" / path.name).write_bytes(path.read_bytes())
-    (copy / "artifacts" / "raahn_r0_agent.npz").write_bytes(b"not an agent")
+    (copy / "artifacts" / "raahn_feeler_r0_agent.npz").write_bytes(b"not an agent")
     assert refused(tmp_path, ["protocol=evaluate", f"protocol.agents={copy}"]).startswith(
-        f"protocol.agents: {copy / 'artifacts' / 'raahn_r0_agent.npz'} changed since the run "
+        f"protocol.agents: {copy / 'artifacts' / 'raahn_feeler_r0_agent.npz'} changed since "
+        "the run "
         "saved it (sha256 ")
     manifest = json.loads((copy / "manifest.json").read_text())
     (copy / "manifest.json").write_text(json.dumps({**manifest, "status": "failed"}))
@@ -164,7 +172,7 @@ def test_a_resume_cannot_mix_saved_agents(trained, tmp_path):
     shutil.copytree(trained, experiment / trained.name)
     results = tmp_path / "eval"
     run_dir = run(results, ["protocol=evaluate", f"protocol.agents={experiment}", "repeats=1",
-                            "protocol.ticks=30", "protocol.arms=[hebbian]"])
+                            "protocol.ticks=30", "protocol.arms=[hebbian_feeler]"])
     manifest = json.loads((run_dir / "manifest.json").read_text())
     (run_dir / "manifest.json").write_text(json.dumps({**manifest, "status": "interrupted"}))
     shutil.copytree(trained, experiment / "29991231-000000-00000000")

@@ -219,8 +219,9 @@ def test_versus_presets_hold_the_like_for_like_arms(preset):
     assert cfg.repeats == 20
     assert arms.hebbian_feeler.modulation.name == arms.raahn_feeler.modulation.name == \
         "wall_avoidance"
-    for arm, controls in (("global_reward", 2), ("global_reward_steering", 1)):
-        assert arms[arm].agent.name == arms[arm].modulation.name == "global_reward"
+    for arm, agent, controls in (("global_reward", "global_reward", 2),
+                                 ("global_reward_steering", "raahn", 1)):
+        assert arms[arm].agent.name == agent and arms[arm].modulation.name == "global_reward"
         assert arms[arm].env.controls == controls
     for arm in ("ppo", "ppo_linear"):
         assert arms[arm].agent.normalize_reward is True
@@ -249,3 +250,17 @@ def test_tuning_presets_search_on_cross_with_the_global_reward_budget(preset, ag
                 "agent.clip_grad"} <= params
     else:
         assert {"agent.ent_coef", "agent.target_entropy", "agent.net_arch"} <= params
+
+
+@pytest.mark.parametrize("stored, launched", [
+    ("[64,64]", [64, 64]), ("-0.5", -0.5), ("auto_0.1", "auto_0.1"), ("separate", "separate"),
+    (0.003, 0.003), (False, False)])
+def test_best_trial_parameters_are_read_as_the_trial_got_them(stored, launched):
+    """Optuna keeps a list or number-like categorical choice as text ('[64,64]'); the trial's
+    override parsed it into a list / number, so the best trial's run folder is found by the
+    parsed value (and its reproduce command passes the text unquoted)."""
+    from hebbrun.engine.tuning import _matches, launched_value
+
+    value = launched_value("agent.x", stored)
+    assert value == launched and type(value) is type(launched)
+    assert _matches({"agent": {"x": launched}}, {"agent.x": value})

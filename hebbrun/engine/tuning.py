@@ -75,6 +75,22 @@ def _resolved(cfg: Any, key: str) -> Any:
     return OmegaConf.select(cfg, key, default=None)
 
 
+def launched_value(key: str, value: Any) -> Any:
+    """A best-trial parameter as its trial's config got it. Optuna keeps a categorical
+    choice as text when it is not a plain number (``choice([64, 64], [128, 128])``:
+    ``'[64,64]'``, ``choice(auto, "-0.5")``: ``'-0.5'``); the trial's override
+    ``key=[64,64]`` parsed that text (into a list, a number...), so it is parsed the same way
+    here; a value that is not text is returned as stored."""
+    if not isinstance(value, str):
+        return value
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    try:
+        return OverridesParser.create().parse_override(f"{key}={value}").value()
+    except Exception:  # not an override value: keep the text
+        return value
+
+
 def _matches(config: dict, params: dict[str, Any]) -> bool:
     for key, wanted in params.items():
         node: Any = config
@@ -115,7 +131,8 @@ def write_best(impl: Any) -> Path | None:
         return None
     if not isinstance(result, dict) or "best_params" not in result:
         return None  # several objectives: Hydra's file holds the Pareto front
-    params = dict(result["best_params"])
+    stored = dict(result["best_params"])
+    params = {key: launched_value(key, value) for key, value in stored.items()}
     results_dir = Path(str(_resolved(impl.config, "runner.results_dir") or "results")).resolve()
     experiment = str(_resolved(impl.config, "experiment_name") or "")
     experiment_dir = results_dir / experiment
@@ -125,8 +142,8 @@ def write_best(impl: Any) -> Path | None:
     given = [str(o) for o in (_resolved(impl.config, "hydra.overrides.task") or [])
              if not str(o).startswith("hydra.") and str(o).split("=", 1)[0] not in params]
     command = " ".join(["hebbrun", *given,
-                        *(f"{key}={value!r}" if isinstance(value, str) else f"{key}={value}"
-                          for key, value in params.items())])
+                        *(f"{key}={value!r}" if isinstance(value, str)
+                          else f"{key}={stored[key]}" for key, value in params.items())])
     record = {"study_name": name, "storage": impl.storage, "best_value": result["best_value"],
               "best_params": params, "run_dir": None if run_dir is None else str(run_dir),
               "command": command}

@@ -6,7 +6,8 @@
 #   global_reward           raahn with global-reward modulation (MSc Algorithm 2, eqs. 3-1..3-6)
 #                           from the particular reward eq. 5-1, steering + acceleration
 #                           (controls 2), as the thesis's crash experiment (sec. 5-1-2)
-#   global_reward_steering  the same agent steering only (controls 1), as PPO and SAC
+#   global_reward_steering  the same structure and modulation steering only (controls 1, as
+#                           PPO and SAC): agent raahn (one output), modulation global_reward
 #   ppo                     PPO batched over seeds, steering only, from the protocol's reward
 #                           (eq. 5-1 of the state after each move, minus 100 per crash and 7 per
 #                           blocked tick: with controls=1 the speed term stays, so a blocked
@@ -29,7 +30,7 @@ defaults:
   - /modulation@arms.raahn_feeler.modulation: wall_avoidance
   - /agent@arms.global_reward.agent: global_reward
   - /modulation@arms.global_reward.modulation: global_reward
-  - /agent@arms.global_reward_steering.agent: global_reward
+  - /agent@arms.global_reward_steering.agent: raahn
   - /modulation@arms.global_reward_steering.modulation: global_reward
   - /agent@arms.ppo.agent: ppo_car_normalized
   - /modulation@arms.ppo.modulation: none

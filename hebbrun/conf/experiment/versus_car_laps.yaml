@@ -6,7 +6,7 @@
 # from the laps protocol's reward: lap progress (1,000 per lap, about 1 per tick at full speed)
 # minus 10 per crash and 1 per blocked tick (tuned on `cross`, docs/versus.md).
 # Like for like (the reward only): global_reward (controls 2), global_reward_steering
-# (controls 1), ppo (agent=ppo_car_normalized), ppo_linear (agent=ppo_car_linear), sac
+# (agent raahn with the global-reward modulation, controls 1), ppo (agent=ppo_car_normalized), ppo_linear (agent=ppo_car_linear), sac
 # (agent=sac_car). Privileged information (the suffix _feeler): hebbian_feeler and
 # raahn_feeler learn from wall avoidance (MSc eq. 2-13), which reads the feeler.
 defaults:
@@ -16,7 +16,7 @@ defaults:
   - /modulation@arms.raahn_feeler.modulation: wall_avoidance
   - /agent@arms.global_reward.agent: global_reward
   - /modulation@arms.global_reward.modulation: global_reward
-  - /agent@arms.global_reward_steering.agent: global_reward
+  - /agent@arms.global_reward_steering.agent: raahn
   - /modulation@arms.global_reward_steering.modulation: global_reward
   - /agent@arms.ppo.agent: ppo_car_normalized
   - /modulation@arms.ppo.modulation: none
