@@ -91,11 +91,16 @@ def test_separate_clipping_makes_the_actor_independent_of_the_value_loss_scale(n
     assert any(not np.array_equal(small[name], large[name]) for name in actor)
 
 
-def test_clip_grad_refused_in_one_line():
+def test_clip_grad_and_clip_reward_refused_in_one_line():
     with pytest.raises(ValueError, match="clip_grad: joint or separate, got 'both'"):
         PPOHyperparameters(clip_grad="both")
-    with pytest.raises(ConfigError, match=r"agent\.clip_grad"):
+    with pytest.raises(ConfigError) as caught:
         validate_node("agent", OmegaConf.create({"name": "ppo", "clip_grad": "both"}))
+    assert str(caught.value) == "agent.clip_grad: 'both' is not one of 'joint', 'separate'"
+    for name in ("ppo", "sac"):
+        with pytest.raises(ConfigError) as caught:
+            validate_node("agent", OmegaConf.create({"name": name, "clip_reward": 0}))
+        assert str(caught.value) == "agent.clip_reward: must be > 0.0, got 0.0"
 
 
 # --- the linear policy ----------------------------------------------------------------------
@@ -264,3 +269,29 @@ def test_best_trial_parameters_are_read_as_the_trial_got_them(stored, launched):
     value = launched_value("agent.x", stored)
     assert value == launched and type(value) is type(launched)
     assert _matches({"agent": {"x": launched}}, {"agent.x": value})
+
+
+def test_ppo_trainer_mode_normalises_what_it_stores_and_reports_raw_returns():
+    """agent=ppo on the double pendulum with normalize_reward: the statistics follow every
+    stored step of each seed's copies, and on_episode still gets the env's raw returns (the
+    first episodes, before any update, equal those of a run without normalisation)."""
+    env = env_declaration(OmegaConf.create({"name": "double_pendulum", "theta0": 0.05,
+                                            "phi0": 0.05}))
+    none = validate_node("modulation", OmegaConf.create({"name": "none"}))
+
+    def trained(normalize: bool):
+        agent = validate_node("agent", OmegaConf.create({
+            "name": "ppo", "n_envs": 2, "n_steps": 32, "batch_size": 32, "n_epochs": 1,
+            "net_arch_pi": [8], "net_arch_vf": [8], "normalize_reward": normalize}))
+        learner = build_learner(agent, none, env, 2,
+                                BatchRNG(np.arange(2, dtype=np.uint64) + np.uint64(11)))
+        returns = {0: [], 1: []}
+        learner.train_batch(env.make_vector_env, [5, 6], 64,
+                            lambda index, ret, length: returns[index].append(ret) and False)
+        return learner, returns
+
+    learner, returns = trained(True)
+    _, raw = trained(False)
+    assert learner.reward_norm.count.tolist() == pytest.approx([1e-4 + 64, 1e-4 + 64])
+    assert returns[0][0] == raw[0][0] and returns[1][0] == raw[1][0]
+    assert all(value > 0 for value in returns[0])  # raw: +1 per balanced step
