@@ -20,7 +20,15 @@ TINY_CAR = ["experiment=versus_car", "env.track=cross", "repeats=2", "protocol.m
             "protocol.success_ticks=60", "protocol.max_episodes=2", "arms.ppo.agent.n_steps=32",
             "arms.ppo.agent.batch_size=16", "arms.ppo.agent.n_epochs=1",
             "arms.ppo.agent.net_arch_pi=[8]", "arms.ppo.agent.net_arch_vf=[8]",
-            "arms.raahn.agent.buffer_capacity=20", "arms.global_reward.agent.buffer_capacity=20"]
+            "arms.ppo_linear.agent.n_steps=32", "arms.ppo_linear.agent.batch_size=16",
+            "arms.ppo_linear.agent.n_epochs=1", "arms.ppo_linear.agent.net_arch_vf=[8]",
+            "arms.sac.agent.learning_starts=20", "arms.sac.agent.net_arch=[8]",
+            "arms.raahn_feeler.agent.buffer_capacity=20",
+            "arms.global_reward.agent.buffer_capacity=20",
+            "arms.global_reward_steering.agent.buffer_capacity=20"]
+#: versus_car's arms, in its order
+ARMS = ["hebbian_feeler", "raahn_feeler", "global_reward", "global_reward_steering", "ppo",
+        "ppo_linear", "sac"]
 
 
 def compose_cfg(overrides: list[str]):
@@ -37,25 +45,25 @@ def run(results: Path, overrides: list[str]) -> Path:
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory) -> Path:
-    """A tiny versus_car run: hebbian, raahn, global_reward (controls 2) and ppo on cross."""
+    """A tiny versus_car run of every arm (ARMS) on cross."""
     return run(tmp_path_factory.mktemp("trained") / "results", TINY_CAR)
 
 
 def test_every_repeat_saves_its_final_learner_state_in_the_manifest(trained):
     manifest = json.loads((trained / "manifest.json").read_text())
-    assert list(manifest["agents"]) == ["hebbian", "raahn", "global_reward", "ppo"]
+    assert list(manifest["agents"]) == ARMS
     for arm, saved in manifest["agents"].items():
         assert sorted(saved) == ["0", "1"]
         for repeat, entry in saved.items():
             assert entry["file"] == f"artifacts/{arm}_r{repeat}_agent.npz"  # arrays, PPO too
             assert hashlib.sha256((trained / entry["file"]).read_bytes()).hexdigest() == \
                 entry["sha256"]
-    with np.load(trained / "artifacts" / "raahn_r1_agent.npz") as state:
+    with np.load(trained / "artifacts" / "raahn_feeler_r1_agent.npz") as state:
         assert {"output", "encoder", "buffer_experiences", "diverged"} <= set(state.files)
         assert state["output"].shape == (1, 5)
 
 
-TRAINED_ARMS = ["hebbian", "raahn", "global_reward", "ppo"]
+TRAINED_ARMS = ARMS
 PLACES = ["raahn", "cross", "oval", "clover"]
 
 
@@ -70,11 +78,11 @@ def test_evaluate_drives_every_saved_agent_on_other_tracks(trained, tmp_path):
     runs = pd.read_csv(run_dir / "runs.csv")
     arms = [f"{arm}@{place}" for place in PLACES for arm in TRAINED_ARMS]
     assert runs.arm.unique().tolist() == arms
-    assert runs.repeat.tolist() == [0, 1] * 16  # the default repeats=10: all 2 saved agents
+    assert runs.repeat.tolist() == [0, 1] * len(PLACES) * len(ARMS)  # the default repeats=10: all 2 saved agents
     assert (runs.trained_repeat == runs.repeat).all()
     assert runs.trained_arm.tolist() == [arm for _ in PLACES for arm in TRAINED_ARMS
                                          for _ in range(2)]
-    assert runs.place.tolist() == [place for place in PLACES for _ in range(8)]
+    assert runs.place.tolist() == [place for place in PLACES for _ in range(2 * len(ARMS))]
     assert (runs.trained_env == "cross").all() and (runs.env == runs.place).all()
     assert (runs.trained_root_seed == 0).all()
     assert (runs.steps == 80).all() and runs.laps.ge(0).all()
@@ -91,16 +99,16 @@ def test_evaluate_drives_every_saved_agent_on_other_tracks(trained, tmp_path):
     assert contract["headline"] == ["laps", "crashes"]
     assert contract["ranges"] == {"laps": [0.0, None]}
     # the trained run's config and every agent file are inputs (path and sha256)
-    inputs = manifest["inputs"]["raahn@oval"]
+    inputs = manifest["inputs"]["raahn_feeler@oval"]
     assert inputs["protocol.agents.config"]["path"] == str(trained / "config.yaml")
     assert inputs["protocol.agents.ppo.r1"]["path"] == str(trained / "artifacts" /
                                                            "ppo_r1_agent.npz")
-    assert len([key for key in inputs if key.startswith("protocol.agents.")]) == 9
+    assert len([key for key in inputs if key.startswith("protocol.agents.")]) == 1 + 2 * len(ARMS)
     # the end-of-run summary: per trained arm and place, n = its saved agents
     from hebbrun.engine.summary import run_summary
 
     summary = run_summary(run_dir, contract["headline"], contract["binary"]).splitlines()
-    assert summary[0].startswith(f"versus_generalise {run_dir.name}: 16 arm(s) x 2 repeat(s)")
+    assert summary[0].startswith(f"versus_generalise {run_dir.name}: {4 * len(ARMS)} arm(s) x 2 repeat(s)")
     rows = [line.split() for line in summary if line.startswith("ppo@oval ")]
     mean = runs[runs.arm == "ppo@oval"].laps.mean()
     assert [row[:3] for row in rows] == [["ppo@oval", "laps", f"{mean:.3f}"],
@@ -113,11 +121,11 @@ def test_evaluate_drives_every_saved_agent_on_other_tracks(trained, tmp_path):
         assert (again / name).read_text() == (run_dir / name).read_text()
     # repeats=1: the first saved agent of each trained arm only
     first = run_config(compose_cfg([*overrides, "runner.progress=false", "repeats=1",
-                                    "protocol.arms=[raahn]"]))
+                                    "protocol.arms=[raahn_feeler]"]))
     first_runs = pd.read_csv(first / "runs.csv")
-    assert first_runs.arm.tolist() == [f"raahn@{place}" for place in PLACES]
+    assert first_runs.arm.tolist() == [f"raahn_feeler@{place}" for place in PLACES]
     assert (first_runs.trained_repeat == 0).all()
-    np.testing.assert_allclose(first_runs.laps, runs[(runs.trained_arm == "raahn")
+    np.testing.assert_allclose(first_runs.laps, runs[(runs.trained_arm == "raahn_feeler")
                                                      & (runs.repeat == 0)].laps)
 
 
