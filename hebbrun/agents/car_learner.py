@@ -12,7 +12,9 @@ with a built :class:`~hebbrun.modulation.base.Modulation`, in this per-tick orde
 1. observe y_k (the rangefinders after the last move; on cart-pole the preprocessed state
    x_p = scale (.) x + offset of ``EnvDeclaration.preprocessing``, eq. 5-3);
 2. propagate: features x_hat_k = s(W y_k) (eq. 2-6; raahn / global_reward only), outputs
-   u_k = s(w x_k) + U(-0.1, 0.1) (x_k = x_hat_k, or y_k for the pure Hebbian agent);
+   u_k = s(w x_k) + U(-0.1, 0.1) (x_k = x_hat_k, or y_k for the pure Hebbian agent; with
+   ``agent.input_centring`` x_k - 1/2, with ``agent.bias_input`` a constant 1 appended:
+   :func:`~hebbrun.agents.hebbian_network.presynaptic_input`; off in the thesis);
 3. offer y_k to the novelty buffer (and, with an episodic modulation, record the sample);
 4. the actions: u_k as the controls (a steering-only agent on a 2-control car keeps the
    acceleration at 0.5), or the rounded output (1 if u > 0.5) on a discrete env.
@@ -58,7 +60,7 @@ import numpy as np
 
 from hebbrun.agents.base import Learner
 from hebbrun.agents.hebbian_network import EpisodeMemory, HebbianNetwork
-from hebbrun.agents.networks import LOGISTIC, event_counter, propagate_frozen
+from hebbrun.agents.networks import event_counter
 from hebbrun.agents.rules import centred
 from hebbrun.core.config import typed
 from hebbrun.core.declarations import (
@@ -125,7 +127,7 @@ class CarStructureLearner(Learner):
     @classmethod
     def sample_shape(cls, cfg: Any, env: EnvDeclaration) -> tuple[int, int]:
         n_in = cfg.features if cls.feature_layer else env.observation_dim
-        return n_in, cls.n_outputs
+        return n_in + int(bool(cfg.bias_input)), cls.n_outputs
 
     def __init__(self, cfg: Any, modulation: Modulation, env: EnvDeclaration, batch_size: int,
                  rng: BatchRNG) -> None:
@@ -236,8 +238,7 @@ class CarStructureLearner(Learner):
         policy exists (the output noise is drawn in lockstep with the batch)."""
         if not deterministic:
             raise NotImplementedError(f"agent '{self.name}' has only a deterministic policy")
-        network = self.network
-        layers = [w[index] for w in (network.encoder, network.output) if w is not None]
+        forward = self.network.frozen(index)
         preprocessing, continuous = self.preprocessing, self.continuous
         diverged = bool(self.diverged[index])
         controls = self._actions.shape[1]
@@ -246,7 +247,7 @@ class CarStructureLearner(Learner):
             x = np.asarray(observations, dtype=np.float64)
             if preprocessing is not None:
                 x = preprocess(x, *preprocessing)
-            x = propagate_frozen(layers, [LOGISTIC] * len(layers), x)
+            x = forward(x)
             n = x.shape[0]
             if continuous:
                 actions = np.full((n, controls), CONSTANT_ACCELERATION)

@@ -25,9 +25,10 @@ from hebbrun.agents.networks import (
     frobenius_norm,
     init_weights,
     modulated_hebbian_update,
+    propagate_frozen,
     propagate_layer,
 )
-from hebbrun.agents.novelty_buffer import BatchNoveltyBuffer
+from hebbrun.agents.novelty_buffer import BatchNoveltyBuffer, FifoBuffer
 from hebbrun.core.config import bounded
 from hebbrun.core.rng import BatchRNG
 
@@ -55,6 +56,15 @@ class HebbianConfig:
     #: initial weights: uniform = U(+-sqrt(6/(n_in+n_out))) (thesis code, net3.py),
     #: normal = N(0,1) (MSc thesis, Algorithms 1 and 2)
     init: Literal["uniform", "normal"] = "uniform"
+    #: the Hebbian layer's presynaptic input x minus 1/2 (:func:`presynaptic_input`): every
+    #: input of the car structure lies in [0, 1] (rangefinders, the eq. 5-3-style
+    #: preprocessing v / (2h) + 1/2, logistic features), so with centring an input at the
+    #: middle of its range gives no drive; false: x as in the thesis (eqs. 2-3, 2-12)
+    input_centring: bool = False
+    #: a constant presynaptic input 1 appended to the Hebbian layer (a bias weight b,
+    #: u = s(w x + b), learned by eq. 2-12 like every other weight); false: none, as in the
+    #: thesis
+    bias_input: bool = False
 
 
 @dataclass
@@ -73,6 +83,14 @@ class RaahnConfig(HebbianConfig):
     novelty_neighbours: int = bounded(20, min=1)
     #: distinct buffer samples the autoencoder trains on per tick
     samples_per_tick: int = bounded(20, min=1)
+    #: ablation: false keeps the encoder W at its random initial weights (no eqs. 2-6 ..
+    #: 2-11 update; the buffer still fills, the Hebbian layer learns on the frozen random
+    #: features); true: the autoencoder learns, as in the thesis
+    encoder_learning: bool = True
+    #: ablation: which experiences the autoencoder trains on: ``novelty`` keeps the
+    #: buffer_capacity most novel (eq. 2-5, the thesis); ``fifo`` the buffer_capacity most
+    #: recent, the oldest replaced by each new one (:class:`FifoBuffer`)
+    buffer: Literal["novelty", "fifo"] = "novelty"
 
 
 class LearnerDiagnostics:
@@ -114,6 +132,27 @@ class LearnerDiagnostics:
         for array in (self.modulation_sum, self.modulation_sq_sum, self.modulation_count,
                       self.error_sum, self.error_count):
             array[mask] = 0
+
+
+def presynaptic_input(values: np.ndarray, centring: bool, bias: bool,
+                      out: np.ndarray | None = None) -> np.ndarray:
+    """The Hebbian layer's presynaptic vector from its raw input (N, n): x - 1/2 with
+    ``centring``, then a constant 1 appended with ``bias`` (shape (N, n + bias)).
+
+    Why: with inputs in [0, 1] (the eq. 5-3-style map v / (2h) + 1/2 of the pendulum state)
+    the drive is w x = sum_i w_i v_i / (2 h_i) + (1/2) sum_i w_i, so a weight vector
+    proportional to a linear controller's -K adds the constant (1/2) sum_i w_i and the
+    rounded output becomes a constant push; centring removes it (w (x - 1/2) =
+    sum_i w_i v_i / (2 h_i)), a bias weight b can cancel it (b = -(1/2) sum_i w_i).
+    """
+    n = values.shape[1]
+    if out is None:
+        out = np.ones((values.shape[0], n + int(bias)))
+    if centring:
+        np.subtract(values, 0.5, out=out[:, :n])
+    else:
+        out[:, :n] = values
+    return out
 
 
 class EpisodeMemory:
@@ -168,14 +207,19 @@ class HebbianNetwork:
         if feature_layer:  # the novelty-RAAHN feature layer: W and its buffer (eq. 2-5)
             n_features = config.features
             self.encoder = init_weights(rng, n_features, n_inputs, config.init)
-            self.novelty_buffer = BatchNoveltyBuffer(B, config.buffer_capacity,
-                                                     config.novelty_neighbours, n_inputs)
+            self.novelty_buffer = (
+                FifoBuffer(B, config.buffer_capacity, n_inputs) if config.buffer == "fifo" else
+                BatchNoveltyBuffer(B, config.buffer_capacity, config.novelty_neighbours,
+                                   n_inputs))
         else:
             self.encoder, self.novelty_buffer, n_features = None, None, 0
-        self.n_in = n_features or n_inputs
+        self.centring, self.bias = bool(config.input_centring), bool(config.bias_input)
+        self.n_in = (n_features or n_inputs) + int(self.bias)
         self.output = init_weights(rng, n_outputs, self.n_in, config.init)
         self.features = np.zeros((B, n_features))
         self.outputs = np.zeros((B, n_outputs))
+        # the Hebbian layer's input when centred or with a bias (else the raw x or x_hat)
+        self.presynaptic = (np.ones((B, self.n_in)) if self.centring or self.bias else None)
         self.stats = LearnerDiagnostics(B)
         self._no_noise = np.zeros(B)
 
@@ -183,17 +227,37 @@ class HebbianNetwork:
                   counter: np.uint64) -> np.ndarray:
         """x_hat = s(W x) (eq. 2-6) and u = s(w x_hat) + U(-a, a) (eq. 2-3; the output noise
         where learning, or always with ``eval_output_noise``); returns the Hebbian layer's
-        input (x_hat, or x itself without an autoencoder). Writes ``features``, ``outputs``."""
+        input (x_hat, or x itself without an autoencoder; centred and with the bias input 1
+        per ``input_centring`` / ``bias_input``). Writes ``features``, ``outputs``."""
         if self.encoder is not None:
             propagate_layer(self.encoder, x, self.features, LOGISTIC, self._no_noise, keys,
                             counter)
             pre = self.features
         else:
             pre = x
+        if self.presynaptic is not None:
+            pre = presynaptic_input(pre, self.centring, self.bias, out=self.presynaptic)
         config = self.config
         noise = np.where(learning | config.eval_output_noise, config.output_noise, 0.0)
         propagate_layer(self.output, pre, self.outputs, LOGISTIC, noise, keys, counter)
         return pre
+
+    def frozen(self, index: int):
+        """Seed ``index``'s current network as a function of N (preprocessed) inputs ->
+        (N, n_outputs) outputs without output noise: the same numbers as :meth:`propagate`
+        (copies of the weights: later learning does not change it)."""
+        encoder = None if self.encoder is None else self.encoder[index].copy()
+        output = self.output[index].copy()
+        centring, bias, plain = self.centring, self.bias, self.presynaptic is None
+
+        def forward(x: np.ndarray) -> np.ndarray:
+            if encoder is not None:
+                x = propagate_frozen([encoder], [LOGISTIC], x)
+            if not plain:
+                x = presynaptic_input(np.asarray(x, dtype=np.float64), centring, bias)
+            return propagate_frozen([output], [LOGISTIC], x)
+
+        return forward
 
     def offer(self, x: np.ndarray, alive: np.ndarray) -> None:
         """Offer the experience x to the novelty buffer (eq. 2-5) of the alive seeds."""
@@ -220,8 +284,9 @@ class HebbianNetwork:
                                config.noise_when_unmodulated)
 
     def train_features(self, learning: np.ndarray, keys: np.ndarray, counter: np.uint64) -> None:
-        """The autoencoder update on buffer samples (eqs. 2-6 .. 2-11), where learning."""
-        if self.encoder is not None:
+        """The autoencoder update on buffer samples (eqs. 2-6 .. 2-11), where learning (never
+        with ``encoder_learning: false``: the random initial encoder stays)."""
+        if self.encoder is not None and self.config.encoder_learning:
             buffer, config = self.novelty_buffer, self.config
             sample_and_train(self.encoder, buffer.experiences, buffer.fill, learning,
                              config.samples_per_tick, config.autoencoder_rate,
@@ -257,14 +322,12 @@ class HebbianNetwork:
             out["buffer_fill"] = self.novelty_buffer.fill.astype(np.float64)
         return out
 
-    _BUFFER_STATE = ("experiences", "scores", "fill", "knn_dist", "knn_index", "knn_count")
-
     def state_dict(self) -> dict[str, np.ndarray]:
         """Weights (and the novelty buffer's contents), copies with a leading batch axis."""
         state = {"output": self.output.copy()}
         if self.encoder is not None:
             state["encoder"] = self.encoder.copy()
-            for key in self._BUFFER_STATE:
+            for key in self.novelty_buffer.STATE:
                 state[f"buffer_{key}"] = getattr(self.novelty_buffer, key).copy()
         return state
 
@@ -273,7 +336,7 @@ class HebbianNetwork:
         targets = {"output": self.output}
         if self.encoder is not None:
             targets["encoder"] = self.encoder
-            for key in self._BUFFER_STATE:
+            for key in self.novelty_buffer.STATE:
                 targets[f"buffer_{key}"] = getattr(self.novelty_buffer, key)
         for key, target in targets.items():
             value = np.asarray(state[key])
@@ -285,14 +348,11 @@ class HebbianNetwork:
             np.copyto(target, np.asarray(state[key]))
 
     def _check_buffer_indices(self, state: Mapping[str, np.ndarray]) -> None:
-        """The novelty buffer's integer state indexes arrays in compiled kernels without bounds
-        checks, so a loaded state must keep every index in range: fill in 0 .. capacity,
-        neighbour counts in 0 .. the neighbour list length, neighbour slots below capacity."""
-        buffer = self.novelty_buffer
-        capacity, neighbours = buffer.knn_index.shape[1], buffer.knn_index.shape[2]
-        for key, highest in (("buffer_fill", capacity), ("buffer_knn_count", neighbours),
-                             ("buffer_knn_index", capacity - 1)):
-            value = np.asarray(state[key])
+        """The buffer's integer state indexes arrays in compiled kernels without bounds
+        checks, so a loaded state must keep every index in range (the buffer's
+        ``index_limits``: e.g. fill in 0 .. capacity)."""
+        for key, highest in self.novelty_buffer.index_limits():
+            value = np.asarray(state[f"buffer_{key}"])
             if value.size and (value.min() < 0 or value.max() > highest):
-                raise ValueError(f"{key}: values must lie in 0 .. {highest}, got "
+                raise ValueError(f"buffer_{key}: values must lie in 0 .. {highest}, got "
                                  f"{value.min()} .. {value.max()}")

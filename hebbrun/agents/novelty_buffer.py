@@ -208,6 +208,9 @@ class BatchNoveltyBuffer:
         fill: (B,) number of stored experiences.
     """
 
+    #: the arrays of its state (``HebbianNetwork.state_dict`` keys ``buffer_<name>``)
+    STATE = ("experiences", "scores", "fill", "knn_dist", "knn_index", "knn_count")
+
     def __init__(self, batch_size: int, capacity: int, k: int, dim: int,
                  spare_neighbours: int | None = None):
         if capacity < 1 or k < 1 or dim < 1:
@@ -227,6 +230,13 @@ class BatchNoveltyBuffer:
     def batch_size(self) -> int:
         return int(self.fill.shape[0])
 
+    def index_limits(self) -> list[tuple[str, int]]:
+        """(state array, highest allowed value) of the integer state the kernels index
+        with: fill in 0 .. capacity, neighbour counts in 0 .. the list length, neighbour
+        slots below capacity."""
+        return [("fill", self.capacity), ("knn_count", self.knn_index.shape[2]),
+                ("knn_index", self.capacity - 1)]
+
     def add(self, x: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
         """Offer x[b] (shape (B, dim)) to buffer b for every active seed.
 
@@ -245,6 +255,60 @@ class BatchNoveltyBuffer:
                      self.knn_dist, self.knn_index, self.knn_count, self.scores, self.k,
                      self._inserted)
         return self._inserted.copy()
+
+
+class FifoBuffer:
+    """B first-in-first-out experience buffers (``agent.buffer: fifo``, an ablation of the
+    novelty buffer of eq. 2-5): every offered experience is stored; once ``capacity`` are
+    held, each new one replaces the oldest. The autoencoder then trains on the most recent
+    ``capacity`` experiences instead of the most novel ones (same interface as
+    :class:`BatchNoveltyBuffer`: ``experiences``, ``fill``, ``add``).
+
+    Slots fill 0, 1, ... in arrival order, then wrap round: ``next_slot[b]`` is where seed
+    b's next experience goes, which is also its oldest stored one once the buffer is full
+    (:meth:`ordered` gives the contents oldest first).
+    """
+
+    STATE = ("experiences", "fill", "next_slot")
+
+    def __init__(self, batch_size: int, capacity: int, dim: int):
+        if capacity < 1 or dim < 1:
+            raise ValueError("FIFO buffer: capacity and dim must be >= 1")
+        self.capacity, self.dim = capacity, dim
+        self.experiences = np.zeros((batch_size, capacity, dim))
+        self.fill = np.zeros(batch_size, dtype=np.int64)
+        self.next_slot = np.zeros(batch_size, dtype=np.int64)
+
+    @property
+    def batch_size(self) -> int:
+        return int(self.fill.shape[0])
+
+    def index_limits(self) -> list[tuple[str, int]]:
+        """See :meth:`BatchNoveltyBuffer.index_limits`."""
+        return [("fill", self.capacity), ("next_slot", self.capacity - 1)]
+
+    def add(self, x: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
+        """Store x[b] (shape (B, dim)) in buffer b for every active seed, replacing its
+        oldest experience when full. Returns (B,) bool: stored (every active seed)."""
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape != (self.batch_size, self.dim):
+            raise ValueError(
+                f"FIFO buffer: expected ({self.batch_size}, {self.dim}), got {x.shape}")
+        active = (np.ones(self.batch_size, dtype=bool) if active is None
+                  else np.asarray(active, dtype=bool))
+        rows = np.flatnonzero(active)
+        slots = self.next_slot[rows]
+        self.experiences[rows, slots] = x[rows]
+        self.next_slot[rows] = (slots + 1) % self.capacity
+        self.fill[rows] = np.minimum(self.fill[rows] + 1, self.capacity)
+        return active.copy()
+
+    def ordered(self, index: int) -> np.ndarray:
+        """Seed ``index``'s stored experiences, oldest first, shape (fill, dim)."""
+        n = int(self.fill[index])
+        if n < self.capacity:
+            return self.experiences[index, :n].copy()
+        return np.roll(self.experiences[index], -int(self.next_slot[index]), axis=0)
 
 
 class NoveltyBuffer:

@@ -6,7 +6,10 @@ The autoencoder (:mod:`hebbrun.agents.autoencoder`, eqs. 2-6 .. 2-11) learns fea
 x_hat = s(W y) from 20 distinct random samples of the novelty buffer
 (:mod:`hebbrun.agents.novelty_buffer`) per tick; the Hebbian output layer learns
 u = s(w x_hat) + noise from the features with eq. 2-12 and (by default) the wall-avoidance
-modulation. The loop is :class:`hebbrun.agents.car_learner.CarStructureLearner`; the schema,
+modulation. Ablations of that mechanism (off by default): ``agent.encoder_learning: false``
+keeps the random initial encoder, ``agent.buffer: fifo`` trains it on the most recent
+experiences instead of the most novel. The loop is
+:class:`hebbrun.agents.car_learner.CarStructureLearner`; the schema,
 :class:`RaahnConfig`, lives with the network in :mod:`hebbrun.agents.hebbian_network`.
 """
 
@@ -32,10 +35,12 @@ class RaahnLearner(CarStructureLearner):
     def planned_bytes(cls, cfg: Any, env: EnvDeclaration, batch_size: int) -> int:
         """The novelty buffer's arrays (hebbrun.agents.novelty_buffer.BatchNoveltyBuffer:
         experiences, scores, the k + k nearest-neighbour distances and indices, their
-        counts; 8 bytes each) and the autoencoder weights, per seed times the batch."""
+        counts; 8 bytes each; a FIFO buffer, ``agent.buffer: fifo``, only the experiences)
+        and the autoencoder weights, per seed times the batch."""
         capacity, k = int(cfg.buffer_capacity), int(cfg.novelty_neighbours)
         dim, features = env.observation_dim, int(cfg.features)
-        per_seed = capacity * (dim + 1 + 2 * (2 * k) + 1) + features * dim
+        per_experience = dim if cfg.buffer == "fifo" else dim + 1 + 2 * (2 * k) + 1
+        per_seed = capacity * per_experience + features * dim
         return 8 * per_seed * int(batch_size)
 
 

@@ -6,7 +6,11 @@ the comparison of the agents on the double pendulum.
   evaluation episodes; :mod:`hebbrun.core.scale`);
 - BSc Figs. 10-13 and the accuracy per checkpoint;
 - :data:`ANGLE_SWEEP`'s ``combined`` part: a suite section comparing agents (PPO, LQR, the
-  Hebbian car structure) on the same start pairs: accuracy against training steps, a table.
+  Hebbian car structure) on the same start pairs: accuracy against training steps, a table,
+  and every learner against every policy that does not learn (LQR, random actions, the
+  constant push: the arms evaluated with 0 training steps) on the same start pair: how long
+  its episodes last at the end of training beside theirs (Mann-Whitney, Holm across the
+  table).
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.ticker import StrMethodFormatter
 
+from hebbrun.core.comparisons import holm, mann_whitney
 from hebbrun.core.published import ExperimentSpec
 from hebbrun.protocols.base import ProtocolReport
 from hebbrun.report.context import Context
@@ -462,10 +467,20 @@ def ppo_per_pair_bars(
 # --------------------------------------------------------------------------- agents compared
 
 
+#: car-structure wiring options named in the labels (docs/model.md, "Bias input and centred
+#: inputs"): an arm with one of them on is another series than the thesis-wired arm
+WIRING_OPTIONS = (("agent.bias_input", "bias input"), ("agent.input_centring", "centred inputs"))
+
+
 def _agent_labels(sample: Sample) -> dict[str, str]:
-    """Arm -> what it runs (agent + modulation, :func:`agent_label`): the series of the
-    comparison, one per agent over the start pairs."""
-    return {arm: agent_label(flat) or arm for arm, flat in sample.arm_configs().items()}
+    """Arm -> what it runs (agent + modulation, :func:`agent_label`, and the wiring options
+    that are on): the series of the comparison, one per agent over the start pairs."""
+    labels = {}
+    for arm, flat in sample.arm_configs().items():
+        label = agent_label(flat) or arm
+        wiring = [text for key, text in WIRING_OPTIONS if flat.get(key) is True]
+        labels[arm] = f"{label} ({', '.join(wiring)})" if wiring else label
+    return labels
 
 
 def pendulum_figure(sample: Sample):
@@ -538,13 +553,103 @@ def pendulum_table(sample: Sample) -> Table:
                  "pendulum", columns=columns, rows=rows, notes=notes)
 
 
+#: training episodes per run whose lengths stand for a learner at the end of training (the
+#: protocol's training-accuracy window)
+LAST_EPISODES = 100
+
+
+def final_episode_lengths(sample: Sample) -> dict[str, np.ndarray]:
+    """Per arm, the episode lengths that describe its policy at the end: for a learner the
+    last :data:`LAST_EPISODES` training episodes of each complete run (with its exploration:
+    output noise), for a policy that does not learn (0 training steps) its evaluation
+    episodes, pooled over the runs."""
+    episodes, runs = sample.table("episodes"), completed_runs(sample)
+    if episodes is None or episodes.empty or runs.empty:
+        return {}
+    out = {}
+    for arm, arm_runs in runs.groupby("arm", sort=False):
+        frame = episodes[episodes["arm"] == arm]
+        fixed = float(pd.to_numeric(arm_runs["steps"]).max()) == 0
+        parts = []
+        for repeat in arm_runs["repeat"]:
+            lengths = frame.loc[frame["repeat"] == repeat, "length"].to_numpy(float)
+            parts.append(lengths if fixed else lengths[-LAST_EPISODES:])
+        out[str(arm)] = np.concatenate(parts) if parts else np.zeros(0)
+    return out
+
+
+def baseline_table(sample: Sample) -> Table:
+    """Every learning arm against every non-learning arm of its start pair: mean episode
+    length of each (learner: last 100 training episodes per run; non-learner: its evaluation
+    episodes), final eval accuracy, the two-sided Mann-Whitney p of the lengths (Holm-adjusted
+    across the table's rows) and P(learner's episode longer)."""
+    runs, labels = completed_runs(sample), _agent_labels(sample)
+    lengths = final_episode_lengths(sample)
+    arms = []
+    for arm, frame in runs.groupby("arm", sort=False):
+        arms.append({"arm": str(arm), "pair": (round(float(frame["start_theta"].iloc[0]), 3),
+                                               round(float(frame["start_phi"].iloc[0]), 3)),
+                     "fixed": float(pd.to_numeric(frame["steps"]).max()) == 0,
+                     "accuracy": float(frame["final_eval_accuracy"].mean())})
+    rows = []
+    for learner in (a for a in arms if not a["fixed"]):
+        for reference in (a for a in arms if a["fixed"] and a["pair"] == learner["pair"]):
+            x, y = lengths.get(learner["arm"], np.zeros(0)), lengths.get(reference["arm"],
+                                                                         np.zeros(0))
+            test = mann_whitney(x, y) if x.size and y.size else None
+            rows.append({
+                "agent": labels.get(learner["arm"], learner["arm"]),
+                "pair": f"({learner['pair'][0]:.2f}, {learner['pair'][1]:.2f})",
+                "reference": labels.get(reference["arm"], reference["arm"]),
+                "length": float(x.mean()) if x.size else math.nan,
+                "reference_length": float(y.mean()) if y.size else math.nan,
+                "accuracy": learner["accuracy"], "reference_accuracy": reference["accuracy"],
+                "p_value": test.p_value if test else math.nan,
+                "improvement": test.probability_of_improvement if test else math.nan})
+    tested = [i for i, row in enumerate(rows) if math.isfinite(row["p_value"])]
+    adjusted = holm([rows[i]["p_value"] for i in tested]) if tested else []
+    for row in rows:
+        row["p_holm"], row["verdict"] = math.nan, "no data"
+    for i, p in zip(tested, adjusted, strict=True):
+        row = rows[i]
+        row["p_holm"] = float(p)
+        longer = row["improvement"] > 0.5
+        if row["accuracy"] > row["reference_accuracy"]:
+            row["verdict"] = "balances more often"
+        elif p >= 0.05:
+            row["verdict"] = "no difference in length"
+        else:
+            row["verdict"] = "longer episodes" if longer else "shorter episodes"
+    columns = [Column("agent", "learner"), Column("pair", "(theta0, phi0)"),
+               Column("reference", "policy that does not learn"),
+               Column("length", "learner: mean length (steps)", 1),
+               Column("reference_length", "reference: mean length (steps)", 1),
+               Column("accuracy", "learner: eval acc. %", 1),
+               Column("reference_accuracy", "reference: eval acc. %", 1),
+               Column("improvement", "P(learner longer)", 2),
+               Column("p_value", "Mann-Whitney p", 3), Column("p_holm", "Holm p", 3),
+               Column("verdict", "learner vs reference")]
+    notes = [f"Learner lengths: the last {LAST_EPISODES} training episodes of each run (with "
+             "its output noise), pooled over runs; reference lengths: the evaluation episodes "
+             "of the policy that does not learn (LQR, uniform random actions, the constant "
+             "push), from the same start states.",
+             "P(learner longer): P(X > Y) + P(X = Y) / 2 over all pairs of episodes (U / (n_x "
+             "n_y)); the two-sided Mann-Whitney p values are Holm-adjusted across the rows.",
+             "Verdict: 'balances more often' when the learner's final eval accuracy is "
+             "higher; otherwise longer / shorter episodes at Holm p < 0.05, else no "
+             "difference."]
+    return Table(name="versus_pendulum_baselines", title="Learners on the double pendulum "
+                 "against the policies that do not learn (LQR, random, constant push)",
+                 columns=columns, rows=rows, notes=notes)
+
+
 def versus_pendulum(samples: list[Sample]) -> tuple[list[Table], list[FigureEntry]]:
     """The comparison of the agents of the first angle_sweep sample."""
     sample = samples[0]
     figure = FigureEntry("versus_pendulum_curves", "Evaluation accuracy against training env "
                          "steps per start pair (each run; a controller that does not learn "
                          "dotted).", pendulum_figure(sample))
-    return [pendulum_table(sample)], [figure]
+    return [pendulum_table(sample), baseline_table(sample)], [figure]
 
 
 ANGLE_SWEEP = ProtocolReport(tables=angle_sweep_tables, figures=angle_sweep_figures,
