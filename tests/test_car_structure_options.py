@@ -34,8 +34,9 @@ def _learner(env, batch, modulation="none", **agent):
                          BatchRNG(np.arange(1, batch + 1, dtype=np.uint64)))
 
 
-def _lqr_weights(env, bias: bool, magnitude: float = 50.0) -> np.ndarray:
-    """w_i = -c K_i / scale_i, so that w (scale (.) s) = -c K s (the LQR force times c > 0);
+def _lqr_weights(env, bias: bool, magnitude: float = 10.0) -> np.ndarray:
+    """w_i = -c K_i / scale_i, so that w (scale (.) s) = -c K s (the LQR force times c > 0),
+    c such that the largest |w_i| is ``magnitude`` (the weight cap: eq. 2-12 can reach it);
     with ``bias`` the bias weight -(1/2) sum_i w_i cancels the preprocessing's offsets."""
     a, b, dt = env.linear_model()
     gain = LQRController(a, b, dt, LQRConfig()).gain[0]
@@ -70,6 +71,7 @@ def test_lqr_weights_balance_through_the_structure_with_bias_or_centring(option)
     learner = _learner(env, EPISODES, **{option: True})
     w = _lqr_weights(env, bias=option == "bias_input")
     assert learner.output.shape == (EPISODES, 1, w.size)
+    assert np.abs(w).max() <= learner.config.weight_cap  # inside the reachable weights
     learner.output[:] = w
     result = _drive(learner, env)
     assert result["balanced"].all()
@@ -189,3 +191,20 @@ def test_raahn_with_a_fifo_buffer_stores_every_offer_and_saves_its_state():
     state["buffer_next_slot"] = np.array([0, 4])
     with pytest.raises(ValueError, match=r"buffer_next_slot: values must lie in 0 \.\. 3"):
         other.load_state_dict(state)
+
+
+@pytest.mark.parametrize(("agent", "message"), [
+    ({"name": "raahn", "buffer": "lifo"}, "agent.buffer: 'lifo' is not one of 'novelty', 'fifo'"),
+    ({"name": "hebbian", "bias_input": "maybe"},
+     "agent.bias_input: must be true or false, got 'maybe'"),
+    ({"name": "hebbian", "encoder_learning": False},
+     "agent.encoder_learning: unknown key for agent 'hebbian' (accepts: name, learning_rate, "
+     "output_noise, eval_output_noise, weight_noise, noise_when_unmodulated, weight_cap, init, "
+     "input_centring, bias_input)"),
+])
+def test_bad_option_values_are_refused_in_one_line(agent, message):
+    from hebbrun.core.config import ConfigError
+
+    with pytest.raises(ConfigError) as refused:
+        validate_node("agent", OmegaConf.create(agent))
+    assert str(refused.value) == message

@@ -546,11 +546,13 @@ def pendulum_table(sample: Sample) -> Table:
     notes = ["Final eval accuracy: % of the evaluation episodes (deterministic policy, no "
              "output noise) that balanced for the whole horizon, at the end of training.",
              "Training ends at 10^4 episodes, the step budget, or once the last 100 training "
-             "episodes all balanced; LQR does not learn (0 steps).",
+             "episodes all balanced; LQR, random actions and the constant push do not "
+             "learn (0 steps).",
              "Wall time: the longest repeat of the arm (online learners run their repeats "
              "batched; PPO trains one repeat after the other, so there it is one repeat's)."]
-    return Table(name="versus_pendulum", title="Hebbian agents vs PPO vs LQR on the double "
-                 "pendulum", columns=columns, rows=rows, notes=notes)
+    return Table(name="versus_pendulum", title="Hebbian agents vs PPO vs LQR, random actions "
+                 "and the constant push on the double pendulum", columns=columns, rows=rows,
+                 notes=notes)
 
 
 #: training episodes per run whose lengths stand for a learner at the end of training (the
