@@ -12,7 +12,9 @@ with a built :class:`~hebbrun.modulation.base.Modulation`, in this per-tick orde
 1. observe y_k (the rangefinders after the last move; on cart-pole the preprocessed state
    x_p = scale (.) x + offset of ``EnvDeclaration.preprocessing``, eq. 5-3);
 2. propagate: features x_hat_k = s(W y_k) (eq. 2-6; raahn / global_reward only), outputs
-   u_k = s(w x_k) + U(-0.1, 0.1) (x_k = x_hat_k, or y_k for the pure Hebbian agent);
+   u_k = s(w x_k) + U(-0.1, 0.1) (x_k = x_hat_k, or y_k for the pure Hebbian agent; with
+   ``agent.input_centring`` x_k - 1/2, with ``agent.bias_input`` a constant 1 appended:
+   :func:`~hebbrun.agents.hebbian_network.presynaptic_input`; off in the thesis);
 3. offer y_k to the novelty buffer (and, with an episodic modulation, record the sample);
 4. the actions: u_k as the controls (a steering-only agent on a 2-control car keeps the
    acceleration at 0.5), or the rounded output (1 if u > 0.5) on a discrete env.
@@ -58,12 +60,7 @@ import numpy as np
 
 from hebbrun.agents.base import Learner
 from hebbrun.agents.hebbian_network import EpisodeMemory, HebbianNetwork
-from hebbrun.agents.networks import (
-    LOGISTIC,
-    event_counter,
-    propagate_frozen,
-    propagate_layer,
-)
+from hebbrun.agents.networks import event_counter
 from hebbrun.agents.rules import centred
 from hebbrun.core.config import typed
 from hebbrun.core.declarations import (
@@ -131,7 +128,7 @@ class CarStructureLearner(Learner):
     @classmethod
     def sample_shape(cls, cfg: Any, env: EnvDeclaration) -> tuple[int, int]:
         n_in = cfg.features if cls.feature_layer else env.observation_dim
-        return n_in, cls.n_outputs
+        return n_in + int(bool(cfg.bias_input)), cls.n_outputs
 
     def __init__(self, cfg: Any, modulation: Modulation, env: EnvDeclaration, batch_size: int,
                  rng: BatchRNG) -> None:
@@ -242,8 +239,7 @@ class CarStructureLearner(Learner):
         policy exists (the output noise is drawn in lockstep with the batch)."""
         if not deterministic:
             raise NotImplementedError(f"agent '{self.name}' has only a deterministic policy")
-        network = self.network
-        layers = [w[index] for w in (network.encoder, network.output) if w is not None]
+        forward = self.network.frozen(index)
         preprocessing, continuous = self.preprocessing, self.continuous
         diverged = bool(self.diverged[index])
         controls = self._actions.shape[1]
@@ -252,7 +248,7 @@ class CarStructureLearner(Learner):
             x = np.asarray(observations, dtype=np.float64)
             if preprocessing is not None:
                 x = preprocess(x, *preprocessing)
-            x = propagate_frozen(layers, [LOGISTIC] * len(layers), x)
+            x = forward(x)
             n = x.shape[0]
             if continuous:
                 actions = np.full((n, controls), CONSTANT_ACCELERATION)
@@ -266,22 +262,17 @@ class CarStructureLearner(Learner):
         """Every seed's current network, batched (:meth:`Learner.frozen_policy`): the
         propagation of :meth:`act` on copies of the weights, without output noise, no buffer
         offer and no learning; diverged seeds act neutrally as in :meth:`act`."""
-        layers = [w.copy() for w in (self.network.encoder, self.network.output)
-                  if w is not None]
+        forward = self.network.frozen_batch()
         preprocessing, continuous = self.preprocessing, self.continuous
         diverged = self.diverged.copy()
         controls = self._actions.shape[1]
         B = self.batch_size
-        no_noise, keys = np.zeros(B), np.zeros(B, dtype=np.uint64)
 
         def act(observations: np.ndarray) -> np.ndarray:
             x = np.ascontiguousarray(observations, dtype=np.float64)
             if preprocessing is not None:
                 x = preprocess(x, *preprocessing)
-            for weights in layers:
-                out = np.zeros((B, weights.shape[1]))
-                propagate_layer(weights, x, out, LOGISTIC, no_noise, keys, np.uint64(0))
-                x = out
+            x = forward(x)
             if continuous:
                 actions = np.full((B, controls), CONSTANT_ACCELERATION)
                 actions[:, :x.shape[1]] = x
