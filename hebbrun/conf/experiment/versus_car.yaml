@@ -48,9 +48,9 @@ protocol:
   record_repeats: 0
   crash_penalty: 100
   blocked_penalty: 7
-  # frozen-policy evaluation every 2,500 ticks (learning and exploration noise off, on a
-  # separate simulator of the same track): enable once protocol.eval_every exists
-  # eval_every: 2500
+  # frozen-policy evaluation every 2,500 learning ticks: each seed's current policy with
+  # learning and exploration noise off, 10,000 ticks on a separate simulator of the same track
+  eval_every: 2500
 arms:
   global_reward:
     env: {controls: 2}

@@ -36,9 +36,10 @@ protocol:
   record_repeats: 0
   crash_penalty: 10
   blocked_penalty: 1
-  # frozen-policy evaluation every 2,500 ticks (learning and exploration noise off, on a
-  # separate simulator of the same track): enable once protocol.eval_every exists
-  # eval_every: 2500
+  # frozen-policy evaluation every 25,000 learning ticks (20 checkpoints in the 500,000-tick
+  # budget; every 2,500 would drive 4x the learning ticks frozen): each seed's current policy
+  # with learning and exploration noise off, 10,000 ticks on a separate simulator
+  eval_every: 25000
 arms:
   global_reward:
     env: {controls: 2}
