@@ -152,7 +152,8 @@ def test_an_agent_that_does_not_fit_the_env_is_refused_in_one_line(trained, tmp_
         "control(s) (env.controls=1); arms.raahn.env 'car_track' takes 2 continuous "
         "control(s) (env.controls=2)")
     assert refused(tmp_path, [*base, "env=double_pendulum"]) == (
-        "protocol.agents: saved arm 'hebbian' was trained on env 'car_track' with 1 continuous "
+        "protocol.agents: saved arm 'hebbian_feeler' was trained on env 'car_track' with 1 "
+        "continuous "
         "control(s) (env.controls=1); arms.raahn.env 'double_pendulum' takes one discrete "
         "action of 2")
 
