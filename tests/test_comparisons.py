@@ -85,3 +85,15 @@ def test_iqm_and_its_stratified_bootstrap():
     assert low <= point <= high
     assert bootstrap_iqm([np.arange(1, 9)], resamples=200) == bootstrap_iqm([np.arange(1, 9)],
                                                                              resamples=200)
+
+
+def test_the_bootstrap_median_is_the_kaplan_meier_median():
+    from hebbrun.core.comparisons import km_median, km_median_point
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        times = rng.integers(1, 8, 9).astype(float)
+        events = rng.random(9) < 0.6
+        full = km_median(times, events).median
+        point = km_median_point(times, events)
+        assert (np.isnan(point) and full is None) or point == full

@@ -57,11 +57,20 @@ def test_ticks_to_the_first_crash_free_episode_and_final_laps():
     table = car.car_table(crash, laps)
     rows = {row["arm"]: row for row in table.rows}
     hebbian = rows["hebbian + none"]  # the label: agent + modulation of the arm's config
-    assert hebbian["succeeded"] == "2/2" and hebbian["ticks_median"] == 12750
-    assert hebbian["final_laps"] == 9.25 and hebbian["wall_crash"] == 3.0
-    assert rows["ppo"]["succeeded"] == "0/1" and rows["ppo"]["ticks_median"] is None
-    assert rows["ppo"]["laps_last"] == 5.0  # laps per 10,000 ticks in the last segment
-    assert rows["ppo"]["laps_clean"] == 20000.0  # repeat 0 at 20,000; repeat 1 never
+    assert hebbian["succeeded"] == "2/2" and hebbian["wall_crash"] == 3.0
+    assert hebbian["root_seeds"] == ""  # the hand-made tables are not pooled: no root_seed
+    assert rows["ppo"]["succeeded"] == "0/1" and rows["ppo"]["laps_runs"] == 2
+    assert rows["ppo"]["laps_ticks"] == 20000.0
+    # the outcomes moved to the statistics table: censored, Kaplan-Meier, never a median
+    # of the runs that succeeded only
+    statistics = car.car_statistics(crash, laps)
+    by = {(r["outcome"], r["arm"]): r for r in statistics.rows}
+    ticks = by[("ticks to the first crash-free success episode", "hebbian + none")]
+    assert ticks["estimate"] == 10000 and ticks["events"] == "2 of 2"  # S(10,000) = 1/2
+    rate = by[("laps arm: laps per 10,000 ticks in the last segment", "ppo")]
+    assert rate["estimate"] == 5.0  # laps per 10,000 ticks in the last segment: 4 and 6
+    clean = by[("laps arm: ticks to the first crash-free segment", "ppo")]
+    assert clean["events"] == "1 of 2"  # repeat 0 at 20,000; repeat 1 censored at 20,000
     curves = car.tick_curves(crash)
     assert curves.ticks_end.tolist() == [2500, 5500, 15500, 10000, 2600, 5300]
     np.testing.assert_allclose(curves.laps_per[:3], [4.0, 20.0 / 3.0, 9.5])
@@ -91,7 +100,8 @@ def test_build_report_adds_the_comparison_sections():
     sections = build_sections([crash], References(load_suites(DEFAULT_SUITES_DIR)))
     assert [s.heading for s in sections] == ["versus_car_smoke",
                                              "Hebbian learning vs PPO: the car"]
-    assert sections[-1].tables[0].name == "versus_car"
-    assert [f.name for f in sections[-1].figures] == ["versus_car_curves"]
+    assert [t.name for t in sections[-1].tables] == ["versus_car_statistics",
+                                                     "versus_car_aggregate", "versus_car"]
+    assert [f.name for f in sections[-1].figures] == ["versus_car_curves", "versus_car_profile"]
     # the grouping is the suite's data: without it the two experiments stay apart
     assert [s.heading for s in build_sections([crash], References([]))] == ["versus_car_smoke"]

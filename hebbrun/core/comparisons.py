@@ -109,6 +109,19 @@ def km_median(times: Sequence[float], events: Sequence[bool],
                           first_at_or_below_half(upper), int(t.size), confidence)
 
 
+def km_median_point(times: np.ndarray, events: np.ndarray) -> float:
+    """The Kaplan-Meier median alone (as :func:`km_median`, NaN where not reached), vectorised
+    for the bootstrap."""
+    t, e = np.asarray(times, dtype=float), np.asarray(events, dtype=bool)
+    event_times = np.unique(t[e])
+    if event_times.size == 0:
+        return float("nan")
+    at_risk = t.size - np.searchsorted(np.sort(t), event_times, side="left")
+    deaths = np.bincount(np.searchsorted(event_times, t[e]), minlength=event_times.size)
+    below = np.flatnonzero(np.cumprod(1.0 - deaths / at_risk) <= 0.5)
+    return float(event_times[below[0]]) if below.size else float("nan")
+
+
 def logrank(times_a: Sequence[float], events_a: Sequence[bool], times_b: Sequence[float],
             events_b: Sequence[bool]) -> float:
     """Two-sided p-value of the log-rank test that two samples of censored times to success
@@ -117,7 +130,8 @@ def logrank(times_a: Sequence[float], events_a: Sequence[bool], times_b: Sequenc
     tb, eb = _as_times(times_b, events_b)
     a = stats.CensoredData(uncensored=ta[ea], right=ta[~ea])
     b = stats.CensoredData(uncensored=tb[eb], right=tb[~eb])
-    return float(stats.logrank(a, b).pvalue)
+    with np.errstate(invalid="ignore", divide="ignore"):  # no variance: NaN, said by the caller
+        return float(stats.logrank(a, b).pvalue)
 
 
 @dataclass(frozen=True)
@@ -180,7 +194,11 @@ def holm(p_values: Sequence[float]) -> np.ndarray:
 
 def iqm(values: Sequence[float]) -> float:
     """Interquartile mean: the mean of the middle 50 % of the values (25 % trimmed each side)."""
-    return float(stats.trim_mean(np.asarray(values, dtype=float), 0.25))
+    # scipy.stats.trim_mean(values, 0.25) without its per-call overhead (the bootstraps call
+    # it thousands of times): int(n / 4) values cut from each end
+    x = np.sort(np.asarray(values, dtype=float).ravel())
+    cut = int(0.25 * x.size)
+    return float(x[cut:x.size - cut].mean()) if x.size else float("nan")
 
 
 def bootstrap_iqm(values_by_task: Sequence[Sequence[float]], confidence: float = CONFIDENCE,
@@ -197,3 +215,127 @@ def bootstrap_iqm(values_by_task: Sequence[Sequence[float]], confidence: float =
                                        for task in tasks]))
     tail = (1.0 - confidence) / 2
     return point, float(np.quantile(draws, tail)), float(np.quantile(draws, 1.0 - tail))
+
+
+# --- bootstrap of any statistic, stratified by task ------------------------------------------
+
+def percentile_interval(draws: Sequence[float], confidence: float = CONFIDENCE
+                        ) -> tuple[float, float]:
+    """The percentile interval of bootstrap ``draws``. NaN draws are those where the statistic
+    is not defined (a median not reached); when more than one tail's share ((1 - confidence)
+    / 2) of the draws is undefined the data do not bound the statistic and both bounds are
+    NaN, else the interval is taken over the defined draws."""
+    values = np.asarray(draws, dtype=float)
+    tail = (1.0 - confidence) / 2
+    if values.size == 0 or np.isnan(values).mean() > tail:
+        return (float("nan"), float("nan"))
+    finite = values[~np.isnan(values)]
+    return float(np.quantile(finite, tail)), float(np.quantile(finite, 1.0 - tail))
+
+
+def stratified_draws(groups_by_task: Sequence[Sequence[Sequence[float]]],
+                     statistic, resamples: int = 2000, seed: int = 0) -> np.ndarray:
+    """Bootstrap draws of ``statistic(groups_by_task)``: each draw resamples the runs of every
+    (task, group) cell with replacement, independently (stratified by task and group, as
+    Agarwal et al. 2021 do), with a seeded generator so that the draws are reproducible.
+
+    Args:
+        groups_by_task: per task, per group (e.g. arm), the runs' values.
+        statistic: ``(groups_by_task of arrays) -> float`` (NaN where it is not defined).
+    """
+    cells = [[np.asarray(group, dtype=float) for group in task] for task in groups_by_task]
+    rng = np.random.default_rng(seed)
+    draws = np.empty(resamples)
+    for r in range(resamples):
+        draws[r] = statistic([[group[rng.integers(0, group.size, group.size)]
+                               if group.size else group for group in task] for task in cells])
+    return draws
+
+
+def probability_of_improvement(x_by_task: Sequence[Sequence[float]],
+                               y_by_task: Sequence[Sequence[float]]) -> float:
+    """P(X > Y) + P(X = Y) / 2 for a run of X and a run of Y on the same task, averaged over
+    the tasks (rliable's probability of improvement); NaN when a task has no runs of one."""
+    values = []
+    for x, y in zip(x_by_task, y_by_task, strict=True):
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        if x.size == 0 or y.size == 0:
+            return float("nan")
+        greater = (x[:, None] > y[None, :]).sum() + 0.5 * (x[:, None] == y[None, :]).sum()
+        values.append(greater / (x.size * y.size))
+    return float(np.mean(values)) if values else float("nan")
+
+
+def bootstrap_improvement(x_by_task: Sequence[Sequence[float]],
+                          y_by_task: Sequence[Sequence[float]],
+                          confidence: float = CONFIDENCE, resamples: int = 2000,
+                          seed: int = 0) -> tuple[float, float, float]:
+    """(probability of improvement of X over Y, low, high): the percentile interval of a
+    bootstrap stratified by task and arm."""
+    point = probability_of_improvement(x_by_task, y_by_task)
+    tasks = [[x, y] for x, y in zip(x_by_task, y_by_task, strict=True)]
+    draws = stratified_draws(tasks, lambda t: probability_of_improvement(
+        [c[0] for c in t], [c[1] for c in t]), resamples, seed)
+    return (point, *percentile_interval(draws, confidence))
+
+
+def stratified_iqm(values_by_task: Sequence[Sequence[float]], confidence: float = CONFIDENCE,
+                   resamples: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+    """(IQM, low, high) as :func:`bootstrap_iqm`, from :func:`stratified_draws` (NaN for no
+    runs)."""
+    tasks = [np.asarray(v, dtype=float) for v in values_by_task]
+    if not any(t.size for t in tasks):
+        return (float("nan"), float("nan"), float("nan"))
+    draws = stratified_draws([[t] for t in tasks],
+                             lambda t: iqm(np.concatenate([c[0] for c in t])), resamples, seed)
+    return (iqm(np.concatenate(tasks)), *percentile_interval(draws, confidence))
+
+
+def profile(values_by_task: Sequence[Sequence[float]], thresholds: Sequence[float]) -> np.ndarray:
+    """The performance profile: per threshold tau, the share of runs with a score above tau,
+    averaged over the tasks (Agarwal et al. 2021's run-score distribution)."""
+    taus = np.asarray(thresholds, dtype=float)
+    shares = [(np.asarray(v, dtype=float)[:, None] > taus[None, :]).mean(axis=0)
+              for v in values_by_task if len(v)]
+    return np.mean(shares, axis=0) if shares else np.full(taus.size, np.nan)
+
+
+def bootstrap_profile(values_by_task: Sequence[Sequence[float]], thresholds: Sequence[float],
+                      confidence: float = CONFIDENCE, resamples: int = 1000, seed: int = 0
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(profile, low, high) per threshold: the pointwise percentile band of a bootstrap
+    stratified by task (a share: the band lies in [0, 1])."""
+    tasks = [np.asarray(v, dtype=float) for v in values_by_task]
+    taus = np.asarray(thresholds, dtype=float)
+    rng = np.random.default_rng(seed)
+    draws = np.empty((resamples, taus.size))
+    for r in range(resamples):
+        draws[r] = profile([t[rng.integers(0, t.size, t.size)] for t in tasks if t.size], taus)
+    tail = (1.0 - confidence) / 2
+    return (profile(tasks, taus), np.quantile(draws, tail, axis=0),
+            np.quantile(draws, 1.0 - tail, axis=0))
+
+
+def bootstrap_median_ratio(times_a: Sequence[float], events_a: Sequence[bool],
+                           times_b: Sequence[float], events_b: Sequence[bool],
+                           confidence: float = CONFIDENCE, resamples: int = 2000,
+                           seed: int = 0) -> tuple[float, float, float]:
+    """(ratio, low, high) of the Kaplan-Meier median times to success of A and B (A / B),
+    with the percentile interval of a bootstrap that resamples each arm's runs (time and
+    censoring together). A draw in which either median is not reached is undefined; NaN
+    bounds (and NaN ratio) where too many are (the data do not bound the ratio)."""
+    ta, ea = _as_times(times_a, events_a)
+    tb, eb = _as_times(times_b, events_b)
+
+    def ratio(t1, e1, t2, e2) -> float:
+        m1, m2 = km_median_point(t1, e1), km_median_point(t2, e2)
+        return m1 / m2 if m2 > 0 else float("nan")  # NaN propagates a median not reached
+
+    point = ratio(ta, ea, tb, eb)
+    rng = np.random.default_rng(seed)
+    draws = np.empty(resamples)
+    for r in range(resamples):
+        ia = rng.integers(0, ta.size, ta.size)
+        ib = rng.integers(0, tb.size, tb.size)
+        draws[r] = ratio(ta[ia], ea[ia], tb[ib], eb[ib])
+    return (point, *percentile_interval(draws, confidence))

@@ -116,8 +116,15 @@ def degradation_section(samples: list[Sample], references: References) -> Sectio
         if sweep.excluded:
             notes.append("Not in this sweep (another parameter degraded too): "
                          + "; ".join(sweep.excluded) + ".")
+        stuck_value = float(stuck) if stuck is not None else None
         section.tables.append(degradation.degradation_table(
-            sweep, f"{stem}_degradation_{slug}", title.replace("\n", "; "), notes))
+            sweep, f"{stem}_degradation_{slug}", title.replace("\n", "; "), notes, failure,
+            stuck_value))
+        pairs = degradation.compared_pairs(sweep, block.get("compare"))
+        section.tables.append(degradation.comparison_table(
+            sweep, f"{stem}_degradation_{slug}_tests",
+            f"{experiment}: laps, stuck and failure shares compared per cell, {sweep.label}",
+            [*scale_lines, *sweep_seed_lines(measured)], failure, stuck_value, pairs))
         caption = (f"Failure share (fewer than {failure:g} laps) and stuck share (fewer than "
                    f"{float(stuck):g} lap) with 95% Clopper-Pearson intervals, and mean laps "
                    f"with the 95% t interval (median as diamonds), per agent against "
@@ -129,7 +136,22 @@ def degradation_section(samples: list[Sample], references: References) -> Sectio
             f"{stem}_degradation_{slug}", caption,
             degradation.degradation_figure(sweep, title, failure,
                                            float(stuck) if stuck is not None else None)))
+        section.figures.append(FigureEntry(
+            f"{stem}_laps_distribution_{slug}",
+            f"The whole laps distribution per agent and {sweep.label}: violins (kernel density "
+            "of the runs' laps), the runs as points, the median (diamond) and the quartiles "
+            f"(bar); dashed: the failure threshold ({failure:g} laps)"
+            + (f", dotted: the stuck threshold ({float(stuck):g} lap)." if stuck is not None
+               else "."),
+            degradation.distribution_figure(sweep, title.replace(
+                "failure in completing laps against", "laps per run against"), failure,
+                stuck_value)))
     return section
+
+
+def sweep_seed_lines(samples: list[Sample]) -> list[str]:
+    """What a sweep's comparison pooled: per sample its runs and root seeds."""
+    return [pooled_line(s) + (f" [{s.label}]" if s.label else "") for s in samples]
 
 
 def combined_section(entry: CombinedSection, samples: list[Sample]) -> Section | None:

@@ -19,17 +19,19 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from hebbrun.core.comparisons import fisher_shares, holm, mann_whitney, median_interval
 from hebbrun.core.stats import (
     MEAN_CI_METHOD,
     SHARE_CI_METHOD,
     UNBOUNDED,
     Bounds,
+    clip_interval,
     share_of,
     summarize,
 )
 from hebbrun.report import configs
 from hebbrun.report.context import Context
-from hebbrun.report.figures import PALETTE, figure_title, new_figure
+from hebbrun.report.figures import PALETTE, figure_title, new_figure, no_data
 from hebbrun.report.pool import Sample, completed_runs
 from hebbrun.report.summary_tables import share_text, values_text
 from hebbrun.report.tables import Column, Table
@@ -152,10 +154,14 @@ def _cells(rows: list[dict[str, Any]], failure: float, stuck: float | None,
         laps = cell["values"]
         summary = summarize(laps, bounds)
         failed = share_of(laps < failure)
+        middle = median_interval(laps)
+        low, high = clip_interval(float("nan") if middle.low is None else middle.low,
+                                  float("nan") if middle.high is None else middle.high, bounds)
         entry = {"series": series, "agent": cell["agent"], "value": value,
                  "arms": ", ".join(dict.fromkeys(cell["arms"])), "n": summary.n,
                  "mean": summary.mean, "ci_low": summary.ci_low, "ci_high": summary.ci_high,
-                 "median": summary.median, "failed": failed}
+                 "median": summary.median, "median_low": low, "median_high": high,
+                 "coverage": middle.coverage, "failed": failed, "values": laps}
         if stuck is not None:
             entry["stuck"] = share_of(laps < float(stuck))
         out.append(entry)
@@ -257,29 +263,184 @@ def degradation_figure(sweep: Sweep, title: str, failure: float, stuck: float | 
     return figure
 
 
-def degradation_table(sweep: Sweep, name: str, title: str, notes: list[str]) -> Table:
-    """One row per series and value: n, mean laps with its t CI, median, failed, stuck."""
+def degradation_table(sweep: Sweep, name: str, title: str, notes: list[str],
+                      failure: float = 9.0, stuck: float | None = None) -> Table:
+    """One row per series and value: n, the median laps with its distribution-free interval,
+    mean laps with its t CI, the stuck share and the threshold-based failure share (one column
+    among them, labelled with its threshold)."""
     rows = []
     for cell in sweep.cells.itertuples():
         row = {"series": cell.series, "value": value_text(cell.value), "arms": cell.arms,
                "n": cell.n, "mean": cell.mean, "ci_low": cell.ci_low,
                "ci_high": cell.ci_high, "median": cell.median,
+               "median_low": cell.median_low, "median_high": cell.median_high,
+               "coverage": cell.coverage,
                "failed": share_text(cell.failed), "failed_share": 100 * cell.failed.value}
         if "stuck" in sweep.cells:
             row["stuck"] = share_text(cell.stuck)
             row["stuck_share"] = 100 * cell.stuck.value
         rows.append(row)
     columns = [Column("series", "agent"), Column("value", sweep.label), Column("arms", "arms"),
-               Column("n", "n", 0), Column("mean", "mean laps", 2),
-               Column("ci_low", "95% CI low (t)", 2), Column("ci_high", "95% CI high (t)", 2),
-               Column("median", "median laps", 2),
-               Column("failed", "failed: k of n (share; 95% CI)"),
-               Column("failed_share", "failed (%)", 1)]
+               Column("n", "n", 0), Column("median", "median laps", 2),
+               Column("median_low", "95% low (order statistics)", 2),
+               Column("median_high", "95% high (order statistics)", 2),
+               Column("coverage", "coverage", 3),
+               Column("mean", "mean laps", 2),
+               Column("ci_low", "95% CI low (t)", 2), Column("ci_high", "95% CI high (t)", 2)]
     if "stuck" in sweep.cells:
-        columns += [Column("stuck", "stuck: k of n (share; 95% CI)"),
+        columns += [Column("stuck", f"stuck (< {stuck:g} lap): k of n (share; 95% CI)"
+                                    if stuck is not None else "stuck: k of n (share; 95% CI)"),
                     Column("stuck_share", "stuck (%)", 1)]
+    columns += [Column("failed", f"failed (< {failure:g} laps): k of n (share; 95% CI)"),
+                Column("failed_share", "failed (%)", 1)]
     return Table(name=name, title=title, columns=columns, rows=rows,
-                 notes=[*notes, MEAN_CI_METHOD + ".", SHARE_CI_METHOD + "."])
+                 notes=[*notes, MEDIAN_METHOD, MEAN_CI_METHOD + ".", SHARE_CI_METHOD + "."])
+
+
+MEDIAN_METHOD = ("Median laps: the sample median with the distribution-free interval "
+                 "[x_(j), x_(n+1-j)] from order statistics (coverage: what it covers at this "
+                 "n, at least 95% from n = 6 on; below that the range), cut to the range of "
+                 "laps.")
+
+
+def compared_pairs(sweep: Sweep, ctx_pairs: Any) -> list[tuple[str, str]]:
+    """The (series, series) pairs compared in each cell: ``definitions.degradation.compare``
+    (pairs of agent names, the first compared with the second), else every pair of series."""
+    series = list(dict.fromkeys(sweep.cells["series"])) if not sweep.cells.empty else []
+    agents = dict(zip(sweep.cells["series"], sweep.cells["agent"])) if series else {}
+    if ctx_pairs:
+        pairs = []
+        for first, second in ctx_pairs:
+            for a in series:
+                for b in series:
+                    if (agents[a] == str(first) and agents[b] == str(second)
+                            and agents_extra(a, agents[a]) == agents_extra(b, agents[b])):
+                        pairs.append((a, b))
+        return pairs
+    return [(a, b) for i, a in enumerate(series) for b in series[i + 1:]]
+
+
+def agents_extra(series: str, agent: str) -> str:
+    """What a series label adds to its agent (the other differing config keys)."""
+    return series[len(agent):].split(" (", 1)[1] if " (" in series[len(agent):] else ""
+
+
+def comparison_rows(sweep: Sweep, pairs: list[tuple[str, str]], failure: float,
+                    stuck: float | None) -> tuple[list[dict[str, Any]], int]:
+    """Per value and pair (A, B): Mann-Whitney on the laps, Fisher on the failed and the stuck
+    shares; every p of the table Holm-adjusted together. Returns the rows and m."""
+    rows: list[dict[str, Any]] = []
+    cells = {(c.series, configs.freeze(c.value)): c for c in sweep.cells.itertuples()}
+    values = list(dict.fromkeys(configs.freeze(v) for v in sweep.cells["value"])) \
+        if not sweep.cells.empty else []
+    for value in values:
+        for a, b in pairs:
+            first, second = cells.get((a, value)), cells.get((b, value))
+            if first is None or second is None or not (first.n and second.n):
+                continue
+            ranks = mann_whitney(first.values, second.values)
+            row = {"value": value_text(value), "a": a, "b": b, "n_a": first.n, "n_b": second.n,
+                   "median_a": first.median, "median_b": second.median,
+                   "p_laps": ranks.p_value, "better": ranks.probability_of_improvement,
+                   "failed_a": share_text(first.failed), "failed_b": share_text(second.failed),
+                   "p_failed": fisher_shares(first.failed.k, first.failed.n, second.failed.k,
+                                             second.failed.n)}
+            if stuck is not None and "stuck" in sweep.cells:
+                row.update(stuck_a=share_text(first.stuck), stuck_b=share_text(second.stuck),
+                           p_stuck=fisher_shares(first.stuck.k, first.stuck.n,
+                                                 second.stuck.k, second.stuck.n))
+            rows.append(row)
+    keys = [(i, key) for i, row in enumerate(rows) for key in ("p_laps", "p_stuck", "p_failed")
+            if key in row]
+    adjusted = holm([rows[i][key] for i, key in keys]) if keys else []
+    for (i, key), p in zip(keys, adjusted, strict=True):
+        rows[i][f"{key}_holm"] = float(p)
+    return rows, len(keys)
+
+
+def comparison_table(sweep: Sweep, name: str, title: str, notes: list[str], failure: float,
+                     stuck: float | None, pairs: list[tuple[str, str]]) -> Table:
+    """Between the compared series in each cell: the laps distributions (Mann-Whitney, with
+    the probability that a run of A drives more laps than one of B), the stuck shares and the
+    threshold-based failure shares (Fisher), Holm over every p of the table."""
+    rows, m = comparison_rows(sweep, pairs, failure, stuck)
+    columns = [Column("value", sweep.label), Column("a", "agent A"), Column("b", "agent B"),
+               Column("n_a", "n A", 0), Column("n_b", "n B", 0),
+               Column("median_a", "median laps A", 2), Column("median_b", "median laps B", 2),
+               Column("better", "P(A > B) laps", 2), Column("p_laps", "p laps (MW)", 4),
+               Column("p_laps_holm", "p laps (MW, Holm)", 4)]
+    if stuck is not None:
+        columns += [Column("stuck_a", f"stuck A (< {stuck:g} lap)"),
+                    Column("stuck_b", f"stuck B (< {stuck:g} lap)"),
+                    Column("p_stuck", "p stuck (Fisher)", 4),
+                    Column("p_stuck_holm", "p stuck (Fisher, Holm)", 4)]
+    columns += [Column("failed_a", f"failed A (< {failure:g} laps)"),
+                Column("failed_b", f"failed B (< {failure:g} laps)"),
+                Column("p_failed", "p failed (Fisher)", 4),
+                Column("p_failed_holm", "p failed (Fisher, Holm)", 4)]
+    return Table(name=name, title=title, columns=columns, rows=rows, notes=[
+        *notes,
+        "Pairs compared: " + ("; ".join(f"{a} (A) with {b} (B)" for a, b in pairs) or "none")
+        + " (definitions.degradation.compare, else every pair of agents).",
+        "p laps: two-sided Mann-Whitney U test of the whole laps distributions of A and B "
+        "in the cell; P(A > B): the probability that a run of A drives more laps than a run "
+        "of B (ties half).",
+        "p stuck / p failed: two-sided Fisher exact test of the two shares; the failure share "
+        f"depends on its threshold ({failure:g} laps): read it with the laps distributions.",
+        f"Holm: the {m} p-values of this table adjusted together (Holm's step-down method)."])
+
+
+def distribution_figure(sweep: Sweep, title: str, failure: float,
+                        stuck: float | None) -> Figure:
+    """The whole laps distribution per cell: a violin per series and value with its median
+    and quartiles, the runs as points, and the failure and stuck thresholds as lines."""
+    figure, axes = new_figure(size=(max(8.5, 1.1 * max(len(sweep.cells), 1)), 5.0))
+    ax = axes[0, 0]
+    cells = sweep.cells
+    series = list(dict.fromkeys(cells["series"])) if not cells.empty else []
+    width = 0.8 / max(len(series), 1)
+    rng = np.random.default_rng(0)  # jitter only; fixed so the figure is reproducible
+    for index, name in enumerate(series):
+        mine = cells[cells["series"] == name]
+        colour = PALETTE[index % len(PALETTE)]
+        x = mine["position"].to_numpy(float) + (index - (len(series) - 1) / 2) * width
+        data = [np.asarray(v, dtype=float) for v in mine["values"]]
+        shown = [(xi, d) for xi, d in zip(x, data, strict=True) if d.size]
+        if not shown:
+            continue
+        spread = [d for _, d in shown]
+        varied = [(xi, d) for xi, d in shown if np.ptp(d) > 0]
+        if varied:
+            parts = ax.violinplot([d for _, d in varied], positions=[xi for xi, _ in varied],
+                                  widths=width * 0.9, showextrema=False)
+            for body in parts["bodies"]:
+                body.set_facecolor(colour)
+                body.set_alpha(0.3)
+        for xi, d in shown:
+            ax.scatter(xi + rng.uniform(-0.15, 0.15, d.size) * width, d, s=6, color=colour,
+                       alpha=0.6, linewidths=0)
+        ax.scatter([xi for xi, _ in shown], [np.median(d) for d in spread], marker="D", s=26,
+                   facecolor="white", edgecolor=colour, zorder=3, label=f"{name}: median")
+        q1 = [np.quantile(d, 0.25) for d in spread]
+        q3 = [np.quantile(d, 0.75) for d in spread]
+        ax.vlines([xi for xi, _ in shown], q1, q3, color=colour, linewidth=2.5,
+                  label=f"{name}: quartiles and runs")
+    ax.axhline(failure, color="crimson", linestyle="--", linewidth=1,
+               label=f"failure threshold ({failure:g} laps)")
+    if stuck is not None:
+        ax.axhline(stuck, color="0.3", linestyle=":", linewidth=1,
+                   label=f"stuck threshold ({stuck:g} lap)")
+    if not cells.empty:
+        ticks = cells.drop_duplicates("position").sort_values("position")
+        ax.set_xticks(ticks["position"].to_numpy(float), [value_text(v) for v in ticks["value"]])
+    ax.set_xlabel(sweep.label)
+    ax.set_ylabel("laps per run (laps)")
+    figure_title(ax, title, fontsize=10)
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7, loc="best")
+    if cells.empty:
+        no_data(ax, "no runs")
+    return figure
 
 
 def definition_notes(ctx: Context) -> list[str]:

@@ -44,6 +44,9 @@ definitions:
       env.sensor_length: {baseline: 350, label: "rangefinder length (units)", thesis: 350}
       env.sensor_noise: {baseline: 0.0, label: "sensor noise SD (activation units)"}
       env.dead_sensors: {baseline: [], label: "dead rangefinders (indices)"}
+    # The agents the claim compares, per cell: [A, B] pairs of agent names (the report tests
+    # A against B: Mann-Whitney on the laps, Fisher on the stuck and failure shares, Holm).
+    compare: [[raahn, hebbian]]
     claim: "novelty-Raahn performs better when degrading the quality of the sensors to a certain extent ... if the length of the rangefinders increases, which makes distinguishing different situations more difficult, novelty-Raahn experiences fewer failures in completing laps than Hebbian, because the Hebbian agent is forced to learn from these degraded inputs, whereas novelty-Raahn learns a new representation."
     claim_source: "MSc thesis sec. 2-2-4, about [1] (Bowren et al., RAAHN); lengths measured in the 10,000-tick laps run with learning on"
     note: "global_reward also controls its speed (10-15 units per tick), so it laps more slowly than the full-speed rule even when it drives cleanly: compare its failure share across its own cells, not with the other agents'."

@@ -25,8 +25,19 @@ from omegaconf import OmegaConf
 from hebbrun.core.config import ConfigError, validate_node
 from hebbrun.core.stats import UNBOUNDED, Bounds, per_group
 from hebbrun.modulation.rewards import eq_5_1_weights
-from hebbrun.protocols.base import ProtocolReport
+from hebbrun.protocols.base import NONNEGATIVE, ProtocolReport
 from hebbrun.protocols.convergence import optimum_car_reward
+from hebbrun.report.comparison_tables import (
+    SHARE,
+    TIME,
+    VALUE,
+    Outcome,
+    Scores,
+    Times,
+    aggregate_table,
+    comparison_table,
+    profile_figure,
+)
 from hebbrun.report.context import Context
 from hebbrun.report.figures import (
     ArmStyle,
@@ -46,6 +57,7 @@ from hebbrun.report.pool import Sample, arm_wall_time, completed_episodes, compl
 from hebbrun.report.section import FigureEntry
 from hebbrun.report.summary_tables import (
     STUCK,
+    context_notes,
     runs_with_note,
     summary_table,
     values_text,
@@ -57,6 +69,9 @@ from hebbrun.report.tables import Column, Table
 #: comparison's rate unit when neither sample records its own (protocol.success_ticks,
 #: protocol.segment_ticks)
 PER_TICKS = 10_000
+#: runs.csv column of the frozen-policy evaluation: ticks driven (learning on) until the first
+#: crash-free frozen drive, empty where there was none (censored)
+FROZEN_SUCCESS = "ticks_to_frozen_success"
 
 
 def _config(sample: Sample, key: str) -> Any:
@@ -234,12 +249,16 @@ def crash_count_tables(sample: Sample, ctx: Context) -> list[Table]:
     if success_ticks == "?":
         success_ticks = values_text([_config(sample, "protocol.success_ticks")])
     budget = values_text([_config(sample, "protocol.max_episodes")])
-    return [summary_table(
-        sample, ctx, ["final_laps", "episodes_to_success", "total_crashes"],
+    summary = summary_table(
+        sample, ctx, ["final_laps", "total_crashes"],
         f"{sample.heading}: laps of the first {success_ticks}-tick crash-free episode "
         f"(at most {budget} episodes)",
-        notes=runs_with_note(sample, "success", f"reached {success_ticks} crash-free ticks"),
-    )]
+        notes=[*runs_with_note(sample, "success", f"reached {success_ticks} crash-free ticks"),
+               "Episodes and ticks to success are censored data: see the comparison table "
+               "(Kaplan-Meier medians), never a mean over the runs that succeeded."])
+    statistics = car_statistics(sample, None, name=sample.name,
+                                notes=context_notes(sample, ctx), title=sample.heading)
+    return [summary, statistics]
 
 
 def crash_count_figures(sample: Sample, ctx: Context) -> list[FigureEntry]:
@@ -508,79 +527,255 @@ def car_curves_figure(crash: Sample | None, laps: Sample | None) -> Figure:
     return figure
 
 
-def _spread(values: pd.Series) -> dict[str, float | None]:
-    values = values.dropna()
-    if values.empty:
-        return {"mean": None, "median": None, "min": None, "max": None}
-    return {"mean": float(values.mean()), "median": float(values.median()),
-            "min": float(values.min()), "max": float(values.max())}
+def _seeds(frame: pd.DataFrame, arm: str) -> list[int]:
+    if "root_seed" not in frame:
+        return []
+    seeds = frame.loc[frame["arm"].astype(str) == arm, "root_seed"].dropna()
+    return sorted({int(s) for s in seeds})
 
 
 def car_table(crash: Sample | None, laps: Sample | None) -> Table:
-    """Ticks to the first crash-free episode (of crash_count's ``success_ticks``), final laps
-    and wall time per agent; the laps arm's rate per :func:`rate_ticks` ticks."""
+    """What ran per agent: runs, root seeds, crash-free episodes reached (k of n) and the
+    wall times (reported apart from the comparison: no evidence about a learning rule); the
+    outcomes and their tests are in :func:`car_statistics`."""
     rows = []
     styles = car_styles(crash, laps)
-    arms = list(styles)
-    per_ticks = rate_ticks(crash, laps)
     success = _ticks(crash, "protocol.success_ticks")
-    segment = _ticks(laps, "protocol.segment_ticks")
     episode = f"{ticks_text(success)}-tick" if success else "success"
-    window = f"{ticks_text(segment)}-tick segment" if segment else "segment"
-    successes = ticks_to_success(crash) if crash is not None else pd.DataFrame(
-        columns=["arm", "repeat", "ticks", "ticks_run", "final_laps"])
-    segments = tick_curves(laps, per_ticks) if laps is not None else pd.DataFrame(
-        columns=["arm", "repeat", "episode", "ticks_end", "laps_per"])
-    for arm in arms:
-        mine = successes[successes["arm"] == arm]
-        spread = _spread(mine["ticks"])
+    crash_runs = completed_runs(crash) if crash is not None else pd.DataFrame(
+        columns=["arm", "success"])
+    laps_runs = completed_runs(laps) if laps is not None else pd.DataFrame(columns=["arm"])
+    segments = tick_curves(laps, rate_ticks(crash, laps)) if laps is not None else None
+    for arm in styles:
+        mine = crash_runs[crash_runs["arm"].astype(str) == arm]
+        flags = pd.to_numeric(mine.get("success", pd.Series(dtype=float)), errors="coerce")
         row: dict[str, Any] = {
             "arm": styles[arm].label, "runs": len(mine),
-            "succeeded": f"{int(mine['ticks'].notna().sum())}/{len(mine)}" if len(mine) else "",
-            "ticks_median": spread["median"], "ticks_min": spread["min"],
-            "ticks_max": spread["max"], "final_laps": _spread(mine["final_laps"])["mean"],
+            "root_seeds": ", ".join(map(str, _seeds(crash_runs, arm))),
+            "succeeded": f"{int((flags.fillna(0) > 0).sum())}/{len(mine)}" if len(mine) else "",
             "wall_crash": arm_wall_time(crash, arm) if crash is not None else None}
-        seg = segments[segments["arm"] == arm]
-        if len(seg):
-            last = seg[seg["episode"] == seg["episode"].max()]
-            row["laps_last"] = float(last["laps_per"].mean())
-            row["laps_ticks"] = float(seg.groupby("repeat")["ticks"].sum().mean())
-            first_clean = []
-            for _, run in seg.groupby("repeat"):
-                clean = run[run["crashes"] == 0]
-                first_clean.append(float(clean["ticks_end"].iloc[0]) if len(clean) else np.nan)
-            row["laps_clean"] = _spread(pd.Series(first_clean))["median"]
-            row["wall_laps"] = arm_wall_time(laps, arm)
+        if segments is not None:
+            seg = segments[segments["arm"] == arm]
+            row["laps_runs"] = int((laps_runs["arm"].astype(str) == arm).sum())
+            if len(seg):
+                row["laps_ticks"] = float(seg.groupby("repeat")["ticks"].sum().mean())
+                row["wall_laps"] = arm_wall_time(laps, arm)
         rows.append(row)
     columns = [Column("arm", "agent"), Column("runs", "runs", 0),
+               Column("root_seeds", "root seeds"),
                Column("succeeded", f"crash-free {episode} episode"),
-               Column("ticks_median", "ticks to it, median", 0),
-               Column("ticks_min", "min", 0), Column("ticks_max", "max", 0),
-               Column("final_laps", "final laps (mean)", 2),
                Column("wall_crash", "wall time crash_count (s)", 0)]
     if laps is not None:
-        columns += [Column("laps_ticks", "laps arm ticks", 0),
-                    Column("laps_clean", f"laps arm: ticks to a crash-free {window}, median",
-                           0),
-                    Column("laps_last", f"laps arm: laps per {ticks_text(per_ticks)} ticks in "
-                                        f"the last {window} (mean)", 2),
+        columns += [Column("laps_runs", "laps arm runs", 0),
+                    Column("laps_ticks", "laps arm ticks", 0),
                     Column("wall_laps", "wall time laps arm (s)", 0)]
-    notes = [f"Ticks to the first crash-free {episode} episode: ticks driven (learning on) up "
-             "to the end of that episode of crash_count (the protocol's success, "
-             "protocol.success_ticks; learning stops there); the median, min and max are over "
-             f"the runs that had one (crash-free {episode} episode: how many).",
-             "Final laps: laps of that episode (MSc Fig. 5-3).",
-             "Wall time: the longest repeat of the arm (its repeats run batched)."]
+    notes = ["Crash-free episode: how many runs reached crash_count's success "
+             "(protocol.success_ticks crash-free ticks; learning stops there).",
+             "Wall time: the longest repeat of the arm (its repeats run batched); a property "
+             "of the implementation and the machine, never evidence about a learning rule "
+             "(no ratio of wall times is given)."]
+    return Table(name="versus_car", title="Hebbian agents vs PPO on the car: what ran",
+                 columns=columns, rows=rows, notes=notes)
+
+
+def _frame_by_run(frame: pd.DataFrame) -> pd.DataFrame:
+    return frame.assign(arm=frame["arm"].astype(str), repeat=frame["repeat"].astype(int))
+
+
+def crash_outcomes(crash: Sample) -> list[Outcome]:
+    """crash_count's outcomes per arm: ticks and episodes to the first crash-free episode
+    (censored where a run never had one), ticks to the first crash-free frozen drive when
+    runs.csv has ``ticks_to_frozen_success``, total crashes, final laps, success."""
+    runs = _frame_by_run(completed_runs(crash)) if len(completed_runs(crash)) else None
+    if runs is None:
+        return []
+    arms = [a for a in crash.arms if a in set(runs["arm"])]
+    contract = crash.contract
+    success_ticks = _ticks(crash, "protocol.success_ticks")
+    episode = f"{ticks_text(success_ticks)}-tick" if success_ticks else "success"
+    episodes = completed_episodes(crash)
+    driven = ticks_to_success(crash) if not episodes.empty else None
+    if driven is not None:
+        runs = runs.merge(driven[["arm", "repeat", "ticks", "ticks_run"]], on=["arm", "repeat"],
+                          how="left")
+        counts = episodes.assign(arm=episodes["arm"].astype(str)).groupby(
+            ["arm", "repeat"]).size().rename("episodes_run").reset_index()
+        runs = runs.merge(counts, on=["arm", "repeat"], how="left")
+    budget = _ticks(crash, "protocol.max_episodes")
+    succeeded = pd.to_numeric(runs.get("success"), errors="coerce").fillna(0) > 0
+    runs = runs.assign(_success=succeeded)
+    seeds = {arm: _seeds(runs, arm) for arm in arms}
+    outcomes: list[Outcome] = []
+
+    def times(value: str, censor: str | float | None, event: pd.Series) -> dict[str, Times]:
+        out = {}
+        for arm in arms:
+            mine = runs[runs["arm"] == arm]
+            hit = event[mine.index].to_numpy(bool)
+            at = pd.to_numeric(mine[value], errors="coerce").to_numpy(float)
+            limit = (pd.to_numeric(mine[censor], errors="coerce").to_numpy(float)
+                     if isinstance(censor, str) else np.full(len(mine), float(censor or np.nan)))
+            t = np.where(hit, at, limit)
+            keep = np.isfinite(t)
+            out[arm] = Times(t[keep], hit[keep])
+        return out
+
+    if driven is not None:
+        outcomes.append(Outcome(
+            "ticks_to_success", f"ticks to the first crash-free {episode} episode", TIME,
+            times("ticks", "ticks_run", runs["_success"]), seeds, lower_is_better=True,
+            bounds=NONNEGATIVE))
+    if "episodes_to_success" in runs:
+        censor = "episodes_run" if "episodes_run" in runs else budget
+        outcomes.append(Outcome(
+            "episodes_to_success", f"episodes to the first crash-free {episode} episode", TIME,
+            times("episodes_to_success", censor, runs["_success"]), seeds,
+            lower_is_better=True, bounds=contract.range_of("episodes_to_success")))
+    if FROZEN_SUCCESS in runs:
+        reached = pd.to_numeric(runs[FROZEN_SUCCESS], errors="coerce").notna()
+        limit = "ticks_run" if "ticks_run" in runs else (
+            (budget or 0) * (success_ticks or 0) or None)
+        outcomes.append(Outcome(
+            FROZEN_SUCCESS, "ticks to the first crash-free frozen-policy drive", TIME,
+            times(FROZEN_SUCCESS, limit, reached), seeds, lower_is_better=True,
+            bounds=NONNEGATIVE))
+    for column, label, lower in (("total_crashes", "crashes in all episodes", True),
+                                 ("final_laps", f"laps of the crash-free {episode} episode "
+                                                "(runs that had one)", False)):
+        if column in runs:
+            outcomes.append(Outcome(
+                column, label, VALUE,
+                {arm: pd.to_numeric(runs.loc[runs["arm"] == arm, column],
+                                    errors="coerce").dropna().to_numpy(float) for arm in arms},
+                seeds, lower_is_better=lower, bounds=contract.range_of(column)))
+    if "success" in runs:
+        outcomes.append(Outcome(
+            "success", f"runs with a crash-free {episode} episode", SHARE,
+            {arm: runs.loc[runs["arm"] == arm, "_success"].to_numpy(bool) for arm in arms},
+            seeds))
+    return outcomes
+
+
+def laps_outcomes(laps: Sample, per_ticks: int) -> list[Outcome]:
+    """The laps arm's outcomes: ticks to its first crash-free segment (censored at the ticks
+    the run drove) and laps per ``per_ticks`` ticks in its last segment."""
+    segments = tick_curves(laps, per_ticks)
+    if segments.empty:
+        return []
+    segments = _frame_by_run(segments)
+    runs = _frame_by_run(completed_runs(laps))
+    segment = _ticks(laps, "protocol.segment_ticks")
+    window = f"{ticks_text(segment)}-tick segment" if segment else "segment"
+    arms = [a for a in laps.arms if a in set(segments["arm"])]
+    clean, last = {}, {}
+    for arm in arms:
+        mine = segments[segments["arm"] == arm]
+        t, e, rate = [], [], []
+        for _, run in mine.groupby("repeat", sort=True):
+            free = run[pd.to_numeric(run["crashes"], errors="coerce") == 0]
+            e.append(bool(len(free)))
+            t.append(float(free["ticks_end"].iloc[0] if len(free) else run["ticks"].sum()))
+            rate.append(float(run.loc[run["episode"].idxmax(), "laps_per"]))
+        clean[arm] = Times(np.array(t), np.array(e))
+        last[arm] = np.array(rate)
+    seeds = {arm: _seeds(runs, arm) for arm in arms}
+    return [Outcome("laps_arm_ticks_to_clean", f"laps arm: ticks to the first crash-free "
+                    f"{window}", TIME, clean, seeds, lower_is_better=True,
+                    bounds=NONNEGATIVE),
+            Outcome("laps_arm_last_rate", f"laps arm: laps per {ticks_text(per_ticks)} ticks in "
+                    f"the last {window}", VALUE, last, seeds,
+                    bounds=laps.contract.range_of("laps"))]
+
+
+def _settings_text(sample: Sample | None, keys: tuple[str, ...]) -> str:
+    if sample is None:
+        return ""
+    parts = [f"{key} = {ticks_text(int(value)) if isinstance(value, int | float) and not isinstance(value, bool) else value}"
+             for key in keys if (value := _config(sample, key)) is not None]
+    counts = sorted(set(sample.runs_per_arm().values()))
+    seeds = ", ".join(map(str, sample.root_seeds)) or "?"
+    return (f"{sample.experiment}: {', '.join(parts)}; {values_text(counts)} runs per arm, "
+            f"root seed{'s' if len(sample.root_seeds) > 1 else ''} {seeds}")
+
+
+CRASH_SCALE_KEYS = ("protocol.min_ticks", "protocol.success_ticks", "protocol.max_episodes",
+                    "env.track")
+LAPS_SCALE_KEYS = ("protocol.ticks", "protocol.segment_ticks", "env.track")
+
+
+def scale_notes(crash: Sample | None, laps: Sample | None) -> list[str]:
+    """The scale the comparison pooled: each experiment's settings, runs per arm, seeds."""
+    lines = [_settings_text(crash, CRASH_SCALE_KEYS), _settings_text(laps, LAPS_SCALE_KEYS)]
+    return ["Scale pooled: " + "; ".join(line for line in lines if line) + "."]
+
+
+def car_statistics(crash: Sample | None, laps: Sample | None, name: str = "versus_car",
+                   notes: list[str] | None = None,
+                   title: str = "Hebbian agents vs PPO on the car") -> Table:
+    """Every outcome of the car comparison per agent against the reference agent (the first
+    arm the experiment lists): censored times with Kaplan-Meier medians and the log-rank test,
+    counts and laps with medians and Mann-Whitney, success with Fisher; Holm over the table."""
+    styles = car_styles(crash, laps)
+    outcomes = [*(crash_outcomes(crash) if crash is not None else []),
+                *(laps_outcomes(laps, rate_ticks(crash, laps)) if laps is not None else [])]
+    reference = next(iter(styles), "")
+    return comparison_table(
+        f"{name}_statistics", f"{title}: outcomes per agent against "
+        f"{styles[reference].label if reference else 'the first arm'}", outcomes, list(styles),
+        {arm: style.label for arm, style in styles.items()}, reference,
+        notes=[*(notes if notes is not None else scale_notes(crash, laps)),
+               "Reference: the first arm the experiment lists."])
+
+
+def car_scores(crash: Sample | None, laps: Sample | None) -> list[Scores]:
+    """One score per run and task, laps per :func:`rate_ticks` ticks (higher is better):
+    crash_count: laps of the crash-free episode, 0 for a run that never had one; the laps
+    arm: laps in its last segment."""
+    per_ticks = rate_ticks(crash, laps)
+    tasks = []
+    if crash is not None:
+        runs = _frame_by_run(completed_runs(crash)) if len(completed_runs(crash)) else None
+        if runs is not None and "final_laps" in runs:
+            success = _ticks(crash, "protocol.success_ticks") or per_ticks
+            score = pd.to_numeric(runs["final_laps"], errors="coerce").fillna(0.0)
+            score = score * per_ticks / success
+            tasks.append(Scores(f"{crash.experiment}: crash_count", {
+                arm: score[runs["arm"] == arm].to_numpy(float) for arm in crash.arms},
+                {arm: _seeds(runs, arm) for arm in crash.arms}))
     if laps is not None:
-        rows_per = (f"one row per {ticks_text(segment)} ticks (protocol.segment_ticks)"
-                    if segment else "one row for the whole run (no protocol.segment_ticks)")
-        notes.append("Laps arm (versus_car_laps): the same agents learning for the whole tick "
-                     f"budget in one laps run (no stopping rule, no resets), {rows_per}; a "
-                     f"crash-free {window}: one without a crash.")
-    return Table(name="versus_car", title="Hebbian agents vs PPO on the car", columns=columns,
-                 rows=rows, notes=notes)
+        rates = [o for o in laps_outcomes(laps, per_ticks) if o.kind == VALUE]
+        if rates:
+            tasks.append(Scores(f"{laps.experiment}: laps arm", rates[0].data, rates[0].seeds))
+    return tasks
 
 
+def car_aggregate(crash: Sample | None, laps: Sample | None, name: str = "versus_car"
+                  ) -> tuple[Table, FigureEntry]:
+    """The rliable-style summary of :func:`car_scores`: IQM and probability of improvement
+    with their stratified bootstrap intervals, and the performance profiles."""
+    styles = car_styles(crash, laps)
+    per_ticks = ticks_text(rate_ticks(crash, laps))
+    tasks = car_scores(crash, laps)
+    reference = next(iter(styles), "")
+    labels = {arm: style.label for arm, style in styles.items()}
+    score = f"laps per {per_ticks} ticks"
+    notes = [*scale_notes(crash, laps),
+             f"Score per run ({score}, higher is better): crash_count: the laps of its first "
+             "crash-free episode, 0 for a run that never had one (so no run is dropped); the "
+             "laps arm: its laps in the last segment.",
+             "Reference: the first arm the experiment lists."]
+    table = aggregate_table(f"{name}_aggregate", f"Hebbian agents vs PPO on the car: IQM of "
+                            f"{score} and probability of improvement over "
+                            f"{labels.get(reference, reference)}", tasks, list(styles), labels,
+                            reference, bounds=(0.0, None), notes=notes)
+    figure = FigureEntry(
+        f"{name}_profile", f"Performance profiles: the share of runs whose score ({score}; "
+        "crash_count: laps of the crash-free episode, 0 without one; laps arm: last segment) "
+        "is above tau, per agent, with the pointwise 95% band of a stratified bootstrap "
+        "(1,000 resamples).",
+        profile_figure(tasks, list(styles), styles, "Performance profiles on the car", score,
+                       bounds=(0.0, None)))
+    return table, figure
 
 
 def versus_car(samples: list[Sample]) -> tuple[list[Table], list[FigureEntry]]:
@@ -589,6 +784,8 @@ def versus_car(samples: list[Sample]) -> tuple[list[Table], list[FigureEntry]]:
     crash = next((s for s in samples if "success" in s.contract.runs), None)
     laps = next((s for s in samples if "laps" in s.contract.runs), None)
     table = car_table(crash, laps)
+    statistics = car_statistics(crash, laps)
+    aggregate, profile = car_aggregate(crash, laps)
     per_ticks = ticks_text(rate_ticks(crash, laps))
     segment = _ticks(laps, "protocol.segment_ticks")
     segments = f"{ticks_text(segment)}-tick segments" if segment else "run"
@@ -596,7 +793,7 @@ def versus_car(samples: list[Sample]) -> tuple[list[Table], list[FigureEntry]]:
                          "driven with learning on: each crash_count run's episodes end to end "
                          f"(thin, markers), the laps arm's {segments} (mean over its runs, "
                          "dashed).", car_curves_figure(crash, laps))
-    return [table], [figure]
+    return [statistics, aggregate, table], [figure, profile]
 
 
 LAPS = ProtocolReport(tables=laps_tables, figures=laps_figures)
