@@ -17,8 +17,6 @@ from hebbrun.core import comparisons
 from hebbrun.core.published import DEFAULT_SUITES_DIR, References, load_suites
 from hebbrun.protocols.reports import car
 from hebbrun.report.build import build_sections
-from hebbrun.report.load import RunData, registered_contract
-from hebbrun.report.pool import Sample, pool_tables
 from hebbrun.report.comparison_tables import (
     SHARE,
     TIME,
@@ -29,6 +27,8 @@ from hebbrun.report.comparison_tables import (
     aggregate_table,
     comparison_table,
 )
+from hebbrun.report.load import RunData, registered_contract
+from hebbrun.report.pool import Sample, pool_tables
 
 # Arm a (the reference: listed first) and arm b, three runs each, at most 3 episodes.
 #   a0: one 10,000-tick crash-free episode                  -> success at 10,000 ticks
@@ -233,3 +233,19 @@ def test_a_reduced_scale_sample_is_never_set_beside_a_published_number():
     assert any(note.startswith("Reduced scale, not comparable") for note in summary.notes)
     assert any(note.startswith("Reduced scale, not comparable") for note in statistics.notes)
     assert "published" not in [c.key for c in statistics.columns]
+
+
+def test_frozen_policy_runs_are_censored_at_their_last_checkpoint():
+    runs = RUNS.assign(ticks_to_frozen_success=[7500, None, None, 12500, 5000, None])
+    # frozen_eval.csv: a drive every 2,500 run ticks; b2's last checkpoint was at 7,500
+    frozen = pd.DataFrame({"arm": ["b"] * 4, "repeat": [2] * 4, "checkpoint": range(4),
+                           "learn_tick": [0, 2500, 5000, 7500], "laps": [0.0] * 4,
+                           "crashes": [3, 2, 1, 1], "blocked_share": [0.0] * 4})
+    with_table = sample("versus_car", "crash_count",
+                        {"episodes": EPISODES, "runs": runs, "frozen_eval": frozen},
+                        config=CONFIG)
+    outcome = next(o for o in car.crash_outcomes(with_table) if o.key == car.FROZEN_SUCCESS)
+    assert outcome.data["b"].times.tolist() == [12500, 5000, 7500]
+    assert outcome.data["b"].events.tolist() == [True, True, False]
+    # without a checkpoint row a run is censored at the ticks it drove (a1: 15,000)
+    assert outcome.data["a"].times.tolist() == [7500, 15000, 15000]

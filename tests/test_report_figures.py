@@ -186,8 +186,11 @@ def test_degradation_figures(sweep_sections):
     section = sweep_sections["degradation"]
     names = [entry.name for entry in section.figures]
     assert names == ["sensor_degradation_degradation_sensor_length",
+                     "sensor_degradation_laps_distribution_sensor_length",
                      "sensor_degradation_degradation_sensor_noise",
-                     "sensor_degradation_degradation_dead_sensors"]
+                     "sensor_degradation_laps_distribution_sensor_noise",
+                     "sensor_degradation_degradation_dead_sensors",
+                     "sensor_degradation_laps_distribution_dead_sensors"]
     length = section.figures[0].figure
     top, bottom = length.axes
     assert_readable(length)
@@ -202,7 +205,7 @@ def test_degradation_figures(sweep_sections):
     assert thesis.get_xdata()[0] == pytest.approx(350)
     means = errorbar_lines(bottom)
     assert means["hebbian: mean laps"].get_ydata() == pytest.approx([9.32, 6.24])
-    dead = section.figures[2].figure.axes[1]
+    dead = section.figures[4].figure.axes[1]
     assert [t.get_text() for t in dead.get_xticklabels()] == ["none", "5"]
     assert not any(line.get_label().startswith("thesis") for line in dead.get_lines())
     claim, source = section.claims[0]
@@ -210,14 +213,59 @@ def test_degradation_figures(sweep_sections):
     assert "sec. 2-2-4" in source
 
 
+def test_laps_distribution_figures(sweep_sections):
+    figure = sweep_sections["degradation"].figures[1].figure
+    assert_readable(figure)
+    (ax,) = figure.axes
+    assert ax.get_xlabel() == "rangefinder length (units)"
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["350", "450"]
+    medians = {c.get_label(): offsets(c)[:, 1] for c in ax.collections
+               if c.get_label().endswith(": median")}
+    assert medians["hebbian: median"] == pytest.approx([9.4, 7.5])
+    assert medians["raahn: median"] == pytest.approx([9.5, 9.2])
+    thresholds = {line.get_label(): line.get_ydata()[0] for line in ax.get_lines()}
+    assert thresholds["failure threshold (9 laps)"] == 9
+    assert thresholds["stuck threshold (1 lap)"] == 1
+    # every run's laps as a point: 5 per cell
+    points = [c for c in ax.collections if not c.get_label().endswith(": median")
+              and len(offsets(c)) == 5]
+    assert len(points) >= 4
+
+
+def test_degradation_tests_per_cell(sweep_sections):
+    tests = sweep_sections["degradation"].tables[1]
+    assert tests.name == "sensor_degradation_degradation_sensor_length_tests"
+    assert [(r["value"], r["a"], r["b"]) for r in tests.rows] == [
+        ("350", "raahn", "hebbian"), ("450", "raahn", "hebbian")]
+    cell = tests.rows[1]
+    # raahn 9.0, 9.2, 8.6, 9.3, 9.4 against hebbian 7.5, 8.1, 0.5, 9.1, 6.0: raahn ahead in
+    # 23 of 25 pairs; exact two-sided p = 2 * (1 + 1 + 2) / C(10, 5)
+    assert cell["better"] == pytest.approx(23 / 25)
+    assert cell["p_laps"] == pytest.approx(8 / 252)
+    # failed 1 of 5 against 4 of 5: Fisher p = (1 + 25 + 25 + 1) / 252
+    assert cell["p_failed"] == pytest.approx(52 / 252)
+    assert cell["stuck_b"].startswith("1 of 5") and cell["p_stuck"] == pytest.approx(1.0)
+    # Holm over the 6 p-values of the table: the smallest times 6, the next times 5 (cut at 1)
+    assert cell["p_laps_holm"] == pytest.approx(6 * 8 / 252)
+    assert cell["p_failed_holm"] == 1.0
+    assert any("the 6 p-values of this table adjusted together" in n for n in tests.notes)
+    headers = [c.header for c in tests.columns]
+    assert "failed A (< 9 laps)" in headers and "stuck A (< 1 lap)" in headers
+
+
 def test_degradation_tables(sweep_sections):
-    length, noise, dead = sweep_sections["degradation"].tables
+    length, _, noise, _, dead, _ = sweep_sections["degradation"].tables
     assert [(r["series"], r["value"]) for r in length.rows] == [
         ("hebbian", "350"), ("hebbian", "450"), ("raahn", "350"),
         ("raahn", "450")]
     hebbian = length.rows[1]
     assert hebbian["n"] == 5 and hebbian["mean"] == pytest.approx(6.24)
     assert hebbian["median"] == pytest.approx(7.5)
+    # n = 5: the order-statistic interval is the range (coverage 1 - 2^-4)
+    assert (hebbian["median_low"], hebbian["median_high"]) == (0.5, 9.1)
+    assert hebbian["coverage"] == pytest.approx(0.9375)
+    headers = [c.header for c in length.columns]
+    assert "failed (< 9 laps): k of n (share; 95% CI)" in headers
     assert hebbian["failed"] == "4 of 5 (80 %; 28-99 %)"
     assert hebbian["stuck"] == "1 of 5 (20 %; 1-72 %)"
     # the arm degrading length and noise at once is in neither sweep, and says so

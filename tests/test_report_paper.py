@@ -164,14 +164,18 @@ def test_the_versus_report_says_the_protocols_tick_counts():
     table = car.car_table(crash, laps)
     headers = [c.header for c in table.columns]
     assert "crash-free 2,500-tick episode" in headers
-    assert "laps arm: ticks to a crash-free 5,000-tick segment, median" in headers
-    assert "laps arm: laps per 2,500 ticks in the last 5,000-tick segment (mean)" in headers
-    text = " ".join(headers + table.notes)
+    statistics = car.car_statistics(crash, laps)
+    outcomes = list(dict.fromkeys(row["outcome"] for row in statistics.rows))
+    assert "ticks to the first crash-free 2,500-tick episode" in outcomes
+    assert "laps arm: ticks to the first crash-free 5,000-tick segment" in outcomes
+    assert "laps arm: laps per 2,500 ticks in the last 5,000-tick segment" in outcomes
+    scale = next(n for n in statistics.notes if n.startswith("Scale pooled"))
+    assert "protocol.success_ticks = 2,500" in scale and "protocol.segment_ticks = 5,000" in scale
+    text = " ".join(headers + table.notes + outcomes + statistics.notes)
     assert "10k" not in text and "10,000" not in text
-    assert "one row per 5,000 ticks (protocol.segment_ticks)" in text
-    # the rate is per 2,500 ticks: 4.0 laps in 10,000 ticks is 1.0
-    rows = {row["arm"]: row for row in table.rows}
-    assert rows["ppo"]["laps_last"] == pytest.approx((4.0 + 6.0) / 2 / 4)
+    # the rate is per 2,500 ticks: 4.0 and 6.0 laps in 10,000 ticks are 1.0 and 1.5
+    rate = next(row for row in statistics.rows if row["outcome"].startswith("laps arm: laps"))
+    assert rate["estimate"] == pytest.approx(1.25)
     figure = car.car_curves_figure(crash, laps)
     assert figure.axes[0].get_ylabel() == "laps per 2,500 ticks"
 

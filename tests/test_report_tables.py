@@ -94,7 +94,7 @@ def test_title_says_what_ran_not_what_the_preset_says(tmp_path, references):
 
 
 def test_crash_count_pools_two_root_seeds_at_the_published_scale(references):
-    (table,) = tables_of(RESULTS / "crash_count", references)
+    table, statistics = tables_of(RESULTS / "crash_count", references)
     assert table.title == ("crash_count: laps of the first 10,000-tick crash-free episode (at "
                            "most 50 episodes)")
     assert "Pooled 2 complete runs (root seeds 0, 1): runs per arm: hebbian 5, raahn 6, " \
@@ -121,8 +121,14 @@ def test_crash_count_pools_two_root_seeds_at_the_published_scale(references):
     pooled = row(table, metric="final_laps", arm="hebbian + raahn", statistic="min")
     assert pooled["n"] == 10 and pooled["value"] == pytest.approx(0.5)
     assert pooled["published"] == 9.64 and pooled["difference"] == pytest.approx(0.5 - 9.64)
-    steps = row(table, metric="episodes_to_success", arm="hebbian", root_seed="0")
-    assert steps["value"] == pytest.approx(3.0) and steps["sd"] == pytest.approx(1.0)
+    # episodes to success are censored data: the comparison table, never a mean of the
+    # runs that succeeded (hebbian 3, 2, 4, 2, 3: S falls to 1/5 at 3 episodes)
+    assert "episodes_to_success" not in set(r["metric"] for r in table.rows)
+    steps = {r["arm"]: r for r in statistics.rows if r["outcome"].startswith("episodes")}
+    assert steps["hebbian"]["estimate"] == 3 and steps["hebbian"]["events"] == "5 of 5"
+    assert steps["global_reward"]["events"] == "3 of 5"
+    assert steps["global_reward"]["test"] == "log-rank"
+    assert steps["hebbian"]["root_seeds"] == "0, 1"
     assert any("raahn: 1 diverged" in note for note in table.notes)
     assert any("global_reward 3 of 5" in note for note in table.notes)
     assert "ours - published" in headers(table)

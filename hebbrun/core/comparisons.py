@@ -15,7 +15,13 @@ counts:
 - **Many comparisons in one table**: :func:`holm` (Holm's step-down adjusted p-values).
 - **Aggregates**: :func:`iqm` (interquartile mean) and :func:`bootstrap_iqm` (its percentile
   interval from a bootstrap stratified by task, as Agarwal et al. 2021, "Deep RL at the edge
-  of the statistical precipice", recommend for few runs).
+  of the statistical precipice", recommend for few runs); with :func:`stratified_draws`
+  (a bootstrap of any statistic, resampling runs within each task and group):
+  :func:`stratified_iqm`, :func:`bootstrap_improvement` (the probability of improvement
+  averaged over tasks, :func:`probability_of_improvement`, with its interval) and
+  :func:`bootstrap_profile` (performance profiles, :func:`profile`, with pointwise bands).
+- **Ratios only with an interval**: :func:`bootstrap_median_ratio` (the ratio of two
+  Kaplan-Meier medians and its percentile interval; NaN where the data do not bound it).
 """
 
 from __future__ import annotations

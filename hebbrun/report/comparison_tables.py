@@ -258,7 +258,7 @@ def aggregate_table(name: str, title: str, tasks: list[Scores], arms: list[str],
                Column("improvement", "P(improvement over reference)", 2),
                Column("improvement_low", "95% low", 2),
                Column("improvement_high", "95% high", 2),
-               Column("improvement_text", "")]
+               Column("improvement_text", "note")]
     return Table(name=name, title=title, columns=columns, rows=rows, notes=[
         *(notes or []),
         "IQM: interquartile mean (mean of the middle 50% of the runs); 95% percentile interval "
@@ -308,5 +308,5 @@ def profile_figure(tasks: list[Scores], arms: list[str], styles: Mapping[str, Ar
         if not every.size:
             no_data(ax, "no scores")
     axes[0, 0].set_ylabel("share of runs with score > tau")
-    figure_title(axes[0, 0], title)
+    figure_title(figure, title)  # the axes' titles name the tasks
     return figure

@@ -7,8 +7,13 @@ sec. 2-2-4 and chapter 5) and of their comparison with PPO on the car.
   optimum of eq. 5-1 computed from each arm's own weights (``eq_5_1_weights`` of its
   modulation config) and speed limits (``env.max_speed``, ``env.speed_y_ratio``);
 - crash_count: MSc Figs. 5-2 and 5-3 and the episodes to success;
-- :data:`VERSUS_CAR`: a suite section combining a crash_count and a laps experiment of the
-  same agents (learning curves against ticks driven; ticks to the first crash-free episode).
+- the ``combined`` part of crash_count: a suite section combining a crash_count and a laps
+  experiment of the same agents: every outcome against the reference agent (the first arm
+  listed) with censored times as Kaplan-Meier medians and log-rank tests, counts and laps as
+  medians with Mann-Whitney, success with Fisher, Holm over the table
+  (:mod:`hebbrun.report.comparison_tables`); the IQM / probability of improvement summary and
+  the performance profiles; what ran (wall times apart); the learning curves against ticks
+  driven.
 """
 
 from __future__ import annotations
@@ -72,6 +77,8 @@ PER_TICKS = 10_000
 #: runs.csv column of the frozen-policy evaluation: ticks driven (learning on) until the first
 #: crash-free frozen drive, empty where there was none (censored)
 FROZEN_SUCCESS = "ticks_to_frozen_success"
+#: the per-checkpoint table of the frozen-policy evaluation (``learn_tick`` per drive)
+FROZEN_TABLE = "frozen_eval"
 
 
 def _config(sample: Sample, key: str) -> Any:
@@ -582,6 +589,20 @@ def _frame_by_run(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.assign(arm=frame["arm"].astype(str), repeat=frame["repeat"].astype(int))
 
 
+def last_checkpoint(sample: Sample) -> pd.DataFrame:
+    """Per (arm, repeat): the run tick of its last frozen-policy drive (``learn_tick`` of
+    frozen_eval.csv, where a run without a crash-free drive is censored), NaN without the
+    table."""
+    table = completed_episodes(sample, FROZEN_TABLE)
+    if table.empty or "learn_tick" not in table:
+        return pd.DataFrame({"arm": pd.Series(dtype=str), "repeat": pd.Series(dtype=int),
+                             "_checked": pd.Series(dtype=float)})
+    table = _frame_by_run(table)
+    ticks = pd.to_numeric(table["learn_tick"], errors="coerce")
+    return (table.assign(_checked=ticks).groupby(["arm", "repeat"], as_index=False)
+            ["_checked"].max())
+
+
 def crash_outcomes(crash: Sample) -> list[Outcome]:
     """crash_count's outcomes per arm: ticks and episodes to the first crash-free episode
     (censored where a run never had one), ticks to the first crash-free frozen drive when
@@ -632,12 +653,15 @@ def crash_outcomes(crash: Sample) -> list[Outcome]:
             times("episodes_to_success", censor, runs["_success"]), seeds,
             lower_is_better=True, bounds=contract.range_of("episodes_to_success")))
     if FROZEN_SUCCESS in runs:
+        runs = runs.merge(last_checkpoint(crash), on=["arm", "repeat"], how="left")
+        if "ticks_run" in runs:  # no frozen_eval.csv: censored at the ticks the run drove
+            runs["_checked"] = runs["_checked"].fillna(runs["ticks_run"])
+        elif budget and success_ticks:
+            runs["_checked"] = runs["_checked"].fillna(float(budget * success_ticks))
         reached = pd.to_numeric(runs[FROZEN_SUCCESS], errors="coerce").notna()
-        limit = "ticks_run" if "ticks_run" in runs else (
-            (budget or 0) * (success_ticks or 0) or None)
         outcomes.append(Outcome(
             FROZEN_SUCCESS, "ticks to the first crash-free frozen-policy drive", TIME,
-            times(FROZEN_SUCCESS, limit, reached), seeds, lower_is_better=True,
+            times(FROZEN_SUCCESS, "_checked", reached), seeds, lower_is_better=True,
             bounds=NONNEGATIVE))
     for column, label, lower in (("total_crashes", "crashes in all episodes", True),
                                  ("final_laps", f"laps of the crash-free {episode} episode "
@@ -690,8 +714,12 @@ def laps_outcomes(laps: Sample, per_ticks: int) -> list[Outcome]:
 def _settings_text(sample: Sample | None, keys: tuple[str, ...]) -> str:
     if sample is None:
         return ""
-    parts = [f"{key} = {ticks_text(int(value)) if isinstance(value, int | float) and not isinstance(value, bool) else value}"
-             for key in keys if (value := _config(sample, key)) is not None]
+    def shown(value: Any) -> str:
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        return ticks_text(int(value)) if number and float(value).is_integer() else str(value)
+
+    parts = [f"{key} = {shown(value)}" for key in keys
+             if (value := _config(sample, key)) is not None]
     counts = sorted(set(sample.runs_per_arm().values()))
     seeds = ", ".join(map(str, sample.root_seeds)) or "?"
     return (f"{sample.experiment}: {', '.join(parts)}; {values_text(counts)} runs per arm, "
