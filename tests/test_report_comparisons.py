@@ -81,15 +81,17 @@ def test_censored_times_get_kaplan_meier_medians_and_log_rank():
     table = car.car_statistics(crash_sample(), None)
     ticks = by_outcome(table, "ticks to the first crash-free")
     a, b = ticks["a (hebbian + none)"], ticks["b (ppo)"]
-    # a: events at 10,000 (3 at risk) and 15,000 (2 at risk: a1 and a2 censored there):
+    # A run that used up its episodes is censored at the tick budget (3 x 10,000), not at
+    # the fewer ticks it drove. a: events at 10,000 (3 at risk) and 15,000 (2 at risk):
     # S = 2/3, then 1/3 -> the median is 15,000 (the first S <= 1/2), never the mean of
     # the two successes (12,500)
     assert a["estimate"] == 15000 and a["events"] == "2 of 3" and a["n"] == 3
-    # b: its only success at 14,000 with one run at risk (the others censored at 9,000)
-    assert b["estimate"] == 14000 and b["events"] == "1 of 3"
+    # b: its only success at 14,000 with all 3 at risk: S = 2/3, the median not reached
+    # (censored at the 9,000 ticks they drove, b would wrongly reach S = 0 at 14,000)
+    assert math.isnan(b["estimate"]) and b["events"] == "1 of 3"
     assert a["test"] == "reference" and b["test"] == "log-rank"
-    want = stats.logrank(stats.CensoredData(uncensored=[14000.0], right=[9000.0, 9000.0]),
-                         stats.CensoredData(uncensored=[10000.0, 15000.0], right=[15000.0]))
+    want = stats.logrank(stats.CensoredData(uncensored=[14000.0], right=[30000.0, 30000.0]),
+                         stats.CensoredData(uncensored=[10000.0, 15000.0], right=[30000.0]))
     assert b["p"] == pytest.approx(want.pvalue)
     # episodes: a reaches S = 1/3 at 2 episodes; b stays at 2/3 (median not reached: empty)
     episodes = by_outcome(table, "episodes to the first")
@@ -159,8 +161,8 @@ def test_the_frozen_policy_column_is_censored_where_empty():
     runs = RUNS.assign(ticks_to_frozen_success=[7500, None, None, 12500, 5000, None])
     table = car.car_statistics(crash_sample(runs), None)
     frozen = by_outcome(table, "ticks to the first crash-free frozen")
-    # a: 7,500 (event), a1 censored at its 15,000 ticks driven, a2 at 15,000 -> S = 2/3:
-    # median not reached; b: 5,000 and 12,500 of 14,000 / 9,000 / 9,000 -> S 2/3, then 0
+    # a: 7,500 (event), a1 and a2 censored at the tick budget 30,000 -> S = 2/3: median not
+    # reached; b: 5,000 and 12,500, b2 censored at 30,000 -> S 2/3, then 1/3
     assert math.isnan(frozen["a (hebbian + none)"]["estimate"])
     assert frozen["a (hebbian + none)"]["events"] == "1 of 3"
     assert frozen["b (ppo)"]["estimate"] == 12500 and frozen["b (ppo)"]["events"] == "2 of 3"
@@ -241,11 +243,18 @@ def test_frozen_policy_runs_are_censored_at_their_last_checkpoint():
     frozen = pd.DataFrame({"arm": ["b"] * 4, "repeat": [2] * 4, "checkpoint": range(4),
                            "learn_tick": [0, 2500, 5000, 7500], "laps": [0.0] * 4,
                            "crashes": [3, 2, 1, 1], "blocked_share": [0.0] * 4})
+    # without a tick budget in the config (no protocol.max_episodes) a run is censored at
+    # its last checkpoint, else at the ticks it drove (a1: 15,000)
+    unbudgeted = {**CONFIG, "protocol": {"name": "crash_count", "success_ticks": 10000}}
     with_table = sample("versus_car", "crash_count",
                         {"episodes": EPISODES, "runs": runs, "frozen_eval": frozen},
-                        config=CONFIG)
+                        config=unbudgeted)
     outcome = next(o for o in car.crash_outcomes(with_table) if o.key == car.FROZEN_SUCCESS)
     assert outcome.data["b"].times.tolist() == [12500, 5000, 7500]
     assert outcome.data["b"].events.tolist() == [True, True, False]
-    # without a checkpoint row a run is censored at the ticks it drove (a1: 15,000)
     assert outcome.data["a"].times.tolist() == [7500, 15000, 15000]
+    # with the budget (3 x 10,000 ticks) every run without the event is censored there
+    budgeted = sample("versus_car", "crash_count",
+                      {"episodes": EPISODES, "runs": runs, "frozen_eval": frozen}, config=CONFIG)
+    outcome = next(o for o in car.crash_outcomes(budgeted) if o.key == car.FROZEN_SUCCESS)
+    assert outcome.data["b"].times.tolist() == [12500, 5000, 30000]

@@ -641,11 +641,16 @@ def crash_outcomes(crash: Sample) -> list[Outcome]:
             out[arm] = Times(t[keep], hit[keep])
         return out
 
+    # A run without the event stopped for good (its episodes used up, or learning stopped at
+    # its success): it is censored at the protocol's tick budget, never at the fewer ticks it
+    # drove, which would let a run that crashed its way through its episodes early count as
+    # "could still succeed" (informative censoring, a median biased low).
+    tick_budget = float(budget * success_ticks) if budget and success_ticks else None
     if driven is not None:
         outcomes.append(Outcome(
             "ticks_to_success", f"ticks to the first crash-free {episode} episode", TIME,
-            times("ticks", "ticks_run", runs["_success"]), seeds, lower_is_better=True,
-            bounds=NONNEGATIVE))
+            times("ticks", tick_budget or "ticks_run", runs["_success"]), seeds,
+            lower_is_better=True, bounds=NONNEGATIVE))
     if "episodes_to_success" in runs:
         censor = "episodes_run" if "episodes_run" in runs else budget
         outcomes.append(Outcome(
@@ -654,10 +659,10 @@ def crash_outcomes(crash: Sample) -> list[Outcome]:
             lower_is_better=True, bounds=contract.range_of("episodes_to_success")))
     if FROZEN_SUCCESS in runs:
         runs = runs.merge(last_checkpoint(crash), on=["arm", "repeat"], how="left")
-        if "ticks_run" in runs:  # no frozen_eval.csv: censored at the ticks the run drove
+        if tick_budget:  # learning stopped at the run's end: censored at the budget
+            runs["_checked"] = tick_budget
+        elif "ticks_run" in runs:  # else at its last checkpoint, or the ticks it drove
             runs["_checked"] = runs["_checked"].fillna(runs["ticks_run"])
-        elif budget and success_ticks:
-            runs["_checked"] = runs["_checked"].fillna(float(budget * success_ticks))
         reached = pd.to_numeric(runs[FROZEN_SUCCESS], errors="coerce").notna()
         outcomes.append(Outcome(
             FROZEN_SUCCESS, "ticks to the first crash-free frozen-policy drive", TIME,
