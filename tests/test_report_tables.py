@@ -125,7 +125,8 @@ def test_crash_count_pools_two_root_seeds_at_the_published_scale(references):
     # runs that succeeded (hebbian 3, 2, 4, 2, 3: S falls to 1/5 at 3 episodes)
     assert "episodes_to_success" not in set(r["metric"] for r in table.rows)
     steps = {r["arm"]: r for r in statistics.rows if r["outcome"].startswith("episodes")}
-    assert steps["hebbian + wall_avoidance"]["estimate"] == 3 and steps["hebbian + wall_avoidance"]["events"] == "5 of 5"
+    hebbian_steps = steps["hebbian + wall_avoidance"]
+    assert hebbian_steps["estimate"] == 3 and hebbian_steps["events"] == "5 of 5"
     assert steps["global_reward"]["events"] == "3 of 5"
     assert steps["global_reward"]["test"] == "log-rank"
     assert steps["hebbian + wall_avoidance"]["root_seeds"] == "0, 1"
