@@ -233,3 +233,9 @@ def test_every_figure_of_a_report_has_its_title_moved_to_the_caption():
         shown = [t.get_text() for t in [entry.figure._suptitle,
                                         *(ax.title for ax in entry.figure.axes)] if t]
         assert all(" ".join(text.split()) != entry.title for text in shown), entry.name
+
+
+def test_a_stacked_header_line_starting_with_a_bracket_is_not_a_length():
+    # "\\ [95% ...]" would be read as the line break's optional length (a LaTeX error)
+    stacked = latex._stacked(["median ratio", "[95% bootstrap]"])
+    assert "\\\\{} [95\\% bootstrap]" in stacked

@@ -120,8 +120,12 @@ def wrap_header(text: str, width: int = HEADER_CHARS) -> list[str]:
 def _stacked(lines: list[str]) -> str:
     if len(lines) == 1:
         return escape(lines[0])
-    return r"\begin{tabular}[b]{@{}c@{}}" + r" \\ ".join(escape(x) for x in lines) \
-        + r"\end{tabular}"
+    # before a line that starts with "[" (a header "[95% bootstrap]") the break is "\\{}",
+    # else LaTeX reads the bracket as the break's optional length
+    text = escape(lines[0])
+    for line in lines[1:]:
+        text += (r" \\{} " if line.startswith("[") else r" \\ ") + escape(line)
+    return r"\begin{tabular}[b]{@{}c@{}}" + text + r"\end{tabular}"
 
 
 def column_width_pt(header: str, cells: Sequence[str]) -> float:
