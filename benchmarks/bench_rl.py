@@ -3,8 +3,10 @@
 Learners (``--suite learners``): for S in {1, 20, 100}, each batched learner and its SB3
 reference measured one after the other in the same process, through the learner interface,
 per CPU-second (the machine may be shared): PPO online on the car (conf/agent/ppo_car.yaml vs
-ppo_car_sb3.yaml; the car protocols' CarDriver and crash_count's reward on the original map),
-SAC online on the car (sac_car vs sac_car_sb3) and PPO training on the double pendulum (ppo vs
+ppo_car_sb3.yaml; the car protocols' CarDriver and crash_count's reward on the original map,
+the sim's serial kernel), SAC online on the car (sac_car vs sac_car_sb3, at the preset's
+schedule of one gradient step every 4 ticks and at SB3's default of one per tick,
+``sac_car_online_train_freq_1``) and PPO training on the double pendulum (ppo vs
 ppo_sb3: 8 envs per seed; the batched PPO trains all seeds at once, SB3 one after the other).
 The batched row carries ``ratio`` (batched / SB3) and, at S = 20, the target.
 
@@ -192,10 +194,13 @@ def _summary(runs: list[dict]) -> dict:
 
 
 # --------------------------------------------------------------- the learners, batched vs SB3
-#: (benchmark, batched agent, SB3 agent): the conf/agent files compared side by side
-LEARNER_PAIRS = [("ppo_car_online", "ppo_car", "ppo_car_sb3"),
-                 ("sac_car_online", "sac_car", "sac_car_sb3"),
-                 ("ppo_pendulum_training", "ppo", "ppo_sb3")]
+#: (benchmark, batched agent, SB3 agent, overrides of both agents): the conf/agent files
+#: compared side by side. SAC twice: the preset's schedule (conf/agent/sac_car.yaml: one
+#: gradient step every 4 ticks) and SB3's default (one per tick).
+LEARNER_PAIRS = [("ppo_car_online", "ppo_car", "ppo_car_sb3", {}),
+                 ("sac_car_online", "sac_car", "sac_car_sb3", {}),
+                 ("sac_car_online_train_freq_1", "sac_car", "sac_car_sb3", {"train_freq": 1}),
+                 ("ppo_pendulum_training", "ppo", "ppo_sb3", {})]
 
 
 def _ticks(bench: str, impl: str, batch: int, quick: bool) -> tuple[int, int]:
@@ -206,22 +211,27 @@ def _ticks(bench: str, impl: str, batch: int, quick: bool) -> tuple[int, int]:
         if quick:
             return 8, 64
         return (16, 1024) if impl == "batched" or batch == 1 else (16, 520)
-    if bench == "sac_car_online":
-        warmup = 110  # past learning_starts (100): every timed tick trains
-        timed = {"batched": {1: 400, 20: 200, 100: 100}, "sb3": {1: 100, 20: 30, 100: 10}}
+    if bench.startswith("sac_car_online"):
+        warmup = 112  # past learning_starts (100): training is on in every timed tick
+        timed = {"batched": {1: 400, 20: 200, 100: 100}, "sb3": {1: 100, 20: 32, 100: 12}}
         by_batch = timed[impl]
         n = by_batch.get(batch, by_batch[min(by_batch, key=lambda b: abs(b - batch))])
-        return warmup, max(4, n // (8 if quick else 1))
+        if not bench.endswith("train_freq_1"):
+            n *= 2  # fewer gradient steps per tick: more ticks for the same timing accuracy
+        return warmup, 4 * max(1, n // (32 if quick else 4))  # whole trainings (train_freq 4)
     return 0, 2048 if quick else 4096  # pendulum: one or two rollouts of 8 x 256 steps
 
 
-def _learner(agent: str, env_cfg: dict, batch: int, walls=None):
+def _learner(agent: str, env_cfg: dict, batch: int, walls=None, overrides=None):
     from hebbrun.core.config import validate_node
     from hebbrun.core.declarations import env_declaration
     from hebbrun.engine.assembly import build_learner
     from hebbrun.engine.cli import compose_group
 
-    agent_cfg = validate_node("agent", compose_group("agent", agent))
+    node = compose_group("agent", agent)
+    for key, value in (overrides or {}).items():
+        node[key] = value
+    agent_cfg = validate_node("agent", node)
     none = validate_node("modulation", OmegaConf.create({"name": "none"}))
     env = env_declaration(OmegaConf.create(env_cfg))
     if walls is not None:
@@ -229,9 +239,13 @@ def _learner(agent: str, env_cfg: dict, batch: int, walls=None):
     return env, build_learner(agent_cfg, none, env, batch, BatchRNG(keys(batch)))
 
 
-def measure_car(bench: str, agent: str, impl: str, batch: int, quick: bool) -> dict:
+def measure_car(bench: str, agent: str, impl: str, batch: int, quick: bool,
+                overrides=None) -> dict:
     """Seed-ticks/s of a learner online on the car (the car protocols' CarDriver, the
-    protocol reward of crash_count, learning on, the original map)."""
+    protocol reward of crash_count, learning on, the original map). The sim runs its serial
+    kernel: per CPU-second, the prange kernel (``env.parallel``, both cores from 16 cars on)
+    also counts the second core's time and its hand-offs (about twice the CPU per car-tick on
+    a loaded 2-core machine), which is not the learner's cost."""
     import warnings
 
     from hebbrun.envs.car_track import CarTrackSim
@@ -241,8 +255,9 @@ def measure_car(bench: str, agent: str, impl: str, batch: int, quick: bool) -> d
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the reference map's zero-length walls
         track = load_track("raahn")
-    sim = CarTrackSim(track, batch, 1)
-    _, learner = _learner(agent, {"name": "car_track", "controls": 1}, batch, track.walls)
+    sim = CarTrackSim(track, batch, 1, parallel=False)
+    _, learner = _learner(agent, {"name": "car_track", "controls": 1}, batch, track.walls,
+                          overrides)
     reward = CarReward(CarRewardConfig(crash_penalty=100.0, blocked_penalty=7.0), None, batch)
     driver = CarDriver(sim, learner, reward)
     learning = np.ones(batch, dtype=bool)
@@ -256,12 +271,13 @@ def measure_car(bench: str, agent: str, impl: str, batch: int, quick: bool) -> d
     return _learner_row(bench, agent, impl, batch, ticks, wall, cpu, "seed-ticks/s")
 
 
-def measure_pendulum(bench: str, agent: str, impl: str, batch: int, quick: bool) -> dict:
+def measure_pendulum(bench: str, agent: str, impl: str, batch: int, quick: bool,
+                     overrides=None) -> dict:
     """Training steps/s summed over the seeds on the double pendulum (conf/agent/ppo*.yaml:
     8 envs per seed, 256 steps per env and rollout): the batched PPO trains all seeds at once
     (``train_batch``), SB3's one seed after the other (``train``)."""
     env, learner = _learner(agent, {"name": "double_pendulum", "theta0": 0.05, "phi0": 0.05},
-                            batch)
+                            batch, overrides=overrides)
     _, steps = _ticks(bench, impl, batch, quick)
     seeds = [1000 + b for b in range(batch)]
     wall, cpu = time.perf_counter(), time.process_time()
@@ -284,19 +300,19 @@ def _learner_row(bench: str, agent: str, impl: str, batch: int, ticks: int, wall
 
 #: targets at S = 20 (seed-ticks/s; pendulum: steps/s summed over >= 8 seeds)
 LEARNER_TARGETS = {"ppo_car_online": 40_000.0, "sac_car_online": 10_000.0,
-                   "ppo_pendulum_training": 50_000.0}
+                   "sac_car_online_train_freq_1": 10_000.0, "ppo_pendulum_training": 50_000.0}
 
 
 def run_learners(batches: list[int], quick: bool, only: list[str]) -> list[dict]:
     """Every learner pair at every S, batched and SB3 in the same process, with their ratio
     (batched / SB3, by CPU time) on the batched row."""
     rows = []
-    for bench, batched, sb3 in LEARNER_PAIRS:
+    for bench, batched, sb3, overrides in LEARNER_PAIRS:
         if only and bench not in only:
             continue
         measure = measure_pendulum if bench == "ppo_pendulum_training" else measure_car
         for batch in batches:
-            pair = [measure(bench, agent, impl, batch, quick)
+            pair = [measure(bench, agent, impl, batch, quick, overrides)
                     for agent, impl in ((batched, "batched"), (sb3, "sb3"))]
             pair[0]["ratio"] = pair[0]["value"] / pair[1]["value"]
             pair[0]["target"] = LEARNER_TARGETS[bench] if batch == 20 else None
@@ -320,7 +336,7 @@ def main(argv: list[str] | None = None) -> int:
                              "task)")
     parser.add_argument("--learners", default="",
                         help="comma-separated learner benchmarks (default: all of "
-                             + ", ".join(bench for bench, _, _ in LEARNER_PAIRS) + ")")
+                             + ", ".join(bench for bench, *_ in LEARNER_PAIRS) + ")")
     parser.add_argument("--batches", default=",".join(str(b) for b in BATCHES))
     parser.add_argument("--action-dim", type=int, default=ACTION_DIM)
     parser.add_argument("--out", default=str(ROOT / "results" / "bench" / "rl.json"))
