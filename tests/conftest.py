@@ -24,3 +24,15 @@ os.environ["PYTHONPATH"] = os.pathsep.join(
 def reference_map() -> Path:
     """The original RAAHN map file (the built-in track ``raahn``)."""
     return REFERENCE_MAP
+
+
+@pytest.fixture
+def one_torch_thread():
+    """torch on one thread for the test (the batched-RL equivalence tests compare float
+    results that a multi-threaded reduction could order differently); restored after."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

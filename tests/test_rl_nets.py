@@ -9,12 +9,7 @@ import torch
 from hebbrun.rl.batched_nets import BackpropMLP, ParameterBank, batched_linear, mlp_shapes
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def random_mlp(rows: int, sizes: list[int], activation: str, activate_output: bool,

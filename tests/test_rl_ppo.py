@@ -34,12 +34,7 @@ from hebbrun.rl.ppo import BatchedPPO, PPOHyperparameters, compute_gae
 TOL = {"rtol": 1e-5, "atol": 1e-5}
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def same_bits(a, b) -> bool:

@@ -26,12 +26,7 @@ from hebbrun.rl.normalize import RunningReturnNormalizer
 from hebbrun.rl.ppo import BatchedPPO, PPOHyperparameters, clip_grad_norm_per_part
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 # --- separate gradient clipping ---------------------------------------------------------------
