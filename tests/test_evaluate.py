@@ -78,7 +78,8 @@ def test_evaluate_drives_every_saved_agent_on_other_tracks(trained, tmp_path):
     runs = pd.read_csv(run_dir / "runs.csv")
     arms = [f"{arm}@{place}" for place in PLACES for arm in TRAINED_ARMS]
     assert runs.arm.unique().tolist() == arms
-    assert runs.repeat.tolist() == [0, 1] * len(PLACES) * len(ARMS)  # the default repeats=10: all 2 saved agents
+    # the default repeats=10: all 2 saved agents
+    assert runs.repeat.tolist() == [0, 1] * len(PLACES) * len(ARMS)
     assert (runs.trained_repeat == runs.repeat).all()
     assert runs.trained_arm.tolist() == [arm for _ in PLACES for arm in TRAINED_ARMS
                                          for _ in range(2)]
@@ -108,7 +109,8 @@ def test_evaluate_drives_every_saved_agent_on_other_tracks(trained, tmp_path):
     from hebbrun.engine.summary import run_summary
 
     summary = run_summary(run_dir, contract["headline"], contract["binary"]).splitlines()
-    assert summary[0].startswith(f"versus_generalise {run_dir.name}: {4 * len(ARMS)} arm(s) x 2 repeat(s)")
+    assert summary[0].startswith(
+        f"versus_generalise {run_dir.name}: {4 * len(ARMS)} arm(s) x 2 repeat(s)")
     rows = [line.split() for line in summary if line.startswith("ppo@oval ")]
     mean = runs[runs.arm == "ppo@oval"].laps.mean()
     assert [row[:3] for row in rows] == [["ppo@oval", "laps", f"{mean:.3f}"],

@@ -8,7 +8,6 @@ import torch
 
 from hebbrun.rl.batched_nets import BackpropMLP, ParameterBank, batched_linear, mlp_shapes
 
-
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 

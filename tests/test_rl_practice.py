@@ -25,7 +25,6 @@ from hebbrun.rl.batched_nets import clip_grad_norm_per_seed
 from hebbrun.rl.normalize import RunningReturnNormalizer
 from hebbrun.rl.ppo import BatchedPPO, PPOHyperparameters, clip_grad_norm_per_part
 
-
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
