@@ -169,8 +169,7 @@ def test_missing_incomplete_or_altered_runs_are_refused(trained, tmp_path):
         tmp_path, ["protocol=evaluate", f"protocol.agents={tmp_path}"])
     assert refused(tmp_path, ["protocol=evaluate", f"protocol.agents={trained}",
                               "protocol.arms=[sarsa]"]) == (
-        f"protocol.arms: no saved agents of arm sarsa in {trained} (saved: hebbian, raahn, "
-        "global_reward, ppo)")
+        f"protocol.arms: no saved agents of arm sarsa in {trained} (saved: {', '.join(ARMS)})")
     copy = tmp_path / "copy"
     copy.mkdir()
     for name in ("manifest.json", "config.yaml"):
@@ -178,10 +177,10 @@ def test_missing_incomplete_or_altered_runs_are_refused(trained, tmp_path):
     (copy / "artifacts").mkdir()
     for path in (trained / "artifacts").glob("*_agent.*"):
         (copy / "artifacts" / path.name).write_bytes(path.read_bytes())
-    (copy / "artifacts" / "raahn_r0_agent.npz").write_bytes(b"not an agent")
+    (copy / "artifacts" / "raahn_feeler_r0_agent.npz").write_bytes(b"not an agent")
     assert refused(tmp_path, ["protocol=evaluate", f"protocol.agents={copy}"]).startswith(
-        f"protocol.agents: {copy / 'artifacts' / 'raahn_r0_agent.npz'} changed since the run "
-        "saved it (sha256 ")
+        f"protocol.agents: {copy / 'artifacts' / 'raahn_feeler_r0_agent.npz'} changed since the "
+        "run saved it (sha256 ")
     manifest = json.loads((copy / "manifest.json").read_text())
     (copy / "manifest.json").write_text(json.dumps({**manifest, "status": "failed"}))
     assert refused(tmp_path, ["protocol=evaluate", f"protocol.agents={copy}"]) == (
@@ -219,7 +218,7 @@ def test_a_resume_cannot_mix_saved_agents(trained, tmp_path):
     shutil.copytree(trained, experiment / trained.name)
     results = tmp_path / "eval"
     run_dir = run(results, ["protocol=evaluate", f"protocol.agents={experiment}", "repeats=1",
-                            "protocol.ticks=30", "protocol.arms=[hebbian]"])
+                            "protocol.ticks=30", "protocol.arms=[hebbian_feeler]"])
     manifest = json.loads((run_dir / "manifest.json").read_text())
     (run_dir / "manifest.json").write_text(json.dumps({**manifest, "status": "interrupted"}))
     shutil.copytree(trained, experiment / "29991231-000000-00000000")

@@ -121,7 +121,7 @@ def test_version_help_and_completion(tmp_path):
     shown = hebbrun("--help", cwd=tmp_path).stdout
     assert shown.startswith("hebbrun is powered by Hydra.")
     groups = shown.split("== Config ==")[0]
-    assert "agent: global_reward, hebbian, lqr," in groups
+    assert "agent: constant, global_reward, hebbian, lqr," in groups
     assert "_schema" not in groups
     completion = hebbrun("-sc", "query=bash", cwd=tmp_path,
                          env={"COMP_LINE": "hebbrun agent="}).stdout.split()

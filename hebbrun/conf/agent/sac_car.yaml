@@ -16,4 +16,3 @@ defaults:
   - _self_
 name: sac
 train_freq: 4
-gradient_steps: 1

@@ -8,4 +8,3 @@ defaults:
   - _self_
 name: sac_sb3
 train_freq: 4
-gradient_steps: 1
