@@ -239,3 +239,23 @@ def test_a_stacked_header_line_starting_with_a_bracket_is_not_a_length():
     # "\\ [95% ...]" would be read as the line break's optional length (a LaTeX error)
     stacked = latex._stacked(["median ratio", "[95% bootstrap]"])
     assert "\\\\{} [95\\% bootstrap]" in stacked
+
+
+def test_long_notes_shrink_the_tabular_or_get_a_float_of_their_own():
+    """A float cannot break across pages: the notes under a table take their estimated
+    height from the page, the tabular is capped to what is left (3/4 of the page when the
+    notes are short), and notes too long to share a page follow in their own float."""
+    from hebbrun.report.latex import NOTE_LINE_PT, notes_height_pt, table_float
+
+    # 82 characters per line of 345 pt at 4.2 pt per character: 100 characters take 2 lines
+    assert notes_height_pt(["x" * 100, "y"], 345.0) == 3 * NOTE_LINE_PT
+    args = ("t", "A table", ["arm", "value"], [["a", "1.0"]], [False, True])
+    short = table_float(*args, notes=["One short note."])
+    assert r"\ifdim\totalheight>0.75\textheight 0.75\textheight" in short
+    assert short.count(r"\begin{table}") == 1
+    some = table_float(*args, notes=["n" * 600] * 3)  # 24 lines, 240 pt of a 550 pt page
+    assert r"\ifdim\totalheight>0.49\textheight 0.49\textheight" in some
+    assert some.count(r"\begin{table}") == 1
+    many = table_float(*args, notes=["n" * 600] * 6)
+    assert many.count(r"\begin{table}") == 2
+    assert r"\textit{Notes to Table~\ref{tab:t}.}" in many

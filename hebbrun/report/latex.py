@@ -32,6 +32,7 @@ PACKAGES = ("booktabs", "graphicx", "pdflscape")
 #: ``\\textwidth`` and ``\\textheight`` of the article class at 10 pt (letter or A4), in pt
 TEXT_WIDTH_PT = 345.0
 LANDSCAPE_WIDTH_PT = 550.0
+TEXT_HEIGHT_PT = LANDSCAPE_WIDTH_PT
 #: average width of a character of a ``\\small`` Computer Modern tabular, and the padding of
 #: a column (2 ``\\tabcolsep``), in pt; an estimate, the ``\\resizebox`` guard catches the rest
 CHAR_PT = 4.4
@@ -45,6 +46,15 @@ MIN_SCALE = 0.75
 #: rows per part upright and on a landscape page (a float cannot break across pages)
 ROWS_UPRIGHT = 32
 ROWS_LANDSCAPE = 16
+#: the notes under a table (``\footnotesize``): average character width and line height in pt
+#: (an estimate that errs on the large side), and the room a caption and its gaps take
+NOTE_CHAR_PT = 4.2
+NOTE_LINE_PT = 10.0
+CAPTION_PT = 40.0
+#: the share of the page height a tabular may take at most, and at least before its notes go
+#: into a float of their own
+MAX_TABLE_SHARE = 0.75
+MIN_TABLE_SHARE = 0.3
 
 _SPECIAL = {
     "\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_",
@@ -183,10 +193,18 @@ def tabular(headers: list[str], rows: list[list[str]], numeric: list[bool]) -> s
     return ascii_latex(styler.to_latex(column_format=spec, hrules=True))
 
 
-def _fit(body: str) -> str:
-    """Shrink to the line width and to 3/4 of the text height, each only when larger
+def notes_height_pt(notes: list[str], line_width_pt: float) -> float:
+    """An upper estimate of the height of ``notes`` set in ``\\footnotesize`` paragraphs on a
+    line of ``line_width_pt``."""
+    per_line = max(int(line_width_pt / NOTE_CHAR_PT), 1)
+    return NOTE_LINE_PT * sum(-(-max(len(note), 1) // per_line) for note in notes)
+
+
+def _fit(body: str, share: float = MAX_TABLE_SHARE) -> str:
+    """Shrink to the line width and to ``share`` of the text height, each only when larger
     (graphicx: ``\\width`` and ``\\totalheight`` are the natural size of the content)."""
-    return (r"\resizebox*{!}{\ifdim\totalheight>0.75\textheight 0.75\textheight"
+    height = f"{share:.2f}\\textheight"
+    return (rf"\resizebox*{{!}}{{\ifdim\totalheight>{height} {height}"
             r"\else\totalheight\fi}{%" + "\n"
             r"\resizebox{\ifdim\width>\linewidth\linewidth\else\width\fi}{!}{%" + "\n"
             + body.rstrip("\n") + "%\n}}")
@@ -219,10 +237,25 @@ def table_float(name: str, title: str, headers: list[str], rows: list[list[str]]
         body = tabular([headers[i] for i in columns],
                        [[r[i] for i in columns] for r in part_rows],
                        [numeric[i] for i in columns])
+        # the notes share the last part's page: the tabular gets what they leave, and when
+        # that is too little they follow in a float of their own (a float never breaks)
+        with_notes = bool(notes) and number == len(parts)
+        share, notes_apart = MAX_TABLE_SHARE, False
+        if with_notes:
+            page_height = TEXT_WIDTH_PT if landscape else TEXT_HEIGHT_PT
+            line_width = LANDSCAPE_WIDTH_PT if landscape else TEXT_WIDTH_PT
+            free = 1.0 - (notes_height_pt(notes, line_width) + CAPTION_PT) / page_height
+            share = min(MAX_TABLE_SHARE, free)
+            notes_apart = share < MIN_TABLE_SHARE
+            share = MAX_TABLE_SHARE if notes_apart else share
         lines = [r"\begin{table}[htbp]", r"\centering", r"\small",
-                 rf"\caption{{{caption}}}", rf"\label{{{ref}}}", _fit(body)]
-        if notes and number == len(parts):
+                 rf"\caption{{{caption}}}", rf"\label{{{ref}}}", _fit(body, share)]
+        if with_notes and notes_apart:
+            lines += [r"\end{table}", r"\begin{table}[htbp]", r"\footnotesize",
+                      rf"\textit{{Notes to Table~\ref{{{ref}}}.}}\par\smallskip"]
+        elif with_notes:
             lines.append(r"\par\smallskip\footnotesize")
+        if with_notes:
             lines.extend(escape(note, breakable=True) + r"\par" for note in notes)
         lines.append(r"\end{table}")
         chunk = "\n".join(lines)
