@@ -7,6 +7,22 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from hebbrun.core.config import bounded, schema_instance
+from hebbrun.core.declarations import UNMODULATED, EnvDeclaration, LearnerDeclaration
+
+
+def ppo_declaration(env: EnvDeclaration, trainer_feature: str,
+                    trains_batched: bool = False) -> LearnerDeclaration:
+    """What a PPO learner (batched or the SB3 reference) declares on ``env``: online from the
+    protocol's reward on a tick env (the car), else its own training loop on the env's
+    ``trainer_feature`` (``make_vector_env`` for the batched trainer, ``make_env`` for SB3's)."""
+    if env.make_env is None:
+        return LearnerDeclaration(observation_dims=None, action=env.action, action_dims=None,
+                                  learns="online", modulations=(UNMODULATED,),
+                                  env_features=("episode_reward",), uses_reward=True,
+                                  role="learns from the protocol's reward")
+    return LearnerDeclaration(observation_dims=None, action=env.action, action_dims=None,
+                              learns="trainer", modulations=(UNMODULATED,),
+                              env_features=(trainer_feature,), trains_batched=trains_batched)
 
 
 @dataclass

@@ -34,10 +34,14 @@ import gymnasium as gym
 import numpy as np
 
 from hebbrun.agents.base import Learner, register_agent
-from hebbrun.agents.ppo.config import BatchedPPOConfig, as_batched_ppo_config, hyperparameters
+from hebbrun.agents.ppo.config import (
+    BatchedPPOConfig,
+    as_batched_ppo_config,
+    hyperparameters,
+    ppo_declaration,
+)
 from hebbrun.agents.rl_extra import require_rl_extra
 from hebbrun.core.declarations import (
-    UNMODULATED,
     EnvDeclaration,
     Feedback,
     LearnerDeclaration,
@@ -82,14 +86,7 @@ class BatchedPPOLearner(Learner):
 
     @classmethod
     def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration:
-        if env.make_env is None:
-            return LearnerDeclaration(observation_dims=None, action=env.action, action_dims=None,
-                                      learns="online", modulations=(UNMODULATED,),
-                                      env_features=("episode_reward",), uses_reward=True,
-                                      role="learns from the protocol's reward")
-        return LearnerDeclaration(observation_dims=None, action=env.action, action_dims=None,
-                                  learns="trainer", modulations=(UNMODULATED,),
-                                  env_features=("make_vector_env",), trains_batched=True)
+        return ppo_declaration(env, "make_vector_env", trains_batched=True)
 
     @classmethod
     def check(cls, cfg: Any, env: EnvDeclaration, where: str) -> None:

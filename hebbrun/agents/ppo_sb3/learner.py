@@ -20,13 +20,13 @@ import gymnasium as gym
 import numpy as np
 
 from hebbrun.agents.base import Learner, register_agent
+from hebbrun.agents.ppo.config import ppo_declaration
 from hebbrun.agents.ppo_sb3.config import PPOConfig, as_ppo_config, check_sb3_kwargs, make_model
 from hebbrun.agents.ppo_sb3.online import OnlineSeed, build_online_models, sample_action
 from hebbrun.agents.ppo_sb3.trainer import EpisodeCallback, PPOTrainer, policy_actor
 from hebbrun.agents.ppo_sb3.vec_env import EnvFactory
 from hebbrun.core.declarations import (
     NATIVE_BATCH,
-    UNMODULATED,
     EnvDeclaration,
     Feedback,
     LearnerDeclaration,
@@ -59,13 +59,7 @@ class PPOLearner(Learner):
 
     @classmethod
     def declaration(cls, cfg: Any, env: EnvDeclaration) -> LearnerDeclaration:
-        if env.make_env is None:
-            return LearnerDeclaration(observation_dims=None, action=env.action, action_dims=None,
-                               learns="online", modulations=(UNMODULATED,),
-                               env_features=("episode_reward",), uses_reward=True,
-                               role="learns from the protocol's reward")
-        return LearnerDeclaration(observation_dims=None, action=env.action, action_dims=None,
-                           learns="trainer", modulations=(UNMODULATED,), env_features=("make_env",))
+        return ppo_declaration(env, "make_env")
 
     @classmethod
     def check(cls, cfg: Any, env: EnvDeclaration, where: str) -> None:
