@@ -13,6 +13,7 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
+from test_rl_learners import _car
 from test_rl_ppo import check_against_sb3
 
 import hebbrun  # noqa: F401
@@ -109,14 +110,6 @@ def test_linear_policy_update_equals_sb3(monkeypatch):
 
 
 # --- reward normalisation in the learners ---------------------------------------------------
-
-def _car(agent_node: dict, batch_size: int = 2):
-    env = env_declaration(OmegaConf.create({"name": "car_track"}))
-    agent = validate_node("agent", OmegaConf.create(agent_node))
-    none = validate_node("modulation", OmegaConf.create({"name": "none"}))
-    rng = BatchRNG(np.arange(batch_size, dtype=np.uint64) + np.uint64(3))
-    return env, build_learner(agent, none, env, batch_size, rng)
-
 
 def _drive(env, learner, ticks: int, learning: np.ndarray, rewards: np.ndarray,
            end_at: int | None = None) -> None:
