@@ -24,6 +24,11 @@ repeats: 5
 objective: total_crashes:mean
 protocol:
   record_repeats: 0
+  # 10 episodes per run instead of versus_car's 50: a SAC gradient step costs about 5x a PPO
+  # tick, and a run that never succeeds would drive 500,000 ticks (up to an hour per trial at
+  # one step per tick); SAC reaches its crash-free episode after a median 22,500 ticks in
+  # versus_car, well inside 10 episodes. A trial's objective is then its crashes in <= 10 episodes.
+  max_episodes: 10
   crash_penalty: 100
   blocked_penalty: 7
 
