@@ -40,7 +40,7 @@ def test_the_manifest_records_the_contract(counting_run):
     assert manifest["contract"] == {
         "episodes": {"value": "float", "flag": "bool"}, "runs": {"total": "float"},
         "tables": {}, "headline": ["total"], "binary": [], "objective": "total:mean",
-        "rules": [], "ranges": {}}
+        "rules": [], "ranges": {}, "censored": {}}
     header = (counting_run / "episodes.csv").read_text().splitlines()[0]
     assert header == "arm,repeat,episode,value,flag"
 
@@ -180,3 +180,17 @@ def test_a_contract_reads_back_from_its_manifest_form():
         ReportContract.from_manifest({**data, "runs": {"ok": "boolean"}})
     with pytest.raises(TypeError, match="missing not runs.csv columns"):
         ReportContract(runs=columns("laps"), headline=("missing",))
+
+
+def test_a_censored_column_round_trips_through_the_manifest_and_is_checked():
+    from hebbrun.protocols.base import ReportContract, columns
+    from hebbrun.protocols.crash_count import CrashCountProtocol
+
+    contract = CrashCountProtocol.contract
+    again = ReportContract.from_manifest(json.loads(json.dumps(contract.to_manifest())))
+    assert again.censored == {"episodes_to_success": ("success", "protocol.max_episodes")}
+    with pytest.raises(ValueError, match=r"^contract.censored.episodes_to_success: not "):
+        ReportContract.from_manifest({**contract.to_manifest(),
+                                      "censored": {"episodes_to_success": "success"}})
+    with pytest.raises(TypeError, match="censored.days: needs a runs.csv column and a bool"):
+        ReportContract(runs=columns("days", "done", days=int), censored={"days": ("done", "x")})

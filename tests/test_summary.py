@@ -137,3 +137,30 @@ def test_binary_columns_are_the_contracts_bool_columns():
                                            (7620, "2 h 07 min")])
 def test_wall_time_text(seconds, text):
     assert wall_time_text(seconds) == text
+
+
+def test_a_censored_time_to_success_gets_its_kaplan_meier_median(tmp_path):
+    """episodes_to_success is empty for a run that never succeeded: its mean is over the runs
+    that did (hebbian: 4.5 over 4), so the table adds the Kaplan-Meier median over all 5, the
+    failed run censored at the budget of 50 episodes (hebbian 3, 4, 5, 6, 50+: S falls to 0.4
+    at 5 episodes, so the median is 5, not the 4.5 of the successes)."""
+    from hebbrun.core.comparisons import km_median
+    from hebbrun.protocols.crash_count import CrashCountProtocol
+
+    run = crash_count_folder(tmp_path, [])
+    manifest = json.loads((run / "manifest.json").read_text())
+    manifest["contract"] = CrashCountProtocol.contract.to_manifest()
+    (run / "manifest.json").write_text(json.dumps(manifest))
+    lines = run_summary(run, HEADLINE, ("success",)).splitlines()
+    rows = {tuple(re.split(r"\s{2,}", line)[:2]): re.split(r"\s{2,}", line)[2:]
+            for line in lines[2:lines.index(METHOD)]}
+    hebbian = km_median([3, 5, 4, 6, 50], [True, True, True, True, False])
+    assert hebbian.median == 5.0
+    assert rows[("hebbian", "episodes_to_success (KM median)")] == [
+        "5.000", f"[{hebbian.low:.3f}, {'-' if hebbian.high is None else f'{hebbian.high:.3f}'}]",
+        "5 (4)"]
+    assert rows[("hebbian", "episodes_to_success")] == ["4.500", "[2.446, 6.554]", "4"]
+    assert rows[("raahn", "episodes_to_success (KM median)")][0] == "3.000"
+    assert rows[("global_reward", "episodes_to_success (KM median)")][0] == "14.000"
+    assert ("(KM median): Kaplan-Meier median over all complete runs, a run without its event "
+            "censored at episodes_to_success = 50") in "\n".join(lines)

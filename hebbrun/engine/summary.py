@@ -7,7 +7,11 @@ status is ``complete``:
 - a 0/1 column (``bool`` in the contract): ``k of n`` with the 95 % Clopper-Pearson
   interval of the share;
 - any other column: the mean with the 95 % Student t interval and n (the finite values;
-  an empty field, e.g. never succeeded, is left out of n).
+  an empty field, e.g. never succeeded, is left out of n);
+- a time to an event the contract declares censored (``ReportContract.censored``, e.g.
+  crash_count's ``episodes_to_success``): below its mean over the runs that got there, a
+  ``(KM median)`` row over all runs, the others censored at the budget (Kaplan-Meier median
+  with the interval where the log-log band crosses 1/2; "not reached" when too few got there).
 
 The statistics (:mod:`hebbrun.core.stats`), the published values
 (:mod:`hebbrun.core.published`) and the rule "compare only at the published scale"
@@ -25,6 +29,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import yaml
 
@@ -45,6 +50,9 @@ from hebbrun.engine.run_configs import flat_arm_configs
 HEADERS = ("arm", "metric", "value", "95 % CI", "n")
 METHOD = ("value: mean [95 % Student t interval, cut at 0 for a count] or k of n [95 % "
           "Clopper-Pearson interval]; n: complete runs with a value")
+CENSORED_METHOD = ("(KM median): Kaplan-Meier median over all complete runs, a run without "
+                   "its event censored at {budgets} [95 % log-log interval]; n: runs (with "
+                   "the event); the mean above it is over the runs with the event only")
 
 
 class RunTable:
@@ -72,6 +80,17 @@ class RunTable:
             return ReportContract.from_manifest(self.manifest["contract"]).range_of(metric)
         except (KeyError, ValueError):
             return (None, None)
+
+    def censoring(self, metric: str) -> tuple[str, float] | None:
+        """(event column, budget) of a censored time-to-event ``metric`` (the contract's
+        ``censored`` entry, the budget read from the run's config); None otherwise."""
+        from hebbrun.protocols.base import ReportContract  # the contract as recorded
+
+        try:
+            event, key = ReportContract.from_manifest(self.manifest["contract"]).censored[metric]
+            return event, float(flatten(self.config)[key])
+        except (KeyError, ValueError, TypeError):
+            return None
 
     def runs_per_arm(self) -> dict[str, int]:
         """Rows of runs.csv per arm (every status: the scale that was run)."""
@@ -121,6 +140,23 @@ def _cells(frame: pd.DataFrame, metric: str, binary: bool,
             "n": str(summary.n)}
 
 
+def _km_cells(frame: pd.DataFrame, metric: str, event: str, budget: float) -> dict[str, str]:
+    """The Kaplan-Meier median [interval] of one arm's censored ``metric``."""
+    from hebbrun.core.comparisons import km_median
+
+    hit = (_values(frame, event) > 0).to_numpy()
+    times = _values(frame, metric).where(hit, budget).to_numpy(float)
+    keep = np.isfinite(times)
+    estimate = km_median(times[keep], hit[keep]) if keep.any() else None
+    if estimate is None or estimate.median is None:
+        value, ci = "not reached", ""
+    else:
+        value = _number(estimate.median)
+        ci = "[{}, {}]".format(*("-" if b is None else f"{b:.3f}"
+                                 for b in (estimate.low, estimate.high)))
+    return {"value": value, "ci": ci, "n": f"{int(keep.sum())} ({int(hit[keep].sum())})"}
+
+
 def _pooled(table: RunTable, metric: str, reference: PublishedValue) -> dict[str, str]:
     """A published statistic over several arms (or of an arm that was not run) and ours
     over the same pooled runs."""
@@ -160,6 +196,11 @@ def headline_rows(table: RunTable, headline: Sequence[str], binary: Sequence[str
                      **_cells(runs[runs["arm"] == arm], metric, metric in binary,
                               table.bounds(metric))}
             rows.append((index, order, cells))
+            censoring = table.censoring(metric)
+            if censoring:
+                rows.append((index, order + 0.5, {
+                    "arm": arm, "metric": f"{metric} (KM median)", "published": "",
+                    **_km_cells(runs[runs["arm"] == arm], metric, *censoring)}))
         for reference in mine:
             if not (len(reference.arms) == 1 and arm_mean(reference, reference.arms[0])
                     and reference.arms[0] in table.arms):
@@ -240,6 +281,10 @@ def run_summary(run_dir: Path, headline: Sequence[str], binary: Sequence[str] = 
     if rows:
         lines += _layout(rows, with_published=any(r["published"] for r in rows))
         lines.append(METHOD)
+        budgets = {m: table.censoring(m) for m in headline if table.censoring(m)}
+        if budgets and any(r["metric"].endswith("(KM median)") for r in rows):
+            lines.append(CENSORED_METHOD.format(budgets=", ".join(
+                f"{m} = {budget:g}" for m, (_, budget) in budgets.items())))
         lines += scale_lines(scale)
     else:
         lines.append(f"protocol {table.protocol} declares no headline figures")

@@ -138,6 +138,11 @@ class ReportContract:
         ranges: metric column -> (lowest, highest) its values can take (None: no bound); the
             report clips a mean's interval to it (a count's band never goes below 0).
             ``int`` columns are counts: (0, None) unless given here.
+        censored: runs.csv time-to-event column -> (its event column, the config key of the
+            budget): a run whose event column is false never got there and is censored at the
+            budget (e.g. crash_count's ``episodes_to_success`` -> (``success``,
+            ``protocol.max_episodes``)); the end-of-run table gives such a column's
+            Kaplan-Meier median beside the mean over the runs that got there.
     """
 
     episodes: Mapping[str, type] = field(default_factory=dict)
@@ -147,6 +152,7 @@ class ReportContract:
     objective: str = ""
     rules: tuple[ShareRule, ...] = ()
     ranges: Mapping[str, Range] = field(default_factory=dict)
+    censored: Mapping[str, tuple[str, str]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for where, table in self.metric_tables().items():
@@ -165,6 +171,10 @@ class ReportContract:
         for column, (low, high) in self.ranges.items():
             if low is not None and high is not None and low > high:
                 raise TypeError(f"contract ranges.{column}: lowest {low} above highest {high}")
+        for column, (event, _budget) in self.censored.items():
+            if column not in self.runs or self.runs.get(event) is not bool:
+                raise TypeError(f"contract censored.{column}: needs a runs.csv column and a "
+                                f"bool runs.csv event column, got {event!r}")
         for rule in self.rules:
             if rule.kind not in RULE_KINDS or rule.test not in RULE_TESTS:
                 raise TypeError(f"contract rule {rule}: kind one of {RULE_KINDS}, test one "
@@ -208,7 +218,9 @@ class ReportContract:
                 "objective": self.objective,
                 "rules": [{k: v for k, v in vars(rule).items() if v is not None}
                           for rule in self.rules],
-                "ranges": {column: list(bounds) for column, bounds in self.ranges.items()}}
+                "ranges": {column: list(bounds) for column, bounds in self.ranges.items()},
+                "censored": {column: {"event": event, "budget": budget}
+                             for column, (event, budget) in self.censored.items()}}
 
     @classmethod
     def from_manifest(cls, data: Any) -> ReportContract:
@@ -235,9 +247,23 @@ class ReportContract:
                                for k, v in (data.get("tables") or {}).items()},
                        headline=tuple(str(h) for h in data.get("headline") or ()),
                        objective=str(data.get("objective") or ""), rules=rules,
-                       ranges=_ranges(data.get("ranges") or {}))
+                       ranges=_ranges(data.get("ranges") or {}),
+                       censored=_censored(data.get("censored") or {}))
         except TypeError as error:
             raise ValueError(str(error).splitlines()[0]) from None
+
+
+def _censored(data: Any) -> dict[str, tuple[str, str]]:
+    """``censored`` of a manifest's contract: column -> {event: column, budget: config key}."""
+    if not isinstance(data, Mapping):
+        raise ValueError("contract.censored: not a mapping of column -> {event, budget}")
+    out: dict[str, tuple[str, str]] = {}
+    for column, entry in data.items():
+        if not (isinstance(entry, Mapping) and isinstance(entry.get("event"), str)
+                and isinstance(entry.get("budget"), str)):
+            raise ValueError(f"contract.censored.{column}: not {{event: column, budget: key}}")
+        out[str(column)] = (entry["event"], entry["budget"])
+    return out
 
 
 def _ranges(data: Any) -> dict[str, Range]:

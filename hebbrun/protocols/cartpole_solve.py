@@ -93,9 +93,11 @@ class CartPoleSolveProtocol(Protocol):
                      solved=bool, episodes_to_solve=int, episodes=int),
         headline=("solved", "episodes_to_solve"),
         objective="best_mean_return_100:mean",
+        censored={"episodes_to_solve": ("solved", "protocol.max_episodes")},
         rules=(ShareRule.failed_unless(
             "solved", "episodes_to_solve", "not solved within the episode budget "
-            "(episodes_to_solve is averaged over the solved runs only)"),))
+            "(episodes_to_solve: its mean is over the solved runs only; the Kaplan-Meier "
+            "median counts the others as censored at the budget)"),))
     report = "hebbrun.protocols.reports.cartpole:CARTPOLE_SOLVE"
 
     @property

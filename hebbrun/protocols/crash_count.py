@@ -96,9 +96,12 @@ class CrashCountProtocol(Protocol):
         headline=("success", "episodes_to_success", "final_laps"),
         objective="final_laps:mean",
         ranges=car_ranges("final_laps"),
+        censored={"episodes_to_success": ("success", "protocol.max_episodes")},
         rules=(ShareRule.failed_unless(
                    "success", "final_laps", "no crash-free episode within the episode budget "
-                   "(final_laps empty; the mean and median are over the runs that succeeded)"),
+                   "(final_laps and episodes_to_success empty: their means are over the runs "
+                   "that succeeded; the Kaplan-Meier median of episodes_to_success counts the "
+                   "others as censored at the budget)"),
                stuck_laps("final_laps", "in the crash-free final episode")))
     report = "hebbrun.protocols.reports.frozen_eval:CRASH_COUNT"
 
