@@ -258,3 +258,33 @@ def test_frozen_policy_runs_are_censored_at_their_last_checkpoint():
                       {"episodes": EPISODES, "runs": runs, "frozen_eval": frozen}, config=CONFIG)
     outcome = next(o for o in car.crash_outcomes(budgeted) if o.key == car.FROZEN_SUCCESS)
     assert outcome.data["b"].times.tolist() == [12500, 5000, 30000]
+
+
+def test_an_ablation_arm_is_its_own_series_compared_with_the_usual_arm():
+    """Arms of one agent that differ in a setting (an ablation's FIFO buffer) are never pooled
+    as that agent: each is its own series, compared with the other agent of the claim and
+    with its agent's usual arm."""
+    from hebbrun.report.build import degradation_section
+
+    laps = {"hebbian_len350": [9.0, 9.2, 9.4], "raahn_len350": [9.5, 9.6, 9.7],
+            "hebbian_len500": [3.0, 3.5, 4.0], "raahn_len500": [8.0, 8.5, 9.0],
+            "raahn_fifo_len500": [8.1, 8.4, 8.9]}
+    runs = pd.DataFrame({"arm": [a for a in laps for _ in range(3)],
+                         "repeat": [0, 1, 2] * len(laps), "status": ["complete"] * 3 * len(laps),
+                         "laps": [v for values in laps.values() for v in values],
+                         "crashes": [1] * 3 * len(laps)})
+    arms = {arm: {"agent": {"name": arm.split("_")[0],
+                            "buffer": "fifo" if "fifo" in arm else "novelty"},
+                  "modulation": {"name": "wall_avoidance"},
+                  "env": {"sensor_length": int(arm[-3:])}} for arm in laps}
+    laps_sample = sample("sensor_degradation_ablation", "laps", {"runs": runs},
+                         config={"protocol": {"name": "laps"}, "arms": arms})
+    references = References(load_suites(DEFAULT_SUITES_DIR))
+    section = degradation_section([laps_sample], references)
+    cells = next(t for t in section.tables if not t.name.endswith("_tests"))
+    assert [(row["series"], row["n"]) for row in cells.rows if row["value"] == "500"] == [
+        ("hebbian", 3), ("raahn", 3), ("raahn [agent.buffer=fifo]", 3)]
+    tests = next(t for t in section.tables if t.name.endswith("_tests"))
+    assert [(row["a"], row["b"]) for row in tests.rows if row["value"] == "500"] == [
+        ("raahn", "hebbian"), ("raahn [agent.buffer=fifo]", "hebbian"),
+        ("raahn [agent.buffer=fifo]", "raahn")]

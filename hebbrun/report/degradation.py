@@ -4,8 +4,9 @@ the degraded sensor parameter, from the arms' resolved env configs.
 The parameters, their thesis-protocol baselines and the claim tested are in the suite file
 (``definitions.degradation`` of hebbrun/suites/msc.yaml), and so are the thresholds:
 ``failure_laps`` (failure in completing laps) and ``stuck_laps``. The unit of analysis is
-(sample, arm): its agent + modulation names its series, its value of the one parameter that
-is not at baseline its x. An arm whose parameters are all at baseline belongs to every sweep
+(sample, arm): its agent + modulation names its series (with the settings in which an arm
+departs from the other arms of its agent, e.g. an ablation's frozen encoder), its value of
+the one parameter that is not at baseline its x. An arm whose parameters are all at baseline belongs to every sweep
 (the thesis's point); one with two degraded parameters to none (listed).
 """
 
@@ -60,6 +61,31 @@ def _matches(key: str, parameter: str) -> bool:
     return key == parameter or key.endswith("." + parameter)
 
 
+def _variants(arms: dict[str, dict[str, Any]], parameters: dict[str, Any]) -> dict[str, str]:
+    """Per arm, the settings (other than the degraded parameters) in which it departs from the
+    most common value among the arms of its agent and modulation (an ablation's
+    ``agent.encoder_learning=false``, ``agent.buffer_capacity=100``; empty for the usual
+    arm): they tell the series apart, so that variants are never pooled as one agent."""
+    groups: dict[tuple[str, str], list[str]] = {}
+    for arm, flat in arms.items():
+        key = (str(flat.get("agent.name", arm)), str(flat.get("modulation.name", "")))
+        groups.setdefault(key, []).append(arm)
+    out = {arm: "" for arm in arms}
+    for members in groups.values():
+        keys = [k for k in dict.fromkeys(k for arm in members for k in arms[arm])
+                if not any(_matches(k, p) for p in parameters)]
+        for key in keys:
+            seen = [repr(configs.freeze(arms[arm].get(key))) for arm in members]
+            if len(set(seen)) < 2:
+                continue
+            usual = max(dict.fromkeys(seen), key=seen.count)  # the first most common value
+            for arm, value in zip(members, seen):
+                if value != usual:
+                    part = configs.label(arms[arm], [key])
+                    out[arm] = f"{out[arm]}, {part}" if out[arm] else part
+    return out
+
+
 def _units(samples: list[Sample], parameters: dict[str, Any]) -> list[dict[str, Any]]:
     """(sample, arm) units with their parameter values, series key and complete runs."""
     units = []
@@ -68,26 +94,32 @@ def _units(samples: list[Sample], parameters: dict[str, Any]) -> list[dict[str, 
         extra_keys = [k for k in sample.label_keys
                       if not any(_matches(k, p) for p in parameters)]
         extra = configs.label(sample.flat_config, extra_keys)
-        for arm, flat in sample.arm_configs().items():
+        arms = sample.arm_configs()
+        variants = _variants(arms, parameters)
+        for arm, flat in arms.items():
             values = {p: flat.get(p, configs.freeze(spec.get("baseline")))
                       for p, spec in parameters.items()}
             agent = (str(flat.get("agent.name", arm)), str(flat.get("modulation.name", "")))
             units.append({"sample": sample, "arm": arm, "values": values, "agent": agent,
-                          "extra": extra, "runs": runs[runs["arm"].astype(str) == arm]})
+                          "variant": variants[arm], "extra": extra,
+                          "runs": runs[runs["arm"].astype(str) == arm]})
     return units
 
 
 def _series_labels(units: list[dict[str, Any]]) -> dict[tuple, str]:
-    keys = list(dict.fromkeys((u["agent"], u["extra"]) for u in units))
+    """``agent [+ modulation] [variant] (sample settings)`` per series key."""
+    keys = list(dict.fromkeys((u["agent"], u["variant"], u["extra"]) for u in units))
     agents = [k[0][0] for k in keys]
     labels = {}
-    for (agent, modulation), extra in keys:
+    for (agent, modulation), variant, extra in keys:
         text = agent
         if agents.count(agent) > 1 and len({k[0] for k in keys if k[0][0] == agent}) > 1:
             text += f" + {modulation}"
+        if variant:
+            text += f" [{variant}]"
         if extra:
             text += f" ({extra})"
-        labels[((agent, modulation), extra)] = text
+        labels[((agent, modulation), variant, extra)] = text
     return labels
 
 
@@ -125,7 +157,7 @@ def sweeps(samples: list[Sample], ctx: Context) -> list[Sweep]:
                     excluded.append(f"{unit['arm']} ({', '.join(others)} also degraded)")
                 continue
             laps = pd.to_numeric(unit["runs"][metric], errors="coerce").dropna()
-            rows.append({"series": labels[(unit["agent"], unit["extra"])],
+            rows.append({"series": labels[(unit["agent"], unit["variant"], unit["extra"])],
                          "agent": unit["agent"][0],
                          "value": configs.freeze(unit["values"][parameter]),
                          "arm": unit["arm"], "values": laps.to_numpy(float)})
@@ -305,7 +337,9 @@ MEDIAN_METHOD = ("Median laps: the sample median with the distribution-free inte
 
 def compared_pairs(sweep: Sweep, ctx_pairs: Any) -> list[tuple[str, str]]:
     """The (series, series) pairs compared in each cell: ``definitions.degradation.compare``
-    (pairs of agent names, the first compared with the second), else every pair of series."""
+    (pairs of agent names, the first compared with the second: every variant of the first
+    with the second), plus each variant against its agent's usual arm (an ablation), else
+    every pair of series."""
     series = list(dict.fromkeys(sweep.cells["series"])) if not sweep.cells.empty else []
     agents = dict(zip(sweep.cells["series"], sweep.cells["agent"])) if series else {}
     if ctx_pairs:
@@ -316,12 +350,28 @@ def compared_pairs(sweep: Sweep, ctx_pairs: Any) -> list[tuple[str, str]]:
                     if (agents[a] == str(first) and agents[b] == str(second)
                             and agents_extra(a, agents[a]) == agents_extra(b, agents[b])):
                         pairs.append((a, b))
+        # an ablation: each variant of an agent also against the agent's usual arm
+        for a in series:
+            usual = _usual_series(a, agents[a])
+            if usual != a and usual in series and (a, usual) not in pairs:
+                pairs.append((a, usual))
         return pairs
     return [(a, b) for i, a in enumerate(series) for b in series[i + 1:]]
 
 
+def _usual_series(series: str, agent: str) -> str:
+    """The label of ``series`` without its variant (``raahn [agent.buffer=fifo] (x=1)`` ->
+    ``raahn (x=1)``)."""
+    rest = series[len(agent):]
+    if not rest.startswith(" [") or "]" not in rest:
+        return series
+    return agent + rest[rest.index("]") + 1:]
+
+
 def agents_extra(series: str, agent: str) -> str:
-    """What a series label adds to its agent (the other differing config keys)."""
+    """What a series label adds to its agent from the sample's settings (the part in
+    parentheses; an arm's variant, in brackets, is not part of it: every variant of A is
+    compared with B)."""
     return series[len(agent):].split(" (", 1)[1] if " (" in series[len(agent):] else ""
 
 
