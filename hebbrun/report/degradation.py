@@ -6,8 +6,8 @@ The parameters, their thesis-protocol baselines and the claim tested are in the 
 ``failure_laps`` (failure in completing laps) and ``stuck_laps``. The unit of analysis is
 (sample, arm): its agent + modulation names its series (with the settings in which an arm
 departs from the other arms of its agent, e.g. an ablation's frozen encoder), its value of
-the one parameter that is not at baseline its x. An arm whose parameters are all at baseline belongs to every sweep
-(the thesis's point); one with two degraded parameters to none (listed).
+the one parameter that is not at baseline its x. An arm whose parameters are all at baseline
+belongs to every sweep (the thesis's point); one with two degraded parameters to none (listed).
 """
 
 from __future__ import annotations
