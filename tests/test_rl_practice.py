@@ -219,8 +219,12 @@ def test_versus_presets_hold_the_like_for_like_arms(preset):
         assert arms[arm].agent.normalize_reward is True
         assert arms[arm].agent.clip_grad == "separate"
     assert list(arms.ppo_linear.agent.net_arch_pi) == []
-    assert list(arms.ppo.agent.net_arch_pi) == [64, 64]
-    assert arms.sac.agent.name == "sac"
+    # the RL arms carry the best trials of tune_ppo_car / tune_sac_car (docs/versus.md)
+    tuned = compose_cfg(["agent=ppo_car_tuned"]).agent
+    assert arms.ppo.agent == tuned and list(tuned.net_arch_pi) == [128, 128]
+    assert tuned.n_steps == 256 and tuned.learning_rate == pytest.approx(1.0543e-3, rel=1e-4)
+    assert arms.sac.agent == compose_cfg(["agent=sac_car_tuned"]).agent
+    assert arms.sac.agent.name == "sac" and arms.sac.agent.train_freq == 2
 
 
 @pytest.mark.parametrize("preset, agent", [("tune_ppo_car", "ppo"), ("tune_sac_car", "sac")])

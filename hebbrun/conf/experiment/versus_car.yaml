@@ -11,12 +11,14 @@
 #   ppo                     PPO batched over seeds, steering only, from the protocol's reward
 #                           (eq. 5-1 of the state after each move, minus 100 per crash and 7 per
 #                           blocked tick: with controls=1 the speed term stays, so a blocked
-#                           tick then earns about 0; tuned on `cross`, docs/versus.md), set up
-#                           as a practitioner would (agent=ppo_car_normalized: running return
-#                           normalisation of the reward, actor and critic clipped separately)
+#                           tick then earns about 0), with the best settings of the study
+#                           tune_ppo_car on `cross` (agent=ppo_car_tuned: running return
+#                           normalisation of the reward, actor and critic clipped separately,
+#                           the learning rate, rollout, networks, gamma, entropy it found)
 #   ppo_linear              the same PPO with a policy linear in the observations
 #                           (agent=ppo_car_linear)
-#   sac                     SAC batched over seeds (agent=sac_car) from the same reward
+#   sac                     SAC batched over seeds from the same reward, with the best
+#                           settings of the study tune_sac_car on `cross` (agent=sac_car_tuned)
 # Privileged information (the suffix _feeler): the thesis's wall-avoidance arms learn from
 # the modulation of wall avoidance (MSc eq. 2-13), which reads the feeler (the wall's distance
 # and angle), information the reward-only arms never get:
@@ -32,11 +34,11 @@ defaults:
   - /modulation@arms.global_reward.modulation: global_reward
   - /agent@arms.global_reward_steering.agent: raahn
   - /modulation@arms.global_reward_steering.modulation: global_reward
-  - /agent@arms.ppo.agent: ppo_car_normalized
+  - /agent@arms.ppo.agent: ppo_car_tuned
   - /modulation@arms.ppo.modulation: none
   - /agent@arms.ppo_linear.agent: ppo_car_linear
   - /modulation@arms.ppo_linear.modulation: none
-  - /agent@arms.sac.agent: sac_car
+  - /agent@arms.sac.agent: sac_car_tuned
   - /modulation@arms.sac.modulation: none
   - override /protocol: crash_count
 

@@ -6,8 +6,10 @@
 # from the laps protocol's reward: lap progress (1,000 per lap, about 1 per tick at full speed)
 # minus 10 per crash and 1 per blocked tick (tuned on `cross`, docs/versus.md).
 # Like for like (the reward only): global_reward (controls 2), global_reward_steering
-# (agent raahn with the global-reward modulation, controls 1), ppo (agent=ppo_car_normalized), ppo_linear (agent=ppo_car_linear), sac
-# (agent=sac_car). Privileged information (the suffix _feeler): hebbian_feeler and
+# (agent raahn with the global-reward modulation, controls 1), ppo (agent=ppo_car_tuned),
+# ppo_linear (agent=ppo_car_linear), sac (agent=sac_car_tuned): the RL arms with the best
+# settings of the studies tune_ppo_car / tune_sac_car, which searched with crash_count's
+# reward, not this protocol's. Privileged information (the suffix _feeler): hebbian_feeler and
 # raahn_feeler learn from wall avoidance (MSc eq. 2-13), which reads the feeler.
 defaults:
   - /agent@arms.hebbian_feeler.agent: hebbian
@@ -18,11 +20,11 @@ defaults:
   - /modulation@arms.global_reward.modulation: global_reward
   - /agent@arms.global_reward_steering.agent: raahn
   - /modulation@arms.global_reward_steering.modulation: global_reward
-  - /agent@arms.ppo.agent: ppo_car_normalized
+  - /agent@arms.ppo.agent: ppo_car_tuned
   - /modulation@arms.ppo.modulation: none
   - /agent@arms.ppo_linear.agent: ppo_car_linear
   - /modulation@arms.ppo_linear.modulation: none
-  - /agent@arms.sac.agent: sac_car
+  - /agent@arms.sac.agent: sac_car_tuned
   - /modulation@arms.sac.modulation: none
   - override /protocol: laps
 

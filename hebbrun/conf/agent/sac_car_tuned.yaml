@@ -1,0 +1,21 @@
+# SAC on the car with the best settings of the study tune_sac_car (docs/versus.md): Optuna TPE
+# (10 random start-up trials, sampler seed 0), 5 seeds per trial on the look-alike track
+# `cross`, versus_car's crash_count protocol and reward with at most 10 episodes per run,
+# steering only, total_crashes:mean minimised. The study was stopped after 14 of its 40
+# trials (a SAC trial costs 1.5-8 CPU-minutes; `hydra.sweeper.n_trials=14` reproduces those
+# 14). Best trial (number 13): 19.0 crashes per run, all 5 runs crash-free after 2-4 episodes
+# (final laps 9.38-10.18); agent=sac_car, the untuned set-up, is the comparison on fresh seeds
+# in docs/versus.md. The algorithm and every key: the schema (SACConfig,
+# hebbrun/agents/sac/config.py); this file overrides what differs.
+defaults:
+  - sac_schema
+  - _self_
+name: sac
+learning_rate: 2.6117697088990787e-3
+net_arch: [64, 64]
+batch_size: 256
+train_freq: 2
+ent_coef: auto_0.1
+target_entropy: auto
+gamma: 0.95
+normalize_reward: false
