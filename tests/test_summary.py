@@ -163,4 +163,5 @@ def test_a_censored_time_to_success_gets_its_kaplan_meier_median(tmp_path):
     assert rows[("raahn", "episodes_to_success (KM median)")][0] == "3.000"
     assert rows[("global_reward", "episodes_to_success (KM median)")][0] == "14.000"
     assert ("(KM median): Kaplan-Meier median over all complete runs, a run without its event "
-            "censored at episodes_to_success = 50") in "\n".join(lines)
+            "censored at its budget (episodes_to_success: protocol.max_episodes = 50)"
+            ) in "\n".join(lines)

@@ -81,14 +81,14 @@ class RunTable:
         except (KeyError, ValueError):
             return (None, None)
 
-    def censoring(self, metric: str) -> tuple[str, float] | None:
-        """(event column, budget) of a censored time-to-event ``metric`` (the contract's
-        ``censored`` entry, the budget read from the run's config); None otherwise."""
+    def censoring(self, metric: str) -> tuple[str, str, float] | None:
+        """(event column, budget key, budget) of a censored time-to-event ``metric`` (the
+        contract's ``censored`` entry, the budget read from the run's config); else None."""
         from hebbrun.protocols.base import ReportContract  # the contract as recorded
 
         try:
             event, key = ReportContract.from_manifest(self.manifest["contract"]).censored[metric]
-            return event, float(flatten(self.config)[key])
+            return event, key, float(flatten(self.config)[key])
         except (KeyError, ValueError, TypeError):
             return None
 
@@ -140,7 +140,8 @@ def _cells(frame: pd.DataFrame, metric: str, binary: bool,
             "n": str(summary.n)}
 
 
-def _km_cells(frame: pd.DataFrame, metric: str, event: str, budget: float) -> dict[str, str]:
+def _km_cells(frame: pd.DataFrame, metric: str, event: str, _key: str,
+              budget: float) -> dict[str, str]:
     """The Kaplan-Meier median [interval] of one arm's censored ``metric``."""
     from hebbrun.core.comparisons import km_median
 
@@ -284,7 +285,8 @@ def run_summary(run_dir: Path, headline: Sequence[str], binary: Sequence[str] = 
         budgets = {m: table.censoring(m) for m in headline if table.censoring(m)}
         if budgets and any(r["metric"].endswith("(KM median)") for r in rows):
             lines.append(CENSORED_METHOD.format(budgets=", ".join(
-                f"{m} = {budget:g}" for m, (_, budget) in budgets.items())))
+                f"its budget ({m}: {key} = {budget:g})"
+                for m, (_, key, budget) in budgets.items())))
         lines += scale_lines(scale)
     else:
         lines.append(f"protocol {table.protocol} declares no headline figures")
