@@ -4,7 +4,8 @@
 # cross, oval and clover. Each agent keeps its own controls and sensors (protocol.env_keys:
 # track). The run compares one arm per trained arm and track (raahn@oval: the agents raahn
 # trained, driven on oval), each saved agent driven once (n = the saved repeats of versus_car;
-# repeats: the most saved agents per trained arm, the default 10 drives all 5).
+# repeats: the most saved agents per trained arm: the default 10 drives the first 10 of
+# versus_car's 20, repeats=20 all of them).
 # protocol.agents: the newest complete versus_car run (or name a run folder:
 # protocol.agents=results/versus_car/<run id>).
 defaults:
