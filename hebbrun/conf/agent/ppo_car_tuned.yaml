@@ -4,7 +4,8 @@
 # minimised. Best trial (number 33): 102.8 crashes per run, all 5 runs crash-free after 4-6
 # episodes (final laps 9.36-10.61); agent=ppo_car_normalized, the untuned set-up, is the
 # comparison on fresh seeds in docs/versus.md. The algorithm and every key: the schema
-# (BatchedPPOConfig, hebbrun/agents/ppo/config.py); this file overrides what differs.
+# (BatchedPPOConfig, hebbrun/agents/ppo/config.py); this file overrides what differs (the
+# trial's n_steps 256, batch_size 256 and critic 64-64 are the schema's defaults).
 defaults:
   - ppo_schema
   - _self_
@@ -12,11 +13,8 @@ name: ppo
 n_envs: 1
 log_std_init: -1.0
 learning_rate: 1.0542954741874183e-3
-n_steps: 256
-batch_size: 256
 gamma: 0.98
 ent_coef: 0.001
 net_arch_pi: [128, 128]
-net_arch_vf: [64, 64]
 normalize_reward: true
 clip_grad: separate

@@ -6,16 +6,14 @@
 # 14). Best trial (number 13): 19.0 crashes per run, all 5 runs crash-free after 2-4 episodes
 # (final laps 9.38-10.18); agent=sac_car, the untuned set-up, is the comparison on fresh seeds
 # in docs/versus.md. The algorithm and every key: the schema (SACConfig,
-# hebbrun/agents/sac/config.py); this file overrides what differs.
+# hebbrun/agents/sac/config.py); this file overrides what differs (the trial's 64-64
+# networks, target_entropy auto and normalize_reward false are the schema's defaults).
 defaults:
   - sac_schema
   - _self_
 name: sac
 learning_rate: 2.6117697088990787e-3
-net_arch: [64, 64]
 batch_size: 256
 train_freq: 2
 ent_coef: auto_0.1
-target_entropy: auto
 gamma: 0.95
-normalize_reward: false
