@@ -226,3 +226,24 @@ def test_a_resume_cannot_mix_saved_agents(trained, tmp_path):
                                           r".*29991231-000000-00000000/config\.yaml from .*, "
                                           r"the run used .*" + trained.name):
         run_config(compose_cfg([f"runner.resume={run_dir}", "runner.progress=false"]))
+
+
+def test_frozen_drives_are_noise_free_for_every_learner(trained, tmp_path):
+    """protocol.frozen (versus_generalise's setting): every saved agent drives its frozen
+    policy, so a drive no longer depends on the evaluate run's seed stream (the Hebbian
+    output noise is off, as PPO's and SAC's exploration); as trained, the Hebbian drives do."""
+    def drive(seed: int, frozen: bool) -> pd.DataFrame:
+        run_dir = run_config(compose_cfg([
+            "experiment=versus_generalise", "protocol.ticks=300", f"seed={seed}",
+            f"protocol.frozen={str(frozen).lower()}",
+            f"runner.results_dir={tmp_path / f'{seed}{frozen}'}",
+            f"protocol.agents={trained}", "runner.progress=false"]))
+        return pd.read_csv(run_dir / "runs.csv")
+
+    first, second = drive(0, True), drive(7, True)
+    assert set(first.trained_arm) == set(ARMS) and len(first) == 2 * len(ARMS) * len(PLACES)
+    pd.testing.assert_frame_equal(first[["laps", "crashes", "blocked_ticks"]],
+                                  second[["laps", "crashes", "blocked_ticks"]])
+    noisy = [drive(seed, False).set_index("arm").loc["hebbian_feeler@cross", "laps"].tolist()
+             for seed in (0, 7)]
+    assert noisy[0] != noisy[1]

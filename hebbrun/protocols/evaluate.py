@@ -104,6 +104,12 @@ class EvaluateConfig:
     arms: list[str] = field(default_factory=list)
     #: car track: ticks each saved agent drives (learning off, one episode)
     ticks: int = bounded(10_000, min=1)
+    #: car track: drive each saved agent's frozen policy (``Learner.frozen_policy``: learning
+    #: and every exploration or output noise off, PPO's and SAC's mean action, the Hebbian
+    #: output without its noise), as the car protocols' frozen-policy evaluation does; false:
+    #: the agent as trained with learning off (the Hebbian agents keep their output noise).
+    #: Episodic envs always drive the deterministic policy.
+    frozen: bool = False
     #: double pendulum: deterministic episodes per saved agent
     episodes: int = bounded(100, min=1)
     #: env keys the arms' env sets for the saved agents (the rest is the env each was trained
@@ -251,12 +257,24 @@ class Evaluator:
 def _run_ticks(cfg: Any, arm: Arm, jobs: list[Job], paths: list[Path],
                progress: ProgressFactory) -> list[dict[str, Any]]:
     """A tick simulation (the car track): one episode of ``ticks`` ticks from the start
-    pose, learning off (as the evaluation phase of train_eval)."""
+    pose, learning off (as the evaluation phase of train_eval); with ``frozen`` the saved
+    agents' frozen policies drive instead, on a simulator of their own."""
     from hebbrun.protocols.car_session import CarSession
+    from hebbrun.protocols.frozen_eval import FrozenEvaluator
 
-    session = CarSession(arm, jobs, Protocol.batch_rng(jobs))
+    rng = Protocol.batch_rng(jobs)
+    session = CarSession(arm, jobs, rng)
     for index, path in enumerate(paths):
         session.learner.load(index, path)
+    if cfg.frozen:  # one frozen-policy drive of every saved agent, from the start pose
+        frozen = FrozenEvaluator(env_declaration(arm.env).make_sim, session.learner, rng.keys,
+                                 eval_every=1, eval_ticks=int(cfg.ticks))
+        frozen.drive(np.ones(len(paths), dtype=bool), np.zeros(len(paths), dtype=np.int64),
+                     lambda ticks: progress(ticks, desc=f"{arm.name} frozen ticks",
+                                            unit="tick"))
+        return [{"steps": int(cfg.ticks), "laps": row["laps"], "crashes": row["crashes"],
+                 "blocked_ticks": int(round(row["blocked_share"] * int(cfg.ticks)))}
+                for (row,) in frozen.rows]
     learning = np.zeros(len(paths), dtype=bool)
     for _ in progress(range(int(cfg.ticks)), desc=f"{arm.name} ticks", unit="tick"):
         session.tick(learning)
@@ -396,6 +414,10 @@ class EvaluateProtocol(Protocol):
                 _check_fit(trained, arm, driven_env(self.cfg, trained.env, arm.env))
         for trained in saved:
             check_saved_agents(trained)
+            if self.cfg.frozen and not learner_class(trained.agent).has_frozen_policy:
+                raise ConfigError(f"protocol.frozen: agent '{trained.agent.name}' of the "
+                                  f"trained arm '{trained.name}' has no frozen policy "
+                                  "(Learner.frozen_policy); set protocol.frozen=false")
 
     def plan(self, arms: list[Arm], repeats: int) -> tuple[list[Arm], int]:
         """One arm per (place, trained arm), ``<trained arm>@<place>``, with the trained

@@ -163,15 +163,18 @@ class FrozenEvaluator:
         if due.any():
             self.drive(due, run_ticks)
 
-    def drive(self, due: np.ndarray, run_ticks: np.ndarray) -> None:
-        """One frozen drive of the ``due`` seeds' current policies; a row each."""
+    def drive(self, due: np.ndarray, run_ticks: np.ndarray,
+              progress: Callable[[range], Any] | None = None) -> None:
+        """One frozen drive of the ``due`` seeds' current policies; a row each.
+        ``progress`` wraps the drive's ticks (a progress bar), if given."""
         started = time.perf_counter()
         cars = np.flatnonzero(due)
         act = self.learner.frozen_policy()
         sim = self.make_sim(len(cars), self.keys[cars])  # at the start pose, fresh streams
         observations = np.zeros((self.batch_size, sim.activations.shape[1]))
         blocked = np.zeros(len(cars), dtype=np.int64)
-        for _ in range(self.eval_ticks):
+        ticks = range(self.eval_ticks)
+        for _ in ticks if progress is None else progress(ticks):
             observations[cars] = sim.activations
             sim.step(act(observations)[cars])
             blocked += sim.blocked

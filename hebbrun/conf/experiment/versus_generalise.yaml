@@ -17,6 +17,9 @@ experiment_name: versus_generalise
 protocol:
   agents: ${runner.results_dir}/versus_car
   ticks: 10000
+  # every agent drives its frozen policy, noise off (PPO's and SAC's mean action, the Hebbian
+  # output without its noise): the same evaluation for every learner
+  frozen: true
 arms:
   raahn: {env: {track: raahn}}
   cross: {env: {track: cross}}
