@@ -104,9 +104,13 @@ def matrix_table(sample: Sample) -> Table:
                     for metric, heading, decimals, _ in metrics]
     ticks = sample.flat_config.get("protocol.ticks")
     car = any(metric == "laps" for metric, *_ in metrics)
+    policy = ("each agent's frozen policy, learning and every noise off (PPO's and SAC's mean "
+              "action, the Hebbian output without its noise)"
+              if sample.flat_config.get("protocol.frozen") else
+              "learning off (the Hebbian agents keep their output noise, PPO and SAC take "
+              "their policy's mean action)")
     drive = (f"the laps and crashes in one {int(ticks):,}-tick episode from the start pose, "
-             "learning off (the Hebbian agents keep their output noise, PPO takes its "
-             "policy's mode)" if car and ticks else
+             f"{policy}" if car and ticks else
              "the share of deterministic evaluation episodes that balanced for the whole "
              "horizon and their mean return")
     notes = [f"Mean over the saved agents of each trained arm (each repeat of the trained "
