@@ -411,13 +411,15 @@ class EvaluateProtocol(Protocol):
         for arm in arms:
             env_declaration(arm.env, f"arms.{arm.name}.env")
             for trained in saved:
-                _check_fit(trained, arm, driven_env(self.cfg, trained.env, arm.env))
+                driven = driven_env(self.cfg, trained.env, arm.env)
+                _check_fit(trained, arm, driven)
+                if (self.cfg.frozen and evaluator_for(env_declaration(driven)) is TICKS
+                        and not learner_class(trained.agent).has_frozen_policy):
+                    raise ConfigError(f"protocol.frozen: agent '{trained.agent.name}' of the "
+                                      f"trained arm '{trained.name}' has no frozen policy "
+                                      "(Learner.frozen_policy); set protocol.frozen=false")
         for trained in saved:
             check_saved_agents(trained)
-            if self.cfg.frozen and not learner_class(trained.agent).has_frozen_policy:
-                raise ConfigError(f"protocol.frozen: agent '{trained.agent.name}' of the "
-                                  f"trained arm '{trained.name}' has no frozen policy "
-                                  "(Learner.frozen_policy); set protocol.frozen=false")
 
     def plan(self, arms: list[Arm], repeats: int) -> tuple[list[Arm], int]:
         """One arm per (place, trained arm), ``<trained arm>@<place>``, with the trained
