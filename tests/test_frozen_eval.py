@@ -287,6 +287,33 @@ def test_bad_frozen_options_are_one_line_exit_2_and_create_nothing(refusals, cas
     assert list(outcome["cwd"].iterdir()) == []
 
 
+def test_evaluate_frozen_refuses_a_saved_agent_without_a_frozen_policy(tmp_path):
+    """protocol.frozen on a track drives each saved agent's frozen policy: a saved plugin
+    agent without one is refused before anything is created, with the setting to change."""
+    trained, evaluate = tmp_path / "trained", tmp_path / "evaluate"
+    trained.mkdir()
+    evaluate.mkdir()
+    plugin = ["-cd", str(PLUGIN_CONF), "runner.progress=false", "repeats=1"]
+    cases = [{"args": [*plugin, "agent=wall_follower", "env.track=cross", "protocol=laps",
+                       "protocol.ticks=50"], "cwd": str(trained)},
+             {"args": [*plugin, "protocol=evaluate", "protocol.frozen=true",
+                       f"protocol.agents={trained / 'results' / 'laps'}"], "cwd": str(evaluate)}]
+    (tmp_path / "cases.json").write_text(json.dumps(cases))
+    env = {**os.environ, "HEBBRUN_PLUGINS": "plugins.wall_follower",
+           "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, str(ROOT / "tests" / "cli_harness.py"),
+                           str(tmp_path / "cases.json")], capture_output=True, text=True,
+                          timeout=600, cwd=tmp_path, env=env)
+    assert done.returncode == 0, done.stderr[-3000:]
+    train, refused = json.loads(done.stdout)
+    assert train["code"] == 0, train["stderr"][-2000:]
+    assert refused["code"] == 2, refused
+    assert refused["stderr"].strip().splitlines() == [
+        "hebbrun: error: protocol.frozen: agent 'wall_follower' of the trained arm "
+        "'wall_follower' has no frozen policy (Learner.frozen_policy); set protocol.frozen=false"]
+    assert list(evaluate.iterdir()) == []
+
+
 # --------------------------------------------------------------------------- progress
 
 def _bars(overrides: list[str]):
