@@ -24,6 +24,7 @@ and why. Then the wall time, the results folder and the next command
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -71,23 +72,29 @@ class RunTable:
         self.complete = self.runs[status == "complete"]
         self.incomplete = self.runs[status != "complete"]
 
-    def bounds(self, metric: str) -> tuple[float | None, float | None]:
-        """The range of ``metric`` the run's contract declares (a count cannot be negative:
-        its interval is cut at 0); unbounded when the manifest records no contract."""
+    @functools.cached_property
+    def contract(self) -> Any:
+        """The run's contract as its manifest recorded it (a ``ReportContract``, parsed once),
+        or None when the manifest records none or an unreadable one."""
         from hebbrun.protocols.base import ReportContract  # the contract as recorded
 
         try:
-            return ReportContract.from_manifest(self.manifest["contract"]).range_of(metric)
+            return ReportContract.from_manifest(self.manifest["contract"])
         except (KeyError, ValueError):
-            return (None, None)
+            return None
+
+    def bounds(self, metric: str) -> tuple[float | None, float | None]:
+        """The range of ``metric`` the run's contract declares (a count cannot be negative:
+        its interval is cut at 0); unbounded when the manifest records no contract."""
+        return (None, None) if self.contract is None else self.contract.range_of(metric)
 
     def censoring(self, metric: str) -> tuple[str, str, float] | None:
         """(event column, budget key, budget) of a censored time-to-event ``metric`` (the
         contract's ``censored`` entry, the budget read from the run's config); else None."""
-        from hebbrun.protocols.base import ReportContract  # the contract as recorded
-
+        if self.contract is None or metric not in self.contract.censored:
+            return None
+        event, key = self.contract.censored[metric]
         try:
-            event, key = ReportContract.from_manifest(self.manifest["contract"]).censored[metric]
             return event, key, float(flatten(self.config)[key])
         except (KeyError, ValueError, TypeError):
             return None
