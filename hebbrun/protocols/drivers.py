@@ -183,30 +183,34 @@ class Checkpointer:
         self.stop_accuracy = stop_accuracy
         self.started = started
         self.episodes: list[dict[str, Any]] = []
+        # each episode's balanced flag and length beside its row, so that the stopping check
+        # after every episode reads only the last window (not a list rebuilt per episode,
+        # which made a 10^4-episode run quadratic)
+        self._balanced: list[int] = []
+        self._lengths: list[int] = []
         self.rows: list[dict[str, Any]] = []
         self.timing: list[dict[str, Any]] = []
 
-    def _balanced(self) -> list[int]:
-        return [row["balanced"] for row in self.episodes]
-
     def add(self, episode_return: float, length: int) -> bool:
         """Record a finished training episode; True when its count is a checkpoint."""
+        balanced = int(length >= self.horizon)
         self.episodes.append({**self.start, "return": float(episode_return),
-                              "length": int(length), "balanced": int(length >= self.horizon)})
+                              "length": int(length), "balanced": balanced})
+        self._balanced.append(balanced)
+        self._lengths.append(int(length))
         return len(self.episodes) in self.checkpoints
 
     def checkpoint(self, steps: int, cumulative_reward: float) -> float:
         """Evaluate the current policy and write a row; returns its evaluation accuracy."""
         count = len(self.episodes)
-        balanced = self._balanced()
         accuracy = 100.0 * float(self.evaluate().mean())
         self.rows.append({**self.start, "episodes": count, "steps": int(steps),
                           "cumulative_reward": float(cumulative_reward),
                           "mean_episode_length":
-                              float(np.mean([row["length"] for row in self.episodes]))
-                              if count else None,
+                              float(np.mean(self._lengths)) if count else None,
                           "train_accuracy":
-                              100.0 * float(np.mean(balanced[-self.window:])) if count else None,
+                              100.0 * float(np.mean(self._balanced[-self.window:]))
+                              if count else None,
                           "eval_accuracy": accuracy})
         self.timing.append({"stage": f"ep{count}", "wall_time_s": time.perf_counter()
                             - self.started, "steps": int(steps)})
@@ -220,7 +224,7 @@ class Checkpointer:
             return True
         if self.stop_accuracy is None or count < self.window:
             return False
-        return 100.0 * float(np.mean(self._balanced()[-self.window:])) >= float(
+        return 100.0 * float(np.mean(self._balanced[-self.window:])) >= float(
             self.stop_accuracy)
 
     def finish(self, steps: int, cumulative_reward: float, name: str, repeat: int, learner,
