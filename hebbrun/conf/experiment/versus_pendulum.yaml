@@ -21,7 +21,7 @@ defaults:
   - override /protocol: angle_sweep
 
 experiment_name: versus_pendulum
-repeats: 3
+repeats: 20
 protocol:
   max_steps: 500000
   max_episodes: 10000
