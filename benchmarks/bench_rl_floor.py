@@ -12,16 +12,18 @@ CPU-second (pendulum: env steps per CPU-second summed over the seeds), at S seed
 
 - PPO (on-policy): every collected sample is trained on ``n_epochs`` times in minibatches of
   ``batch_size``, so a tick costs ``n_epochs / batch_size`` minibatch steps of all S seeds,
-  each the actor and the critic forward and backward; floor = ``S * batch_size / (n_epochs *
-  t_step)``;
+  each the actor and the critic forward and backward, fused as the learner fuses them (one
+  MLP over 2S rows, the critic's one output padded to the actor's outputs:
+  ``hebbrun/rl/actor_critic.py``); floor = ``S * batch_size / (n_epochs * t_step)``;
 - SAC (off-policy): ``gradient_steps`` per ``train_freq`` ticks, a step being the actor at
-  the observations and the next observations, the two target critics at the next, the two
-  critics forward and backward, the two critics at the actor's actions (input gradient only)
-  and the actor backward; floor = ``S * train_freq / (gradient_steps * t_step)``.
+  the observations and the next observations, the target critics at the next, the critics
+  forward and backward, the critics at the actor's actions (input gradient only) and the
+  actor backward, the twin critics of all seeds one MLP over 2S rows as in the learner
+  (``hebbrun/rl/sac.py``); floor = ``S * train_freq / (gradient_steps * t_step)``.
 
 Shapes are those of the benchmarked learners: ``ppo_car_online`` conf/agent/ppo_car.yaml
 (11 inputs, [64, 64] tanh actor with one output and critic, batch 64, 10 epochs);
-``sac_car_online`` conf/agent/sac_car.yaml ([64, 64], batch 64, one step per 4 ticks) and
+``sac_car_online`` conf/agent/sac_car.yaml ([64, 64] ReLU, batch 64, one step per 4 ticks) and
 ``sac_car_online_train_freq_1`` (one per tick); ``ppo_pendulum_training`` conf/agent/ppo.yaml
 (6 inputs, two logits, batch 256, 10 epochs). A row whose floor lies below its target says
 that no implementation of this algorithm at these settings with torch's batched products on
@@ -60,11 +62,12 @@ class Passes:
     (:class:`~hebbrun.rl.batched_nets.BackpropMLP`: preallocated buffers, at least two
     matrices per product, the one-output layer's cheaper products)."""
 
-    def __init__(self, n_seeds: int, samples: int, sizes: list[int]) -> None:
+    def __init__(self, n_seeds: int, samples: int, sizes: list[int],
+                 activation: str = "tanh") -> None:
         weights = [torch.randn(n_seeds, n_in, n_out) * 0.1
                    for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True)]
         biases = [torch.zeros(n_seeds, n_out) for n_out in sizes[1:]]
-        self.net = BackpropMLP(weights, biases, "tanh")
+        self.net = BackpropMLP(weights, biases, activation)
         self.x = torch.rand(n_seeds, samples, sizes[0])
         self.grad_out = torch.randn(n_seeds, samples, sizes[-1])
 
@@ -88,33 +91,29 @@ class Floor:
 
 def ppo_step(n_inputs: int, n_actions: int, batch: int) -> Callable[[int], Callable[[], None]]:
     def make(S: int) -> Callable[[], None]:
-        actor = Passes(S, batch, [n_inputs, 64, 64, n_actions])
-        critic = Passes(S, batch, [n_inputs, 64, 64, 1])
+        actor_critic = Passes(2 * S, batch, [n_inputs, 64, 64, n_actions])  # rows 2s, 2s + 1
 
         def step() -> None:
-            for net in (actor, critic):
-                net.forward()
-                net.backward()
+            actor_critic.forward()
+            actor_critic.backward()
         return step
     return make
 
 
 def sac_step(n_inputs: int, n_actions: int, batch: int) -> Callable[[int], Callable[[], None]]:
     def make(S: int) -> Callable[[], None]:
-        actor = Passes(S, batch, [n_inputs, 64, 64, 2 * n_actions])  # mean and log-std
-        critics = [Passes(S, batch, [n_inputs + n_actions, 64, 64, 1]) for _ in range(2)]
+        # SAC's networks are ReLU MLPs (SB3's default, conf/agent/sac_car.yaml)
+        actor = Passes(S, batch, [n_inputs, 64, 64, 2 * n_actions], "relu")  # mean, log-std
+        critics = Passes(2 * S, batch, [n_inputs + n_actions, 64, 64, 1], "relu")  # twin
 
         def step() -> None:
             actor.forward()  # at the next observations, for the targets
-            for critic in critics:  # the target critics
-                critic.forward()
-            for critic in critics:  # the critics' loss
-                critic.forward()
-                critic.backward()
+            critics.forward()  # the target critics
+            critics.forward()  # the critics' loss
+            critics.backward()
             actor.forward()  # at the observations, for the actor's loss
-            for critic in critics:  # through the critics to the action
-                critic.forward()
-                critic.backward(weight_grads=False, input_grad=True)
+            critics.forward()  # through the critics to the action
+            critics.backward(weight_grads=False, input_grad=True)
             actor.backward()
         return step
     return make
