@@ -311,6 +311,10 @@ def run_learners(batches: list[int], quick: bool, only: list[str]) -> list[dict]
         if only and bench not in only:
             continue
         measure = measure_pendulum if bench == "ppo_pendulum_training" else measure_car
+        # an untimed smoke run first: numba compiles its kernels (GAE, the batched pendulum)
+        # on first use, which must not land in the first timed row (S = 1 read 2-5x low)
+        for agent, impl in ((batched, "batched"), (sb3, "sb3")):
+            measure(bench, agent, impl, 1, True, overrides)
         for batch in batches:
             pair = [measure(bench, agent, impl, batch, quick, overrides)
                     for agent, impl in ((batched, "batched"), (sb3, "sb3"))]
