@@ -15,6 +15,16 @@ everything and lists every CSV whose bytes changed; exit code 1 if any did.
 The car presets are pinned to explicit tracks (``cross`` and ``raahn``), so a change
 of a preset's default track does not show up as a changed number. Re-record the digests
 (``--write``) only in the commit that changes numbers on purpose, and say why there.
+
+Bytes are identical for the same config and seed on one machine, not on every CPU: torch's
+BLAS (MKL) picks its kernels by the CPU's vector instructions, and the deep-RL learners'
+float32 sums round differently between them (the car presets with PPO or SAC differ between
+an AVX2 AMD EPYC and the machine of the earlier recordings; every other preset is the same).
+A label may therefore hold several machine variants, ``{"variants": {machine: {csv: sha256}}}``;
+``--check`` accepts a run that equals one of them and names it. ``--add-machine`` records this
+machine's digests as a new variant where no recorded one matches: only on a commit whose
+numbers are known not to have moved (the previous commit run on this machine gives the same
+digests), never to make a changed number pass.
 """
 
 from __future__ import annotations
@@ -119,15 +129,53 @@ def fingerprint(preset: str | None, overrides: list[str], results_dir: Path,
     return digests
 
 
+def machine() -> str:
+    """This machine as a variant name: torch's CPU capability and the CPU model."""
+    import platform
+
+    import torch
+
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{torch.backends.cpu.get_cpu_capability()}, {model}"
+
+
+def variants(recorded: dict) -> dict[str, dict[str, str]]:
+    """A label's recorded digests by machine (a plain entry: one unnamed machine)."""
+    return recorded["variants"] if "variants" in recorded else {"recorded": recorded}
+
+
+def compare(recorded: dict, found: dict[str, str], this_machine: str) -> tuple[str | None,
+                                                                               list[str]]:
+    """(the recorded machine whose digests ``found`` equals, or None; the CSVs that differ
+    from this machine's variant, or from the first one when this machine has none)."""
+    by_machine = variants(recorded)
+    for name, want in by_machine.items():
+        if want == found:
+            return name, []
+    want = by_machine.get(this_machine, next(iter(by_machine.values())))
+    return None, sorted(k for k in set(want) | set(found) if want.get(k) != found.get(k))
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     group = parser.add_mutually_exclusive_group(required=True)
     group.add_argument("--write", type=Path, help="record the digests into this JSON file")
     group.add_argument("--check", type=Path, help="compare against this JSON file")
+    group.add_argument("--add-machine", type=Path,
+                       help="compare, and record this machine's digests as a new variant "
+                            "of every label that matches no recorded one")
     parser.add_argument("--only", nargs="*", help="labels to run (default: all)")
     parser.add_argument("--keep", type=Path, help="copy each run's CSVs to KEEP/<label>/")
     args = parser.parse_args()
-    expected = json.loads(args.check.read_text()) if args.check else {}
+    reference = args.check or args.add_machine
+    expected = json.loads(reference.read_text()) if reference else {}
     found: dict[str, dict[str, str]] = {}
     changed = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -137,22 +185,30 @@ def main() -> int:
             print(f"{label:<45}", end=" ", flush=True)
             found[label] = fingerprint(preset, overrides, Path(tmp),
                                        args.keep / label if args.keep else None)
-            if args.check:
-                want = expected.get(label)
-                if want is None:
+            if reference:
+                recorded = expected.get(label)
+                if recorded is None:
                     print("NEW (not in the recorded digests)")
-                elif want != found[label]:
-                    names = sorted(k for k in set(want) | set(found[label])
-                                   if want.get(k) != found[label].get(k))
-                    changed.append(label)
-                    print("CHANGED: " + ", ".join(names))
-                else:
-                    print("identical")
+                    continue
+                matched, names = compare(recorded, found[label], machine())
+                if matched is not None:
+                    print("identical" if "variants" not in recorded else f"identical ({matched})")
+                    continue
+                changed.append(label)
+                print("CHANGED: " + ", ".join(names))
             else:
                 print("recorded")
     if args.write:
         args.write.write_text(json.dumps(found, indent=1, sort_keys=True) + "\n")
         print(f"wrote {len(found)} fingerprints to {args.write}")
+        return 0
+    if args.add_machine:
+        for label in changed:
+            expected[label] = {"variants": {**variants(expected[label]),
+                                            machine(): found[label]}}
+        args.add_machine.write_text(json.dumps(expected, indent=1, sort_keys=True) + "\n")
+        print(f"added this machine ({machine()}) as a variant of {len(changed)} label(s): "
+              + ", ".join(changed))
         return 0
     missing = sorted(set(expected) - set(found)) if not args.only else []
     for label in missing:
