@@ -255,6 +255,19 @@ REFUSALS = [
 ]
 
 
+def run_cases(folder: Path, cases: list[dict]) -> list[dict]:
+    """Run CLI cases (args, cwd) one after the other in one process (tests/cli_harness.py,
+    with the wall_follower plugin registered); their exit codes and stderr in order."""
+    (folder / "cases.json").write_text(json.dumps(cases))
+    env = {**os.environ, "HEBBRUN_PLUGINS": "plugins.wall_follower",
+           "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, str(ROOT / "tests" / "cli_harness.py"),
+                           str(folder / "cases.json")], capture_output=True, text=True,
+                          timeout=600, cwd=folder, env=env)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout)
+
+
 @pytest.fixture(scope="module")
 def refusals(tmp_path_factory) -> dict[str, dict]:
     root = tmp_path_factory.mktemp("frozen_refusals")
@@ -264,15 +277,8 @@ def refusals(tmp_path_factory) -> dict[str, dict]:
         base = [] if args[0] == "-cd" else ["experiment=crash_count"]
         cases.append({"args": [*base, *args, "runner.progress=false"],
                       "cwd": str(root / case_id)})
-    (root / "cases.json").write_text(json.dumps(cases))
-    env = {**os.environ, "HEBBRUN_PLUGINS": "plugins.wall_follower",
-           "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")])}
-    done = subprocess.run([sys.executable, str(ROOT / "tests" / "cli_harness.py"),
-                           str(root / "cases.json")], capture_output=True, text=True,
-                          timeout=600, cwd=root, env=env)
-    assert done.returncode == 0, done.stderr[-3000:]
     return {case_id: {**outcome, "cwd": root / case_id}
-            for (case_id, _, _), outcome in zip(REFUSALS, json.loads(done.stdout))}
+            for (case_id, _, _), outcome in zip(REFUSALS, run_cases(root, cases))}
 
 
 @pytest.mark.parametrize("case_id,expected", [(c[0], c[2]) for c in REFUSALS],
@@ -298,14 +304,7 @@ def test_evaluate_frozen_refuses_a_saved_agent_without_a_frozen_policy(tmp_path)
                        "protocol.ticks=50"], "cwd": str(trained)},
              {"args": [*plugin, "protocol=evaluate", "protocol.frozen=true",
                        f"protocol.agents={trained / 'results' / 'laps'}"], "cwd": str(evaluate)}]
-    (tmp_path / "cases.json").write_text(json.dumps(cases))
-    env = {**os.environ, "HEBBRUN_PLUGINS": "plugins.wall_follower",
-           "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")])}
-    done = subprocess.run([sys.executable, str(ROOT / "tests" / "cli_harness.py"),
-                           str(tmp_path / "cases.json")], capture_output=True, text=True,
-                          timeout=600, cwd=tmp_path, env=env)
-    assert done.returncode == 0, done.stderr[-3000:]
-    train, refused = json.loads(done.stdout)
+    train, refused = run_cases(tmp_path, cases)
     assert train["code"] == 0, train["stderr"][-2000:]
     assert refused["code"] == 2, refused
     assert refused["stderr"].strip().splitlines() == [
