@@ -175,6 +175,7 @@ def main() -> int:
     parser.add_argument("--keep", type=Path, help="copy each run's CSVs to KEEP/<label>/")
     args = parser.parse_args()
     reference = args.check or args.add_machine
+    this_machine = machine()  # once: a variant name, the same for every label
     expected = json.loads(reference.read_text()) if reference else {}
     found: dict[str, dict[str, str]] = {}
     changed = []
@@ -190,7 +191,7 @@ def main() -> int:
                 if recorded is None:
                     print("NEW (not in the recorded digests)")
                     continue
-                matched, names = compare(recorded, found[label], machine())
+                matched, names = compare(recorded, found[label], this_machine)
                 if matched is not None:
                     print("identical" if "variants" not in recorded else f"identical ({matched})")
                     continue
@@ -205,9 +206,9 @@ def main() -> int:
     if args.add_machine:
         for label in changed:
             expected[label] = {"variants": {**variants(expected[label]),
-                                            machine(): found[label]}}
+                                            this_machine: found[label]}}
         args.add_machine.write_text(json.dumps(expected, indent=1, sort_keys=True) + "\n")
-        print(f"added this machine ({machine()}) as a variant of {len(changed)} label(s): "
+        print(f"added this machine ({this_machine}) as a variant of {len(changed)} label(s): "
               + ", ".join(changed))
         return 0
     missing = sorted(set(expected) - set(found)) if not args.only else []
