@@ -37,9 +37,9 @@ modulation:
 protocol:
   max_steps: 500000
   # PPO's step budget per run: the pendulum episodes of this learner last 5-11 steps, so at
-  # the protocol's default of 10,000 episodes a run would end after about 60,000 steps (the
-  # study in docs/versus.md ran so: protocol.max_episodes=10000); with 100,000 the
-  # 500,000-step budget ends a run, as it does PPO's
+  # the protocol's default of 10,000 episodes a run would end after about 60,000 steps; with
+  # 100,000 the 500,000-step budget ends a run, as it does PPO's (docs/versus.md: every run
+  # of the study stopped at 500,000 steps, after 73,301-96,350 episodes)
   max_episodes: 100000
   stop_at_train_accuracy: 100
 # common random numbers: every trial runs the same 3 seeds
