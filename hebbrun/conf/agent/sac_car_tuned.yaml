@@ -2,10 +2,13 @@
 # (10 random start-up trials, sampler seed 0), 5 seeds per trial on the look-alike track
 # `cross`, versus_car's crash_count protocol and reward with at most 10 episodes per run,
 # steering only, total_crashes:mean minimised. The study was stopped after 14 of its 40
-# trials (a SAC trial costs 1.5-8 CPU-minutes; `hydra.sweeper.n_trials=14` reproduces those
-# 14). Best trial (number 13): 19.0 crashes per run, all 5 runs crash-free after 2-4 episodes
+# trials (a SAC trial costs 1.5-8 CPU-minutes), on the machine of the earlier recordings.
+# Best trial (number 13): 19.0 crashes per run, all 5 runs crash-free after 2-4 episodes
 # (final laps 9.38-10.18); agent=sac_car, the untuned set-up, is the comparison on fresh seeds
-# in docs/versus.md. The algorithm and every key: the schema (SACConfig,
+# in docs/versus.md. A second study on another CPU (27 of 40 trials, SAC's values differ
+# between CPUs) found trials scoring 8.4 and 9.0; on fresh seeds the first scored 10.4 against
+# this one's 27.2 (Mann-Whitney p = 0.094, n = 5 each, at about 18x the CPU), the second 31.2:
+# this stays until a finished study's best is confirmed with more seeds (docs/versus.md). The algorithm and every key: the schema (SACConfig,
 # hebbrun/agents/sac/config.py); this file overrides what differs (the trial's 64-64
 # networks, target_entropy auto and normalize_reward false are the schema's defaults).
 defaults:
