@@ -31,3 +31,15 @@ def test_a_run_passes_on_any_recorded_machine_and_names_what_changed():
         None, ["runs.csv"])
     # a CSV that appears or disappears is a change too
     assert digests.compare(plain, {"episodes.csv": "a"}, "AVX2, x") == (None, ["runs.csv"])
+
+
+def test_add_machine_never_overwrites_this_machines_variant():
+    digests = load()
+    plain = {"runs.csv": "b"}
+    expected = {"new_cpu": dict(plain),
+                "moved": {"variants": {"recorded": dict(plain), "AVX2, x": {"runs.csv": "f"}}}}
+    found = {"new_cpu": {"runs.csv": "c"}, "moved": {"runs.csv": "z"}}
+    assert digests.add_machine(expected, found, ["new_cpu", "moved"], "AVX2, x") == ["moved"]
+    assert expected["new_cpu"] == {"variants": {"recorded": plain, "AVX2, x": {"runs.csv": "c"}}}
+    # the number that moved on this machine keeps its recorded variant, so --check still fails
+    assert expected["moved"]["variants"]["AVX2, x"] == {"runs.csv": "f"}

@@ -22,7 +22,8 @@ float32 sums round differently between them (the car presets with PPO or SAC dif
 an AVX2 AMD EPYC and the machine of the earlier recordings; every other preset is the same).
 A label may therefore hold several machine variants, ``{"variants": {machine: {csv: sha256}}}``;
 ``--check`` accepts a run that equals one of them and names it. ``--add-machine`` records this
-machine's digests as a new variant where no recorded one matches: only on a commit whose
+machine's digests as a new variant where no recorded one matches (never over a variant this
+machine already has: those labels are reported and the exit code is 1): only on a commit whose
 numbers are known not to have moved (the previous commit run on this machine gives the same
 digests), never to make a changed number pass.
 """
@@ -163,6 +164,19 @@ def compare(recorded: dict, found: dict[str, str], this_machine: str) -> tuple[s
     return None, sorted(k for k in set(want) | set(found) if want.get(k) != found.get(k))
 
 
+def add_machine(expected: dict, found: dict[str, dict[str, str]], changed: list[str],
+                this_machine: str) -> list[str]:
+    """Record ``found`` as this machine's variant of each ``changed`` label that has no
+    variant of this machine yet (in place); returns the labels that already had one: their
+    numbers moved on this machine, which a new variant must never hide."""
+    moved = [label for label in changed if this_machine in variants(expected[label])]
+    for label in changed:
+        if label not in moved:
+            expected[label] = {"variants": {**variants(expected[label]),
+                                            this_machine: found[label]}}
+    return moved
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     group = parser.add_mutually_exclusive_group(required=True)
@@ -204,13 +218,14 @@ def main() -> int:
         print(f"wrote {len(found)} fingerprints to {args.write}")
         return 0
     if args.add_machine:
-        for label in changed:
-            expected[label] = {"variants": {**variants(expected[label]),
-                                            this_machine: found[label]}}
+        moved = add_machine(expected, found, changed, this_machine)
+        added = [label for label in changed if label not in moved]
         args.add_machine.write_text(json.dumps(expected, indent=1, sort_keys=True) + "\n")
-        print(f"added this machine ({this_machine}) as a variant of {len(changed)} label(s): "
-              + ", ".join(changed))
-        return 0
+        print(f"added this machine ({this_machine}) as a variant of {len(added)} label(s): "
+              + ", ".join(added))
+        if moved:
+            print("not added, this machine's recorded numbers moved: " + ", ".join(moved))
+        return 1 if moved else 0
     missing = sorted(set(expected) - set(found)) if not args.only else []
     for label in missing:
         print(f"{label:<45} MISSING (recorded, not run)")
