@@ -25,6 +25,8 @@ def single_env_rate(substeps: int, steps: int) -> float:
 
     env = DoublePendulumCartEnv(substeps=substeps, theta0=0.05, phi0=0.05)
     env.reset(seed=0)
+    env.step(0)  # untimed warm-up, as in batch_rate
+    env.reset(seed=0)
     start = time.perf_counter()
     for i in range(steps):
         _, _, terminated, truncated, _ = env.step(i % 2)
@@ -40,6 +42,7 @@ def batch_rate(batch_size: int, substeps: int, steps: int) -> float:
                                     autoreset_mode="SameStep")
     batch.reset(seed=0)
     actions = np.arange(batch_size) % 2
+    batch.step(actions)  # untimed: the first step loads or compiles the numba kernel
     start = time.perf_counter()
     for _ in range(steps):
         batch.step(actions)
@@ -69,7 +72,7 @@ def main() -> int:
     for substeps in (1, 2, 4):
         rows.append({"benchmark": f"env step, single (rk4 x{substeps})", "batch": 1,
                      "value": single_env_rate(substeps, int(50_000 * scale)), "unit": "steps/s"})
-    for batch_size in (8, 100):
+    for batch_size in (2, 8, 100):
         rows.append({"benchmark": "env step, vector env (rk4 x4)", "batch": batch_size,
                      "value": batch_rate(batch_size, 4, int(5_000 * scale)), "unit": "steps/s"})
     rows.append({"benchmark": "PPO training, tuned preset (ppo_sb3)", "batch": 8,
