@@ -5,7 +5,7 @@
 # trials (a SAC trial costs 1.5-8 CPU-minutes), on the machine of the earlier recordings.
 # Best trial (number 13): 19.0 crashes per run, all 5 runs crash-free after 2-4 episodes
 # (final laps 9.38-10.18); agent=sac_car, the untuned set-up, is the comparison on fresh seeds
-# in docs/versus.md. A second study on another CPU (36 of 40 trials, SAC's values differ
+# in docs/versus.md. A second study on another CPU (37 of 40 trials, SAC's values differ
 # between CPUs) found trials scoring 8.4 and 9.0; on 10 fresh seeds the first scored a median
 # of 9.5 against this one's 26.5 (Mann-Whitney p = 0.017, at about 18x the CPU), the second
 # did not hold up on 5. This stays until that study is finished and its best confirmed
