@@ -214,14 +214,15 @@ SPACE = gym.spaces.Box(np.array([-1.0, 0.0], np.float32), np.array([1.0, 2.0], n
 
 
 def run_sac(seeds: list[int], hp: SACHyperparameters, ticks: int, n_envs: int = 2,
-            space: gym.spaces.Box = SPACE):
+            space: gym.spaces.Box = SPACE, learning=None):
+    """``learning``: (tick, seed) -> whether the seed learns at that tick's update."""
     all_keys, env_keys = keys(8), keys(8, offset=50)
     agent = BatchedSAC(3, space, hp, BatchRNG(all_keys[seeds]), [500 + s for s in seeds],
                        n_envs=n_envs)
     task = ToyTask(env_keys[seeds], n_envs)
     obs = task.x.astype(np.float32)
     history, stats = [], []
-    for _ in range(ticks):
+    for t in range(ticks):
         actions = agent.act(obs)
         history.append(actions)
         next_obs, rewards, terminated, truncated, terminal = task.step(agent.env_actions(actions))
@@ -229,7 +230,8 @@ def run_sac(seeds: list[int], hp: SACHyperparameters, ticks: int, n_envs: int = 
         agent.store(obs, actions, rewards, np.where(done[..., None], terminal, next_obs),
                     terminated)
         if agent.update_due:
-            stats.append(agent.update())
+            mask = None if learning is None else np.array([learning(t, s) for s in seeds])
+            stats.append(agent.update(learning=mask))
         obs = next_obs
     return agent, np.stack(history, axis=1), stats
 
@@ -256,6 +258,34 @@ def test_batch_size_invariance(space, n_envs):
         for update_batch, update_alone in zip(batch_stats, alone_stats):
             for name in update_alone:
                 assert same_bits(update_batch[name][s], update_alone[name][0]), name
+
+
+def test_seeds_outside_learning_cost_nothing_and_the_others_keep_their_bits():
+    """Updates of some seeds only (a workspace of the learning seeds, rebuilt as their number
+    changes): each seed gets the bits it gets alone with the same schedule; a seed outside
+    ``learning`` keeps its parameters and reports NaN losses."""
+    hp = SACHyperparameters(net_arch=[16, 16], batch_size=12, buffer_size=40,
+                            learning_starts=10, train_freq=2, gradient_steps=2,
+                            learning_rate=3e-3, tau=0.1)
+
+    def learning(tick: int, seed: int) -> bool:  # 5, 4, 3 and 2 seeds learning at times
+        return {1: tick < 30, 2: not 20 <= tick < 40, 4: tick < 12 or tick >= 45}.get(seed, True)
+
+    ticks, seeds = 60, [0, 1, 2, 3, 4]
+    batch, batch_actions, batch_stats = run_sac(seeds, hp, ticks, learning=learning)
+    state = batch.state_dict()
+    held = [np.array([not learning(t, s) for s in seeds]) for t in range(ticks)
+            if (t + 1) % hp.train_freq == 0 and (t + 1) * 2 > hp.learning_starts]
+    assert len(held) == len(batch_stats) and {int(h.sum()) for h in held} >= {0, 1, 2, 3}
+    for stats, mask in zip(batch_stats, held):
+        assert np.all(np.isnan(stats["critic_loss"][mask]))
+        assert not np.any(np.isnan(stats["critic_loss"][~mask]))
+    for s in seeds:
+        alone, alone_actions, _ = run_sac([s], hp, ticks,
+                                          learning=lambda t, _s, s=s: learning(t, s))
+        assert same_bits(batch_actions[s], alone_actions[0])
+        for name, value in alone.state_dict().items():
+            assert same_bits(state[name][s], value[0]), name
 
 
 # --- building blocks ------------------------------------------------------------------------

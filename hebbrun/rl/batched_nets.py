@@ -591,6 +591,26 @@ class BatchedAdam:
                 [rows[s] for s in seeds] for rows in (params, exp_avgs, exp_avg_sqs, grads))
         self._kernel(params, grads, exp_avgs, exp_avg_sqs, steps, lr)
 
+    @torch.no_grad()
+    def copy_rows(self, source: BatchedAdam, rows: np.ndarray | None = None,
+                  source_rows: np.ndarray | None = None) -> None:
+        """Moments and step counts of ``source``'s rows ``source_rows`` into this optimizer's
+        rows ``rows`` (None: all rows; same row length)."""
+        for name in ("exp_avg", "exp_avg_sq"):
+            values = getattr(source, name)
+            if source_rows is not None:
+                values = values[torch.from_numpy(source_rows)]
+            target = getattr(self, name)
+            if rows is None:
+                target.copy_(values)
+            else:
+                target[torch.from_numpy(rows)] = values
+        counts = source._counts if source_rows is None else source._counts[source_rows]
+        if rows is None:
+            self._counts[:] = counts
+        else:
+            self._counts[rows] = counts
+
     def numpy_state(self, prefix: str) -> dict[str, np.ndarray]:
         """Moments (S, P) and step counts (S,) as arrays (copies)."""
         return {f"{prefix}exp_avg": self.exp_avg.numpy().copy(),

@@ -68,8 +68,7 @@ drawn in SB3's construction order, so they equal those of SB3's ``SAC(..., seed=
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -242,11 +241,48 @@ class BatchedSAC:
         self.action_low = action_space.low.astype(np.float32)
         self.action_high = action_space.high.astype(np.float32)
 
-        # Parameters. Actor: latent MLP (activation after every layer) and one linear layer
-        # for both heads, the mean (columns :A) and the log std (A:). Critics: both Q nets of
-        # every seed as rows of one bank, row 2s + q = critic q of seed s, so that the twin
-        # critics run as one batched MLP over 2S rows; their targets in a bank of the same
-        # layout.
+        # Entropy coefficient: log alpha per seed (torch's default Adam eps, as SB3) or fixed
+        self.target_entropy = (float(-A) if hp.target_entropy == "auto"
+                               else float(hp.target_entropy))
+        self.learn_ent_coef = isinstance(hp.ent_coef, str)
+        self._build(S)
+        latent = hp.net_arch[-1] if hp.net_arch else self.observation_dim
+        q_sizes = [self.observation_dim + A, *hp.net_arch, 1]
+        self._layer_dims = {f"latent.{i}": (n_in, n_out) for i, (n_in, n_out) in
+                            enumerate(zip([self.observation_dim, *hp.net_arch], hp.net_arch))}
+        self._layer_dims["head.0"] = (latent, A)  # per head
+        self._layer_dims.update({f"q.{i}": (n_in, n_out) for i, (n_in, n_out) in
+                                 enumerate(zip(q_sizes[:-1], q_sizes[1:]))})
+        self._initialise([int(seed) for seed in init_seeds])
+        self.target_params.copy_from(self.critic_params)
+        if self.learn_ent_coef:
+            initial = float(hp.ent_coef[5:]) if hp.ent_coef.startswith("auto_") else 1.0
+            self.ent_params["log_ent_coef"].fill_(math.log(initial))
+        #: where the gradient steps of a subset of the seeds run (:meth:`update`)
+        self._workspace: BatchedSAC | None = None
+
+        self.replay = ReplayBuffer.empty(S, hp.buffer_size, self.n_envs, self.observation_dim,
+                                         A)
+        rows = self.BLOCK_ROWS
+        self.warmup_noise = StreamBlock(rng, "random", (self.n_envs, A), rows)
+        self.action_noise = StreamBlock(rng, "normal", (self.n_envs, A), rows)
+        self.batch_uniforms = StreamBlock(rng, "random", (hp.batch_size,), rows, np.float64)
+        self.batch_noise = StreamBlock(rng, "normal", (2, hp.batch_size, A), rows)
+        self.num_timesteps = 0  # env steps per seed (n_envs per store)
+        self.n_stores = 0  # store() calls (SB3's vec-env steps, for train_freq)
+        #: rewards (S, B) -> the rewards a minibatch trains on (reward normalisation,
+        #: :mod:`hebbrun.rl.normalize`); None: the stored rewards
+        self.reward_scale: Callable[[np.ndarray], np.ndarray] | None = None
+        self.n_updates = 0  # gradient steps so far (SB3's _n_updates)
+
+    def _build(self, S: int) -> None:
+        """Parameters, passes, gradient buffers and optimizers of S seeds (zeros; the
+        layout every instance with these hyperparameters shares)."""
+        hp, A = self.hp, self.action_dim
+        # Actor: latent MLP (activation after every layer) and one linear layer for both
+        # heads, the mean (columns :A) and the log std (A:). Critics: both Q nets of every
+        # seed as rows of one bank, row 2s + q = critic q of seed s, so that the twin critics
+        # run as one batched MLP over 2S rows; their targets in a bank of the same layout.
         latent = hp.net_arch[-1] if hp.net_arch else self.observation_dim
         actor_shapes = {**mlp_shapes("latent", [self.observation_dim, *hp.net_arch]),
                         **mlp_shapes("head", [latent, 2 * A])}
@@ -278,43 +314,55 @@ class BatchedSAC:
         self._critic_pieces = self.critic_net.grad_pieces() + _padding(self.critic_params)
         self._step_buffers: dict[int, _StepViews] = {}
         self._ones_cache: dict[torch.Size, torch.Tensor] = {}
-        self._layer_dims = {f"latent.{i}": (n_in, n_out) for i, (n_in, n_out) in
-                            enumerate(zip([self.observation_dim, *hp.net_arch], hp.net_arch))}
-        self._layer_dims["head.0"] = (latent, A)  # per head
-        self._layer_dims.update({f"q.{i}": (n_in, n_out) for i, (n_in, n_out) in
-                                 enumerate(zip(q_sizes[:-1], q_sizes[1:]))})
-        self._initialise([int(seed) for seed in init_seeds])
-        self.target_params.copy_from(self.critic_params)
         self.actor_optimizer = BatchedAdam(self.actor_params.flat, eps=hp.adam_eps)
         self.critic_optimizer = BatchedAdam(self.critic_params.flat, eps=hp.adam_eps)
-
-        # Entropy coefficient: log alpha per seed and its Adam (torch's default eps, as SB3)
-        self.target_entropy = (float(-A) if hp.target_entropy == "auto"
-                               else float(hp.target_entropy))
-        self.learn_ent_coef = isinstance(hp.ent_coef, str)
         if self.learn_ent_coef:
-            initial = float(hp.ent_coef[5:]) if hp.ent_coef.startswith("auto_") else 1.0
             self.ent_params = ParameterBank(S, {"log_ent_coef": (1,)}, align=ADAM_ALIGN)
-            self.ent_params["log_ent_coef"].fill_(math.log(initial))
             self.ent_optimizer = BatchedAdam(self.ent_params.flat)
             self._ent_grad = torch.zeros_like(self.ent_params.flat)
         else:
             self.ent_coef_value = float(hp.ent_coef)
             self._fixed_ent_coef = torch.full((S, 1), self.ent_coef_value)
 
-        self.replay = ReplayBuffer.empty(S, hp.buffer_size, self.n_envs, self.observation_dim,
-                                         A)
-        rows = self.BLOCK_ROWS
-        self.warmup_noise = StreamBlock(rng, "random", (self.n_envs, A), rows)
-        self.action_noise = StreamBlock(rng, "normal", (self.n_envs, A), rows)
-        self.batch_uniforms = StreamBlock(rng, "random", (hp.batch_size,), rows, np.float64)
-        self.batch_noise = StreamBlock(rng, "normal", (2, hp.batch_size, A), rows)
-        self.num_timesteps = 0  # env steps per seed (n_envs per store)
-        self.n_stores = 0  # store() calls (SB3's vec-env steps, for train_freq)
-        #: rewards (S, B) -> the rewards a minibatch trains on (reward normalisation,
-        #: :mod:`hebbrun.rl.normalize`); None: the stored rewards
-        self.reward_scale: Callable[[np.ndarray], np.ndarray] | None = None
-        self.n_updates = 0  # gradient steps so far (SB3's _n_updates)
+    def _subset_workspace(self, n: int) -> BatchedSAC:
+        """A BatchedSAC of n seeds with this one's layout and hyperparameters, without
+        streams, replay or initial parameters: where the gradient steps of n of the seeds run
+        (:meth:`update`). The last one is kept for the next update of n seeds."""
+        workspace = self._workspace
+        if workspace is None or workspace.n_seeds != n:
+            workspace = object.__new__(BatchedSAC)
+            for name in ("hp", "observation_dim", "action_dim", "target_entropy",
+                         "learn_ent_coef"):
+                setattr(workspace, name, getattr(self, name))
+            workspace.n_seeds = n
+            workspace._build(n)
+            self._workspace = workspace
+        return workspace
+
+    @torch.no_grad()
+    def _copy_seeds(self, workspace: BatchedSAC, seeds: np.ndarray, back: bool) -> None:
+        """What a gradient step changes of seeds ``seeds`` (actor, critics at rows 2s and
+        2s + 1, target critics, entropy coefficient, their Adam states) into ``workspace``
+        (its seed i is ``seeds[i]``), or with ``back`` from it into their rows."""
+        pairs = np.stack([2 * seeds, 2 * seeds + 1], axis=1).reshape(-1)
+        groups = [(self.actor_params, workspace.actor_params, self.actor_optimizer,
+                   workspace.actor_optimizer, seeds),
+                  (self.critic_params, workspace.critic_params, self.critic_optimizer,
+                   workspace.critic_optimizer, pairs),
+                  (self.target_params, workspace.target_params, None, None, pairs)]
+        if self.learn_ent_coef:
+            groups.append((self.ent_params, workspace.ent_params, self.ent_optimizer,
+                           workspace.ent_optimizer, seeds))
+        for mine, theirs, my_adam, their_adam, rows in groups:
+            index = torch.from_numpy(rows)
+            if back:
+                mine.flat[index] = theirs.flat
+                if my_adam is not None and their_adam is not None:
+                    my_adam.copy_rows(their_adam, rows=rows)
+            else:
+                theirs.flat.copy_(mine.flat[index])
+                if my_adam is not None and their_adam is not None:
+                    their_adam.copy_rows(my_adam, source_rows=rows)
 
     def _sb3_layout(self) -> list[_Sb3Layer]:
         """Where SB3's linear layers live here, in SB3's construction order: the actor's
@@ -533,7 +581,8 @@ class BatchedSAC:
             batch[4] = self.reward_scale(batch[4]).astype(np.float32)
         return [torch.from_numpy(array) for array in batch]
 
-    def update(self, gradient_steps: int | None = None) -> dict[str, np.ndarray]:
+    def update(self, gradient_steps: int | None = None,
+               learning: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """SB3's ``SAC.train``: ``gradient_steps`` (default: the hyperparameter's) gradient
         steps of every seed on its own replay minibatches.
 
@@ -543,9 +592,18 @@ class BatchedSAC:
         actor's loss ``mean(alpha log pi - min_i Q_i)`` with the updated critics and Adam
         step, the targets' Polyak update every ``target_update_interval`` steps.
 
+        Args:
+            gradient_steps: steps of this update; None: the hyperparameter's.
+            learning: (S,) bool, the seeds that learn (None: all). The others keep their
+                parameters, targets, entropy coefficient and Adam states, and cost nothing:
+                the steps run on a workspace of the learning seeds alone (the same bits as in
+                a batch of every seed, since no computation mixes seeds). Streams and
+                counters advance for every seed (lockstep).
+
         Returns:
             Per-seed (S,) float64 means over the steps: ``critic_loss``, ``actor_loss``,
-            ``ent_coef`` and (with a learned coefficient) ``ent_coef_loss``.
+            ``ent_coef`` and (with a learned coefficient) ``ent_coef_loss``; NaN for the
+            seeds outside ``learning``.
         """
         hp = self.hp
         if gradient_steps is None:
@@ -554,18 +612,35 @@ class BatchedSAC:
         if self.replay.size == 0:
             raise RuntimeError("the replay buffers are empty")
         S = self.n_seeds
+        learning = (np.ones(S, dtype=bool) if learning is None
+                    else np.asarray(learning, dtype=bool).reshape(S))
+        seeds = np.flatnonzero(learning)
+        everyone = seeds.size == S
+        worker = self
+        if not everyone and seeds.size:
+            worker = self._subset_workspace(seeds.size)
+            self._copy_seeds(worker, seeds, back=False)
         sums = {name: np.zeros(S) for name in ("critic_loss", "actor_loss", "ent_coef",
                                                 "ent_coef_loss")}
         for step in range(gradient_steps):
-            obs, actions, next_obs, dones, rewards = self._sample()
+            batch = self._sample()
             noise = torch.from_numpy(self.batch_noise.next())
-            losses = self.gradient_step(obs, actions, next_obs, dones, rewards, noise[:, 0],
-                                        noise[:, 1], update_target=step
-                                        % hp.target_update_interval == 0)
+            if not seeds.size:
+                continue  # the draws above keep every stream in lockstep
+            if not everyone:
+                rows = torch.from_numpy(seeds)
+                batch, noise = [part[rows] for part in batch], noise[rows]
+            obs, actions, next_obs, dones, rewards = batch
+            losses = worker.gradient_step(obs, actions, next_obs, dones, rewards, noise[:, 0],
+                                          noise[:, 1], update_target=step
+                                          % hp.target_update_interval == 0)
             for name, value in losses.items():
-                sums[name] += value
+                sums[name][seeds] += value
+        if not everyone and seeds.size:
+            self._copy_seeds(worker, seeds, back=True)
         self.n_updates += gradient_steps
-        stats = {name: value / max(gradient_steps, 1) for name, value in sums.items()}
+        stats = {name: np.where(learning, value / max(gradient_steps, 1), np.nan)
+                 for name, value in sums.items()}
         if not self.learn_ent_coef:
             del stats["ent_coef_loss"]
         return stats
@@ -743,37 +818,6 @@ class BatchedSAC:
                 target[:, :size] = value
         else:
             replay.pos, replay.full = 0, False
-
-    @contextmanager
-    def seeds_held(self, held: np.ndarray) -> Iterator[None]:
-        """Within the block, updates leave the ``held`` seeds' ((S,) bool) parameters, target
-        critics, entropy coefficient and Adam states as they were (seeds whose learning is
-        off while their batch-mates learn); the streams and counters advance for all."""
-        seeds = np.flatnonzero(np.asarray(held, dtype=bool))
-        if seeds.size == 0:
-            yield
-            return
-        pairs = np.stack([2 * seeds, 2 * seeds + 1], axis=1).reshape(-1)
-        groups = [(self.actor_params.flat, self.actor_optimizer, seeds),
-                  (self.critic_params.flat, self.critic_optimizer, pairs),
-                  (self.target_params.flat, None, pairs)]
-        if self.learn_ent_coef:
-            groups.append((self.ent_params.flat, self.ent_optimizer, seeds))
-        rows = [torch.from_numpy(index) for _, _, index in groups]
-        saved = [(flat[r].clone(), None if opt is None else
-                  (opt.exp_avg[r].clone(), opt.exp_avg_sq[r].clone(), opt._counts[index].copy()))
-                 for (flat, opt, index), r in zip(groups, rows, strict=True)]
-        try:
-            yield
-        finally:
-            with torch.no_grad():
-                for (flat, opt, index), r, (params, moments) in zip(groups, rows, saved,
-                                                                   strict=True):
-                    flat[r] = params
-                    if opt is not None:
-                        opt.exp_avg[r] = moments[0]
-                        opt.exp_avg_sq[r] = moments[1]
-                        opt._counts[index] = moments[2]
 
     def _blocks(self) -> dict[str, StreamBlock]:
         return {"warmup_noise": self.warmup_noise, "action_noise": self.action_noise,

@@ -8,8 +8,8 @@ the seed's replay buffer, and every ``train_freq`` ticks ``gradient_steps`` grad
 run. A car-protocol episode end is a truncation, never a termination (the car's dynamics never
 end), so every target bootstraps (SB3's ``handle_timeout_termination``) and an episode end
 changes nothing for SAC. Seeds whose learning is off while their batch-mates learn keep their
-parameters through the updates (``BatchedSAC.seeds_held``); their transitions (off-policy data)
-still enter their replay buffers.
+parameters and cost no gradient step (``BatchedSAC.update(learning=...)``); their transitions
+(off-policy data) still enter their replay buffers.
 
 Randomness from the seeds' counter-based streams, initial parameters from ``rng.keys mod
 2**31``: a seed's CSVs do not depend on its batch-mates. The saved state of a seed is its
@@ -130,8 +130,7 @@ class BatchedSACLearner(Learner):
         agent.store(obs, actions, rewards, next_obs, np.zeros((B, 1), dtype=bool))
         self._pending = None
         if agent.update_due:
-            with agent.seeds_held(~np.asarray(learning, dtype=bool)):
-                agent.update()
+            agent.update(learning=learning)
 
     def end_episode(self, mask: np.ndarray | None = None) -> None:
         """The masked seeds' running returns restart (VecNormalize at an episode end)."""
