@@ -222,21 +222,23 @@ class BatchedPPOLearner(Learner):
         actor's parameters (those of the moment training stopped, for a stopped seed)."""
         import torch
 
-        from hebbrun.rl.batched_nets import BatchedMLP
+        from hebbrun.rl.batched_nets import BackpropMLP
 
         params = self.state_dict()
         layers = sum(1 for key in params if key.startswith("params.actor.")
                      and key.endswith(".weight"))
-        actor = BatchedMLP([torch.from_numpy(params[f"params.actor.{i}.weight"])
-                            for i in range(layers)],
-                           [torch.from_numpy(params[f"params.actor.{i}.bias"])
-                            for i in range(layers)], self.agent.hp.activation)
+        # the inference pass with its buffers made once: a frozen drive is thousands of
+        # ticks of small products, where allocations would cost more than the arithmetic
+        actor = BackpropMLP([torch.from_numpy(params[f"params.actor.{i}.weight"])
+                             for i in range(layers)],
+                            [torch.from_numpy(params[f"params.actor.{i}.bias"])
+                             for i in range(layers)], self.agent.hp.activation)
         agent, B = self.agent, self.batch_size
 
         def act(observations: np.ndarray) -> np.ndarray:
             obs = np.ascontiguousarray(observations, dtype=np.float32).reshape(B, 1, -1)
             with torch.no_grad():
-                out = actor(torch.from_numpy(obs))[:, 0]
+                out = actor.forward(torch.from_numpy(obs), train=False)[:, 0]
             if agent.discrete:
                 return torch.argmax(out, dim=-1).numpy()
             return agent.env_actions(out.numpy())
