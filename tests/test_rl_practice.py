@@ -223,8 +223,15 @@ def test_versus_presets_hold_the_like_for_like_arms(preset):
     tuned = compose_cfg(["agent=ppo_car_tuned"]).agent
     assert arms.ppo.agent == tuned and list(tuned.net_arch_pi) == [128, 128]
     assert tuned.n_steps == 256 and tuned.learning_rate == pytest.approx(1.0543e-3, rel=1e-4)
-    assert arms.sac.agent == compose_cfg(["agent=sac_car_tuned"]).agent
-    assert arms.sac.agent.name == "sac" and arms.sac.agent.train_freq == 2
+    # versus_car_laps: the first SAC study's best (runs of 500,000 ticks; docs/versus.md)
+    sac = {"versus_car": "sac_car_tuned", "versus_car_laps": "sac_car_tuned_small"}[preset]
+    assert arms.sac.agent == compose_cfg([f"agent={sac}"]).agent
+    assert arms.sac.agent.name == "sac"
+    if preset == "versus_car":
+        assert arms.sac.agent.train_freq == 1 and list(arms.sac.agent.net_arch) == [256, 256]
+        assert arms.sac.agent.learning_rate == pytest.approx(5.0797e-4, rel=1e-4)
+    else:
+        assert arms.sac.agent.train_freq == 2 and list(arms.sac.agent.net_arch) == [64, 64]
 
 
 @pytest.mark.parametrize("preset, agent", [("tune_ppo_car", "ppo"), ("tune_sac_car", "sac")])

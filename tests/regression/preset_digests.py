@@ -61,6 +61,14 @@ SCALE = {
 
 CAR_PROTOCOLS = ("laps", "train_eval", "convergence", "crash_count")
 
+#: what a preset's digest run reduces beyond its protocol's scale: versus_car's SAC arm
+#: (agent=sac_car_tuned: 256-256 networks, minibatches of 256, a gradient step every tick)
+#: would cost 1-2 minutes per label even at the reduced scale; at 64-64, 64 and every 4 ticks
+#: it runs the same code in seconds
+SMALLER_ARMS = ["arms.sac.agent.net_arch=[64,64]", "arms.sac.agent.batch_size=64",
+                "arms.sac.agent.train_freq=4"]
+PRESET_SCALE = {"versus_car": SMALLER_ARMS}
+
 #: option variants beyond the presets: (label, preset or None, extra overrides)
 VARIANTS = [
     ("laps_original+equation", "laps_original", ["modulation.variant=equation"]),
@@ -104,7 +112,7 @@ def cases() -> list[tuple[str, str, list[str]]]:
         protocol = str(compose_cfg(preset, extra).protocol.name)
         if protocol not in SCALE:
             raise SystemExit(f"no reduced scale for protocol '{protocol}' (preset {preset})")
-        base = [*extra, *SCALE[protocol]]
+        base = [*extra, *SCALE[protocol], *PRESET_SCALE.get(str(preset), [])]
         if protocol in CAR_PROTOCOLS:
             expanded.append((f"{label}@cross", preset, [*base, "env.track=cross"]))
             if label == preset:  # the original map (recorded from the original RAAHN XMap file)

@@ -7,9 +7,11 @@
 # minus 10 per crash and 1 per blocked tick (tuned on `cross`, docs/versus.md).
 # Like for like (the reward only): global_reward (controls 2), global_reward_steering
 # (agent raahn with the global-reward modulation, controls 1), ppo (agent=ppo_car_tuned),
-# ppo_linear (agent=ppo_car_linear), sac (agent=sac_car_tuned): the RL arms with the best
+# ppo_linear (agent=ppo_car_linear), sac (agent=sac_car_tuned_small): the RL arms with the best
 # settings of the studies tune_ppo_car / tune_sac_car, which searched with crash_count's
-# reward, not this protocol's. Privileged information (the suffix _feeler): hebbian_feeler and
+# reward, not this protocol's. SAC's is the first study's best (64-64 networks, a gradient
+# step every 2 ticks), not the finished study's (agent=sac_car_tuned, versus_car's): at
+# 500,000 ticks per run that one would cost an estimated 18 CPU-hours for 20 runs. Privileged information (the suffix _feeler): hebbian_feeler and
 # raahn_feeler learn from wall avoidance (MSc eq. 2-13), which reads the feeler.
 defaults:
   - /agent@arms.hebbian_feeler.agent: hebbian
@@ -24,7 +26,7 @@ defaults:
   - /modulation@arms.ppo.modulation: none
   - /agent@arms.ppo_linear.agent: ppo_car_linear
   - /modulation@arms.ppo_linear.modulation: none
-  - /agent@arms.sac.agent: sac_car_tuned
+  - /agent@arms.sac.agent: sac_car_tuned_small
   - /modulation@arms.sac.modulation: none
   - override /protocol: laps
 
