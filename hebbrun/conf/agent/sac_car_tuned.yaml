@@ -9,14 +9,14 @@
 # 69.2 (mean, seed 1) for the untuned agent=sac_car. SB3's network and minibatch sizes with a
 # gradient step every tick: about 18 times the CPU of sac_car_tuned_small. The algorithm and
 # every key: the schema (SACConfig, hebbrun/agents/sac/config.py); this file overrides what
-# differs (target_entropy auto and normalize_reward false are the schema's defaults).
+# differs (a gradient step every tick, target_entropy auto and normalize_reward false are the
+# schema's defaults).
 defaults:
   - sac_schema
   - _self_
 name: sac
 learning_rate: 5.079726422202775e-4
 batch_size: 256
-train_freq: 1
 ent_coef: auto_0.1
 gamma: 0.995
 net_arch: [256, 256]
