@@ -11,8 +11,10 @@
 # settings of the studies tune_ppo_car / tune_sac_car, which searched with crash_count's
 # reward, not this protocol's. SAC's is the first study's best (64-64 networks, a gradient
 # step every 2 ticks), not the finished study's (agent=sac_car_tuned, versus_car's): at
-# 500,000 ticks per run that one would cost an estimated 18 CPU-hours for 20 runs. Privileged information (the suffix _feeler): hebbian_feeler and
-# raahn_feeler learn from wall avoidance (MSc eq. 2-13), which reads the feeler.
+# 500,000 ticks per run that one would cost about 32 CPU-hours for 20 runs (87 seed-ticks per
+# CPU-second in versus_car, docs/versus.md). Privileged information (the suffix _feeler):
+# hebbian_feeler and raahn_feeler learn from wall avoidance (MSc eq. 2-13), which reads the
+# feeler.
 defaults:
   - /agent@arms.hebbian_feeler.agent: hebbian
   - /modulation@arms.hebbian_feeler.modulation: wall_avoidance
