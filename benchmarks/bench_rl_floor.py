@@ -23,8 +23,11 @@ CPU-second (pendulum: env steps per CPU-second summed over the seeds), at S seed
 
 Shapes are those of the benchmarked learners: ``ppo_car_online`` conf/agent/ppo_car.yaml
 (11 inputs, [64, 64] tanh actor with one output and critic, batch 64, 10 epochs);
-``sac_car_online`` conf/agent/sac_car.yaml ([64, 64] ReLU, batch 64, one step per 4 ticks) and
-``sac_car_online_train_freq_1`` (one per tick); ``ppo_pendulum_training`` conf/agent/ppo.yaml
+``sac_car_online`` conf/agent/sac_car.yaml ([64, 64] ReLU, batch 64, one step per 4 ticks),
+``sac_car_online_train_freq_1`` (one per tick) and ``sac_car_tuned_online``
+conf/agent/sac_car_tuned.yaml (versus_car's SAC arm: [256, 256], batch 256, one step per tick;
+no throughput target was set for it, its floor bounds the preset's wall time);
+``ppo_pendulum_training`` conf/agent/ppo.yaml
 (6 inputs, two logits, batch 256, 10 epochs). A row whose floor lies below its target says
 that no implementation of this algorithm at these settings with torch's batched products on
 this CPU reaches the target: only fewer epochs or gradient steps, smaller batches of work or
@@ -54,7 +57,8 @@ from hebbrun.rl.batched_nets import BackpropMLP  # noqa: E402
 BATCHES = (1, 20, 100)
 #: the learner benchmarks' targets at S = 20 (benchmarks/bench_rl.py)
 TARGETS = {"ppo_car_online": 40_000.0, "sac_car_online": 10_000.0,
-           "sac_car_online_train_freq_1": 10_000.0, "ppo_pendulum_training": 50_000.0}
+           "sac_car_online_train_freq_1": 10_000.0, "ppo_pendulum_training": 50_000.0,
+           "sac_car_tuned_online": None}
 
 
 class Passes:
@@ -100,11 +104,12 @@ def ppo_step(n_inputs: int, n_actions: int, batch: int) -> Callable[[int], Calla
     return make
 
 
-def sac_step(n_inputs: int, n_actions: int, batch: int) -> Callable[[int], Callable[[], None]]:
+def sac_step(n_inputs: int, n_actions: int, batch: int,
+             hidden: tuple[int, ...] = (64, 64)) -> Callable[[int], Callable[[], None]]:
     def make(S: int) -> Callable[[], None]:
         # SAC's networks are ReLU MLPs (SB3's default, conf/agent/sac_car.yaml)
-        actor = Passes(S, batch, [n_inputs, 64, 64, 2 * n_actions], "relu")  # mean, log-std
-        critics = Passes(2 * S, batch, [n_inputs + n_actions, 64, 64, 1], "relu")  # twin
+        actor = Passes(S, batch, [n_inputs, *hidden, 2 * n_actions], "relu")  # mean, log-std
+        critics = Passes(2 * S, batch, [n_inputs + n_actions, *hidden, 1], "relu")  # twin
 
         def step() -> None:
             actor.forward()  # at the next observations, for the targets
@@ -123,6 +128,8 @@ FLOORS = [
     Floor("ppo_car_online", ppo_step(11, 1, 64), ticks_per_step=64 / 10),
     Floor("sac_car_online", sac_step(11, 1, 64), ticks_per_step=4.0),
     Floor("sac_car_online_train_freq_1", sac_step(11, 1, 64), ticks_per_step=1.0),
+    # versus_car's SAC arm (conf/agent/sac_car_tuned.yaml): SB3's sizes, a step every tick
+    Floor("sac_car_tuned_online", sac_step(11, 1, 256, (256, 256)), ticks_per_step=1.0),
     Floor("ppo_pendulum_training", ppo_step(6, 2, 256), ticks_per_step=256 / 10),
 ]
 
@@ -156,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
         for S in (int(b) for b in args.batches.split(",")):
             seconds = seconds_per_call(floor.step(S), 0.05 if args.quick else 0.5)
             value = S * floor.ticks_per_step / seconds
-            target = TARGETS[floor.name] if S == 20 else None
+            target = TARGETS[floor.name] if S == 20 else None  # None: no target was set
             rows.append({"benchmark": f"floor_{floor.name}", "batch": S, "value": value,
                          "unit": "seed-ticks/s per CPU-second, upper bound",
                          "step_ms": seconds * 1e3, "target": target,
