@@ -284,8 +284,9 @@ class ToyTask:
 
 
 def run_ppo(seeds: list[int], hp: PPOHyperparameters, discrete: bool, ticks: int,
-            n_envs: int = 2, obs_dim: int = 4, action_dim: int = 2):
-    """Seeds `seeds` (indices into one key/init-seed table) trained as one batch."""
+            n_envs: int = 2, obs_dim: int = 4, action_dim: int = 2, frozen=None):
+    """Seeds `seeds` (indices into one key/init-seed table) trained as one batch.
+    ``frozen``: (update number, seed) -> whether the seed sits that update out."""
     all_keys, env_keys = keys(8), keys(8, offset=100)
     space = (gym.spaces.Discrete(3) if discrete
              else gym.spaces.Box(-0.5, 0.5, (action_dim,), np.float32))
@@ -303,7 +304,8 @@ def run_ppo(seeds: list[int], hp: PPOHyperparameters, discrete: bool, ticks: int
         starts = terminated | truncated
         obs = next_obs
         if agent.rollout_full:
-            stats.append(agent.update(obs, starts))
+            mask = None if frozen is None else np.array([frozen(len(stats), s) for s in seeds])
+            stats.append(agent.update(obs, starts, frozen=mask))
     return agent, np.stack(history, axis=1), stats
 
 
@@ -330,6 +332,41 @@ def test_batch_size_invariance(discrete, target_kl):
             steps_taken.add(int(update_alone["n_minibatch_steps"][0]))
     if target_kl is not None:
         assert len(steps_taken) > 1, "target_kl should stop seeds at different steps"
+
+
+@pytest.mark.parametrize("discrete, net_arch_vf", [(False, [16, 16]), (True, [8])])
+def test_frozen_seeds_cost_nothing_and_the_others_keep_their_bits(discrete, net_arch_vf):
+    """Updates of some seeds only (a workspace of the learning seeds, rebuilt as their number
+    changes): each seed gets the bits it gets alone with the same schedule, statistics and
+    all; a frozen seed keeps its parameters, Adam state and step count, takes no minibatch
+    step and reports NaN losses."""
+    hp = PPOHyperparameters(n_steps=12, batch_size=6, n_epochs=2, learning_rate=3e-3,
+                            net_arch_pi=[16, 16], net_arch_vf=net_arch_vf, ent_coef=0.01)
+
+    def frozen(update: int, seed: int) -> bool:  # 5, 4, 2 and 0 seeds learning at times
+        return {1: update in (1, 2, 5), 2: update in (2, 3, 5), 4: update in (2, 5)}.get(
+            seed, update == 5)
+
+    ticks, seeds = 6 * 12 + 1, [0, 1, 2, 3, 4]
+    batch, batch_actions, batch_stats = run_ppo(seeds, hp, discrete, ticks, frozen=frozen)
+    assert batch.nets.fused == (net_arch_vf == [16, 16])
+    held = [np.array([frozen(u, s) for s in seeds]) for u in range(len(batch_stats))]
+    assert [int(h.sum()) for h in held] == [0, 1, 3, 1, 0, 5]
+    for stats, mask in zip(batch_stats, held):
+        assert np.all(np.isnan(stats["pg_loss"][mask]))
+        assert not np.any(np.isnan(stats["pg_loss"][~mask]))
+        assert np.all(stats["n_minibatch_steps"][mask] == 0)
+        assert np.all(stats["n_minibatch_steps"][~mask] == 8)  # 24 samples / 6 x 2 epochs
+    state = batch.state_dict()
+    for s in seeds:
+        alone, alone_actions, alone_stats = run_ppo([s], hp, discrete, ticks,
+                                                    frozen=lambda u, _s, s=s: frozen(u, s))
+        assert same_bits(batch_actions[s], alone_actions[0])
+        for name, value in alone.state_dict().items():
+            assert same_bits(state[name][s], value[0]), name
+        for update_batch, update_alone in zip(batch_stats, alone_stats):
+            for name in update_alone:
+                assert same_bits(update_batch[name][s], update_alone[name][0]), name
 
 
 @pytest.mark.parametrize("discrete, action_dim, net_arch_vf, n_envs", [

@@ -26,7 +26,9 @@ Cost. No autograd: the networks' forward and backward passes are written by hand
 (:meth:`BatchedPPO._loss_gradients`), so a minibatch step is about 75 torch calls for all seeds
 (autograd's graph: about 300): per layer a ``baddbmm`` forward, two ``bmm`` and a sum
 backward, then one ``cat`` of the gradients, the per-seed norm clipping and one fused Adam
-call. The statistics SB3 logs are computed once per update from a per-sample record. The
+call. Seeds that do not learn from a rollout (``update(frozen=...)``: paused, or already
+stopped) cost no minibatch step: the update runs on a workspace of the others alone. The
+statistics SB3 logs are computed once per update from a per-sample record. The
 numbers are SB3's to float rounding (the tests compare losses, gradients and parameters at
 1e-5).
 
@@ -329,6 +331,11 @@ class _UpdateRecord:
                    np.zeros(per_step, dtype=bool), np.zeros(per_step, dtype=bool))
 
 
+#: the statistics of :meth:`BatchedPPO.update` that are NaN for a seed that did not learn
+_UPDATE_STATISTICS = ("pg_loss", "value_loss", "entropy_loss", "clip_fraction", "approx_kl",
+                      "loss", "grad_norm")
+
+
 def _gather(samples: torch.Tensor, order: torch.Tensor) -> torch.Tensor:
     """``samples[s, order[s]]`` for every seed s: samples (S, N, ...), order (S, N)."""
     index = order.view(*order.shape, *([1] * (samples.dim() - 2))).expand(samples.shape)
@@ -421,19 +428,11 @@ class BatchedPPO:
         else:
             raise ValueError(f"action space must be Discrete or a 1-D Box, got {action_space}")
 
-        # Parameters: actor MLP (its last layer is SB3's action_net), critic MLP (its last
-        # layer is value_net), log_std; one bank, as SB3 has one optimizer for all of them.
+        self._build(S)
         pi_sizes = [self.observation_dim, *hp.net_arch_pi, self.action_dim]
         vf_sizes = [self.observation_dim, *hp.net_arch_vf, 1]
-        self.nets = ActorCritic(S, self.observation_dim, self.action_dim, hp.net_arch_pi,
-                                hp.net_arch_vf, hp.activation, log_std=not self.discrete)
-        self.params = self.nets.params
-        # reference networks on the same parameters (forward only): policy snapshots
-        self.actor = BatchedMLP.from_bank(self.params, "actor", hp.activation)
-        self.critic = BatchedMLP.from_bank(self.params, "critic", hp.activation)
-        self.log_std = None if self.discrete else self.params["log_std"]
         self._initialise(pi_sizes, vf_sizes, [int(seed) for seed in init_seeds])
-        self.optimizer = BatchedAdam(self.params.flat, eps=hp.adam_eps)
+        self._workspace: BatchedPPO | None = None  # see _subset_workspace
 
         self.rollout = Rollout.empty(S, hp.n_steps, self.n_envs, self.observation_dim,
                                      self.action_dim, self.discrete)
@@ -445,6 +444,46 @@ class BatchedPPO:
         self.num_timesteps = 0  # env steps per seed so far (n_envs per store)
         # epochs of updates per seed (SB3's _n_updates; fewer for a seed stopped by target_kl)
         self.n_updates = np.zeros(S, dtype=np.int64)
+
+    def _build(self, S: int) -> None:
+        """Networks, parameters and optimizer of S seeds (zeros; the layout every instance
+        with these hyperparameters shares)."""
+        hp = self.hp
+        # Parameters: actor MLP (its last layer is SB3's action_net), critic MLP (its last
+        # layer is value_net), log_std; one bank, as SB3 has one optimizer for all of them.
+        self.nets = ActorCritic(S, self.observation_dim, self.action_dim, hp.net_arch_pi,
+                                hp.net_arch_vf, hp.activation, log_std=not self.discrete)
+        self.params = self.nets.params
+        # reference networks on the same parameters (forward only): policy snapshots
+        self.actor = BatchedMLP.from_bank(self.params, "actor", hp.activation)
+        self.critic = BatchedMLP.from_bank(self.params, "critic", hp.activation)
+        self.log_std = None if self.discrete else self.params["log_std"]
+        self.optimizer = BatchedAdam(self.params.flat, eps=hp.adam_eps)
+
+    def _subset_workspace(self, n: int) -> BatchedPPO:
+        """A BatchedPPO of n seeds with this one's layout and hyperparameters, without
+        streams, rollout or initial parameters: where the update of n of the seeds runs
+        (:meth:`update`). The last one is kept for the next update of n seeds."""
+        workspace = self._workspace
+        if workspace is None or workspace.n_seeds != n:
+            workspace = object.__new__(BatchedPPO)
+            for name in ("hp", "observation_dim", "action_dim", "discrete"):
+                setattr(workspace, name, getattr(self, name))
+            workspace.n_seeds = n
+            workspace._build(n)
+            self._workspace = workspace
+        return workspace
+
+    @torch.no_grad()
+    def _copy_seeds(self, workspace: BatchedPPO, seeds: np.ndarray, back: bool) -> None:
+        """Seeds ``seeds``' parameters and Adam states into ``workspace`` (its seed i is
+        ``seeds[i]``), or with ``back`` from it into their rows."""
+        if back:
+            self.params.flat[torch.from_numpy(seeds)] = workspace.params.flat
+            self.optimizer.copy_rows(workspace.optimizer, rows=seeds)
+        else:
+            workspace.params.flat.copy_(self.params.flat[torch.from_numpy(seeds)])
+            workspace.optimizer.copy_rows(self.optimizer, source_rows=seeds)
 
     def _sb3_layer_names(self) -> list[tuple[str, str, float]]:
         """(our layer, SB3's module, orthogonal gain) in SB3's construction order: the actor's
@@ -715,9 +754,11 @@ class BatchedPPO:
             last_observations: (S, n_envs, obs_dim) the observations after the rollout's
                 last step.
             last_dones: (S, n_envs) whether that step ended its episode.
-            frozen: (S,) bool, seeds that do not learn from this rollout (their parameters,
-                Adam moments and step counts stay; the draws are the same, so the others'
-                numbers do not depend on it).
+            frozen: (S,) bool, seeds that do not learn from this rollout: their parameters,
+                Adam moments and step counts stay, and they cost no minibatch step (the
+                steps run on a workspace of the other seeds alone, with the same bits as in
+                a batch of every seed). The draws are the same, so the others' numbers do not
+                depend on it.
 
         Returns:
             Per-seed (S,) float64 statistics, SB3's logger values: ``pg_loss``,
@@ -725,7 +766,8 @@ class BatchedPPO:
             the seed trained on), ``approx_kl`` (mean over its last epoch), ``loss`` (its last
             minibatch), ``explained_variance``; and ``grad_norm`` (mean norm before clipping
             over the seed's steps), ``n_minibatch_steps`` (steps taken, fewer with
-            ``target_kl``), ``learning_rate``.
+            ``target_kl``, 0 when frozen), ``learning_rate``. A frozen seed's losses,
+            ``clip_fraction``, ``approx_kl`` and ``grad_norm`` are NaN.
         """
         hp = self.hp
         rollout = self.rollout
@@ -733,7 +775,6 @@ class BatchedPPO:
             raise RuntimeError(f"the rollout holds {rollout.pos} of {hp.n_steps} steps")
         S = self.n_seeds
         N = hp.n_steps * self.n_envs
-        B = hp.batch_size
 
         # 1. Generalized Advantage Estimation over the rollout (Schulman et al. 2016)
         last_values = self.predict_values(last_observations)
@@ -750,9 +791,52 @@ class BatchedPPO:
         data = [samples(rollout.actions), samples(rollout.values), samples(rollout.log_probs),
                 samples(advantages), samples(returns)]
         # every epoch's minibatch order from one lockstep draw: always n_epochs orders, so
-        # that the number of draws does not depend on early stops (target_kl)
+        # that the number of draws does not depend on early stops (target_kl) or frozen seeds
         orders = np.argsort(self.rng.random((hp.n_epochs, N)), axis=-1, kind="stable")
         lr = self.learning_rate_now()
+
+        # 3. the minibatch steps of the seeds that learn; frozen ones cost nothing: the steps
+        # run on a workspace of the others alone (the same bits, no computation mixes seeds)
+        learning = (np.ones(S, dtype=bool) if frozen is None
+                    else ~np.asarray(frozen, dtype=bool).reshape(S))
+        seeds = np.flatnonzero(learning)
+        stats = {name: np.full(S, np.nan) for name in _UPDATE_STATISTICS}
+        stats["n_minibatch_steps"] = np.zeros(S)
+        if seeds.size:
+            worker = self
+            if seeds.size < S:
+                worker = self._subset_workspace(seeds.size)
+                self._copy_seeds(worker, seeds, back=False)
+                rows = torch.from_numpy(seeds)
+                observations, data = observations[rows], [tensor[rows] for tensor in data]
+                orders = orders[seeds]
+            record, epochs = worker._train_epochs(observations, data, orders, lr)
+            if worker is not self:
+                self._copy_seeds(worker, seeds, back=True)
+            self.n_updates[seeds] += epochs
+            for name, value in worker._statistics(record, N).items():
+                stats[name][seeds] = value
+        stats["explained_variance"] = explained_variance(rollout.values.reshape(S, -1),
+                                                         returns.reshape(S, -1))
+        stats["learning_rate"] = np.full(S, lr)
+        rollout.pos = 0
+        return stats
+
+    def _train_epochs(self, observations: torch.Tensor, data: list[torch.Tensor],
+                      orders: np.ndarray, lr: float) -> tuple[_UpdateRecord, np.ndarray]:
+        """SB3's ``train`` loop for every seed of this instance: ``n_epochs`` passes of
+        minibatch steps over the samples (S, N, ...) (``data``: actions, values,
+        log-probabilities, advantages, returns) in each seed's epoch orders (S, n_epochs, N);
+        a seed stops at its own minibatch when ``target_kl`` is exceeded.
+
+        Returns:
+            The update's record and (S,) the epochs each seed took part in (SB3's
+            ``_n_updates``).
+        """
+        hp = self.hp
+        S = self.n_seeds
+        N = observations.shape[1]
+        B = hp.batch_size
         starts = list(range(0, N, B))
         n_minibatches = len(starts)
         record = _UpdateRecord.empty(hp.n_epochs, n_minibatches, S, N, self.discrete)
@@ -760,11 +844,10 @@ class BatchedPPO:
         # whole-epoch advantage normalisation when the minibatches tile the epoch
         normalize_by_epoch = hp.normalize_advantage and N % B == 0 and B > 1
 
-        # 3. n_epochs of minibatch steps; `active`: seeds whose update goes on (target_kl)
-        active = np.ones(S, dtype=bool) if frozen is None else ~np.asarray(frozen, dtype=bool)
+        # `active`: seeds whose update goes on (target_kl)
+        active = np.ones(S, dtype=bool)
+        epochs = np.zeros(S, dtype=np.int64)
         for epoch in range(hp.n_epochs):
-            if not active.any():
-                break
             in_epoch = active.copy()
             # each seed's samples in its epoch order; minibatches are slices of it
             order = torch.from_numpy(orders[:, epoch])
@@ -820,25 +903,19 @@ class BatchedPPO:
                                             norm_out=record.grad_norm[k])
                 self.optimizer.step(grad, lr, active)
                 record.stepped[k] = active
-            self.n_updates[in_epoch] += 1
+            epochs[in_epoch] += 1
             if not active.any():
                 break
+        return record, epochs
 
-        stats = self._statistics(record, starts, N)
-        stats["explained_variance"] = explained_variance(rollout.values.reshape(S, -1),
-                                                         returns.reshape(S, -1))
-        stats["learning_rate"] = np.full(S, lr)
-        rollout.pos = 0
-        return stats
-
-    def _statistics(self, record: _UpdateRecord, starts: list[int],
-                    n_samples: int) -> dict[str, np.ndarray]:
+    def _statistics(self, record: _UpdateRecord, n_samples: int) -> dict[str, np.ndarray]:
         """SB3's logged numbers from the per-sample record of an update, for the minibatches
         each seed trained on (see :meth:`update`)."""
         hp = self.hp
         E, S = record.log_ratio.shape[:2]
-        n_minibatches = len(starts)
         B = hp.batch_size
+        starts = list(range(0, n_samples, B))
+        n_minibatches = len(starts)
         ratio = torch.exp(record.log_ratio)
         per_sample = {"pg_loss": record.surrogate, "value_loss": record.value_error ** 2,
                       "approx_kl": (ratio - 1) - record.log_ratio,
@@ -867,7 +944,7 @@ class BatchedPPO:
         numbers = {name: value.numpy().astype(np.float64) for name, value in means.items()}
         trained, stepped = record.trained, record.stepped
         count = trained.sum(0)
-        # a seed that trained on no minibatch (frozen) gets NaN statistics, without a warning
+        # a seed stopped by target_kl before its first step gets a NaN grad_norm, no warning
         with np.errstate(invalid="ignore", divide="ignore"):
             stats = {name: np.where(trained, numbers[name], 0.0).sum(0) / count
                      for name in ("pg_loss", "value_loss", "entropy_loss", "clip_fraction")}

@@ -69,7 +69,9 @@ def train_lockstep(agent, venv, copy_seeds: Sequence[int], total_steps: int,
         obs = next_obs
         episode_starts = done
         if agent.rollout_full:
-            agent.update(obs, done)  # the last rollout still trains (SB3's learn)
+            # the last rollout still trains (SB3's learn); seeds already stopped are frozen
+            # as they were then, so their updates are skipped (they cost nothing)
+            agent.update(obs, done, frozen=~running)
             if agent.num_timesteps >= total_steps:
                 for s in np.flatnonzero(running):
                     running[s] = False
