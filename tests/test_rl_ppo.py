@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from seed_batches import assert_seed_as_alone, same_bits
 from stable_baselines3 import PPO
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnvWrapper
@@ -35,12 +36,6 @@ TOL = {"rtol": 1e-5, "atol": 1e-5}
 
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
-
-
-def same_bits(a, b) -> bool:
-    """Byte-for-byte equality (stricter than ==: tells -0.0 from 0.0, NaN equals itself)."""
-    a, b = np.asarray(a), np.asarray(b)
-    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
 
 
 def keys(n: int, offset: int = 0) -> np.ndarray:
@@ -323,13 +318,9 @@ def test_batch_size_invariance(discrete, target_kl):
     steps_taken = set()
     for s in range(5):
         alone, alone_actions, alone_stats = run_ppo([s], hp, discrete, ticks)
-        assert same_bits(batch_actions[s], alone_actions[0])
-        for name, value in alone.state_dict().items():
-            assert same_bits(state[name][s], value[0]), name
-        for update_batch, update_alone in zip(batch_stats, alone_stats):
-            for name in update_alone:
-                assert same_bits(update_batch[name][s], update_alone[name][0]), name
-            steps_taken.add(int(update_alone["n_minibatch_steps"][0]))
+        assert_seed_as_alone(s, (state, batch_actions, batch_stats),
+                             (alone.state_dict(), alone_actions, alone_stats))
+        steps_taken.update(int(stats["n_minibatch_steps"][0]) for stats in alone_stats)
     if target_kl is not None:
         assert len(steps_taken) > 1, "target_kl should stop seeds at different steps"
 
@@ -361,12 +352,8 @@ def test_frozen_seeds_cost_nothing_and_the_others_keep_their_bits(discrete, net_
     for s in seeds:
         alone, alone_actions, alone_stats = run_ppo([s], hp, discrete, ticks,
                                                     frozen=lambda u, _s, s=s: frozen(u, s))
-        assert same_bits(batch_actions[s], alone_actions[0])
-        for name, value in alone.state_dict().items():
-            assert same_bits(state[name][s], value[0]), name
-        for update_batch, update_alone in zip(batch_stats, alone_stats):
-            for name in update_alone:
-                assert same_bits(update_batch[name][s], update_alone[name][0]), name
+        assert_seed_as_alone(s, (state, batch_actions, batch_stats),
+                             (alone.state_dict(), alone_actions, alone_stats))
 
 
 @pytest.mark.parametrize("discrete, action_dim, net_arch_vf, n_envs", [
@@ -389,12 +376,8 @@ def test_batch_size_invariance_layouts(discrete, action_dim, net_arch_vf, n_envs
     for s in (0, 3):
         alone, alone_actions, alone_stats = run_ppo([s], hp, discrete, ticks, n_envs=n_envs,
                                                     action_dim=action_dim)
-        assert same_bits(batch_actions[s], alone_actions[0])
-        for name, value in alone.state_dict().items():
-            assert same_bits(state[name][s], value[0]), name
-        for update_batch, update_alone in zip(batch_stats, alone_stats):
-            for name in update_alone:
-                assert same_bits(update_batch[name][s], update_alone[name][0]), name
+        assert_seed_as_alone(s, (state, batch_actions, batch_stats),
+                             (alone.state_dict(), alone_actions, alone_stats))
 
 
 @pytest.mark.parametrize("shape", [(1, 11, 64), (64, 11, 64), (64, 64, 64), (64, 64, 1),

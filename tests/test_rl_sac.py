@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from seed_batches import assert_seed_as_alone
 from stable_baselines3 import SAC
 from stable_baselines3.common.logger import Logger
 
@@ -25,12 +26,6 @@ TOL = {"rtol": 1e-5, "atol": 1e-5}
 
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
-
-
-def same_bits(a, b) -> bool:
-    """Byte-for-byte equality (stricter than ==: tells -0.0 from 0.0, NaN equals itself)."""
-    a, b = np.asarray(a), np.asarray(b)
-    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
 
 
 def keys(n: int, offset: int = 0) -> np.ndarray:
@@ -252,12 +247,8 @@ def test_batch_size_invariance(space, n_envs):
     state = batch.state_dict()
     for s in range(5):
         alone, alone_actions, alone_stats = run_sac([s], hp, ticks, n_envs, space)
-        assert same_bits(batch_actions[s], alone_actions[0])
-        for name, value in alone.state_dict().items():
-            assert same_bits(state[name][s], value[0]), name
-        for update_batch, update_alone in zip(batch_stats, alone_stats):
-            for name in update_alone:
-                assert same_bits(update_batch[name][s], update_alone[name][0]), name
+        assert_seed_as_alone(s, (state, batch_actions, batch_stats),
+                             (alone.state_dict(), alone_actions, alone_stats))
 
 
 def test_seeds_outside_learning_cost_nothing_and_the_others_keep_their_bits():
@@ -281,11 +272,10 @@ def test_seeds_outside_learning_cost_nothing_and_the_others_keep_their_bits():
         assert np.all(np.isnan(stats["critic_loss"][mask]))
         assert not np.any(np.isnan(stats["critic_loss"][~mask]))
     for s in seeds:
-        alone, alone_actions, _ = run_sac([s], hp, ticks,
-                                          learning=lambda t, _s, s=s: learning(t, s))
-        assert same_bits(batch_actions[s], alone_actions[0])
-        for name, value in alone.state_dict().items():
-            assert same_bits(state[name][s], value[0]), name
+        alone, alone_actions, alone_stats = run_sac([s], hp, ticks,
+                                                    learning=lambda t, _s, s=s: learning(t, s))
+        assert_seed_as_alone(s, (state, batch_actions, batch_stats),
+                             (alone.state_dict(), alone_actions, alone_stats))
 
 
 # --- building blocks ------------------------------------------------------------------------

@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from typing import Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 import torch
@@ -505,6 +505,25 @@ def clip_grad_norm_per_seed(grad: torch.Tensor, max_norm: float,
 #: rows of a multiple of this many floats let one fused Adam call over all seeds give each
 #: seed the bits of a call on its row alone (no row ends in the kernel's scalar tail loop)
 ADAM_ALIGN = 64
+
+
+_Learner = TypeVar("_Learner")
+
+
+def subset_workspace(owner: _Learner, cached: _Learner | None, n: int,
+                     shared: Sequence[str]) -> _Learner:
+    """An instance of ``owner``'s class for n seeds, where the update of n of owner's seeds
+    runs: the attributes ``shared`` are owner's (hyperparameters, dimensions), the rest is
+    made by the class's ``_build(n)`` (networks, parameter banks, optimizers, buffers; no
+    streams, data or initial parameters). Returns ``cached`` when it has n seeds already."""
+    if cached is not None and cached.n_seeds == n:
+        return cached
+    workspace: Any = object.__new__(type(owner))
+    for name in shared:
+        setattr(workspace, name, getattr(owner, name))
+    workspace.n_seeds = n
+    workspace._build(n)
+    return workspace
 
 
 class BatchedAdam:

@@ -81,6 +81,7 @@ from hebbrun.rl.batched_nets import (
     clip_grad_norm_per_seed,
     orthogonal_linear,
     pytorch_default_linear,
+    subset_workspace,
 )
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
@@ -464,15 +465,9 @@ class BatchedPPO:
         """A BatchedPPO of n seeds with this one's layout and hyperparameters, without
         streams, rollout or initial parameters: where the update of n of the seeds runs
         (:meth:`update`). The last one is kept for the next update of n seeds."""
-        workspace = self._workspace
-        if workspace is None or workspace.n_seeds != n:
-            workspace = object.__new__(BatchedPPO)
-            for name in ("hp", "observation_dim", "action_dim", "discrete"):
-                setattr(workspace, name, getattr(self, name))
-            workspace.n_seeds = n
-            workspace._build(n)
-            self._workspace = workspace
-        return workspace
+        self._workspace = subset_workspace(self, self._workspace, n, (
+            "hp", "observation_dim", "action_dim", "discrete"))
+        return self._workspace
 
     @torch.no_grad()
     def _copy_seeds(self, workspace: BatchedPPO, seeds: np.ndarray, back: bool) -> None:

@@ -87,6 +87,7 @@ from hebbrun.rl.batched_nets import (
     StreamBlock,
     mlp_shapes,
     pytorch_default_linear,
+    subset_workspace,
 )
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
@@ -328,16 +329,9 @@ class BatchedSAC:
         """A BatchedSAC of n seeds with this one's layout and hyperparameters, without
         streams, replay or initial parameters: where the gradient steps of n of the seeds run
         (:meth:`update`). The last one is kept for the next update of n seeds."""
-        workspace = self._workspace
-        if workspace is None or workspace.n_seeds != n:
-            workspace = object.__new__(BatchedSAC)
-            for name in ("hp", "observation_dim", "action_dim", "target_entropy",
-                         "learn_ent_coef"):
-                setattr(workspace, name, getattr(self, name))
-            workspace.n_seeds = n
-            workspace._build(n)
-            self._workspace = workspace
-        return workspace
+        self._workspace = subset_workspace(self, self._workspace, n, (
+            "hp", "observation_dim", "action_dim", "target_entropy", "learn_ent_coef"))
+        return self._workspace
 
     @torch.no_grad()
     def _copy_seeds(self, workspace: BatchedSAC, seeds: np.ndarray, back: bool) -> None:
