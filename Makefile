@@ -23,7 +23,7 @@ run: $(STAMP)
 	$(BIN)/hebbrun experiment=crash_count $(ARGS)
 
 test: $(STAMP)
-	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q $(ARGS)
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto $(ARGS)
 
 # A regular (non-editable) install outside the checkout runs an experiment and a report
 test-wheel:
