@@ -13,9 +13,9 @@
 # step every 2 ticks), not the finished study's (agent=sac_car_tuned, versus_car's): at
 # 500,000 ticks per run that one would cost about 32 CPU-hours for 20 runs (87 seed-ticks per
 # CPU-second in versus_car, docs/versus.md), and on the original map it did not beat the first
-# study's best in versus_car (60 runs each, docs/versus.md). Privileged information (the suffix _feeler):
-# hebbian_feeler and raahn_feeler learn from wall avoidance (MSc eq. 2-13), which reads the
-# feeler.
+# study's best in versus_car (60 runs each, docs/versus.md). Privileged information (the
+# suffix _feeler): hebbian_feeler and raahn_feeler learn from wall avoidance (MSc eq. 2-13),
+# which reads the feeler.
 defaults:
   - /agent@arms.hebbian_feeler.agent: hebbian
   - /modulation@arms.hebbian_feeler.modulation: wall_avoidance
