@@ -247,14 +247,20 @@ def test_job_requeued_at_its_time_limit_resumes_its_own_run_folder(tmp_path):
                            timeout=60, check=True).stdout
     restarts = int(re.search(r"Restarts=(\d+)", shown).group(1))
     assert restarts >= 1
-    assert len(record["resumed"]) == restarts
+    # every restart resumed the run, except one that Slurm's time limit may start after the
+    # run's last repeat finished but before its process exited: that attempt finds the run
+    # complete and ends without touching it
+    err = (log_out.with_name(log_out.name.replace("_log.out", "_log.err"))).read_text()
+    found_complete = err.count(f"hebbrun: requeued job: its run {run_dir} is already complete")
+    assert found_complete <= 1
+    resumes = restarts - found_complete
+    assert resumes >= 1 and len(record["resumed"]) == resumes
+    assert err.count(f"hebbrun: requeued job: resuming its run folder {run_dir}") == resumes
     # every attempt ran only the repeats still missing, and each made progress
     pending = [int(n) for n in re.findall(r"(\d+) of 40 jobs pending",
                                           (run_dir / "run.log").read_text())]
-    assert len(pending) == restarts + 1 and pending[0] == 40
+    assert len(pending) == resumes + 1 and pending[0] == 40
     assert all(later < earlier for earlier, later in zip(pending, pending[1:]))
-    err = (log_out.with_name(log_out.name.replace("_log.out", "_log.err"))).read_text()
-    assert err.count(f"hebbrun: requeued job: resuming its run folder {run_dir}") == restarts
     for csv in METRICS:
         assert (run_dir / csv).read_bytes() == (reference_dir / csv).read_bytes()
 
